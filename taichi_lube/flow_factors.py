@@ -1,0 +1,99 @@
+"""Flow-factor models of the average Reynolds equation.
+
+A model maps the mean film thickness ``h`` [m] (array, any shape) to a :class:`FlowFactors`
+of arrays of the same shape:
+
+- ``phi_x``, ``phi_y`` [-]: pressure-flow factors, Poiseuille flux ``-phi h^3/(12 mu) grad p``;
+- ``hc_x``, ``hc_y`` [m]: Couette transport thickness, so the sliding flux along an axis is
+  ``U_axis/2 * g * hc_axis`` (``hc = h`` for smooth surfaces; ``hc = h - Omega phi_s`` for
+  waviness on the stationary surface, the shear-flow term of Patir & Cheng).
+
+The solver only sees these arrays, so a new model is a new class with ``__call__(h)``; the
+kernels are untouched.
+
+Waviness convention: the machining ridges run along x (the circumference of a skirt), so
+flow along x follows the ridges and flow along y (the sliding direction of a piston)
+crosses them; the waviness sits on the stationary surface (the skirt, in the piston frame)
+and the moving surface (the liner) is smooth. With ``a = Omega/h``:
+
+``PaperWaviness`` (MODEL.md section 3, paper eq. 6):
+    phi_x = 1 + a^2,  phi_y = (1 - a^2)^2,  hc_y = h - Omega * (Omega/h) = h (1 - a^2)
+
+``SinusoidalWaviness`` (exact averages of a sinusoidal gap h (1 + a sin(2 pi y'/lambda))):
+    phi_x = <h^3>/h^3 = 1 + 3a^2/2                     (arithmetic mean along the ridges)
+    phi_y = 1/(h^3 <h^-3>) = 2 (1 - a^2)^(5/2)/(2 + a^2)  (harmonic mean across them)
+    hc_y  = <h^-2>/<h^-3> = h 2 (1 - a^2)/(2 + a^2)
+
+The sign of the shear-flow term follows from the exact average above (a stationary wavy
+wall *reduces* the Couette flux across its ridges) and from Patir & Cheng for a rough
+stationary surface; MODEL.md's printed term ``-(U/2) Omega d(phi_s)/dy`` with the liner at
+``-U`` would increase it, and is read with the opposite sign here (docs/derivations.md).
+
+Near contact (a -> 1) ``phi_y -> 0`` closes the axial channels and ``hc_y -> 0``; beyond it
+(h <= Omega, a node in asperity contact) ``a`` is held at 1, so the factors stay bounded
+and finite: the film there carries no axial flow, and the contact model carries the load.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FlowFactors:
+    phi_x: np.ndarray
+    phi_y: np.ndarray
+    hc_x: np.ndarray
+    hc_y: np.ndarray
+
+
+@dataclass(frozen=True)
+class Smooth:
+    """Smooth surfaces: phi = 1, hc = h."""
+
+    def __call__(self, h: np.ndarray) -> FlowFactors:
+        one = np.ones_like(h)
+        return FlowFactors(one, one, h, h)
+
+
+def _check_amplitude(amplitude: float) -> float:
+    a = float(amplitude)
+    if not np.isfinite(a) or a < 0.0:
+        raise ValueError(f"waviness amplitude={amplitude!r}: expected a finite value >= 0 [m]")
+    return a
+
+
+@dataclass(frozen=True)
+class PaperWaviness:
+    """Waviness factors of the paper's eq. 6, amplitude ``amplitude`` [m]."""
+
+    amplitude: float
+
+    def __post_init__(self):
+        _check_amplitude(self.amplitude)
+
+    def __call__(self, h: np.ndarray) -> FlowFactors:
+        a = np.minimum(self.amplitude / h, 1.0)
+        a2 = a * a
+        return FlowFactors(1.0 + a2, (1.0 - a2) ** 2, h, h * (1.0 - a2))
+
+
+@dataclass(frozen=True)
+class SinusoidalWaviness:
+    """Exact sinusoidal-waviness averages, amplitude ``amplitude`` [m]."""
+
+    amplitude: float
+
+    def __post_init__(self):
+        _check_amplitude(self.amplitude)
+
+    def __call__(self, h: np.ndarray) -> FlowFactors:
+        a = np.minimum(self.amplitude / h, 1.0)
+        a2 = a * a
+        phi_y = 2.0 * (1.0 - a2) ** 2.5 / (2.0 + a2)
+        return FlowFactors(1.0 + 1.5 * a2, phi_y, h, h * 2.0 * (1.0 - a2) / (2.0 + a2))
+
+
+MODELS = {"smooth": Smooth, "paper": PaperWaviness, "sinusoidal": SinusoidalWaviness}

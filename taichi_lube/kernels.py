@@ -1,0 +1,283 @@
+"""All Taichi kernels of taichi_lube, driven by thin Python elsewhere.
+
+Reynolds / cavitation (finite-volume discretisation documented in ``reynolds.py``):
+
+Arrays, all float64 and C-ordered, node (i, j) at x = i*dx, y = j*dy:
+
+- ``p`` (nx, ny) pressure [Pa], ``g`` (nx, ny) fill fraction [-], updated in place;
+- ``kx`` (nx+1, ny): x-face conductance phi_x h^3/(12 mu) [m^3/(Pa s)]; face f lies between
+  nodes f-1 and f (face 0 and face nx are the domain's edges, equal on a periodic axis);
+- ``hx`` (nx+1, ny): x-face Couette coefficient Ux/2 * h_c [m^2/s];
+- ``ky``, ``hy`` (nx, ny+1): the same for y;
+- ``sq`` (nx, ny): h/dt [m/s] (0 when steady); ``s0`` (nx, ny): g_old h_old/dt [m/s];
+- ``fixed`` (nx, ny) int32: 1 where the pressure is prescribed (Dirichlet edges, masks).
+
+Mass balance at a free node, per unit area [m/s]:
+
+    R(p_P, g_P) = R0 - aP p_P - bP g_P = 0
+
+with the Couette fill fraction taken upwind of each face (g_in on inflow through an edge
+that is not periodic). ``mode``: 0 linear (full Sommerfeld), 1 Swift-Stieber projection
+(p >= p_cav, g = 1), 2 JFO p-g complementarity (Elrod-Adams/Ausas local solve).
+"""
+
+
+from . import runtime  # noqa: F401  (sets Taichi's environment before the import below)
+
+import taichi as ti
+
+F64_2D = ti.types.ndarray(dtype=ti.f64, ndim=2)
+I32_2D = ti.types.ndarray(dtype=ti.i32, ndim=2)
+
+MODE_LINEAR = 0
+MODE_PROJECTED = 1
+MODE_JFO = 2
+
+# Grids up to this many nodes are solved in one single-threaded launch (launches cost
+# ~0.1 ms each, more than a sweep of a small grid); larger ones sweep in parallel.
+SERIAL_MAX_NODES = 8192
+# Sweeps between convergence checks.
+CHECK_EVERY = 8
+
+
+@ti.func
+def _node_terms(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
+                hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
+                inv_dx, inv_dy, px, py, g_in):
+    """(R0, aP, bP) of node (i, j) from the current neighbour values."""
+    nx = p.shape[0]
+    ny = p.shape[1]
+    # x: neighbours, inverse control-volume width, faces i (west) and i+1 (east)
+    iw = i - 1
+    ie = i + 1
+    inv_wx = inv_dx
+    if px == 1:
+        if iw < 0:
+            iw = nx - 1
+        if ie >= nx:
+            ie = 0
+    else:
+        if iw < 0:
+            iw = i
+            inv_wx = 2.0 * inv_dx
+        if ie >= nx:
+            ie = i
+            inv_wx = 2.0 * inv_dx
+    if nx == 1:
+        inv_wx = 0.0
+    js = j - 1
+    jn = j + 1
+    inv_wy = inv_dy
+    if py == 1:
+        if js < 0:
+            js = ny - 1
+        if jn >= ny:
+            jn = 0
+    else:
+        if js < 0:
+            js = j
+            inv_wy = 2.0 * inv_dy
+        if jn >= ny:
+            jn = j
+            inv_wy = 2.0 * inv_dy
+    if ny == 1:
+        inv_wy = 0.0
+
+    kw = kx[i, j]
+    ke = kx[i + 1, j]
+    ks = ky[i, j]
+    kn = ky[i, j + 1]
+    sx = inv_wx * inv_dx
+    sy = inv_wy * inv_dy
+    aP = sx * (ke + kw) + sy * (kn + ks)
+    R0 = sx * (ke * p[ie, j] + kw * p[iw, j]) + sy * (kn * p[i, jn] + ks * p[i, js]) + s0[i, j]
+    bP = sq[i, j]
+
+    # Couette fluxes F = H * g_upwind through each face; R gets -(F_out - F_in).
+    hw = hx[i, j]
+    he = hx[i + 1, j]
+    if he > 0.0:
+        bP += inv_wx * he                     # east face carries g_P out
+    else:
+        ge = g[ie, j]
+        if px == 0 and i == nx - 1:
+            ge = g_in
+        R0 -= inv_wx * he * ge
+    if hw > 0.0:
+        gw = g[iw, j]
+        if px == 0 and i == 0:
+            gw = g_in
+        R0 += inv_wx * hw * gw
+    else:
+        bP -= inv_wx * hw                     # west face carries g_P out
+    hs = hy[i, j]
+    hn = hy[i, j + 1]
+    if hn > 0.0:
+        bP += inv_wy * hn
+    else:
+        gn = g[i, jn]
+        if py == 0 and j == ny - 1:
+            gn = g_in
+        R0 -= inv_wy * hn * gn
+    if hs > 0.0:
+        gs = g[i, js]
+        if py == 0 and j == 0:
+            gs = g_in
+        R0 += inv_wy * hs * gs
+    else:
+        bP -= inv_wy * hs
+    return R0, aP, bP
+
+
+@ti.func
+def _local_solution(R0, aP, bP, p_old, g_old, mode, p_cav):
+    """Unrelaxed solution (p, g) of the node's own balance with its neighbours frozen."""
+    p_ff = (R0 - bP) / aP          # full film, g = 1
+    p_loc = p_ff
+    g_loc = 1.0
+    if mode == MODE_PROJECTED:
+        p_loc = ti.max(p_ff, p_cav)
+    elif mode == MODE_JFO:
+        if p_ff < p_cav:
+            p_loc = p_cav
+            g_loc = g_old
+            if bP > 0.0:
+                g_loc = ti.min(ti.max((R0 - aP * p_cav) / bP, 0.0), 1.0)
+    return p_loc, g_loc
+
+
+@ti.func
+def _update(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
+            hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
+            inv_dx, inv_dy, px, py, g_in, mode, omega, p_cav):
+    R0, aP, bP = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in)
+    p_loc, g_loc = _local_solution(R0, aP, bP, p[i, j], g[i, j], mode, p_cav)
+    if mode == MODE_LINEAR:
+        p[i, j] = p[i, j] + omega * (p_loc - p[i, j])
+    elif g_loc < 1.0 or p_loc <= p_cav:
+        # cavitated (JFO) or held at p_cav (projection): no over-relaxation of the switch
+        p[i, j] = p_loc
+        g[i, j] = g_loc
+    else:
+        p[i, j] = ti.max(p[i, j] + omega * (p_loc - p[i, j]), p_cav)
+        g[i, j] = 1.0
+
+
+@ti.kernel
+def reynolds_sweep(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
+                   sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
+                   px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32, omega: ti.f64,
+                   p_cav: ti.f64):
+    """One parallel red-black sweep.
+
+    On a periodic axis with an odd node count the last column (row) would meet its own
+    colour across the wrap: it is left out here and updated by ``reynolds_sweep_leftover``.
+    """
+    nx = p.shape[0]
+    ny = p.shape[1]
+    mx = nx - 1 if (px == 1 and nx % 2 == 1) else nx
+    my = ny - 1 if (py == 1 and ny % 2 == 1) else ny
+    for colour in ti.static(range(2)):
+        for i, jj in ti.ndrange(mx, (my + 1) // 2):
+            j = 2 * jj + (i + colour) % 2
+            if j < my and fixed[i, j] == 0:
+                _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
+                        mode, omega, p_cav)
+
+
+@ti.kernel
+def reynolds_sweep_leftover(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
+                            hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
+                            inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64,
+                            mode: ti.i32, omega: ti.f64, p_cav: ti.f64):
+    """Serial update of the last column/row that ``reynolds_sweep`` leaves out."""
+    nx = p.shape[0]
+    ny = p.shape[1]
+    odd_x = px == 1 and nx % 2 == 1
+    odd_y = py == 1 and ny % 2 == 1
+    ti.loop_config(serialize=True)
+    for k in range(nx + ny):
+        i = nx - 1
+        j = k
+        ok = odd_x and k < ny
+        if k >= ny:
+            i = k - ny
+            j = ny - 1
+            ok = odd_y and i < (nx - 1 if odd_x else nx)
+        if ok and fixed[i, j] == 0:
+            _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
+                    mode, omega, p_cav)
+
+
+@ti.func
+def _residual_max(p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
+                  hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
+                  fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, p_cav):
+    """(max |residual| [m/s], non-finite count) over free nodes.
+
+    The residual of a node is aP (p_loc - p) + bP (g_loc - g), which equals R(p, g) where
+    the local complementarity solution is interior and measures the violation otherwise.
+    Parallel where inlined at a kernel's top level, serial inside a loop.
+    """
+    rmax = 0.0
+    nbad = 0.0
+    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
+        if fixed[i, j] == 0:
+            R0, aP, bP = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy,
+                                     px, py, g_in)
+            r = 0.0
+            if mode == MODE_LINEAR:
+                r = ti.abs(R0 - aP * p[i, j] - bP * g[i, j])
+            else:
+                p_loc, g_loc = _local_solution(R0, aP, bP, p[i, j], g[i, j], mode, p_cav)
+                r = ti.abs(aP * (p_loc - p[i, j]) + bP * (g_loc - g[i, j]))
+            if r == r and r < 1e300:
+                ti.atomic_max(rmax, r)
+            else:
+                nbad += 1.0
+    return rmax, nbad
+
+
+@ti.kernel
+def reynolds_residual(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
+                      sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
+                      px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32,
+                      p_cav: ti.f64) -> ti.types.vector(2, ti.f64):
+    """Parallel residual: (max |residual| [m/s], count of non-finite nodes)."""
+    rmax, nbad = _residual_max(p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
+                               g_in, mode, p_cav)
+    return ti.Vector([rmax, nbad])
+
+
+@ti.kernel
+def reynolds_solve_serial(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
+                          hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
+                          inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32,
+                          omega: ti.f64, p_cav: ti.f64, tol_abs: ti.f64, max_sweeps: ti.i32,
+                          check_every: ti.i32) -> ti.types.vector(3, ti.f64):
+    """A whole solve in one launch, single-threaded: for small grids, where launch costs
+    dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``.
+
+    Returns (sweeps done, max |residual| [m/s], non-finite count).
+    """
+    nx = p.shape[0]
+    ny = p.shape[1]
+    it = 0
+    rmax = 1e300
+    nbad = 0.0
+    first = 1
+    while first == 1 or (rmax > tol_abs and nbad == 0.0 and it < max_sweeps):
+        if first == 0:
+            for _s in range(check_every):
+                for colour in range(2):
+                    for i in range(nx):
+                        for jj in range((ny + 1) // 2):
+                            j = 2 * jj + (i + colour) % 2
+                            if j < ny and fixed[i, j] == 0:
+                                _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy,
+                                        px, py, g_in, mode, omega, p_cav)
+            it += check_every
+        first = 0
+        rmax, nbad = _residual_max(p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px,
+                                   py, g_in, mode, p_cav)
+    return ti.Vector([ti.cast(it, ti.f64), rmax, nbad])
