@@ -74,3 +74,54 @@ class ReferenceSolutions:
         """(W_cos, W_sin) [N]: (-mu U L^3 eps^2/(c^2 (1-eps^2)^2), pi mu U L^3 eps/(4 c^2 (1-eps^2)^1.5))."""
         k = mu * U * L ** 3 / c ** 2
         return -k * eps ** 2 / (1.0 - eps ** 2) ** 2, k * math.pi * eps / (4.0 * (1.0 - eps ** 2) ** 1.5)
+
+    # --- 1-D steady JFO, flooded inlet -----------------------------------------------
+    @staticmethod
+    def jfo_1d(x, h, *, U):
+        """Semi-analytic 1-D steady JFO solution for a gap with several lobes.
+
+        ``h`` sampled densely on ``x`` (U > 0, inlet at x[0] with p = 0 and g = 1, outlet
+        cavitated). In full film ``h^3/(12 mu) p' = U h/2 - q``. The first lobe fixes the flux
+        q by the Swift-Stieber rupture (p = 0 and p' = 0, i.e. h = 2q/U, after its minimum);
+        in a cavity ``g h = 2q/U``; each later lobe re-forms at the front x_f where
+        ``int_{x_f}^{x_r} (U h/2 - q)/h^3 dx = 0`` up to its own rupture x_r. Returns
+        ``(q, [(start, rupture), ...])`` in the units of x and h (viscosity drops out).
+        """
+        from scipy.integrate import cumulative_trapezoid
+        from scipy.optimize import brentq
+
+        x = np.asarray(x, float)
+        h = np.asarray(h, float)
+        dh = np.diff(h)
+        # local minima (lobe centres) and maxima (lobe boundaries) of h
+        mins = [i for i in range(1, len(h) - 1) if dh[i - 1] < 0 <= dh[i]]
+        maxs = [0] + [i for i in range(1, len(h) - 1) if dh[i - 1] > 0 >= dh[i]] + [len(h) - 1]
+
+        def rupture(i_min, hstar):
+            j = i_min + np.argmax(h[i_min:] >= hstar)
+            # linear interpolation between samples j-1 and j
+            t = (hstar - h[j - 1]) / (h[j] - h[j - 1])
+            return x[j - 1] + t * (x[j] - x[j - 1])
+
+        def integral(a, b, q):
+            xs = np.linspace(a, b, 20001)
+            hs = np.interp(xs, x, h)
+            return cumulative_trapezoid((U * hs / 2 - q) / hs ** 3, xs)[-1]
+
+        def lobe1(q):
+            return integral(x[0], rupture(mins[0], 2 * q / U), q)
+
+        q = brentq(lobe1, U * h[mins[0]] / 2 * (1 + 1e-9), U * h[0] / 2 * (1 - 1e-9), xtol=1e-16, rtol=1e-14)
+        lobes = [(x[0], rupture(mins[0], 2 * q / U))]
+        hstar = 2 * q / U
+        for i_min in mins[1:]:
+            if h[i_min] >= hstar:
+                continue  # no reformation: the cavity fills this lobe without closing
+            xr = rupture(i_min, hstar)
+            i_max = max(m for m in maxs if m < i_min)
+            a = x[i_max]
+            if integral(a, xr, q) < 0:
+                raise ValueError("front would lie upstream of the lobe's maximum gap")
+            xf = brentq(lambda s: integral(s, xr, q), a, x[i_min], xtol=1e-14)
+            lobes.append((xf, xr))
+        return q, lobes

@@ -1,0 +1,84 @@
+"""solve_reynolds against closed forms, each at a stated grid and tolerance, and the
+observed order of accuracy fitted over several grids (examples/convergence_study.py)."""
+
+import numpy as np
+import pytest
+
+from examples import convergence_study as cs
+from taichi_lube import solve_reynolds
+from taichi_lube.reference import ReferenceSolutions as RS
+
+WIDE = {"y-": "symmetry", "y+": "symmetry"}
+
+
+@pytest.mark.parametrize("backend", ["taichi", "scipy"])
+def test_inclined_slider_load_peak_and_position(backend):
+    # 200 cells: load within 1e-4, peak within 2e-4, peak position within one cell
+    s = cs.SLIDER
+    n = 200
+    X = np.linspace(0, 1, n + 1)
+    h = np.repeat(RS.slider_gap(X, K=s["K"], h0=s["h0"])[:, None], 3, axis=1)
+    dx = s["B"] / n
+    sol = solve_reynolds(h, dx, 1e-3, mu=s["mu"], U=(s["U"], 0.0), cavitation="none",
+                         bc={"x-": 0.0, "x+": 0.0, **WIDE}, tol=1e-10, backend=backend)
+    p = sol.p[:, 1]
+    assert np.allclose(sol.p, p[:, None], rtol=0, atol=1e-9 * p.max())  # uniform across y
+    load = np.trapezoid(p, dx=dx)
+    assert load == pytest.approx(RS.slider_load(**s), rel=1e-4)
+    xm, pm = RS.slider_peak(**s)
+    assert p.max() == pytest.approx(pm, rel=2e-4)
+    assert abs(X[np.argmax(p)] - xm) <= 1.0 / n
+
+
+@pytest.mark.parametrize("backend", ["taichi", "scipy"])
+def test_long_journal_full_sommerfeld_load_and_attitude(backend):
+    # 192 cells over the circumference: load within 3e-4, attitude 90 deg within 0.05 deg
+    s = cs.JOURNAL
+    n = 192
+    th = np.linspace(0, 2 * np.pi, n + 1)
+    h = np.repeat((s["c"] * (1 + s["eps"] * np.cos(th)))[:, None], 2, axis=1)
+    dx = s["R"] * 2 * np.pi / n
+    sol = solve_reynolds(h, dx, 1e-3, mu=s["mu"], U=(s["U"], 0.0), cavitation="none",
+                         bc={"x-": 0.0, "x+": 0.0, **WIDE}, tol=1e-10, backend=backend)
+    p = sol.p[:-1, 0]
+    w_sin = np.sum(p * np.sin(th[:-1])) * dx
+    w_cos = np.sum(p * np.cos(th[:-1])) * dx
+    assert w_sin == pytest.approx(RS.sommerfeld_load(**s)[1], rel=3e-4)
+    attitude = np.degrees(np.arctan2(w_sin, -w_cos))
+    assert attitude == pytest.approx(90.0, abs=0.05)
+    pe = RS.sommerfeld_pressure(th, **s)
+    assert np.abs(sol.p[:, 0] - pe).max() < 1e-3 * pe.max()
+
+
+def test_short_journal_half_sommerfeld_approaches_ocvirk():
+    # L/D = 0.05 on 256 x 33: load within 1% and attitude within 0.5 deg of Ocvirk; the
+    # short-bearing error must fall about as (L/D)^2 from L/D = 0.1
+    R, c, mu, U, eps = 0.02, 40e-6, 0.02, 5.0, 0.4
+    nx, ny = 256, 33
+    th = np.arange(nx) * 2 * np.pi / nx
+    errs = []
+    for LD in (0.1, 0.05):
+        L = LD * 2 * R
+        h = np.repeat((c * (1 + eps * np.cos(th)))[:, None], ny, axis=1)
+        sol = solve_reynolds(h, 2 * np.pi * R / nx, L / (ny - 1), mu=mu, U=(U, 0.0),
+                             bc={"x-": "periodic", "x+": "periodic", "y-": 0.0, "y+": 0.0},
+                             cavitation="half-sommerfeld", tol=1e-10)
+        assert sol.p.min() >= 0.0
+        wz = np.full(ny, L / (ny - 1))
+        wz[[0, -1]] /= 2
+        area = np.outer(np.full(nx, 2 * np.pi * R / nx), wz)
+        wc = np.sum(sol.p * np.cos(th)[:, None] * area)
+        ws = np.sum(sol.p * np.sin(th)[:, None] * area)
+        ec, es = RS.ocvirk_load(eps=eps, mu=mu, U=U, c=c, L=L)
+        errs.append(abs(np.hypot(wc, ws) / np.hypot(ec, es) - 1))
+        att, att_ref = np.degrees(np.arctan2(ws, -wc)), np.degrees(np.arctan2(es, -ec))
+    assert errs[1] < 0.01
+    assert abs(att - att_ref) < 0.5
+    assert 2.5 < errs[0] / errs[1] < 5.5
+
+
+def test_observed_order_is_two():
+    for fn in (cs.slider_errors, cs.journal_errors):
+        dx, err = fn()
+        assert len(dx) >= 3
+        assert 1.9 < cs.fitted_order(dx, err) < 2.1
