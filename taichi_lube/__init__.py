@@ -3,9 +3,12 @@
 SI units everywhere (m, s, Pa, N, J, kg). See README.md and docs/ for the model.
 """
 
+from .config import Case, ConfigError, load_config
+from .cycle import simulate
 from .errors import ConvergenceError
 from .reynolds import ReynoldsSolution, solve_reynolds
 
 __version__ = "0.1.0"
 
-__all__ = ["ConvergenceError", "ReynoldsSolution", "solve_reynolds", "__version__"]
+__all__ = ["Case", "ConfigError", "ConvergenceError", "ReynoldsSolution", "load_config", "simulate",
+           "solve_reynolds", "__version__"]

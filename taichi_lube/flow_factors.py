@@ -58,42 +58,39 @@ class Smooth:
         return FlowFactors(one, one, h, h)
 
 
-def _check_amplitude(amplitude: float) -> float:
-    a = float(amplitude)
-    if not np.isfinite(a) or a < 0.0:
-        raise ValueError(f"waviness amplitude={amplitude!r}: expected a finite value >= 0 [m]")
-    return a
-
-
 @dataclass(frozen=True)
-class PaperWaviness:
-    """Waviness factors of the paper's eq. 6, amplitude ``amplitude`` [m]."""
+class _Waviness:
+    """Waviness of amplitude ``amplitude`` [m]; subclasses give the factors of a = Omega/h."""
 
     amplitude: float
 
     def __post_init__(self):
-        _check_amplitude(self.amplitude)
+        a = float(self.amplitude)
+        if not np.isfinite(a) or a < 0.0:
+            raise ValueError(f"waviness amplitude={self.amplitude!r}: expected a finite value >= 0 [m]")
 
     def __call__(self, h: np.ndarray) -> FlowFactors:
-        a = np.minimum(self.amplitude / h, 1.0)
-        a2 = a * a
-        return FlowFactors(1.0 + a2, (1.0 - a2) ** 2, h, h * (1.0 - a2))
+        a = np.minimum(self.amplitude / h, 1.0)   # held at 1 once h <= Omega (contact)
+        phi_x, phi_y, hc_over_h = self._factors(a * a)
+        return FlowFactors(phi_x, phi_y, h, h * hc_over_h)
 
 
 @dataclass(frozen=True)
-class SinusoidalWaviness:
-    """Exact sinusoidal-waviness averages, amplitude ``amplitude`` [m]."""
+class PaperWaviness(_Waviness):
+    """Waviness factors of the paper's eq. 6."""
 
-    amplitude: float
+    @staticmethod
+    def _factors(a2):
+        return 1.0 + a2, (1.0 - a2) ** 2, 1.0 - a2
 
-    def __post_init__(self):
-        _check_amplitude(self.amplitude)
 
-    def __call__(self, h: np.ndarray) -> FlowFactors:
-        a = np.minimum(self.amplitude / h, 1.0)
-        a2 = a * a
-        phi_y = 2.0 * (1.0 - a2) ** 2.5 / (2.0 + a2)
-        return FlowFactors(1.0 + 1.5 * a2, phi_y, h, h * 2.0 * (1.0 - a2) / (2.0 + a2))
+@dataclass(frozen=True)
+class SinusoidalWaviness(_Waviness):
+    """Exact sinusoidal-waviness averages."""
+
+    @staticmethod
+    def _factors(a2):
+        return 1.0 + 1.5 * a2, 2.0 * (1.0 - a2) ** 2.5 / (2.0 + a2), 2.0 * (1.0 - a2) / (2.0 + a2)
 
 
 MODELS = {"smooth": Smooth, "paper": PaperWaviness, "sinusoidal": SinusoidalWaviness}

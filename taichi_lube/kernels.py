@@ -35,9 +35,36 @@ MODE_JFO = 2
 
 # Grids up to this many nodes are solved in one single-threaded launch (launches cost
 # ~0.1 ms each, more than a sweep of a small grid); larger ones sweep in parallel.
-SERIAL_MAX_NODES = 8192
+SERIAL_MAX_NODES = 70000
 # Sweeps between convergence checks.
 CHECK_EVERY = 8
+
+
+@ti.func
+def _axis_neighbours(i, n, periodic, inv_d):
+    """(low neighbour, high neighbour, inverse control-volume width) along one axis.
+
+    Off a non-periodic edge the neighbour is the node itself and the cell is half wide; an
+    axis of one node contributes nothing.
+    """
+    lo = i - 1
+    hi = i + 1
+    inv_w = inv_d
+    if periodic == 1:
+        if lo < 0:
+            lo = n - 1
+        if hi >= n:
+            hi = 0
+    else:
+        if lo < 0:
+            lo = i
+            inv_w = 2.0 * inv_d
+        if hi >= n:
+            hi = i
+            inv_w = 2.0 * inv_d
+    if n == 1:
+        inv_w = 0.0
+    return lo, hi, inv_w
 
 
 @ti.func
@@ -45,44 +72,8 @@ def _node_terms(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky:
                 hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
                 inv_dx, inv_dy, px, py, g_in):
     """(R0, aP, bP) of node (i, j) from the current neighbour values."""
-    nx = p.shape[0]
-    ny = p.shape[1]
-    # x: neighbours, inverse control-volume width, faces i (west) and i+1 (east)
-    iw = i - 1
-    ie = i + 1
-    inv_wx = inv_dx
-    if px == 1:
-        if iw < 0:
-            iw = nx - 1
-        if ie >= nx:
-            ie = 0
-    else:
-        if iw < 0:
-            iw = i
-            inv_wx = 2.0 * inv_dx
-        if ie >= nx:
-            ie = i
-            inv_wx = 2.0 * inv_dx
-    if nx == 1:
-        inv_wx = 0.0
-    js = j - 1
-    jn = j + 1
-    inv_wy = inv_dy
-    if py == 1:
-        if js < 0:
-            js = ny - 1
-        if jn >= ny:
-            jn = 0
-    else:
-        if js < 0:
-            js = j
-            inv_wy = 2.0 * inv_dy
-        if jn >= ny:
-            jn = j
-            inv_wy = 2.0 * inv_dy
-    if ny == 1:
-        inv_wy = 0.0
-
+    iw, ie, inv_wx = _axis_neighbours(i, p.shape[0], px, inv_dx)
+    js, jn, inv_wy = _axis_neighbours(j, p.shape[1], py, inv_dy)
     kw = kx[i, j]
     ke = kx[i + 1, j]
     ks = ky[i, j]
@@ -100,7 +91,7 @@ def _node_terms(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky:
         bP += inv_wx * he                     # east face carries g_P out
     else:
         ge = g[ie, j]
-        if px == 0 and i == nx - 1:
+        if px == 0 and i == p.shape[0] - 1:
             ge = g_in
         R0 -= inv_wx * he * ge
     if hw > 0.0:
@@ -116,7 +107,7 @@ def _node_terms(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky:
         bP += inv_wy * hn
     else:
         gn = g[i, jn]
-        if py == 0 and j == ny - 1:
+        if py == 0 and j == p.shape[1] - 1:
             gn = g_in
         R0 -= inv_wy * hn * gn
     if hs > 0.0:

@@ -1,0 +1,158 @@
+"""Command line: ``taichi-lube``. Thin over the Python API (``load_config``, ``simulate``);
+errors are one line on stderr with a non-zero exit, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import time
+
+
+def _grid(text: str):
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m or int(m.group(1)) < 3 or int(m.group(2)) < 3:
+        raise argparse.ArgumentTypeError(f"--grid {text!r}: expected NXxNY with both at least 3, e.g. 128x33")
+    return int(m.group(1)), int(m.group(2))
+
+
+def _setting(text: str):
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"--set {text!r}: expected dotted.key=value, e.g. skirt.clearance=30um")
+    key, value = text.split("=", 1)
+    return key.strip(), _parse_value(value.strip())
+
+
+def _parse_value(value: str):
+    """A TOML value if it parses as one (30, 1e-6, true, "30 um", [..]), else the bare string."""
+    from .config import tomllib
+
+    try:
+        return tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return value
+
+
+def _runtime_args(p):
+    p.add_argument("--arch", default=None, help="Taichi backend: cpu (default), cuda, vulkan, metal, gpu")
+    p.add_argument("--threads", type=int, default=None, help="CPU threads for the kernels")
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="taichi-lube", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="simulate the engine cycle until periodic and write the results")
+    run.add_argument("case", nargs="?", default=None, help="case TOML (default: the embedded F8L413 case)")
+    run.add_argument("--rpm", type=float, default=None, help="engine speed [rpm] (operating.rpm)")
+    run.add_argument("--amplitude", default=None, help="waviness amplitude, e.g. 12um (surface.waviness_amplitude)")
+    run.add_argument("--set", dest="settings", type=_setting, action="append", default=[],
+                     metavar="KEY=VALUE", help="override any dotted key, e.g. --set numerics.crank_step=2")
+    run.add_argument("--out", default=None, help="output folder (default: output.dir, ./taichi-lube-out)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    _runtime_args(run)
+    chk = sub.add_parser("check", help="validate a case file and exit")
+    chk.add_argument("case", help="case TOML")
+    demo = sub.add_parser("demo", help="the film-solver demo: a JFO journal bearing, both backends")
+    demo.add_argument("--grid", type=_grid, default=(128, 33), help="film grid NXxNY (default 128x33)")
+    demo.add_argument("--quiet", action="store_true", help="print only the result table")
+    _runtime_args(demo)
+    return p
+
+
+def _overrides(args):
+    out = {}
+    if args.rpm is not None:
+        out["operating.rpm"] = args.rpm
+    if args.amplitude is not None:
+        out["surface.waviness_amplitude"] = args.amplitude
+    for key, value in args.settings:
+        out[key] = value
+    return out
+
+
+def _progress(quiet):
+    if quiet or not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = {"b": None}
+
+    def update(cycle, n, total):
+        if bar["b"] is None or bar["b"].desc != f"cycle {cycle}":
+            if bar["b"] is not None:
+                bar["b"].close()
+            bar["b"] = tqdm(total=total, desc=f"cycle {cycle}", unit="step", leave=False)
+        bar["b"].update(1)
+
+    return update, lambda: bar["b"] and bar["b"].close()
+
+
+def _pair(v):
+    return "-" if not v else f"{v[0]:.2f} .. {v[1]:.2f}"
+
+
+def _table(summary):
+    rows = [("converged", summary["converged"]), ("cycles", summary["cycles"]),
+            ("h_min [um]", f"{summary.get('h_min_um', float('nan')):.3f} at {summary.get('h_min_crank_deg', float('nan')):g} deg"),
+            ("e_t range [um]", _pair(summary.get("e_t_range_um"))),
+            ("e_b range [um]", _pair(summary.get("e_b_range_um"))),
+            ("p_h max [MPa]", f"{summary.get('p_h_max_MPa', float('nan')):.3f}"),
+            ("F_h max [N]", f"{summary.get('F_h_max_N', float('nan')):.1f}"),
+            ("E_h [J]", f"{summary.get('E_h_J', float('nan')):.4g}"),
+            ("Reynolds solves/step", f"{summary.get('solves_per_step', float('nan')):.2f}")]
+    return "\n".join(f"  {k:22s} {v}" for k, v in rows)
+
+
+def _run(args):
+    from . import load_config, simulate
+
+    case = load_config(args.case, **_overrides(args))
+    out_dir = args.out or case.output["dir"]
+    update, close = _progress(args.quiet)
+    t0 = time.perf_counter()
+    result = simulate(case, progress=update)
+    close()
+    paths = result.write(out_dir)
+    summary = result.summary()
+    if not args.quiet:
+        print(f"taichi-lube: {case.source} at {case.operating['rpm']:g} rpm, "
+              f"{time.perf_counter() - t0:.1f} s, results in {out_dir}/")
+        print(_table(summary))
+    if result.failed or not result.converged:
+        print(f"taichi-lube: error: {result.message} (what was computed is in {paths['results.nc']})",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        from . import runtime
+
+        if getattr(args, "arch", None) is not None or getattr(args, "threads", None) is not None:
+            runtime.configure(arch=args.arch, threads=args.threads)
+        if args.command == "run":
+            return _run(args)
+        if args.command == "check":
+            from . import load_config
+
+            case = load_config(args.case)
+            print(f"{args.case}: ok ({case.operating['rpm']:g} rpm, clearance "
+                  f"{case.skirt['clearance'] * 1e6:g} um, {case.numerics['cavitation']} cavitation)")
+            return 0
+        if args.command == "demo":
+            from . import demo
+
+            if not args.quiet:
+                print("Film-solver demo (the engine cycle is `taichi-lube run`).")
+            demo.main(*args.grid)
+            return 0
+    except (ValueError, RuntimeError, OSError) as exc:
+        print(f"taichi-lube: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

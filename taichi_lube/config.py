@@ -1,0 +1,370 @@
+"""The case: a TOML file with units written out, validated and converted to SI at load.
+
+``load_config(path=None, **overrides)`` returns a frozen :class:`Case`. ``path=None`` loads the
+embedded Deutz F8L413-like default (``taichi_lube/cases/f8l413.toml``, the same file as
+``examples/f8l413.toml``). Overrides use dotted keys: ``load_config(**{"operating.rpm": 1500})``
+or, in Python, ``operating__rpm=1500``.
+
+Every error is a ``ConfigError`` (a ValueError) whose message names the key, the value and what
+is allowed. The table ``SCHEMA`` below documents each key, its unit and its default.
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import math
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+
+import numpy as np
+
+from .units import to_si
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+
+class ConfigError(ValueError):
+    """A case that failed validation; the message names the key."""
+
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Spec:
+    kind: str                 # a unit dimension, or "int", "bool", "str", "lengths", "choice"
+    default: object = REQUIRED
+    doc: str = ""
+    choices: tuple = ()
+
+
+CAVITATION = ("jfo", "reynolds", "half-sommerfeld", "none")
+
+SCHEMA: dict[str, dict[str, Spec]] = {
+    "engine": {
+        "bore": Spec("length", doc="cylinder bore; the skirt radius R is bore/2"),
+        "stroke": Spec("length", None, "piston stroke (give stroke or crank_radius)"),
+        "crank_radius": Spec("length", None, "crank radius r = stroke/2"),
+        "rod_length": Spec("length", doc="connecting-rod length l, centre to centre"),
+        "compression_ratio": Spec("ratio", 18.0, "geometric compression ratio (gas model)"),
+    },
+    "piston": {
+        "mass": Spec("mass", doc="piston mass without pin"),
+        "pin_mass": Spec("mass", doc="wrist-pin mass"),
+        "inertia": Spec("inertia", doc="piston moment of inertia about its CG, pin axis direction"),
+        "a": Spec("length", doc="skirt top to pin axis, along the axis"),
+        "b": Spec("length", doc="skirt top to piston CG, along the axis"),
+        "pin_offset": Spec("length", 0.0, "C_p: pin axis from piston axis, + toward anti-thrust"),
+        "cg_offset": Spec("length", 0.0, "C_g: CG from piston axis, + toward anti-thrust"),
+    },
+    "skirt": {
+        "length": Spec("length", doc="skirt length L"),
+        "clearance": Spec("length", doc="radial clearance c"),
+        "profile": Spec("lengths", ["0 um"], "coefficients f_k of f(y) = sum f_k xi^k, "
+                        "xi = (y - profile_center L)/L, degree <= 4"),
+        "profile_center": Spec("ratio", 0.5, "where the barrel crown sits, as a fraction of L"),
+        "relief_start": Spec("angle", 60.0, "theta_1: start of the pin-boss relief (no film)"),
+        "relief_end": Spec("angle", 120.0, "theta_2: end of the pin-boss relief"),
+    },
+    "lubricant": {
+        "viscosity": Spec("viscosity", doc="dynamic viscosity of the oil in the skirt film"),
+    },
+    "surface": {
+        "waviness_amplitude": Spec("length", 0.0, "Omega: machining waviness amplitude"),
+        "waviness_wavelength": Spec("length", 250e-6, "lambda: waviness wavelength"),
+        "flow_factors": Spec("choice", "paper", "waviness flow factors in the film: paper (eq. 6), "
+                             "sinusoidal (exact averages) or smooth", ("paper", "sinusoidal", "smooth")),
+    },
+    "operating": {
+        "rpm": Spec("speed", doc="engine speed"),
+        "gas_pressure": Spec("str", "wiebe", "'wiebe' (built-in model) or a CSV path of crank "
+                             "angle [deg] and pressure (unit in the header)"),
+        "intake_pressure": Spec("pressure", 1e5, "cylinder pressure during gas exchange"),
+    },
+    "combustion": {
+        "start": Spec("angle", 355.0, "start of combustion (firing TDC at 360 deg)"),
+        "premixed_fraction": Spec("ratio", 0.15, "share of heat in the premixed Wiebe"),
+        "premixed_duration": Spec("angle", 12.0, ""),
+        "diffusion_duration": Spec("angle", 60.0, ""),
+        "premixed_shape": Spec("ratio", 2.0, "Wiebe shape m of the premixed phase"),
+        "diffusion_shape": Spec("ratio", 1.0, "Wiebe shape m of the diffusion phase"),
+        "wiebe_a": Spec("ratio", 6.9, "Wiebe efficiency parameter a"),
+        "heat_release": Spec("energy", 3400.0, "net heat released per cycle"),
+        "gamma": Spec("ratio", 1.35, "ratio of specific heats, single zone"),
+        "ivc": Spec("angle", 215.0, "intake valve closing"),
+        "evo": Spec("angle", 490.0, "exhaust valve opening"),
+    },
+    "numerics": {
+        "grid_theta": Spec("int", 37, "film nodes over the half circumference 0..180 deg"),
+        "grid_axial": Spec("int", 21, "film nodes along the skirt"),
+        "crank_step": Spec("angle", 1.0, "crank-angle step; 720 must be a whole multiple"),
+        "cavitation": Spec("choice", "jfo", "film cavitation model", CAVITATION),
+        "elastic": Spec("bool", False, "elastic skirt and cylinder (not built yet: false only)"),
+        "reynolds_tol": Spec("ratio", 1e-7, "relative residual of each film solve"),
+        "newton_tol": Spec("ratio", 1e-8, "normalised residual of the equations of motion"),
+        "max_newton": Spec("int", 30, "Newton iterations per step"),
+        "max_cycles": Spec("int", 8, "cycles before giving up on periodicity"),
+        "periodic_tol": Spec("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance"),
+    },
+    "output": {
+        "dir": Spec("str", "taichi-lube-out", "output folder"),
+        "fields": Spec("bool", True, "write p, g, h fields of the last cycle to results.nc"),
+    },
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validated case in SI (rpm for speed, degrees for crank angles), by section."""
+
+    engine: dict
+    piston: dict
+    skirt: dict
+    lubricant: dict
+    surface: dict
+    operating: dict
+    combustion: dict
+    numerics: dict
+    output: dict
+    raw: dict = field(repr=False)           # the case as written, overrides applied
+    source: str = ""
+    gas_table: tuple | None = field(default=None, repr=False)   # (deg, Pa) from a CSV
+
+    @property
+    def R(self) -> float:
+        return self.engine["bore"] / 2.0
+
+    def as_dict(self) -> dict:
+        """The case in SI, JSON-ready (for result files)."""
+        return {s: dict(getattr(self, s)) for s in SCHEMA} | {"source": self.source}
+
+
+def _suggest(name, options):
+    m = difflib.get_close_matches(name, list(options), n=1, cutoff=0.5)
+    return f" (did you mean {m[0]!r}?)" if m else ""
+
+
+def _convert(key, spec: Spec, value):
+    if spec.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}={value!r}: expected a whole number")
+        return value
+    if spec.kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}={value!r}: expected true or false")
+        return value
+    if spec.kind == "str":
+        if not isinstance(value, str) or not value:
+            raise ConfigError(f"{key}={value!r}: expected a non-empty string")
+        return value
+    if spec.kind == "choice":
+        if value not in spec.choices:
+            raise ConfigError(f"{key}={value!r}: expected one of {', '.join(spec.choices)}")
+        return value
+    if spec.kind == "lengths":
+        if not isinstance(value, list) or not 1 <= len(value) <= 5:
+            raise ConfigError(f"{key}={value!r}: expected a list of 1 to 5 lengths, e.g. [\"0 um\", \"0 um\", \"40 um\"]")
+        return [_si(f"{key}[{i}]", v, "length") for i, v in enumerate(value)]
+    return _si(key, value, spec.kind)
+
+
+def _si(key, value, dim):
+    try:
+        return to_si(key, value, dim)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _read_toml(path):
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"case file {path!r}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"case file {path!r}: not valid TOML ({exc})") from None
+
+
+def default_case_path() -> str:
+    return str(resources.files("taichi_lube") / "cases" / "f8l413.toml")
+
+
+def _apply_overrides(raw, overrides):
+    raw = {k: dict(v) if isinstance(v, dict) else v for k, v in raw.items()}
+    for dotted, value in overrides.items():
+        dotted = dotted.replace("__", ".")
+        parts = dotted.split(".")
+        if len(parts) != 2:
+            raise ConfigError(f"override {dotted!r}: expected a dotted key section.name, e.g. operating.rpm")
+        sec, key = parts
+        if sec not in SCHEMA:
+            raise ConfigError(f"override {dotted!r}: unknown section {sec!r}{_suggest(sec, SCHEMA)}")
+        raw.setdefault(sec, {})[key] = value
+    return raw
+
+
+def load_config(path: str | os.PathLike | None = None, **overrides) -> Case:
+    """Load, override and validate a case. See the module docstring."""
+    source = default_case_path() if path is None else os.fspath(path)
+    raw = _apply_overrides(_read_toml(source), overrides)
+    return validate(raw, source=source)
+
+
+def validate(raw: dict, source: str = "") -> Case:
+    """Check every key of ``raw`` (a parsed TOML dict) and return the Case in SI."""
+    if not isinstance(raw, dict):
+        raise ConfigError("case: expected a table of sections")
+    for sec, body in raw.items():
+        if sec not in SCHEMA:
+            raise ConfigError(f"unknown section [{sec}]{_suggest(sec, SCHEMA)}; sections: {', '.join(SCHEMA)}")
+        if not isinstance(body, dict):
+            raise ConfigError(f"[{sec}]: expected a table of keys, got {body!r}")
+        for key in body:
+            if key not in SCHEMA[sec]:
+                raise ConfigError(f"unknown key {sec}.{key}{_suggest(key, SCHEMA[sec])}; "
+                                  f"keys of [{sec}]: {', '.join(SCHEMA[sec])}")
+    out = {}
+    for sec, specs in SCHEMA.items():
+        body = raw.get(sec, {})
+        vals = {}
+        for key, spec in specs.items():
+            dotted = f"{sec}.{key}"
+            if key in body:
+                vals[key] = _convert(dotted, spec, body[key])
+            elif spec.default is REQUIRED:
+                raise ConfigError(f"missing required key {dotted} ({spec.doc})")
+            elif spec.default is None:
+                vals[key] = None
+            else:
+                vals[key] = _convert(dotted, spec, spec.default) if spec.kind not in ("int", "bool", "str", "choice") else spec.default
+        out[sec] = vals
+    _check_physics(out, raw)
+    gas_table = None
+    if out["operating"]["gas_pressure"] != "wiebe":
+        p = out["operating"]["gas_pressure"]
+        if not os.path.isabs(p) and source:
+            p = os.path.join(os.path.dirname(os.path.abspath(source)), p)
+        gas_table = read_pressure_csv(p, key="operating.gas_pressure")
+    return Case(**out, raw=raw, source=source, gas_table=gas_table)
+
+
+def _shown(raw, dotted, v):
+    """The value as the user wrote it, or the SI value of a default."""
+    sec, key = dotted.split(".")
+    body = raw.get(sec, {})
+    return repr(body[key]) if key in body else f"{v:g}"
+
+
+def _positive(out, raw, dotted, allow_zero=False):
+    sec, key = dotted.split(".")
+    v = out[sec][key]
+    if v is None or not (v > 0 or (allow_zero and v == 0)):
+        raise ConfigError(f"{dotted}={_shown(raw, dotted, v)}: expected a value {'>= 0' if allow_zero else '> 0'}")
+
+
+def _check_physics(out, raw):
+    e, pi, sk, nu = out["engine"], out["piston"], out["skirt"], out["numerics"]
+    if (e["stroke"] is None) == (e["crank_radius"] is None):
+        raise ConfigError("engine.stroke / engine.crank_radius: give exactly one of them")
+    if e["crank_radius"] is None:
+        e["crank_radius"] = e["stroke"] / 2.0
+    e["stroke"] = 2.0 * e["crank_radius"]
+    for k in ("engine.bore", "engine.crank_radius", "engine.rod_length", "piston.mass", "piston.pin_mass",
+              "piston.inertia", "skirt.length", "skirt.clearance", "lubricant.viscosity", "operating.rpm",
+              "surface.waviness_wavelength", "operating.intake_pressure", "combustion.heat_release"):
+        _positive(out, raw, k, allow_zero=k == "combustion.heat_release")
+    _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
+    if e["rod_length"] <= e["crank_radius"]:
+        raise ConfigError(f"engine.rod_length={e['rod_length']:g} m: must exceed the crank radius {e['crank_radius']:g} m")
+    if e["compression_ratio"] <= 1:
+        raise ConfigError(f"engine.compression_ratio={e['compression_ratio']:g}: expected > 1")
+    L = sk["length"]
+    if not 0.0 < pi["a"] < L:
+        raise ConfigError(f"piston.a={_shown(raw, 'piston.a', pi['a'])}: the pin axis must lie on the skirt, "
+                          f"0 < a < skirt.length={L * 1e3:g} mm")
+    if sk["clearance"] >= e["bore"] / 20:
+        raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m")
+    y = np.linspace(0.0, L, 401)
+    f = profile(sk, y)
+    if np.min(sk["clearance"] + f) <= 0.0:
+        i = int(np.argmin(sk["clearance"] + f))
+        raise ConfigError(f"skirt.profile={_shown(raw, 'skirt.profile', 0)}: closes the gap (c + f(y) = "
+                          f"{(sk['clearance'] + f[i]) * 1e6:.2f} um at y = {y[i] * 1e3:.1f} mm); the gap must stay > 0")
+    if not 0.0 <= sk["relief_start"] < sk["relief_end"] <= 180.0:
+        raise ConfigError(f"skirt.relief_start/relief_end=({sk['relief_start']:g}, {sk['relief_end']:g}) deg: "
+                          "expected 0 <= start < end <= 180")
+    for k in ("grid_theta", "grid_axial"):
+        if nu[k] < 5:
+            raise ConfigError(f"numerics.{k}={nu[k]}: expected at least 5 nodes")
+    step = nu["crank_step"]
+    n = 720.0 / step if step > 0 else 0
+    if step <= 0 or step > 10 or abs(n - round(n)) > 1e-9:
+        raise ConfigError(f"numerics.crank_step={_shown(raw, 'numerics.crank_step', step)}: expected a step in (0, 10] deg that divides 720")
+    if nu["elastic"]:
+        raise ConfigError("numerics.elastic=true: the elastic skirt and cylinder are not built yet; use false")
+    for k in ("reynolds_tol", "newton_tol", "periodic_tol"):
+        if not 0 < nu[k] < 1:
+            raise ConfigError(f"numerics.{k}={nu[k]!r}: expected a number in (0, 1)")
+    for k in ("max_newton", "max_cycles"):
+        if nu[k] < 1:
+            raise ConfigError(f"numerics.{k}={nu[k]}: expected at least 1")
+    c = out["combustion"]
+    if not 180.0 < c["ivc"] < 360.0 < c["evo"] < 540.0:
+        raise ConfigError(f"combustion.ivc/evo=({c['ivc']:g}, {c['evo']:g}) deg: expected 180 < ivc < 360 < evo < 540")
+    if not 0 <= c["premixed_fraction"] <= 1:
+        raise ConfigError(f"combustion.premixed_fraction={c['premixed_fraction']:g}: expected a value in [0, 1]")
+
+
+def profile(skirt: dict, y):
+    """Axial skirt profile f(y) [m] (barrel), y [m] from the skirt top."""
+    xi = (np.asarray(y, float) - skirt["profile_center"] * skirt["length"]) / skirt["length"]
+    return sum(fk * xi ** k for k, fk in enumerate(skirt["profile"]))
+
+
+_P_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5}
+
+
+def read_pressure_csv(path, key="operating.gas_pressure"):
+    """A measured cylinder-pressure trace: header ``crank_deg, pressure_<unit>`` (unit Pa, kPa,
+    MPa or bar), angles increasing, covering the 720 deg cycle with no gap over 10 deg."""
+    try:
+        with open(path, newline="") as f:
+            rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
+    except FileNotFoundError:
+        raise ConfigError(f"{key}={path!r}: no such file (expected 'wiebe' or a CSV path)") from None
+    if len(rows) < 3:
+        raise ConfigError(f"{key}={path!r}: expected a header and at least 2 rows")
+    header = [h.strip().lower() for h in rows[0]]
+    if len(header) < 2 or "deg" not in header[0]:
+        raise ConfigError(f"{key}={path!r}: header {rows[0]!r}: expected 'crank_deg, pressure_<unit>'")
+    unit = header[1].replace("[", "_").replace("]", "").replace(" ", "_").split("_")[-1]
+    if unit not in _P_UNITS:
+        raise ConfigError(f"{key}={path!r}: pressure column {rows[0][1]!r} names no unit; "
+                          "expected pressure_Pa, pressure_kPa, pressure_MPa or pressure_bar")
+    try:
+        data = np.array([[float(r[0]), float(r[1])] for r in rows[1:]])
+    except (ValueError, IndexError):
+        raise ConfigError(f"{key}={path!r}: every row needs two numbers (crank angle, pressure)") from None
+    bad = ~np.isfinite(data).all(axis=1)
+    if bad.any():
+        raise ConfigError(f"{key}={path!r}: NaN or infinite value in row {int(np.argmax(bad)) + 2}")
+    deg, p = data[:, 0], data[:, 1] * _P_UNITS[unit]
+    steps = np.diff(deg)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0))
+        raise ConfigError(f"{key}={path!r}: crank angles must increase; row {i + 3} ({deg[i + 1]:g} deg) "
+                          f"follows {deg[i]:g} deg")
+    wrap = 720.0 - (deg[-1] - deg[0])
+    gaps = np.append(steps, wrap)
+    if deg[-1] - deg[0] > 720.0 or np.max(gaps) > 10.0 + 1e-9:
+        i = int(np.argmax(gaps > 10.0 + 1e-9))    # the first one
+        raise ConfigError(f"{key}={path!r}: gap of {gaps[i]:g} deg after {deg[i]:g} deg; the trace must "
+                          "cover the 720 deg cycle with samples at most 10 deg apart")
+    if np.any(p < 0):
+        raise ConfigError(f"{key}={path!r}: negative absolute pressure in row {int(np.argmax(p < 0)) + 2}")
+    return deg, p

@@ -1,0 +1,166 @@
+"""Results of a cycle simulation: series over crank angle, fields of the last cycle, summary.
+
+``CycleResult.to_dataset()`` gives an xarray Dataset (SI units in each variable's ``units``
+attribute; coordinates ``crank`` [deg], ``theta`` [rad], ``y`` [m]). ``write(dir)`` writes
+``results.nc`` (netCDF4 via h5netcdf), ``series.csv`` and ``summary.json``, each atomically
+(temporary file, then rename), so a folder never holds half a result.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+
+import numpy as np
+
+UNITS = {"e_t": "m", "e_b": "m", "e_t_dot": "m/s", "e_b_dot": "m/s", "h_min": "m", "h_min_theta": "rad",
+         "h_min_y": "m", "p_max": "Pa", "F_h": "N", "M_h": "N m", "F_f": "N", "M_f": "N m", "F_side": "N",
+         "F_G": "N", "p_gas": "Pa", "s": "m", "v": "m/s", "newton_iters": "1", "solves": "1", "residual": "1"}
+
+
+def energy_loss(force, velocity, dt):
+    """Energy dissipated over a periodic series [J]: sum |F| |v| dt (periodic rectangle rule)."""
+    return float(np.sum(np.abs(force) * np.abs(velocity)) * dt)
+
+
+class CycleResult:
+    def __init__(self, sim, names):
+        self.sim = sim
+        self.names = names
+        self.cycle = 0
+        self.cycle_errors: list[float] = []
+        self.converged = False
+        self.failed = False
+        self.message = ""
+        self.keep_fields = sim.case.output["fields"]
+        self._reset()
+
+    @classmethod
+    def empty(cls, sim, names):
+        return cls(sim, names)
+
+    def _reset(self):
+        self.crank: list[float] = []
+        self.series = {k: [] for k in self.names}
+        self.fields = {"p": [], "g": [], "h": []}
+
+    # lifecycle, driven by Simulation.run
+    def begin_cycle(self, cycle):
+        self.cycle = cycle
+        self._reset()
+
+    def record(self, deg, e, edot, h, sol, loads, info):
+        g = self.sim.grid
+        wet = ~g.relief
+        hw = np.where(wet, h, np.inf)
+        k = np.unravel_index(int(np.argmin(hw)), h.shape)
+        kin = info["kin"]
+        vals = dict(e_t=e[0], e_b=e[1], e_t_dot=edot[0], e_b_dot=edot[1], h_min=hw[k],
+                    h_min_theta=g.theta[k[0]], h_min_y=g.y[k[1]], p_max=float(sol.p.max()), F_h=loads.F,
+                    M_h=loads.M, F_f=loads.F_f, M_f=loads.M_f,
+                    F_side=self.sim.piston.side_force(kin["F_G"], loads.F_f, kin["z_ddot"], kin["phi"]),
+                    F_G=kin["F_G"], p_gas=kin["p_gas"], s=kin["s"], v=kin["v"],
+                    newton_iters=info["newton_iters"], solves=info["solves"], residual=info["residual"])
+        self.crank.append(deg)
+        for name in self.names:
+            self.series[name].append(float(vals[name]))
+        if self.keep_fields:
+            self.fields["p"].append(sol.p.copy())
+            self.fields["g"].append(sol.g.copy())
+            self.fields["h"].append(h.copy())
+
+    def end_cycle(self, periodic_err):
+        self.cycle_errors.append(periodic_err)
+
+    def fail(self, message, deg):
+        self.failed = True
+        self.converged = False
+        self.message = message
+
+    def finish(self, converged, message=""):
+        self.converged = converged
+        self.message = message
+
+    # what a user reads
+    def array(self, name):
+        return np.asarray(self.series[name])
+
+    def summary(self) -> dict:
+        s = {k: self.array(k) for k in self.names}
+        crank = np.asarray(self.crank)
+        out = dict(converged=bool(self.converged), failed=bool(self.failed), message=self.message,
+                   cycles=int(self.cycle), periodicity_errors=[float(x) for x in self.cycle_errors],
+                   steps=int(len(crank)), crank_step_deg=float(self.sim.step_deg), rpm=float(self.sim.rpm))
+        if len(crank):
+            i = int(np.argmin(s["h_min"]))
+            out.update(
+                h_min_um=float(s["h_min"][i] * 1e6), h_min_crank_deg=float(crank[i]),
+                h_min_theta_deg=float(np.degrees(s["h_min_theta"][i])), h_min_y_mm=float(s["h_min_y"][i] * 1e3),
+                e_t_range_um=[float(s["e_t"].min() * 1e6), float(s["e_t"].max() * 1e6)],
+                e_b_range_um=[float(s["e_b"].min() * 1e6), float(s["e_b"].max() * 1e6)],
+                p_h_max_MPa=float(s["p_max"].max() / 1e6),
+                p_h_max_crank_deg=float(crank[int(np.argmax(s["p_max"]))]),
+                F_h_max_N=float(s["F_h"][int(np.argmax(np.abs(s["F_h"])))]),
+                F_h_max_crank_deg=float(crank[int(np.argmax(np.abs(s["F_h"])))]),
+                F_fh_max_N=float(np.max(np.abs(s["F_f"]))),
+                E_h_J=energy_loss(s["F_f"], s["v"], self.sim.dt) if self.converged else float("nan"),
+                solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])))
+        out["case"] = self.sim.case.as_dict()
+        return out
+
+    def to_dataset(self):
+        import xarray as xr
+
+        crank = np.asarray(self.crank)
+        data = {k: ("crank", self.array(k), {"units": UNITS[k]}) for k in self.names}
+        coords = {"crank": ("crank", crank, {"units": "deg"}),
+                  "theta": ("theta", self.sim.grid.theta, {"units": "rad"}),
+                  "y": ("y", self.sim.grid.y, {"units": "m"})}
+        if self.keep_fields and self.fields["p"]:
+            for name, units in (("p", "Pa"), ("g", "1"), ("h", "m")):
+                data[name] = (("crank", "theta", "y"), np.stack(self.fields[name]), {"units": units})
+        attrs = {"summary": json.dumps(self.summary()), "converged": int(self.converged)}
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    def write(self, out_dir) -> dict:
+        """Write results.nc, series.csv and summary.json into ``out_dir``; return their paths."""
+        os.makedirs(out_dir, exist_ok=True)
+        paths = {}
+        ds = self.to_dataset()
+        paths["results.nc"] = _atomic(out_dir, "results.nc", lambda p: ds.to_netcdf(p, engine="h5netcdf"))
+
+        def write_csv(p):
+            with open(p, "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(["crank_deg"] + [f"{k}_{UNITS[k].replace(' ', '')}" for k in self.names])
+                for i, d in enumerate(self.crank):
+                    w.writerow([f"{d:.6g}"] + [f"{self.series[k][i]:.10g}" for k in self.names])
+
+        paths["series.csv"] = _atomic(out_dir, "series.csv", write_csv)
+        summary = self.summary()
+
+        def write_json(p):
+            with open(p, "w") as f:
+                json.dump(summary, f, indent=2, allow_nan=True)
+
+        paths["summary.json"] = _atomic(out_dir, "summary.json", write_json)
+        return paths
+
+
+def _atomic(out_dir, name, writer):
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out_dir)
+    os.close(fd)
+    try:
+        writer(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)      # mkstemp makes 0600; results are ordinary files
+        final = os.path.join(out_dir, name)
+        os.replace(tmp, final)
+        return final
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise

@@ -1,0 +1,112 @@
+"""The engine cycle on the default case at coarse settings: convergence, periodicity,
+step-size sensitivity, physical sense, and the result files read back."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from conftest import COARSE
+from taichi_lube import load_config, simulate
+from taichi_lube.cycle import Simulation, _State
+from taichi_lube.results import energy_loss
+
+
+def test_default_cycle_converges_and_is_periodic(coarse_run):
+    sim, res = coarse_run
+    s = res.summary()
+    assert s["converged"] and not s["failed"]
+    assert 2 <= s["cycles"] <= sim.case.numerics["max_cycles"]
+    assert s["periodicity_errors"][-1] <= sim.case.numerics["periodic_tol"]
+    # run one more cycle from the final state: it must retrace the last one
+    e = np.c_[res.array("e_t"), res.array("e_b")]
+    state = _State(e[-1], e[-2], res.fields["h"][-1], res.fields["g"][-1], res.fields["p"][-1])
+    again = []
+    for n in range(1, sim.n_steps + 1):
+        x, h, sol, loads, info = sim.step(n * sim.step_deg, state)
+        again.append(x)
+        state = _State(x, state.e1, h, sol.g, sol.p)
+    assert np.abs(np.array(again) - e).max() <= 2 * sim.case.numerics["periodic_tol"] * sim.c
+
+
+def test_secondary_motion_makes_physical_sense(coarse_run):
+    sim, res = coarse_run
+    crank = np.asarray(res.crank)
+    e_t, e_b, h_min = res.array("e_t"), res.array("e_b"), res.array("h_min")
+    # the rod's side force reverses at firing TDC, and the film carries it: lateral inertia
+    # is small, so F_h balances F_side
+    i_before, i_after = np.searchsorted(crank, 340), np.searchsorted(crank, 380)
+    F_h, F_side = res.array("F_h"), res.array("F_side")
+    assert F_side[i_before] > 0 > F_side[i_after]
+    for i in (i_before, i_after):
+        assert F_h[i] * F_side[i] < 0 and abs(F_h[i] + F_side[i]) < 0.05 * abs(F_side[i])
+    # so the pin crosses the clearance, from the anti-thrust to the thrust side
+    a, L = sim.piston.a, sim.piston.L
+    e_pin = e_t + (e_b - e_t) * a / L
+    assert e_pin[i_before] > 0 > e_pin[np.searchsorted(crank, 420)]
+    window = (crank > 300) & (crank < 480)
+    assert np.ptp(e_pin[window]) > 0.5 * sim.c
+    assert np.all(h_min > 0) and np.abs(np.r_[e_t, e_b]).max() < 2 * sim.c
+    # friction opposes the sliding on every step where the piston moves
+    F_f, v = res.array("F_f"), res.array("v")
+    moving = np.abs(v) > 0.05 * np.abs(v).max()
+    assert np.all(F_f[moving] * v[moving] < 0)
+
+
+def test_energy_loss_is_the_integral_of_friction_power(coarse_run):
+    sim, res = coarse_run
+    s = res.summary()
+    E = energy_loss(res.array("F_f"), res.array("v"), sim.dt)
+    assert s["E_h_J"] == pytest.approx(E, rel=1e-12) and E > 0
+    # independent bound: |F_f| <= max|F_f| over a sliding distance of 4 strokes
+    assert E <= s["F_fh_max_N"] * 4 * sim.kin.r * 2 * 1.0001
+
+
+def test_result_files_read_back(coarse_run, tmp_path):
+    import xarray as xr
+
+    sim, res = coarse_run
+    paths = res.write(tmp_path)
+    with xr.open_dataset(paths["results.nc"], engine="h5netcdf") as ds:
+        assert ds.sizes == {"crank": sim.n_steps, "theta": 19, "y": 11}
+        assert np.array_equal(ds["e_t"].values, res.array("e_t"))
+        assert np.array_equal(ds["p"].values[-1], res.fields["p"][-1])
+        assert ds["h"].attrs["units"] == "m" and ds["crank"].values[-1] == 720.0
+        assert json.loads(ds.attrs["summary"])["h_min_um"] == pytest.approx(res.summary()["h_min_um"])
+    with open(paths["series.csv"]) as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == sim.n_steps
+    assert float(rows[10]["h_min_m"]) == pytest.approx(res.array("h_min")[10], rel=1e-9)
+    summary = json.loads(open(paths["summary.json"]).read())
+    for key in ("h_min_um", "h_min_crank_deg", "e_t_range_um", "e_b_range_um", "p_h_max_MPa", "F_h_max_N",
+                "E_h_J", "cycles", "converged", "case"):
+        assert key in summary
+    assert summary["case"]["operating"]["rpm"] == 1000.0
+    assert not list(tmp_path.glob(".*"))       # no temporary files left
+
+
+@pytest.mark.slow
+def test_halving_the_crank_step_changes_h_min_little(coarse_run):
+    # backward differences are first order in time: halving the step from 2 to 1 deg must
+    # change h_min by less than 0.35 um (1.8% of h_min; 0.30 um measured) and by about half
+    # as much as halving from 4 to 2 deg (0.56 um measured) on the coarse grid
+    _, res4 = coarse_run
+    h = {4: res4.summary()["h_min_um"]}
+    for step in (2, 1):
+        r = simulate(load_config(**{**COARSE, "numerics.crank_step": step}))
+        assert r.converged
+        h[step] = r.summary()["h_min_um"]
+    d42, d21 = abs(h[4] - h[2]), abs(h[2] - h[1])
+    assert d21 < 0.35, h
+    assert 1.5 < d42 / d21 < 2.6, h
+
+
+def test_failed_step_keeps_what_was_computed(tmp_path):
+    # an unreachable Newton tolerance makes the first step fail
+    case = load_config(**{**COARSE, "numerics.newton_tol": 1e-15, "numerics.max_newton": 2})
+    res = simulate(case)
+    assert res.failed and not res.converged
+    assert "crank angle 4 deg" in res.message and "numerics.crank_step" in res.message
+    paths = res.write(tmp_path)
+    assert json.load(open(paths["summary.json"]))["failed"] is True
