@@ -68,6 +68,27 @@ def _axis_neighbours(i, n, periodic, inv_d):
 
 
 @ti.func
+def _couette_axis(h_lo, h_hi, g_lo, g_hi, lo_edge, hi_edge, inv_w, g_in):
+    """Couette terms of one axis: (part of R0, part of bP).
+
+    ``h_lo``/``h_hi``: the low and high faces' coefficients U/2 hc (> 0: flow toward +);
+    an outflow face carries g_P (into bP), an inflow face the upwind neighbour's g, or g_in
+    on a domain edge that is not periodic.
+    """
+    dR = 0.0
+    dB = 0.0
+    if h_hi > 0.0:
+        dB += inv_w * h_hi
+    else:
+        dR -= inv_w * h_hi * ti.select(hi_edge, g_in, g_hi)
+    if h_lo > 0.0:
+        dR += inv_w * h_lo * ti.select(lo_edge, g_in, g_lo)
+    else:
+        dB -= inv_w * h_lo
+    return dR, dB
+
+
+@ti.func
 def _node_terms(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
                 hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
                 inv_dx, inv_dy, px, py, g_in):
@@ -85,38 +106,16 @@ def _node_terms(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky:
     bP = sq[i, j]
 
     # Couette fluxes F = H * g_upwind through each face; R gets -(F_out - F_in).
-    hw = hx[i, j]
-    he = hx[i + 1, j]
-    if he > 0.0:
-        bP += inv_wx * he                     # east face carries g_P out
-    else:
-        ge = g[ie, j]
-        if px == 0 and i == p.shape[0] - 1:
-            ge = g_in
-        R0 -= inv_wx * he * ge
-    if hw > 0.0:
-        gw = g[iw, j]
-        if px == 0 and i == 0:
-            gw = g_in
-        R0 += inv_wx * hw * gw
-    else:
-        bP -= inv_wx * hw                     # west face carries g_P out
-    hs = hy[i, j]
-    hn = hy[i, j + 1]
-    if hn > 0.0:
-        bP += inv_wy * hn
-    else:
-        gn = g[i, jn]
-        if py == 0 and j == p.shape[1] - 1:
-            gn = g_in
-        R0 -= inv_wy * hn * gn
-    if hs > 0.0:
-        gs = g[i, js]
-        if py == 0 and j == 0:
-            gs = g_in
-        R0 += inv_wy * hs * gs
-    else:
-        bP -= inv_wy * hs
+    nx = p.shape[0]
+    ny = p.shape[1]
+    dR, dB = _couette_axis(hx[i, j], hx[i + 1, j], g[iw, j], g[ie, j], (px == 0) & (i == 0),
+                           (px == 0) & (i == nx - 1), inv_wx, g_in)
+    R0 += dR
+    bP += dB
+    dR, dB = _couette_axis(hy[i, j], hy[i, j + 1], g[i, js], g[i, jn], (py == 0) & (j == 0),
+                           (py == 0) & (j == ny - 1), inv_wy, g_in)
+    R0 += dR
+    bP += dB
     return R0, aP, bP
 
 

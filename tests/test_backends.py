@@ -68,13 +68,13 @@ def test_backends_agree_transient_with_flow_factors(model):
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_backends_agree_on_the_parallel_kernel_path(model):
-    # above SERIAL_MAX_NODES the parallel red-black sweeps run, with the serial leftover
+def test_backends_agree_on_the_parallel_kernel_path(model, monkeypatch):
+    # the parallel red-black sweeps (grids above SERIAL_MAX_NODES), with the serial leftover
     # column of an odd periodic axis (193 nodes round the journal)
     from examples import journal_bearing as jb
 
+    monkeypatch.setattr(kernels, "SERIAL_MAX_NODES", 0)
     nx, ny = 193, 49
-    assert nx * ny > kernels.SERIAL_MAX_NODES
     _, h, dx, dy, kw, _ = jb.setup(nx, ny)
     a, b = _compare(h, dx, dy, cavitation=model, **kw)
     if model == "jfo":

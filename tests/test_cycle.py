@@ -110,3 +110,14 @@ def test_failed_step_keeps_what_was_computed(tmp_path):
     assert "crank angle 4 deg" in res.message and "numerics.crank_step" in res.message
     paths = res.write(tmp_path)
     assert json.load(open(paths["summary.json"]))["failed"] is True
+
+
+@pytest.mark.slow
+def test_speed_study_minimum_film_rises_with_speed():
+    from examples import speed_study
+
+    rows = speed_study.run((600, 1000, 2000), **COARSE)
+    h = [r[1] for r in rows]
+    assert all(r[3]["converged"] for r in rows)
+    assert h[0] < h[1] < h[2], h
+    assert "paper h_min" in speed_study.table(rows)

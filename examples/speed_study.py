@@ -1,0 +1,42 @@
+"""Speed study of the paper's Table 1: the no-contact minimum film per engine speed,
+printed side by side with the paper's numbers.
+
+The paper's inputs are partly undisclosed (clearance, profile, masses, oil, the measured gas
+pressure), so the numbers differ; the trend - the minimum film rising with speed - is what
+the model must reproduce.
+
+    python examples/speed_study.py [--coarse]
+"""
+
+from __future__ import annotations
+
+import sys
+
+from taichi_lube import load_config, simulate
+
+# rpm: (h_min [um], crank angle [deg] or None where the paper gives none)
+PAPER_TABLE_1 = {600: (5.877, 395), 800: (7.887, None), 1000: (9.736, None), 1500: (13.843, 395),
+                 2000: (14.587, 480)}
+COARSE = {"numerics.crank_step": 4, "numerics.grid_theta": 19, "numerics.grid_axial": 11}
+
+
+def run(rpms=tuple(PAPER_TABLE_1), **overrides):
+    """[(rpm, h_min_um, crank_deg, summary)] for each speed, other settings from overrides."""
+    rows = []
+    for rpm in rpms:
+        s = simulate(load_config(**{**overrides, "operating.rpm": rpm})).summary()
+        rows.append((rpm, s["h_min_um"], s["h_min_crank_deg"], s))
+    return rows
+
+
+def table(rows):
+    lines = [f"{'rpm':>6s} {'h_min [um]':>11s} {'at [deg]':>9s}   {'paper h_min':>11s} {'at':>5s}"]
+    for rpm, h, deg, _ in rows:
+        ph, pdeg = PAPER_TABLE_1.get(rpm, (float("nan"), None))
+        lines.append(f"{rpm:6g} {h:11.3f} {deg:9g}   {ph:11.3f} {pdeg if pdeg else '-':>5}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    over = COARSE if "--coarse" in sys.argv else {}
+    print(table(run(**over)))
