@@ -374,14 +374,20 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega):
     from . import kernels, runtime
 
     cfg = runtime.ensure_init()
-    if _Workspace._cache and getattr(_Workspace, "_arch", None) != cfg:
-        _Workspace.clear()
-    _Workspace._arch = cfg
     nx, ny = p.shape
-    ws = _Workspace.get(nx, ny)
-    for name, arr in (("p", p), ("g", g), ("kx", d.kx), ("ky", d.ky), ("hx", d.hx),
-                      ("hy", d.hy), ("sq", d.sq), ("s0", d.s0), ("fixed", d.fixed)):
-        ws[name].from_numpy(np.ascontiguousarray(arr))
+    arrays = (("p", p), ("g", g), ("kx", d.kx), ("ky", d.ky), ("hx", d.hx), ("hy", d.hy),
+              ("sq", d.sq), ("s0", d.s0), ("fixed", d.fixed))
+    if cfg.arch == "cpu":
+        # kernels take C-contiguous numpy arrays in place on the CPU: no copies, and no
+        # extra launches (each ti.ndarray.from_numpy is one)
+        ws = {name: np.ascontiguousarray(arr) for name, arr in arrays}
+    else:
+        if _Workspace._cache and getattr(_Workspace, "_arch", None) != cfg:
+            _Workspace.clear()
+        _Workspace._arch = cfg
+        ws = _Workspace.get(nx, ny)
+        for name, arr in arrays:
+            ws[name].from_numpy(np.ascontiguousarray(arr))
     common = (ws["p"], ws["g"], ws["kx"], ws["ky"], ws["hx"], ws["hy"], ws["sq"], ws["s0"],
               ws["fixed"], 1.0 / d.x.d, 1.0 / d.y.d, int(d.x.periodic), int(d.y.periodic), d.g_in,
               d.mode)
@@ -407,8 +413,8 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega):
                     kernels.reynolds_sweep_leftover(*common, omega, d.p_cav)
             it += kernels.CHECK_EVERY
             res, nbad = residual()
-    p_out = ws["p"].to_numpy()
-    g_out = ws["g"].to_numpy()
+    p_out = ws["p"] if cfg.arch == "cpu" else ws["p"].to_numpy()
+    g_out = ws["g"] if cfg.arch == "cpu" else ws["g"].to_numpy()
     if nbad:
         bad = np.argwhere(~np.isfinite(p_out) | ~np.isfinite(g_out))
         where = tuple(int(b) for b in bad[0]) if bad.size else "?"
