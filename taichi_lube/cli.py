@@ -52,6 +52,11 @@ def _parser():
     _runtime_args(run)
     chk = sub.add_parser("check", help="validate a case file and exit")
     chk.add_argument("case", help="case TOML")
+    tri = sub.add_parser("tribometer", help="friction coefficients from a variable-incidence tribometer run")
+    tri.add_argument("data", help="CSV with columns t,x [s, m] or dx,dt [m, s]")
+    tri.add_argument("--angle", type=float, required=True, help="breakaway angle of the plate [deg]")
+    tri.add_argument("--angle-std", type=float, default=0.5, help="uncertainty of the angle reading [deg] (0.5)")
+    tri.add_argument("--json", action="store_true", help="print a JSON object")
     demo = sub.add_parser("demo", help="the film-solver demo: a JFO journal bearing, both backends")
     demo.add_argument("--grid", type=_grid, default=(128, 33), help="film grid NXxNY (default 128x33)")
     demo.add_argument("--quiet", action="store_true", help="print only the result table")
@@ -140,6 +145,19 @@ def main(argv=None) -> int:
             case = load_config(args.case)
             print(f"{args.case}: ok ({case.operating['rpm']:g} rpm, clearance "
                   f"{case.skirt['clearance'] * 1e6:g} um, {case.numerics['cavitation']} cavitation)")
+            return 0
+        if args.command == "tribometer":
+            import json
+
+            from .tribometer import read_csv
+
+            r = read_csv(args.data, args.angle, args.angle_std)
+            if args.json:
+                print(json.dumps(r.as_dict()))
+            else:
+                print(f"mu_s = {r.mu_s:.4f} +/- {r.mu_s_std:.4f}   (tan of {args.angle:g} deg)")
+                print(f"mu_d = {r.mu_d:.4f} +/- {r.mu_d_std:.4f}   (a = {r.acceleration:.4f} +/- "
+                      f"{r.acceleration_std:.4f} m/s^2 from {r.samples} samples)")
             return 0
         if args.command == "demo":
             from . import demo

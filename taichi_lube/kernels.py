@@ -68,21 +68,28 @@ def _axis_neighbours(i, n, periodic, inv_d):
 
 
 @ti.func
-def _couette_axis(h_lo, h_hi, g_lo, g_hi, lo_edge, hi_edge, inv_w, g_in):
+def _couette_axis(g: ti.template(), i_lo, j_lo, i_hi, j_hi, h_lo, h_hi, k, n, periodic, inv_w, g_in):
     """Couette terms of one axis: (part of R0, part of bP).
 
-    ``h_lo``/``h_hi``: the low and high faces' coefficients U/2 hc (> 0: flow toward +);
-    an outflow face carries g_P (into bP), an inflow face the upwind neighbour's g, or g_in
-    on a domain edge that is not periodic.
+    ``h_lo``/``h_hi``: the low and high faces' coefficients U/2 hc (> 0: flow toward +); ``k`` is
+    the node's index along the axis of ``n`` nodes;
+    an outflow face carries g_P (into bP), an inflow face the upwind neighbour's g (read only
+    then: this kernel is load-bound), or g_in on a domain edge that is not periodic.
     """
     dR = 0.0
     dB = 0.0
     if h_hi > 0.0:
         dB += inv_w * h_hi
     else:
-        dR -= inv_w * h_hi * ti.select(hi_edge, g_in, g_hi)
+        gh = g_in
+        if periodic == 1 or k < n - 1:
+            gh = g[i_hi, j_hi]
+        dR -= inv_w * h_hi * gh
     if h_lo > 0.0:
-        dR += inv_w * h_lo * ti.select(lo_edge, g_in, g_lo)
+        gl = g_in
+        if periodic == 1 or k > 0:
+            gl = g[i_lo, j_lo]
+        dR += inv_w * h_lo * gl
     else:
         dB -= inv_w * h_lo
     return dR, dB
@@ -106,14 +113,10 @@ def _node_terms(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky:
     bP = sq[i, j]
 
     # Couette fluxes F = H * g_upwind through each face; R gets -(F_out - F_in).
-    nx = p.shape[0]
-    ny = p.shape[1]
-    dR, dB = _couette_axis(hx[i, j], hx[i + 1, j], g[iw, j], g[ie, j], (px == 0) & (i == 0),
-                           (px == 0) & (i == nx - 1), inv_wx, g_in)
+    dR, dB = _couette_axis(g, iw, j, ie, j, hx[i, j], hx[i + 1, j], i, p.shape[0], px, inv_wx, g_in)
     R0 += dR
     bP += dB
-    dR, dB = _couette_axis(hy[i, j], hy[i, j + 1], g[i, js], g[i, jn], (py == 0) & (j == 0),
-                           (py == 0) & (j == ny - 1), inv_wy, g_in)
+    dR, dB = _couette_axis(g, i, js, i, jn, hy[i, j], hy[i, j + 1], j, p.shape[1], py, inv_wy, g_in)
     R0 += dR
     bP += dB
     return R0, aP, bP
