@@ -80,6 +80,16 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "flow_factors": Spec("choice", "paper", "waviness flow factors in the film: paper (eq. 6), "
                              "sinusoidal (exact averages) or smooth", ("paper", "sinusoidal", "smooth")),
     },
+    "materials": {
+        "skirt_modulus": Spec("pressure", 70e9, "Young's modulus of the skirt (aluminium alloy)"),
+        "skirt_poisson": Spec("ratio", 0.33, ""),
+        "liner_modulus": Spec("pressure", 120e9, "Young's modulus of the cylinder (grey cast iron)"),
+        "liner_poisson": Spec("ratio", 0.26, ""),
+    },
+    "friction": {
+        "contact_mu": Spec("mu", "ploughing", "contact friction coefficient: 'ploughing' (2 Omega/lambda, "
+                           "Bowden-Tabor) or a measured value, e.g. from `taichi-lube tribometer`"),
+    },
     "operating": {
         "rpm": Spec("speed", doc="engine speed"),
         "gas_pressure": Spec("str", "wiebe", "'wiebe' (built-in model) or a CSV path of crank "
@@ -123,6 +133,8 @@ class Case:
     """A validated case in SI (rpm for speed, degrees for crank angles), by section."""
 
     engine: dict
+    materials: dict
+    friction: dict
     piston: dict
     skirt: dict
     lubricant: dict
@@ -166,6 +178,12 @@ def _convert(key, spec: Spec, value):
         if value not in spec.choices:
             raise ConfigError(f"{key}={value!r}: expected one of {', '.join(spec.choices)}")
         return value
+    if spec.kind == "mu":
+        if value == "ploughing":
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value < 2.0:
+            raise ConfigError(f"{key}={value!r}: expected 'ploughing' or a friction coefficient in [0, 2)")
+        return float(value)
     if spec.kind == "lengths":
         if not isinstance(value, list) or not 1 <= len(value) <= 5:
             raise ConfigError(f"{key}={value!r}: expected a list of 1 to 5 lengths, e.g. [\"0 um\", \"0 um\", \"40 um\"]")
@@ -241,7 +259,7 @@ def validate(raw: dict, source: str = "") -> Case:
             elif spec.default is None:
                 vals[key] = None
             else:
-                vals[key] = _convert(dotted, spec, spec.default) if spec.kind not in ("int", "bool", "str", "choice") else spec.default
+                vals[key] = _convert(dotted, spec, spec.default) if spec.kind not in ("int", "bool", "str", "choice", "mu") else spec.default
         out[sec] = vals
     _check_physics(out, raw)
     gas_table = None
@@ -274,11 +292,14 @@ def _check_physics(out, raw):
     if e["crank_radius"] is None:
         e["crank_radius"] = e["stroke"] / 2.0
     e["stroke"] = 2.0 * e["crank_radius"]
-    for k in ("engine.bore", "engine.crank_radius", "engine.rod_length", "piston.mass", "piston.pin_mass",
+    for k in ("materials.skirt_modulus", "materials.liner_modulus", "engine.bore", "engine.crank_radius", "engine.rod_length", "piston.mass", "piston.pin_mass",
               "piston.inertia", "skirt.length", "skirt.clearance", "lubricant.viscosity", "operating.rpm",
               "surface.waviness_wavelength", "operating.intake_pressure", "combustion.heat_release"):
         _positive(out, raw, k, allow_zero=k == "combustion.heat_release")
     _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
+    for k in ("skirt_poisson", "liner_poisson"):
+        if not 0.0 <= out["materials"][k] < 0.5:
+            raise ConfigError(f"materials.{k}={out['materials'][k]:g}: expected a Poisson ratio in [0, 0.5)")
     if e["rod_length"] <= e["crank_radius"]:
         raise ConfigError(f"engine.rod_length={e['rod_length']:g} m: must exceed the crank radius {e['crank_radius']:g} m")
     if e["compression_ratio"] <= 1:

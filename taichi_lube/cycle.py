@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import flow_factors
+from . import contact, flow_factors
 from .dynamics import RigidPiston
 from .errors import ConvergenceError
 from .film import SkirtGrid, film_loads
@@ -27,7 +27,17 @@ from .reynolds import solve_reynolds
 from .results import CycleResult
 
 SERIES = ("e_t", "e_b", "e_t_dot", "e_b_dot", "h_min", "h_min_theta", "h_min_y", "p_max", "F_h",
-          "M_h", "F_f", "M_f", "F_side", "F_G", "p_gas", "s", "v", "newton_iters", "solves", "residual")
+          "M_h", "F_f", "M_f", "F_c", "M_c", "F_fc", "M_fc", "p_c_max", "contact_nodes", "F_side",
+          "F_G", "p_gas", "s", "v", "newton_iters", "solves", "residual")
+
+
+@dataclass(frozen=True)
+class Loads:
+    """Film and contact loads of one state, and the contact pressure field [Pa]."""
+
+    film: object
+    contact: object
+    P_c: np.ndarray
 
 
 class StepError(RuntimeError):
@@ -75,6 +85,13 @@ class Simulation:
         amp = case.surface["waviness_amplitude"]
         model = flow_factors.MODELS[case.surface["flow_factors"]]
         self.flow_factors = None if amp == 0.0 or model is flow_factors.Smooth else model(amp)
+        self.amplitude = amp
+        self.wavelength = case.surface["waviness_wavelength"]
+        m = case.materials
+        self.E = contact.composite_modulus(m["skirt_modulus"], m["skirt_poisson"], m["liner_modulus"],
+                                           m["liner_poisson"])
+        mu_c = case.friction["contact_mu"]
+        self.mu_p = contact.ploughing_mu(amp, self.wavelength) if mu_c == "ploughing" else mu_c
         self.solves = 0
 
     # ---------------------------------------------------------------- one film state
@@ -91,11 +108,15 @@ class Simulation:
     def _residual(self, e, state, kin):
         h, sol = self._film(e, state, kin["v"])
         pis = self.piston
-        loads = film_loads(self.grid, sol.p, sol.g, h, self.mu, kin["v"], pis.a, pis.C_p)
+        film = film_loads(self.grid, sol.p, sol.g, h, self.mu, kin["v"], pis.a, pis.C_p)
+        pc = contact.johnson_pressure(np.where(self.grid.relief, np.inf, h), self.amplitude,
+                                      self.wavelength, self.E)
+        con = contact.contact_loads(self.grid, pc.P, kin["v"], self.mu_p, pis.a, pis.C_p)
         e_ddot = (e - 2.0 * state.e1 + state.e2) / self.dt ** 2
-        rhs = pis.applied(loads.F, loads.M, loads.F_f, loads.M_f, kin["F_G"], kin["z_ddot"], kin["phi"])
+        rhs = pis.applied(film.F + con.F, film.M + con.M, film.F_f + con.F_f, film.M_f + con.M_f,
+                          kin["F_G"], kin["z_ddot"], kin["phi"])
         r = pis.mass_matrix() @ e_ddot - rhs
-        return np.array([r[0] / self.F_ref, r[1] / self.M_ref]), h, sol, loads
+        return np.array([r[0] / self.F_ref, r[1] / self.M_ref]), h, sol, Loads(film, con, pc.P)
 
     def kinematics(self, deg):
         b = math.radians(deg)
@@ -103,6 +124,16 @@ class Simulation:
         return dict(s=float(self.kin.s(b)), v=-float(self.kin.s_dot(b, self.omega)),
                     z_ddot=-float(self.kin.s_ddot(b, self.omega)), phi=float(self.kin.phi(b)),
                     p_gas=p_gas, F_G=-(p_gas - P_ATM) * self.area)
+
+    def _jacobian(self, x, R, state, kin):
+        """Forward-difference Jacobian of the normalised residual [1/m]."""
+        J = np.empty((2, 2))
+        du = 1e-5 * self.c
+        for k in range(2):
+            xp = x.copy()
+            xp[k] += du
+            J[:, k] = (self._residual(xp, state, kin)[0] - R) / du
+        return J
 
     # ---------------------------------------------------------------- one step
     def step(self, deg, state: _State):
@@ -125,12 +156,7 @@ class Simulation:
             if np.max(np.abs(R)) <= nu["newton_tol"]:
                 break
             if J is None:
-                J = np.empty((2, 2))
-                du = 1e-5 * c
-                for k in range(2):
-                    xp = x.copy()
-                    xp[k] += du
-                    J[:, k] = (self._residual(xp, state, kin)[0] - R) / du
+                J = self._jacobian(x, R, state, kin)
             try:
                 dx = -np.linalg.solve(J, R)
             except np.linalg.LinAlgError:
@@ -148,7 +174,13 @@ class Simulation:
                     raise StepError(f"line search failed at {deg:g} deg: every trial closed the gap",
                                     deg, float(np.max(np.abs(R))))
             s = xt - x
-            J = J + np.outer((Rt - R) - J @ s, s) / float(s @ s)      # Broyden update
+            switched = (loadst.P_c > 0).sum() != (loads.P_c > 0).sum()
+            if lam < 1.0 or switched:
+                # the contact is stiff (dP/dh ~ 1e15 Pa/m): where it switches, or the step had
+                # to be cut, a secant update cannot follow; take a fresh Jacobian
+                J = None
+            else:
+                J = J + np.outer((Rt - R) - J @ s, s) / float(s @ s)      # Broyden update
             x, R, h, sol, loads = xt, Rt, ht, solt, loadst
         res = float(np.max(np.abs(R)))
         if res > nu["newton_tol"]:

@@ -16,8 +16,24 @@ import tempfile
 import numpy as np
 
 UNITS = {"e_t": "m", "e_b": "m", "e_t_dot": "m/s", "e_b_dot": "m/s", "h_min": "m", "h_min_theta": "rad",
-         "h_min_y": "m", "p_max": "Pa", "F_h": "N", "M_h": "N m", "F_f": "N", "M_f": "N m", "F_side": "N",
+         "h_min_y": "m", "p_max": "Pa", "F_h": "N", "M_h": "N m", "F_f": "N", "M_f": "N m",
+         "F_c": "N", "M_c": "N m", "F_fc": "N", "M_fc": "N m", "p_c_max": "Pa", "contact_nodes": "1", "F_side": "N",
          "F_G": "N", "p_gas": "Pa", "s": "m", "v": "m/s", "newton_iters": "1", "solves": "1", "residual": "1"}
+
+
+def contact_ranges(crank, on, step):
+    """[[start, end], ...] crank-angle intervals [deg] in which any node is in contact."""
+    out = []
+    start = None
+    for d, c in zip(crank, on):
+        if c and start is None:
+            start = d
+        if not c and start is not None:
+            out.append([float(start), float(d - step)])
+            start = None
+    if start is not None:
+        out.append([float(start), float(crank[-1])])
+    return out
 
 
 def energy_loss(force, velocity, dt):
@@ -44,7 +60,7 @@ class CycleResult:
     def _reset(self):
         self.crank: list[float] = []
         self.series = {k: [] for k in self.names}
-        self.fields = {"p": [], "g": [], "h": []}
+        self.fields = {"p": [], "g": [], "h": [], "P_c": []}
 
     # lifecycle, driven by Simulation.run
     def begin_cycle(self, cycle):
@@ -57,10 +73,12 @@ class CycleResult:
         hw = np.where(wet, h, np.inf)
         k = np.unravel_index(int(np.argmin(hw)), h.shape)
         kin = info["kin"]
+        fl, cl = loads.film, loads.contact
         vals = dict(e_t=e[0], e_b=e[1], e_t_dot=edot[0], e_b_dot=edot[1], h_min=hw[k],
-                    h_min_theta=g.theta[k[0]], h_min_y=g.y[k[1]], p_max=float(sol.p.max()), F_h=loads.F,
-                    M_h=loads.M, F_f=loads.F_f, M_f=loads.M_f,
-                    F_side=self.sim.piston.side_force(kin["F_G"], loads.F_f, kin["z_ddot"], kin["phi"]),
+                    h_min_theta=g.theta[k[0]], h_min_y=g.y[k[1]], p_max=float(sol.p.max()), F_h=fl.F,
+                    M_h=fl.M, F_f=fl.F_f, M_f=fl.M_f, F_c=cl.F, M_c=cl.M, F_fc=cl.F_f, M_fc=cl.M_f,
+                    p_c_max=float(loads.P_c.max()), contact_nodes=int((loads.P_c > 0).sum()),
+                    F_side=self.sim.piston.side_force(kin["F_G"], fl.F_f + cl.F_f, kin["z_ddot"], kin["phi"]),
                     F_G=kin["F_G"], p_gas=kin["p_gas"], s=kin["s"], v=kin["v"],
                     newton_iters=info["newton_iters"], solves=info["solves"], residual=info["residual"])
         self.crank.append(deg)
@@ -70,6 +88,7 @@ class CycleResult:
             self.fields["p"].append(sol.p.copy())
             self.fields["g"].append(sol.g.copy())
             self.fields["h"].append(h.copy())
+            self.fields["P_c"].append(loads.P_c.copy())
 
     def end_cycle(self, periodic_err):
         self.cycle_errors.append(periodic_err)
@@ -106,7 +125,17 @@ class CycleResult:
                 F_h_max_crank_deg=float(crank[int(np.argmax(np.abs(s["F_h"])))]),
                 F_fh_max_N=float(np.max(np.abs(s["F_f"]))),
                 E_h_J=energy_loss(s["F_f"], s["v"], self.sim.dt) if self.converged else float("nan"),
+                p_c_max_MPa=float(s["p_c_max"].max() / 1e6),
+                p_c_max_crank_deg=float(crank[int(np.argmax(s["p_c_max"]))]),
+                F_c_max_N=float(s["F_c"][int(np.argmax(np.abs(s["F_c"])))]),
+                F_fc_max_N=float(np.max(np.abs(s["F_fc"]))),
+                mu_p=float(self.sim.mu_p),
+                E_c_J=energy_loss(s["F_fc"], s["v"], self.sim.dt) if self.converged else float("nan"),
+                contact_ranges_deg=contact_ranges(crank, s["contact_nodes"] > 0, self.sim.step_deg),
                 solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])))
+        if "E_h_J" in out:
+            out["E_f_J"] = out["E_h_J"] + out["E_c_J"]
+            out["E_c_over_E_f"] = out["E_c_J"] / out["E_f_J"] if out["E_f_J"] > 0 else float("nan")
         out["case"] = self.sim.case.as_dict()
         return out
 
@@ -119,7 +148,7 @@ class CycleResult:
                   "theta": ("theta", self.sim.grid.theta, {"units": "rad"}),
                   "y": ("y", self.sim.grid.y, {"units": "m"})}
         if self.keep_fields and self.fields["p"]:
-            for name, units in (("p", "Pa"), ("g", "1"), ("h", "m")):
+            for name, units in (("p", "Pa"), ("g", "1"), ("h", "m"), ("P_c", "Pa")):
                 data[name] = (("crank", "theta", "y"), np.stack(self.fields[name]), {"units": units})
         attrs = {"summary": json.dumps(self.summary()), "converged": int(self.converged)}
         return xr.Dataset(data, coords=coords, attrs=attrs)

@@ -1,0 +1,63 @@
+"""Johnson's wavy contact (eq. 10) and ploughing friction, node by node."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from taichi_lube.contact import K1, K2, composite_modulus, eq10, johnson_pressure, ploughing_mu, u_max
+
+OM, LAM = 12e-6, 250e-6
+E = composite_modulus(70e9, 0.33, 120e9, 0.26)
+
+
+def test_composite_modulus():
+    assert E == pytest.approx(2 / ((1 - 0.33 ** 2) / 70e9 + (1 - 0.26 ** 2) / 120e9))
+    assert composite_modulus(1e9, 0.0, 1e9, 0.0) == pytest.approx(1e9)
+
+
+def test_residual_vanishes_and_branch_is_monotonic():
+    fmax = K1 * u_max(OM, LAM)
+    delta = np.r_[np.logspace(-10, -1, 60), np.linspace(0.11, 0.99 * fmax, 40)]
+    h = OM * (1 - delta)
+    c = johnson_pressure(h, OM, LAM, E)
+    u = c.P / E
+    assert c.saturated == 0
+    seen = (OM - h) / OM                            # the approach as the solver sees it
+    assert np.all(np.abs(eq10(u, seen, OM, LAM)) <= 1e-12 * seen)
+    assert np.all(np.diff(c.P) > 0)                 # stiffer contact, higher pressure
+    assert np.all(u <= u_max(OM, LAM))              # on the physical (rising) branch
+    # independent root by bracketing on [0, u_max] for a few values
+    for k in range(0, delta.size, 17):
+        d = seen[k]
+        ref = brentq(lambda x: x * (-K1 * math.log(x * LAM / (4 * OM)) + K2) - d, 1e-300, u_max(OM, LAM),
+                     xtol=1e-300, rtol=1e-14)
+        assert johnson_pressure(h[k:k + 1], OM, LAM, E).P[0] == pytest.approx(E * ref, rel=1e-11)
+
+
+def test_limit_of_a_vanishing_approach():
+    delta = np.logspace(-14, -6, 9)
+    P = johnson_pressure(OM * (1 - delta), OM, LAM, E).P
+    # u -> 0 faster than delta: u = delta/(k2 - k1 ln(u c)), the log grows without bound
+    assert np.all(P / E < delta) and np.all(np.diff(P / (E * delta)) > 0)
+    assert johnson_pressure(np.array([OM, 1.5 * OM]), OM, LAM, E).P.tolist() == [0.0, 0.0]
+
+
+def test_saturation_beyond_the_model_range_is_finite_and_counted():
+    c = johnson_pressure(np.array([0.1 * OM, 0.5 * OM, -OM]), OM, LAM, E)
+    assert c.saturated == 3 and np.all(np.isfinite(c.P)) and np.allclose(c.P, E * u_max(OM, LAM))
+
+
+@pytest.mark.parametrize("W_over_A", [1e6, 5e6, 1e7])
+def test_single_node_under_load_is_pinned_near_the_waviness_amplitude(W_over_A):
+    # a node pressed with a given mean pressure settles where the contact carries it:
+    # the contact is so stiff that h stays within 0.1% of Omega (MODEL.md section 4)
+    h_eq = brentq(lambda h: johnson_pressure(np.array([h]), OM, LAM, E).P[0] - W_over_A, 0.5 * OM, OM,
+                  xtol=1e-18)
+    assert 0 < OM - h_eq < 1e-3 * OM
+
+
+def test_ploughing_coefficients_of_the_paper():
+    for om, mu in ((12e-6, 0.096), (14e-6, 0.112), (16e-6, 0.128)):
+        assert ploughing_mu(om, 250e-6) == pytest.approx(mu, rel=1e-12)
