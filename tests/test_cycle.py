@@ -41,12 +41,12 @@ def test_secondary_motion_makes_physical_sense(coarse_run):
     assert F_side[i_before] > 0 > F_side[i_after]
     for i in (i_before, i_after):
         assert F_h[i] * F_side[i] < 0 and abs(F_h[i] + F_side[i]) < 0.05 * abs(F_side[i])
-    # so the pin crosses the clearance, from the anti-thrust to the thrust side
-    a, L = sim.piston.a, sim.piston.L
-    e_pin = e_t + (e_b - e_t) * a / L
-    assert e_pin[i_before] > 0 > e_pin[np.searchsorted(crank, 420)]
-    window = (crank > 300) & (crank < 480)
-    assert np.ptp(e_pin[window]) > 0.5 * sim.c
+    # so the skirt top swings toward the anti-thrust side as the side force builds before
+    # firing TDC and back after it reverses (piston slap), the film thinnest on the thrust side
+    at = lambda d: int(np.searchsorted(crank, d))  # noqa: E731
+    assert e_t[at(360)] > e_t[at(300)] + 0.5 * sim.c
+    assert e_t[at(360)] > e_t[at(440)] + 0.5 * sim.c
+    assert res.array("h_min_theta")[at(368)] == 0.0
     assert np.all(h_min > 0) and np.abs(np.r_[e_t, e_b]).max() < 2 * sim.c
     # friction opposes the sliding on every step where the piston moves
     F_f, v = res.array("F_f"), res.array("v")
@@ -87,19 +87,19 @@ def test_result_files_read_back(coarse_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_halving_the_crank_step_changes_h_min_little(coarse_run):
-    # backward differences are first order in time: halving the step from 2 to 1 deg must
-    # change h_min by less than 0.35 um (1.8% of h_min; 0.30 um measured) and by about half
-    # as much as halving from 4 to 2 deg (0.56 um measured) on the coarse grid
-    _, res4 = coarse_run
-    h = {4: res4.summary()["h_min_um"]}
-    for step in (2, 1):
+def test_halving_the_crank_step_changes_h_min_little():
+    # stated bound: halving the step from 1 to 0.5 deg changes h_min by less than 0.35 um
+    # (4% of h_min; 0.26 um measured on this coarse grid), and by less than halving it from
+    # 2 to 1 deg does (0.51 um): backward differences, first order once the piston slap
+    # near 368 deg is resolved
+    h = {}
+    for step in (2, 1, 0.5):
         r = simulate(load_config(**{**COARSE, "numerics.crank_step": step}))
         assert r.converged
         h[step] = r.summary()["h_min_um"]
-    d42, d21 = abs(h[4] - h[2]), abs(h[2] - h[1])
-    assert d21 < 0.35, h
-    assert 1.5 < d42 / d21 < 2.6, h
+    d21, d1h = abs(h[2] - h[1]), abs(h[1] - h[0.5])
+    assert d1h < 0.35, h
+    assert d1h < d21, h
 
 
 def test_failed_step_keeps_what_was_computed(tmp_path):

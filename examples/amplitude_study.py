@@ -1,0 +1,67 @@
+"""The paper's mixed-lubrication study at 1000 rpm (Tables 2 and 3): waviness amplitude
+12, 14, 16 um, printed side by side with the paper's numbers; and the minimum-contact
+amplitude of section 4.1 (contact occurs once Omega exceeds the no-contact minimum film).
+
+    python examples/amplitude_study.py [--coarse]
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from taichi_lube import load_config, simulate
+
+COARSE = {"numerics.crank_step": 4, "numerics.grid_theta": 19, "numerics.grid_axial": 11}
+# Omega [um]: paper values (Tables 2 and 3; MODEL.md section 9)
+PAPER = {12: dict(range=[385, 420], p_c=6.174, p_h=2.925, e_b_min=-22.75, mu_p=0.096, E_c=0.054, E_h=0.1588, ratio=25.5),
+         14: dict(range=[350, 420], p_c=4.659, p_h=2.785, e_b_min=-22.53, mu_p=0.112, E_c=0.555, E_h=0.1586, ratio=77.8),
+         16: dict(range=[340, 430], p_c=4.776, p_h=2.553, e_b_min=-19.23, mu_p=0.128, E_c=1.126, E_h=0.1586, ratio=87.7)}
+
+
+def minimum_contact_amplitude(rpm=1000, **overrides):
+    """Smallest waviness amplitude [um] at which contact occurs: the no-contact h_min."""
+    s = simulate(load_config(**{**overrides, "operating.rpm": rpm, "surface.waviness_amplitude": 0.0})).summary()
+    return s["h_min_um"], s["h_min_crank_deg"]
+
+
+def run(amplitudes_um=(12, 14, 16), **overrides):
+    rows = []
+    for om in amplitudes_um:
+        res = simulate(load_config(**{**overrides, "surface.waviness_amplitude": f"{om} um"}))
+        s = res.summary()
+        crank = np.asarray(res.crank)
+        e_b, e_t = res.array("e_b"), res.array("e_t")
+        s["e_b_min_crank_deg"] = float(crank[int(np.argmin(e_b))])
+        s["e_t_max_crank_deg"] = float(crank[int(np.argmax(e_t))])
+        rows.append((om, s))
+    return rows
+
+
+def tables(rows):
+    out = ["Table 2 (ours | paper)",
+           f"{'Omega':>6s} {'e_b,min [um]':>22s} {'e_t,max [um]':>16s} {'P_c,max [MPa]':>22s} {'P_h,max [MPa]':>22s} {'contact [deg]':>26s}"]
+    for om, s in rows:
+        p = PAPER.get(om, {})
+        out.append(f"{om:6g} {s['e_b_range_um'][0]:8.2f}@{s['e_b_min_crank_deg']:<4g}| {p.get('e_b_min', float('nan')):7.2f} "
+                   f"{s['e_t_range_um'][1]:8.2f}@{s['e_t_max_crank_deg']:<4g}  "
+                   f"{s['p_c_max_MPa']:8.3f}@{s['p_c_max_crank_deg']:<4g}| {p.get('p_c', float('nan')):6.3f} "
+                   f"{s['p_h_max_MPa']:8.3f}@{s['p_h_max_crank_deg']:<4g}| {p.get('p_h', float('nan')):6.3f} "
+                   f"{str(s['contact_ranges_deg']):>16s} | {p.get('range', '-')}")
+    out += ["", "Table 3 (ours | paper)",
+            f"{'Omega':>6s} {'mu_p':>13s} {'E_c [J]':>16s} {'E_h [J]':>16s} {'E_f [J]':>8s} {'E_c/E_f [%]':>16s}"]
+    for om, s in rows:
+        p = PAPER.get(om, {})
+        out.append(f"{om:6g} {s['mu_p']:6.3f}|{p.get('mu_p', float('nan')):6.3f} {s['E_c_J']:7.4f}|{p.get('E_c', float('nan')):7.4f} "
+                   f"{s['E_h_J']:7.3f}|{p.get('E_h', float('nan')):7.4f} {s['E_f_J']:8.3f} "
+                   f"{100 * s['E_c_over_E_f']:7.2f}|{p.get('ratio', float('nan')):6.1f}")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    over = COARSE if "--coarse" in sys.argv else {}
+    h, deg = minimum_contact_amplitude(**over)
+    print(f"minimum contact amplitude at 1000 rpm: Omega > {h:.3f} um (no-contact h_min at {deg:g} deg; "
+          "paper 9.736 um)\n")
+    print(tables(run(**over)))

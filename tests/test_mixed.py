@@ -1,0 +1,64 @@
+"""Mixed lubrication over the cycle (coarse settings): no contact below the no-contact
+minimum film, contact near firing TDC above it, energy split, friction direction."""
+
+import numpy as np
+import pytest
+
+from conftest import COARSE
+from examples import amplitude_study
+from taichi_lube import load_config, simulate
+
+
+@pytest.fixture(scope="module")
+def study():
+    return dict(amplitude_study.run((12, 14, 16), **COARSE))
+
+
+@pytest.mark.slow
+def test_below_the_no_contact_film_the_contact_model_changes_nothing(coarse_run):
+    _, dry = coarse_run
+    h_free = dry.summary()["h_min_um"]
+    om = 0.5 * h_free
+    # with smooth flow factors the amplitude enters only through the contact model
+    r = simulate(load_config(**COARSE, **{"surface.waviness_amplitude": f"{om} um", "surface.flow_factors": "smooth"}))
+    s = r.summary()
+    assert s["contact_ranges_deg"] == [] and s["E_c_J"] == 0.0 and np.all(r.array("F_c") == 0)
+    for name in ("e_t", "e_b", "h_min", "F_h", "F_f"):
+        assert np.array_equal(r.array(name), dry.array(name)), name
+
+
+@pytest.mark.slow
+def test_above_it_contact_appears_near_firing_tdc_and_pins_the_film(study, coarse_run):
+    _, dry = coarse_run
+    h_free = dry.summary()["h_min_um"]
+    for om, s in study.items():
+        assert om > h_free and s["converged"], s["message"]
+        ranges = s["contact_ranges_deg"]
+        assert ranges and all(330 <= a <= b <= 440 for a, b in ranges), ranges
+        assert len(ranges) <= 2                                 # no chattering on and off
+        assert s["h_min_um"] == pytest.approx(om, rel=0.01)     # the contact holds h near Omega
+        assert s["mu_p"] == pytest.approx(2 * om / 250)
+
+
+@pytest.mark.slow
+def test_contact_energy_grows_with_amplitude(study):
+    E = [study[om]["E_c_J"] for om in (12, 14, 16)]
+    assert 0 < E[0] < E[1] < E[2]
+    width = [sum(b - a for a, b in study[om]["contact_ranges_deg"]) for om in (12, 14, 16)]
+    assert width[0] <= width[1] <= width[2]
+    for s in study.values():
+        assert s["E_f_J"] == pytest.approx(s["E_h_J"] + s["E_c_J"])
+        assert s["E_c_over_E_f"] == pytest.approx(s["E_c_J"] / s["E_f_J"])
+    assert "Table 3" in amplitude_study.tables(sorted(study.items()))
+
+
+@pytest.mark.slow
+def test_contact_friction_opposes_sliding_on_every_stroke():
+    r = simulate(load_config(**COARSE, **{"surface.waviness_amplitude": "16 um"}))
+    v, F_fc, F_f = r.array("v"), r.array("F_fc"), r.array("F_f")
+    assert np.all(F_fc * v <= 0)
+    assert np.any(F_fc != 0)
+    moving = np.abs(v) > 0.05 * np.abs(v).max()
+    assert np.all((F_f + F_fc)[moving] * v[moving] < 0)
+    ds = r.to_dataset()
+    assert ds["P_c"].values.max() == pytest.approx(r.summary()["p_c_max_MPa"] * 1e6)
