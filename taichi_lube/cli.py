@@ -104,6 +104,10 @@ def _table(summary):
             ("p_h max [MPa]", f"{summary.get('p_h_max_MPa', float('nan')):.3f}"),
             ("F_h max [N]", f"{summary.get('F_h_max_N', float('nan')):.1f}"),
             ("E_h [J]", f"{summary.get('E_h_J', float('nan')):.4g}"),
+            ("contact [deg]", summary.get("contact_ranges_deg") or "none"),
+            ("P_c max [MPa]", f"{summary.get('p_c_max_MPa', float('nan')):.3f}"),
+            ("E_c [J], E_c/E_f", f"{summary.get('E_c_J', float('nan')):.4g}, "
+                                 f"{100 * summary.get('E_c_over_E_f', float('nan')):.1f}%"),
             ("Reynolds solves/step", f"{summary.get('solves_per_step', float('nan')):.2f}")]
     return "\n".join(f"  {k:22s} {v}" for k, v in rows)
 

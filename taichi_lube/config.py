@@ -116,7 +116,8 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "cavitation": Spec("choice", "jfo", "film cavitation model", CAVITATION),
         "elastic": Spec("bool", False, "elastic skirt and cylinder (not built yet: false only)"),
         "reynolds_tol": Spec("ratio", 1e-7, "relative residual of each film solve"),
-        "newton_tol": Spec("ratio", 1e-8, "normalised residual of the equations of motion"),
+        "newton_tol": Spec("ratio", 1e-6, "normalised residual of the equations of motion (above the "
+                           "film forces' noise, about reynolds_tol)"),
         "max_newton": Spec("int", 30, "Newton iterations per step"),
         "max_cycles": Spec("int", 8, "cycles before giving up on periodicity"),
         "periodic_tol": Spec("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance"),
