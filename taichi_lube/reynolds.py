@@ -43,6 +43,7 @@ CAVITATION_MODELS = ("jfo", "reynolds", "half-sommerfeld", "none")
 BACKENDS = ("taichi", "scipy")
 BC_KEYS = ("x-", "x+", "y-", "y+")
 _MODE = {"none": 0, "half-sommerfeld": 0, "reynolds": 1, "jfo": 2}
+OMEGA_MAX_CAVITATION = 1.95
 
 
 @dataclass(frozen=True)
@@ -343,7 +344,13 @@ def _omega_auto(d: Discretisation) -> float:
     if rho >= 1.0:  # pinned only by interior fixed nodes or cavitation: take the longest axis
         n = max(d.x.n, d.y.n)
         rho = math.cos(math.pi / (2 * n))
-    return 2.0 / (1.0 + math.sqrt(max(1.0 - rho * rho, 0.0)))
+    omega = 2.0 / (1.0 + math.sqrt(max(1.0 - rho * rho, 0.0)))
+    if d.mode != 0:
+        # the switch at the cavitation boundary does not tolerate factors much closer to 2:
+        # at 512x512 the linear optimum 1.988 stalled the JFO journal at a residual of 3e-2
+        # after 30000 sweeps, where 1.95 converged in 8304
+        omega = min(omega, OMEGA_MAX_CAVITATION)
+    return omega
 
 
 class _Workspace:
