@@ -10,7 +10,7 @@ Traffic model of one red-black sweep: each colour pass streams the 8 float64 arr
 the int32 mask once (cache lines hold both colours) and writes p and g back:
 2 * (8*8 + 4) + 2*8 = 152 bytes per node per sweep.
 
-    python benchmarks/bench_reynolds.py [--grids 64,128,256,512] [--scipy-max 512]
+    python benchmarks/bench_reynolds.py [--grids 64,128,256,512] [--scipy-max 256]
 """
 
 from __future__ import annotations
