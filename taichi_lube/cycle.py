@@ -199,7 +199,7 @@ class Simulation:
         zero = np.zeros(2)
         h0 = self.grid.thickness(self.c, 0.0, 0.0)
         state = _State(zero.copy(), zero.copy(), h0, np.ones((nt, ny)), np.zeros((nt, ny)))
-        result = CycleResult.empty(self, SERIES)
+        result = CycleResult(self, SERIES)
         e_start = zero.copy()
         periodic_err = float("nan")
         for cycle in range(1, nu["max_cycles"] + 1):
@@ -209,7 +209,7 @@ class Simulation:
                 try:
                     e, h, sol, loads, info = self.step(deg, state)
                 except (StepError, ConvergenceError) as exc:
-                    result.fail(str(exc), deg)
+                    result.fail(str(exc))
                     return result
                 edot = (e - state.e1) / self.dt
                 result.record(deg, e, edot, h, sol, loads, info)

@@ -53,10 +53,6 @@ class CycleResult:
         self.keep_fields = sim.case.output["fields"]
         self._reset()
 
-    @classmethod
-    def empty(cls, sim, names):
-        return cls(sim, names)
-
     def _reset(self):
         self.crank: list[float] = []
         self.series = {k: [] for k in self.names}
@@ -93,7 +89,7 @@ class CycleResult:
     def end_cycle(self, periodic_err):
         self.cycle_errors.append(periodic_err)
 
-    def fail(self, message, deg):
+    def fail(self, message):
         self.failed = True
         self.converged = False
         self.message = message
