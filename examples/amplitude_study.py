@@ -41,10 +41,10 @@ def run(amplitudes_um=(12, 14, 16), **overrides):
 
 def tables(rows):
     out = ["Table 2 (ours | paper)",
-           f"{'Omega':>6s} {'e_b,min [um]':>22s} {'e_t,max [um]':>16s} {'P_c,max [MPa]':>22s} {'P_h,max [MPa]':>22s} {'contact [deg]':>26s}"]
+           f"{'Omega':>6s} {'h_min [um]':>14s} {'e_b,min [um]':>22s} {'e_t,max [um]':>16s} {'P_c,max [MPa]':>22s} {'P_h,max [MPa]':>22s} {'contact [deg]':>26s}"]
     for om, s in rows:
         p = PAPER.get(om, {})
-        out.append(f"{om:6g} {s['e_b_range_um'][0]:8.2f}@{s['e_b_min_crank_deg']:<4g}| {p.get('e_b_min', float('nan')):7.2f} "
+        out.append(f"{om:6g} {s['h_min_um']:8.3f}@{s['h_min_crank_deg']:<4g} {s['e_b_range_um'][0]:8.2f}@{s['e_b_min_crank_deg']:<4g}| {p.get('e_b_min', float('nan')):7.2f} "
                    f"{s['e_t_range_um'][1]:8.2f}@{s['e_t_max_crank_deg']:<4g}  "
                    f"{s['p_c_max_MPa']:8.3f}@{s['p_c_max_crank_deg']:<4g}| {p.get('p_c', float('nan')):6.3f} "
                    f"{s['p_h_max_MPa']:8.3f}@{s['p_h_max_crank_deg']:<4g}| {p.get('p_h', float('nan')):6.3f} "

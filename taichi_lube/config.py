@@ -119,7 +119,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "newton_tol": Spec("ratio", 1e-6, "normalised residual of the equations of motion (above the "
                            "film forces' noise, about reynolds_tol)"),
         "max_newton": Spec("int", 30, "Newton iterations per step"),
-        "max_cycles": Spec("int", 8, "cycles before giving up on periodicity"),
+        "max_cycles": Spec("int", 20, "cycles before giving up on periodicity"),
         "periodic_tol": Spec("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance"),
     },
     "output": {

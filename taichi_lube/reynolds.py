@@ -44,6 +44,8 @@ BACKENDS = ("taichi", "scipy")
 BC_KEYS = ("x-", "x+", "y-", "y+")
 _MODE = {"none": 0, "half-sommerfeld": 0, "reynolds": 1, "jfo": 2}
 OMEGA_MAX_CAVITATION = 1.95
+GROSS_FLOOR = 1e-6
+"""Least residual scale, relative to the gross terms of the mass balance (see _discretise)."""
 
 
 @dataclass(frozen=True)
@@ -213,7 +215,11 @@ def _assemble(h, mu, U, ax, ay, cav, p_cav, g_in, dt, h_old, g_old, ff, fixed_ma
     p_src = np.where(free, 0.0, pf)
     g_src = np.where(free, 1.0, g_in)
     f = np.abs(_balance(st, p_src, g_src))[free]
-    scale = float(f.max()) if f.size else 0.0
+    # the net source can be a cancellation (a film that barely moves: h/dt - h_old/dt), whose
+    # round-off a residual relative to it could never get below; floor it at GROSS_FLOOR of
+    # the gross accumulation and transport terms
+    gross = (np.abs(st.bP) + np.abs(st.rc))[free]
+    scale = max(float(f.max()), GROSS_FLOOR * float(gross.max())) if f.size else 0.0
     return Discretisation(**{**d.__dict__, "scale": scale if scale > 0.0 else 1e-300}), st
 
 

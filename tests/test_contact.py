@@ -61,3 +61,53 @@ def test_single_node_under_load_is_pinned_near_the_waviness_amplitude(W_over_A):
 def test_ploughing_coefficients_of_the_paper():
     for om, mu in ((12e-6, 0.096), (14e-6, 0.112), (16e-6, 0.128)):
         assert ploughing_mu(om, 250e-6) == pytest.approx(mu, rel=1e-12)
+
+
+def test_transient_squeeze_onto_the_waviness_pins_the_gap():
+    """A rigid pad under a constant load W squeezes its film out (backward Euler, the real
+    transient Reynolds solve) until its asperities touch; from then on the contact carries W
+    and h stays pinned just below Omega.
+
+    Before contact the gap follows the closed-form squeeze of a long pad,
+    1/h^2 = 1/h0^2 + 2 W t/(mu B L^3); the film is smooth here, so the contact model is the
+    only thing that knows Omega.
+    """
+    from scipy.optimize import brentq
+
+    from taichi_lube import solve_reynolds
+
+    mu, L, B, ny, nx = 0.01, 0.01, 0.004, 41, 4
+    dy, dx = L / (ny - 1), B / nx
+    A = B * L
+    W = 5e6 * A                                  # mean pressure 5 MPa once in contact
+    bc = {"x-": "periodic", "x+": "periodic", "y-": 0.0, "y+": 0.0}
+    area = np.full((nx, ny), dx * dy)
+    area[:, [0, -1]] *= 0.5
+
+    def film_load(h, h_old, dt):
+        s = solve_reynolds(np.full((nx, ny), h), dx, dy, mu=mu, U=(0.0, 0.0), bc=bc, cavitation="jfo",
+                           dt=dt, h_old=np.full((nx, ny), h_old), g_old=np.ones((nx, ny)), tol=1e-9)
+        return float(np.sum(s.p * area))
+
+    def contact_load(h):
+        return A * johnson_pressure(np.array([h]), OM, LAM, E).P[0]
+
+    h0 = 3 * OM
+    t_touch = (1 / OM ** 2 - 1 / h0 ** 2) * mu * B * L ** 3 / (2 * W)
+    dt = t_touch / 200
+    h, t, hist = h0, 0.0, []
+    for _ in range(300):
+        h_new = brentq(lambda x: film_load(x, h, dt) + contact_load(x) - W, 0.5 * OM, h, xtol=1e-16, rtol=1e-14)
+        t += dt
+        hist.append((t, h_new, film_load(h_new, h, dt), contact_load(h_new)))
+        h = h_new
+    t_, h_, Ff, Fc = map(np.array, zip(*hist))
+    assert np.all(np.diff(h_) <= 0)                                      # it only closes
+    free = h_ > 1.05 * OM
+    exact = (1 / h0 ** 2 + 2 * W * t_[free] / (mu * B * L ** 3)) ** -0.5
+    assert np.max(np.abs(h_[free] / exact - 1)) < 0.02                    # backward Euler, O(dt)
+    assert not np.any(Fc[free])                                          # no contact before touching
+    late = t_ > 1.2 * t_touch
+    assert late.sum() > 50
+    assert np.all((OM - h_[late] > 0) & (OM - h_[late] < 1e-3 * OM))     # pinned below Omega
+    assert Fc[-1] == pytest.approx(W, rel=1e-3) and Ff[-1] < 1e-3 * W     # the contact carries W
