@@ -2,7 +2,10 @@
 12, 14, 16 um, printed side by side with the paper's numbers; and the minimum-contact
 amplitude of section 4.1 (contact occurs once Omega exceeds the no-contact minimum film).
 
-    python examples/amplitude_study.py [--coarse]
+    python examples/amplitude_study.py [--coarse] [--elastic]
+
+Rigid skirt by default (``presets.RIGID``, the README's Tables 2 and 3); ``--elastic`` runs the
+default elastic case.
 """
 
 from __future__ import annotations
@@ -13,7 +16,11 @@ import numpy as np
 
 from taichi_lube import load_config, simulate
 
-COARSE = {"numerics.crank_step": 4, "numerics.grid_theta": 19, "numerics.grid_axial": 11}
+try:
+    from . import presets
+except ImportError:                 # run as a script
+    import presets
+
 # Omega [um]: paper values (Tables 2 and 3; MODEL.md section 9)
 PAPER = {12: dict(range=[385, 420], p_c=6.174, p_h=2.925, e_b_min=-22.75, mu_p=0.096, E_c=0.054, E_h=0.1588, ratio=25.5),
          14: dict(range=[350, 420], p_c=4.659, p_h=2.785, e_b_min=-22.53, mu_p=0.112, E_c=0.555, E_h=0.1586, ratio=77.8),
@@ -60,7 +67,7 @@ def tables(rows):
 
 
 if __name__ == "__main__":
-    over = COARSE if "--coarse" in sys.argv else {}
+    over = presets.from_argv(sys.argv)
     h, deg = minimum_contact_amplitude(**over)
     print(f"minimum contact amplitude at 1000 rpm: Omega > {h:.3f} um (no-contact h_min at {deg:g} deg; "
           "paper 9.736 um)\n")

@@ -5,7 +5,10 @@ The paper's inputs are partly undisclosed (clearance, profile, masses, oil, the 
 pressure), so the numbers differ; the trend - the minimum film rising with speed - is what
 the model must reproduce.
 
-    python examples/speed_study.py [--coarse]
+    python examples/speed_study.py [--coarse] [--elastic]
+
+Rigid skirt by default (``presets.RIGID``, the README's Table 1); ``--elastic`` runs the
+default elastic case.
 """
 
 from __future__ import annotations
@@ -14,10 +17,14 @@ import sys
 
 from taichi_lube import load_config, simulate
 
+try:
+    from . import presets
+except ImportError:                 # run as a script
+    import presets
+
 # rpm: (h_min [um], crank angle [deg] or None where the paper gives none)
 PAPER_TABLE_1 = {600: (5.877, 395), 800: (7.887, None), 1000: (9.736, None), 1500: (13.843, 395),
                  2000: (14.587, 480)}
-COARSE = {"numerics.crank_step": 4, "numerics.grid_theta": 19, "numerics.grid_axial": 11}
 
 
 def run(rpms=tuple(PAPER_TABLE_1), **overrides):
@@ -38,5 +45,4 @@ def table(rows):
 
 
 if __name__ == "__main__":
-    over = COARSE if "--coarse" in sys.argv else {}
-    print(table(run(**over)))
+    print(table(run(**presets.from_argv(sys.argv))))

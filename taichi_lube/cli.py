@@ -49,7 +49,24 @@ def _parser():
                      metavar="KEY=VALUE", help="override any dotted key, e.g. --set numerics.crank_step=2")
     run.add_argument("--out", default=None, help="output folder (default: output.dir, ./taichi-lube-out)")
     run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    run.add_argument("--rrd", default=None, metavar="FILE.rrd", help="also write a Rerun recording of the last cycle")
+    run.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer, if installed")
     _runtime_args(run)
+    rec = sub.add_parser("record", help="a Rerun recording (.rrd) of a saved result")
+    rec.add_argument("results", help="results.nc of a run")
+    rec.add_argument("rrd", help="recording to write (.rrd)")
+    rec.add_argument("--exaggeration", type=float, default=200.0, help="scale of the drawn piston motion (200)")
+    rec.add_argument("--spawn", action="store_true", help="open it in the Rerun viewer, if installed")
+    view = sub.add_parser("view", help="the cycle in a browser (Meshcat): serve it, or write a static page")
+    view.add_argument("results", help="results.nc of a run")
+    view.add_argument("--html", default=None, metavar="FILE.html", help="write a self-contained page and exit")
+    view.add_argument("--exaggeration", type=float, default=200.0, help="scale of the drawn piston motion (200)")
+    view.add_argument("--frames", type=int, default=72, help="animation frames over the cycle (72)")
+    rep = sub.add_parser("report", help="PNG figures of a saved result")
+    rep.add_argument("results", help="results.nc of a run")
+    rep.add_argument("--out", required=True, help="folder for the figures")
+    rep.add_argument("--angles", type=float, nargs="+", default=[360.0, 395.0, 450.0],
+                     help="crank angles [deg] of the pressure maps (360 395 450)")
     chk = sub.add_parser("check", help="validate a case file and exit")
     chk.add_argument("case", help="case TOML")
     tri = sub.add_parser("tribometer", help="friction coefficients from a variable-incidence tribometer run")
@@ -108,7 +125,9 @@ def _table(summary):
             ("P_c max [MPa]", f"{summary.get('p_c_max_MPa', float('nan')):.3f}"),
             ("E_c [J], E_c/E_f", f"{summary.get('E_c_J', float('nan')):.4g}, "
                                  f"{100 * summary.get('E_c_over_E_f', float('nan')):.1f}%"),
-            ("Reynolds solves/step", f"{summary.get('solves_per_step', float('nan')):.2f}")]
+            ("Reynolds solves/step", f"{summary.get('solves_per_step', float('nan')):.2f}"),
+            ("skirt", f"elastic, max opening {summary.get('d_max_um', float('nan')):.2f} um"
+                      if summary.get("elastic") else "rigid")]
     return "\n".join(f"  {k:22s} {v}" for k, v in rows)
 
 
@@ -119,10 +138,14 @@ def _run(args):
     out_dir = args.out or case.output["dir"]
     update, close = _progress(args.quiet)
     t0 = time.perf_counter()
-    result = simulate(case, progress=update)
+    result = simulate(case, progress=update, build_progress=not args.quiet and sys.stderr.isatty())
     close()
     paths = result.write(out_dir)
     summary = result.summary()
+    if args.rrd:
+        from viz.rerun_rec import record
+
+        record(paths["results.nc"], args.rrd, spawn=args.spawn)
     if not args.quiet:
         print(f"taichi-lube: {case.source} at {case.operating['rpm']:g} rpm, "
               f"{time.perf_counter() - t0:.1f} s, results in {out_dir}/")
@@ -131,6 +154,35 @@ def _run(args):
         print(f"taichi-lube: error: {result.message} (what was computed is in {paths['results.nc']})",
               file=sys.stderr)
         return 1
+    return 0
+
+
+def _view(args):
+    from viz import meshcat_view
+
+    if args.html:
+        n = meshcat_view.write_html(args.results, args.html, exaggeration=args.exaggeration, max_frames=args.frames)
+        print(f"{args.html}: {n} frames")
+        return 0
+    import contextlib
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        vis, url = meshcat_view.serve(args.results, exaggeration=args.exaggeration, max_frames=args.frames)
+    print(f"taichi-lube: serving the cycle at {url} (Ctrl-C to stop)", flush=True)
+    import signal
+
+    def _interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _interrupt)      # a service manager's stop is a clean stop too
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        meshcat_view._stop(vis)
     return 0
 
 
@@ -162,6 +214,19 @@ def main(argv=None) -> int:
                 print(f"mu_s = {r.mu_s:.4f} +/- {r.mu_s_std:.4f}   (tan of {args.angle:g} deg)")
                 print(f"mu_d = {r.mu_d:.4f} +/- {r.mu_d_std:.4f}   (a = {r.acceleration:.4f} +/- "
                       f"{r.acceleration_std:.4f} m/s^2 from {r.samples} samples)")
+            return 0
+        if args.command == "record":
+            from viz.rerun_rec import record
+
+            print(record(args.results, args.rrd, exaggeration=args.exaggeration, spawn=args.spawn))
+            return 0
+        if args.command == "view":
+            return _view(args)
+        if args.command == "report":
+            from viz.report import report
+
+            for path in report(args.results, args.out, angles=args.angles):
+                print(path)
             return 0
         if args.command == "demo":
             from . import demo

@@ -114,13 +114,31 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "grid_axial": Spec("int", 21, "film nodes along the skirt"),
         "crank_step": Spec("angle", 1.0, "crank-angle step; 720 must be a whole multiple"),
         "cavitation": Spec("choice", "jfo", "film cavitation model", CAVITATION),
-        "elastic": Spec("bool", False, "elastic skirt and cylinder (not built yet: false only)"),
+        "elastic": Spec("bool", True, "elastic skirt and cylinder ([compliance]); false: rigid"),
+        "elastic_tol": Spec("ratio", 3e-6, "deformation fixed point: max |G(d) - d| / clearance"),
+        "elastic_relax": Spec("ratio", 0.5, "relaxation of the deformation fixed point, in (0, 1]"),
+        "max_elastic": Spec("int", 200, "film solves per deformation fixed point"),
         "reynolds_tol": Spec("ratio", 1e-7, "relative residual of each film solve"),
         "newton_tol": Spec("ratio", 1e-6, "normalised residual of the equations of motion (above the "
                            "film forces' noise, about reynolds_tol)"),
         "max_newton": Spec("int", 30, "Newton iterations per step"),
         "max_cycles": Spec("int", 20, "cycles before giving up on periodicity"),
         "periodic_tol": Spec("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance"),
+    },
+    "compliance": {
+        "skirt": Spec("str", "builtin", "skirt compliance: 'builtin' (the FE model below) or the path of an "
+                      "exported matrix (.npz with C, theta, y; or .mtx/.csv with skirt_nodes)"),
+        "liner": Spec("str", "builtin", "barrel compliance: 'builtin', 'rigid' or a matrix path"),
+        "skirt_nodes": Spec("str", None, "node CSV (theta_rad, y_m) of a .mtx/.csv skirt matrix"),
+        "liner_nodes": Spec("str", None, "node CSV (theta_rad, y_m) of a .mtx/.csv barrel matrix"),
+        "skirt_thickness": Spec("length", 6e-3, "skirt wall thickness (built-in FE model)"),
+        "liner_thickness": Spec("length", 8e-3, "barrel wall thickness (built-in FE model)"),
+        "liner_extension": Spec("length", 40e-3, "barrel modelled beyond each skirt edge, held at its ends"),
+        "boss_radius": Spec("length", 30e-3, "pin boss: the fixed patch around the pin axis at 90 deg"),
+        "layers": Spec("int", 1, "quadratic tetrahedra through each wall"),
+        "method": Spec("choice", "auto", "influence sums: auto (numpy BLAS on a CPU, the Taichi kernel on a GPU), "
+                       "numpy, taichi or lowrank", ("auto", "numpy", "taichi", "lowrank")),
+        "lowrank_tol": Spec("ratio", 1e-3, "lowrank: spectral error sigma_r+1/sigma_1 of the truncation"),
     },
     "output": {
         "dir": Spec("str", "taichi-lube-out", "output folder"),
@@ -143,6 +161,7 @@ class Case:
     operating: dict
     combustion: dict
     numerics: dict
+    compliance: dict
     output: dict
     raw: dict = field(repr=False)           # the case as written, overrides applied
     source: str = ""
@@ -269,6 +288,17 @@ def validate(raw: dict, source: str = "") -> Case:
         if not os.path.isabs(p) and source:
             p = os.path.join(os.path.dirname(os.path.abspath(source)), p)
         gas_table = read_pressure_csv(p, key="operating.gas_pressure")
+    co = out["compliance"]
+    for k in ("skirt", "liner", "skirt_nodes", "liner_nodes"):
+        v = co[k]
+        if v is None or v in ("builtin", "rigid"):
+            continue
+        if not os.path.isabs(v) and source:
+            v = os.path.join(os.path.dirname(os.path.abspath(source)), v)
+        if not os.path.exists(v):
+            raise ConfigError(f"compliance.{k}={co[k]!r}: no such file (expected 'builtin'"
+                              f"{', ' + repr('rigid') if k == 'liner' else ''} or a matrix path)")
+        co[k] = v
     return Case(**out, raw=raw, source=source, gas_table=gas_table)
 
 
@@ -327,12 +357,26 @@ def _check_physics(out, raw):
     n = 720.0 / step if step > 0 else 0
     if step <= 0 or step > 10 or abs(n - round(n)) > 1e-9:
         raise ConfigError(f"numerics.crank_step={_shown(raw, 'numerics.crank_step', step)}: expected a step in (0, 10] deg that divides 720")
-    if nu["elastic"]:
-        raise ConfigError("numerics.elastic=true: the elastic skirt and cylinder are not built yet; use false")
-    for k in ("reynolds_tol", "newton_tol", "periodic_tol"):
+    for k in ("reynolds_tol", "newton_tol", "periodic_tol", "elastic_tol"):
         if not 0 < nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]!r}: expected a number in (0, 1)")
-    for k in ("max_newton", "max_cycles"):
+    if not 0 < nu["elastic_relax"] <= 1:
+        raise ConfigError(f"numerics.elastic_relax={nu['elastic_relax']!r}: expected a number in (0, 1]")
+    co = out["compliance"]
+    for k in ("skirt_thickness", "liner_thickness", "boss_radius"):
+        _positive(out, raw, f"compliance.{k}")
+    _positive(out, raw, "compliance.liner_extension", allow_zero=True)
+    if co["skirt_thickness"] >= out["engine"]["bore"] / 2:
+        raise ConfigError(f"compliance.skirt_thickness={_shown(raw, 'compliance.skirt_thickness', co['skirt_thickness'])}: "
+                          f"must be less than the skirt radius {out['engine']['bore'] / 2 * 1e3:g} mm")
+    if not 0 < co["lowrank_tol"] < 1:
+        raise ConfigError(f"compliance.lowrank_tol={co['lowrank_tol']!r}: expected a number in (0, 1)")
+    if co["skirt"] == "rigid":
+        raise ConfigError("compliance.skirt='rigid': expected 'builtin' or a matrix path; for a rigid skirt set "
+                          "numerics.elastic = false")
+    if co["layers"] < 1:
+        raise ConfigError(f"compliance.layers={co['layers']}: expected at least 1")
+    for k in ("max_newton", "max_cycles", "max_elastic"):
         if nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]}: expected at least 1")
     c = out["combustion"]

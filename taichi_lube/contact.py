@@ -121,3 +121,27 @@ def contact_loads(grid, P, v_liner, mu, a, pin_offset) -> ContactLoads:
     dFz = -np.sign(v_liner) * mu * dN
     return ContactLoads(F, M, float(np.sum(dFz)), float(np.sum(dFz * (-grid.R * cos - pin_offset))),
                         float(np.sum(dN)))
+
+
+@dataclass(frozen=True)
+class Johnson:
+    """Johnson's wavy-contact law of one surface: ``P_c(h)`` and its inverse ``delta(P_c)``."""
+
+    amplitude: float        # Omega [m]
+    wavelength: float       # lambda [m]
+    E: float                # composite modulus [Pa]
+
+    @property
+    def P_max(self) -> float:
+        """Pressure [Pa] at which the waves are flattened (the end of the physical branch)."""
+        return self.E * u_max(self.amplitude, self.wavelength)
+
+    def pressure(self, h):
+        return johnson_pressure(h, self.amplitude, self.wavelength, self.E).P
+
+    def approach(self, P):
+        """(delta, d delta/dP [1/Pa]) at contact pressures ``P`` >= 0: the explicit side of eq. 10."""
+        u = np.maximum(np.asarray(P, float), 1.0) / self.E     # 1 Pa floor: d delta/du ~ -ln u
+        lg = np.log(u * self.wavelength / (4.0 * self.amplitude))
+        delta = np.where(np.asarray(P) > 0, u * (K2 - K1 * lg), 0.0)
+        return delta, (K2 - K1 - K1 * lg) / self.E

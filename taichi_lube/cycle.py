@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import contact, flow_factors
+from .coupling import AndersonHistory, solve_elastic
 from .dynamics import RigidPiston
 from .errors import ConvergenceError
 from .film import SkirtGrid, film_loads
@@ -28,16 +29,23 @@ from .results import CycleResult
 
 SERIES = ("e_t", "e_b", "e_t_dot", "e_b_dot", "h_min", "h_min_theta", "h_min_y", "p_max", "F_h",
           "M_h", "F_f", "M_f", "F_c", "M_c", "F_fc", "M_fc", "p_c_max", "contact_nodes", "F_side",
-          "F_G", "p_gas", "s", "v", "newton_iters", "solves", "residual")
+          "F_G", "p_gas", "s", "v", "d_max", "elastic_iters", "newton_iters", "solves", "residual")
+
+
+# film solves inside the deformation fixed point run this much tighter than numerics.reynolds_tol:
+# the fixed point's residual cannot fall below the noise the film solve leaves in p
+ELASTIC_REYNOLDS_FACTOR = 0.01
 
 
 @dataclass(frozen=True)
 class Loads:
-    """Film and contact loads of one state, and the contact pressure field [Pa]."""
+    """Film and contact loads of one state, the contact pressure [Pa] and deformation [m]."""
 
     film: object
     contact: object
     P_c: np.ndarray
+    d: np.ndarray               # d_s + d_c, gap opening (0 for a rigid skirt)
+    elastic_iters: int = 0      # film solves of the deformation fixed point
 
 
 class StepError(RuntimeError):
@@ -58,10 +66,16 @@ class _State:
     h: np.ndarray       # film at n-1 (squeeze)
     g: np.ndarray       # fill fraction at n-1 (JFO mass)
     p: np.ndarray       # warm start
+    d_s: np.ndarray     # skirt opening at n-1 [m] (elastic warm start)
+    d_c: np.ndarray     # barrel opening at n-1 [m]
+    P_c: np.ndarray     # contact pressure at n-1 [Pa] (warm start)
 
 
 class Simulation:
-    def __init__(self, case):
+    """``Simulation(case, build_progress=True)``: build once (the compliance matrices of an
+    elastic case too, cached on disk; ``build_progress`` shows a bar), then ``run``."""
+
+    def __init__(self, case, build_progress=True):
         self.case = case
         nu = case.numerics
         self.grid = SkirtGrid.from_case(case)
@@ -92,7 +106,17 @@ class Simulation:
                                            m["liner_poisson"])
         mu_c = case.friction["contact_mu"]
         self.mu_p = contact.ploughing_mu(amp, self.wavelength) if mu_c == "ploughing" else mu_c
+        self.law = contact.Johnson(amp, self.wavelength, self.E)
         self.solves = 0
+        self.elastic = None
+        if nu["elastic"]:
+            from .deformation import Elasticity
+
+            self.elastic = Elasticity.from_case(case, self.grid, progress=build_progress)
+        self._warm = None       # (d_s, d_c, p, g) of the last elastic evaluation
+        self._history = AndersonHistory()
+        self._sens = None       # d(d_s)/de (n, 2) from the last Jacobian's differences
+        self._base = None       # (e, d_s) of the last elastic evaluation
 
     # ---------------------------------------------------------------- one film state
     def _film(self, e, state: _State, v_liner):
@@ -105,23 +129,57 @@ class Simulation:
         self.solves += 1
         return h, sol
 
+
+    def _elastic_film(self, e, state, v_liner, deg):
+        """The film, contact and deformation at ``e``, solved together (coupling.py)."""
+        nu = self.case.numerics
+        h0 = self.grid.thickness(self.c, e[0], e[1])
+        warm = self._warm or (state.d_s, state.d_c, state.P_c, state.p, state.g)
+        cur = {"p": warm[3], "g": warm[4]}
+        d_s0 = warm[0]
+        if self._sens is not None and self._base is not None:
+            # the deformation follows the piston: predict it from the last solved position
+            # with the sensitivity d(d_s)/de measured by the Jacobian's differences
+            d_s0 = self._base[1] + (self._sens @ (np.asarray(e) - self._base[0])).reshape(d_s0.shape)
+
+        def film(h):
+            sol = solve_reynolds(h, self.grid.dx, self.grid.dy, mu=self.mu, U=(0.0, v_liner), bc=self.bc,
+                                 cavitation=nu["cavitation"], fixed=self.grid.relief, dt=self.dt,
+                                 h_old=state.h, g_old=state.g, p0=cur["p"], g0=cur["g"],
+                                 tol=ELASTIC_REYNOLDS_FACTOR * nu["reynolds_tol"], flow_factors=self.flow_factors)
+            cur["p"], cur["g"] = sol.p, sol.g
+            self.solves += 1
+            return sol
+
+        es = solve_elastic(h0, film, self.law, self.elastic, d_s0, warm[2], ~self.grid.relief,
+                           tol=nu["elastic_tol"] * self.c,
+                           relax=nu["elastic_relax"], max_iter=nu["max_elastic"], history=self._history,
+                           where=f" at {deg:g} deg")
+        self._warm = (es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
+        self._base = (np.array(e, float), es.d_s)
+        return es
+
     def _residual(self, e, state, kin):
-        h, sol = self._film(e, state, kin["v"])
         pis = self.piston
+        if self.elastic is None:
+            h, sol = self._film(e, state, kin["v"])
+            P_c = self.law.pressure(np.where(self.grid.relief, np.inf, h))
+            d, n_el = np.zeros_like(h), 0
+        else:
+            es = self._elastic_film(e, state, kin["v"], kin["deg"])
+            h, sol, P_c, d, n_el = es.h, es.sol, es.P_c, es.d_s + es.d_c, es.iterations
         film = film_loads(self.grid, sol.p, sol.g, h, self.mu, kin["v"], pis.a, pis.C_p)
-        pc = contact.johnson_pressure(np.where(self.grid.relief, np.inf, h), self.amplitude,
-                                      self.wavelength, self.E)
-        con = contact.contact_loads(self.grid, pc.P, kin["v"], self.mu_p, pis.a, pis.C_p)
+        con = contact.contact_loads(self.grid, P_c, kin["v"], self.mu_p, pis.a, pis.C_p)
         e_ddot = (e - 2.0 * state.e1 + state.e2) / self.dt ** 2
         rhs = pis.applied(film.F + con.F, film.M + con.M, film.F_f + con.F_f, film.M_f + con.M_f,
                           kin["F_G"], kin["z_ddot"], kin["phi"])
         r = pis.mass_matrix() @ e_ddot - rhs
-        return np.array([r[0] / self.F_ref, r[1] / self.M_ref]), h, sol, Loads(film, con, pc.P)
+        return np.array([r[0] / self.F_ref, r[1] / self.M_ref]), h, sol, Loads(film, con, P_c, d, n_el)
 
     def kinematics(self, deg):
         b = math.radians(deg)
         p_gas = float(self.gas(deg))
-        return dict(s=float(self.kin.s(b)), v=-float(self.kin.s_dot(b, self.omega)),
+        return dict(deg=deg, s=float(self.kin.s(b)), v=-float(self.kin.s_dot(b, self.omega)),
                     z_ddot=-float(self.kin.s_ddot(b, self.omega)), phi=float(self.kin.phi(b)),
                     p_gas=p_gas, F_G=-(p_gas - P_ATM) * self.area)
 
@@ -129,10 +187,17 @@ class Simulation:
         """Forward-difference Jacobian of the normalised residual [1/m]."""
         J = np.empty((2, 2))
         du = 1e-5 * self.c
+        base = self._base
+        sens = np.zeros((base[1].size, 2)) if base is not None else None
         for k in range(2):
             xp = x.copy()
             xp[k] += du
             J[:, k] = (self._residual(xp, state, kin)[0] - R) / du
+            if sens is not None:
+                sens[:, k] = (self._base[1] - base[1]).ravel() / du
+                self._base = base
+        if sens is not None:
+            self._sens = sens
         return J
 
     # ---------------------------------------------------------------- one step
@@ -144,12 +209,25 @@ class Simulation:
         x = 2.0 * state.e1 - state.e2                      # predictor
         solves0 = self.solves
 
+        # the deformation of the last evaluation opens (or closes) the gap a trial position sees
+        d = 0.0 if self._warm is None else self._warm[0] + self._warm[1]
+
         def admissible(e):
-            return float(self.grid.thickness(c, e[0], e[1]).min()) > 1e-3 * c
+            return float((self.grid.thickness(c, e[0], e[1]) + d).min()) > 1e-3 * c
 
         if not admissible(x):
             x = state.e1.copy()
-        R, h, sol, loads = self._residual(x, state, kin)
+        try:
+            R, h, sol, loads = self._residual(x, state, kin)
+        except ConvergenceError:
+            if self.elastic is None:
+                raise
+            # the predictor can ask the elastic film for a state it cannot reach; start over
+            # from the last converged position
+            self._warm = None
+            self._history.clear()
+            x = state.e1.copy()
+            R, h, sol, loads = self._residual(x, state, kin)
         J = None
         it = 0
         for it in range(1, nu["max_newton"] + 1):
@@ -166,12 +244,21 @@ class Simulation:
             while True:
                 xt = x + lam * dx
                 if admissible(xt):
-                    Rt, ht, solt, loadst = self._residual(xt, state, kin)
-                    if np.max(np.abs(Rt)) < (1.0 - 1e-4 * lam) * np.max(np.abs(R)) or lam < 1.0 / 64:
+                    try:
+                        Rt, ht, solt, loadst = self._residual(xt, state, kin)
+                    except ConvergenceError:
+                        if self.elastic is None:
+                            raise
+                        # a trial the elastic film cannot settle is too far: shorten the step
+                        self._history.clear()
+                        Rt = None
+                    if Rt is not None and (np.max(np.abs(Rt)) < (1.0 - 1e-4 * lam) * np.max(np.abs(R))
+                                           or lam < 1.0 / 64):
                         break
                 lam *= 0.5
                 if lam < 1.0 / 1024:
-                    raise StepError(f"line search failed at {deg:g} deg: every trial closed the gap",
+                    raise StepError(f"line search failed at {deg:g} deg: every trial closed the gap"
+                                    + (" or left the elastic film unsettled" if self.elastic else ""),
                                     deg, float(np.max(np.abs(R))))
             s = xt - x
             switched = (loadst.P_c > 0).sum() != (loads.P_c > 0).sum()
@@ -198,7 +285,9 @@ class Simulation:
         nt, ny = self.grid.theta.size, self.grid.y.size
         zero = np.zeros(2)
         h0 = self.grid.thickness(self.c, 0.0, 0.0)
-        state = _State(zero.copy(), zero.copy(), h0, np.ones((nt, ny)), np.zeros((nt, ny)))
+        z = np.zeros((nt, ny))
+        state = _State(zero.copy(), zero.copy(), h0, np.ones((nt, ny)), z, z, z, z)
+        self._warm = self._sens = self._base = None
         result = CycleResult(self, SERIES)
         e_start = zero.copy()
         periodic_err = float("nan")
@@ -213,7 +302,8 @@ class Simulation:
                     return result
                 edot = (e - state.e1) / self.dt
                 result.record(deg, e, edot, h, sol, loads, info)
-                state = _State(e, state.e1, h, sol.g, sol.p)
+                ds, dc = self._warm[:2] if self._warm is not None else (state.d_s, state.d_c)
+                state = _State(e, state.e1, h, sol.g, sol.p, ds, dc, loads.P_c)
                 if progress is not None:
                     progress(cycle, n, self.n_steps)
             periodic_err = float(np.max(np.abs(state.e1 - e_start)) / self.c)
@@ -229,6 +319,6 @@ class Simulation:
         return result
 
 
-def simulate(case, progress=None) -> CycleResult:
+def simulate(case, progress=None, build_progress=True) -> CycleResult:
     """Run the engine cycle of ``case`` (from :func:`taichi_lube.load_config`) until periodic."""
-    return Simulation(case).run(progress=progress)
+    return Simulation(case, build_progress=build_progress).run(progress=progress)

@@ -274,3 +274,20 @@ def reynolds_solve_serial(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_
         rmax, nbad = _residual_max(p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px,
                                    py, g_in, mode, p_cav)
     return ti.Vector([ti.cast(it, ti.f64), rmax, nbad])
+
+
+# --------------------------------------------------------------------------- influence sums
+# Deformation (deformation.py): y_i = sum_j C_ij x_j, C (n, n) [m/N], x (n,) nodal forces [N],
+# y (n,) gap opening [m]. One thread per row; the row's sum runs in order (deterministic).
+
+F64_1D = ti.types.ndarray(dtype=ti.f64, ndim=1)
+
+
+@ti.kernel
+def dense_matvec(C: F64_2D, x: F64_1D, y: F64_1D):
+    n, m = C.shape[0], C.shape[1]
+    for i in range(n):
+        s = 0.0
+        for j in range(m):
+            s += C[i, j] * x[j]
+        y[i] = s

@@ -125,3 +125,16 @@ class ReferenceSolutions:
             xf = brentq(lambda s: integral(s, xr, q), a, x[i_min], xtol=1e-14)
             lobes.append((xf, xr))
         return q, lobes
+
+    # --- thick-walled cylinder (Lame), plane strain ------------------------------------------
+    @staticmethod
+    def lame_radial_displacement(r, a, b, *, p_in, p_out, E, nu):
+        """Radial displacement [m] at radius ``r`` of a thick cylinder ``a <= r <= b`` under
+        internal and external pressures [Pa], in plane strain (no axial strain).
+
+        sigma_r = A - B/r^2, sigma_t = A + B/r^2 with sigma_r(a) = -p_in, sigma_r(b) = -p_out;
+        u = r eps_t = (1 + nu)/E [(1 - 2 nu) A r + B/r].
+        """
+        A = (p_in * a ** 2 - p_out * b ** 2) / (b ** 2 - a ** 2)
+        B = (p_in - p_out) * a ** 2 * b ** 2 / (b ** 2 - a ** 2)
+        return (1 + nu) / E * ((1 - 2 * nu) * A * r + B / r)

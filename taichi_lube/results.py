@@ -18,7 +18,7 @@ import numpy as np
 UNITS = {"e_t": "m", "e_b": "m", "e_t_dot": "m/s", "e_b_dot": "m/s", "h_min": "m", "h_min_theta": "rad",
          "h_min_y": "m", "p_max": "Pa", "F_h": "N", "M_h": "N m", "F_f": "N", "M_f": "N m",
          "F_c": "N", "M_c": "N m", "F_fc": "N", "M_fc": "N m", "p_c_max": "Pa", "contact_nodes": "1", "F_side": "N",
-         "F_G": "N", "p_gas": "Pa", "s": "m", "v": "m/s", "newton_iters": "1", "solves": "1", "residual": "1"}
+         "F_G": "N", "p_gas": "Pa", "s": "m", "v": "m/s", "d_max": "m", "elastic_iters": "1", "newton_iters": "1", "solves": "1", "residual": "1"}
 
 
 def contact_ranges(crank, on, step):
@@ -56,7 +56,7 @@ class CycleResult:
     def _reset(self):
         self.crank: list[float] = []
         self.series = {k: [] for k in self.names}
-        self.fields = {"p": [], "g": [], "h": [], "P_c": []}
+        self.fields = {"p": [], "g": [], "h": [], "P_c": [], "d": []}
 
     # lifecycle, driven by Simulation.run
     def begin_cycle(self, cycle):
@@ -76,6 +76,7 @@ class CycleResult:
                     p_c_max=float(loads.P_c.max()), contact_nodes=int((loads.P_c > 0).sum()),
                     F_side=self.sim.piston.side_force(kin["F_G"], fl.F_f + cl.F_f, kin["z_ddot"], kin["phi"]),
                     F_G=kin["F_G"], p_gas=kin["p_gas"], s=kin["s"], v=kin["v"],
+                    d_max=float(np.max(np.where(wet, loads.d, -np.inf))), elastic_iters=loads.elastic_iters,
                     newton_iters=info["newton_iters"], solves=info["solves"], residual=info["residual"])
         self.crank.append(deg)
         for name in self.names:
@@ -85,6 +86,7 @@ class CycleResult:
             self.fields["g"].append(sol.g.copy())
             self.fields["h"].append(h.copy())
             self.fields["P_c"].append(loads.P_c.copy())
+            self.fields["d"].append(loads.d.copy())
 
     def end_cycle(self, periodic_err):
         self.cycle_errors.append(periodic_err)
@@ -128,7 +130,12 @@ class CycleResult:
                 mu_p=float(self.sim.mu_p),
                 E_c_J=energy_loss(s["F_fc"], s["v"], self.sim.dt) if self.converged else float("nan"),
                 contact_ranges_deg=contact_ranges(crank, s["contact_nodes"] > 0, self.sim.step_deg),
-                solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])))
+                solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])),
+                d_max_um=float(s["d_max"].max() * 1e6))
+        el = self.sim.elastic
+        out["elastic"] = el is not None
+        if el is not None:
+            out["compliance"] = el.info
         if "E_h_J" in out:
             out["E_f_J"] = out["E_h_J"] + out["E_c_J"]
             out["E_c_over_E_f"] = out["E_c_J"] / out["E_f_J"] if out["E_f_J"] > 0 else float("nan")
@@ -144,7 +151,7 @@ class CycleResult:
                   "theta": ("theta", self.sim.grid.theta, {"units": "rad"}),
                   "y": ("y", self.sim.grid.y, {"units": "m"})}
         if self.keep_fields and self.fields["p"]:
-            for name, units in (("p", "Pa"), ("g", "1"), ("h", "m"), ("P_c", "Pa")):
+            for name, units in (("p", "Pa"), ("g", "1"), ("h", "m"), ("P_c", "Pa"), ("d", "m")):
                 data[name] = (("crank", "theta", "y"), np.stack(self.fields[name]), {"units": units})
         attrs = {"summary": json.dumps(self.summary()), "converged": int(self.converged)}
         return xr.Dataset(data, coords=coords, attrs=attrs)

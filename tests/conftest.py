@@ -8,7 +8,10 @@ if ROOT not in sys.path:
 
 import pytest
 
-COARSE = {"numerics.crank_step": 4, "numerics.grid_theta": 19, "numerics.grid_axial": 11}
+from examples.presets import COARSE as _COARSE, RIGID  # noqa: E402
+
+# the cycle tests run the rigid calibration at coarse settings; test_elastic.py the elastic case
+COARSE = {**_COARSE, **RIGID}
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,210 @@
+"""The elastic film: film pressure, asperity contact and deformation solved together.
+
+For the rigid film thickness ``h0`` [m] of one trial piston position, find the skirt and
+barrel deformations ``d_s``, ``d_c`` [m] (film-grid fields, positive where they open the gap)
+with
+
+    h = h0 + d_s + d_c,   d_s = C_s (p(h) A),   d_c = C_c (P_c(h) A)
+
+where ``p(h)`` is the film solve (Reynolds/JFO, transient) and ``P_c(h)`` Johnson's contact.
+
+Two nested solvers, because the two couplings differ by orders of magnitude in stiffness:
+
+- the barrel-contact part is local and extremely stiff (``dP_c/dh`` about 1e15 Pa/m): for a
+  given ``d_s`` it is solved exactly in the contact pressure, as the minimum of a convex
+  potential by projected Newton (``liner_contact``);
+- the skirt-film part is a fixed point ``d_s = G(d_s)``, each ``G`` one film solve warm-started
+  from the last. Its residual is preconditioned by the local film stiffness
+  (``M = I + C_s A D``, ``D = 3 p/h``: a Newton step if the film's pressure answered each
+  node's gap alone) and accelerated by Anderson mixing (relaxation ``relax``, secant pairs kept
+  across solves in an ``AndersonHistory``); a mixing that goes astray restarts from the best
+  iterate, more strongly relaxed, and a trial that would close the gap is backtracked.
+
+Converged when ``max |G(d_s) - d_s| <= tol`` [m] and the contact residual is below it too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lu_factor, lu_solve
+
+from .contact import K1, K2
+from .errors import ConvergenceError
+
+
+@dataclass(frozen=True)
+class ElasticSolution:
+    h: np.ndarray          # deformed film [m]
+    sol: object            # the film solution at h (ReynoldsSolution)
+    P_c: np.ndarray        # contact pressure [Pa]
+    d_s: np.ndarray        # skirt opening [m]
+    d_c: np.ndarray        # barrel opening [m]
+    iterations: int        # film solves
+    residual: float        # max |G(d_s) - d_s| [m]
+
+
+def liner_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
+    """Contact pressure ``P`` [Pa] and barrel opening ``d_c = C_c (P A)`` [m] for the film
+    ``h1 + d_c`` (module docstring), with ``law`` a :class:`~taichi_lube.contact.Johnson`.
+
+    In the pressure, where eq. 10 is explicit, the conditions are: on contact nodes
+    ``R(P) = h1 + C_c A P - Omega (1 - delta(P)) = 0``, elsewhere ``P = 0`` and ``R >= 0``.
+    ``A R`` is the gradient of the convex potential
+
+        Phi(P) = 1/2 (A P) . C_c (A P) + sum_i A_i [(h1_i - Omega) P_i + Omega int_0^P_i delta]
+
+    (``C_c`` symmetric positive definite, ``delta`` increasing), so the conditions are its
+    minimum over ``0 <= P <= P_max``: found by projected Newton (Bertsekas) with an Armijo
+    search, which cannot cycle between active sets. ``P0``: warm start; ``mask``: where a
+    surface can touch. A rigid barrel takes ``P_c(h1)`` directly.
+    """
+    if elasticity.liner is None or law.amplitude <= 0.0:
+        return law.pressure(np.where(mask, h1, np.inf)), np.zeros_like(h1)
+    shape = h1.shape
+    m = np.flatnonzero(np.ravel(mask))
+    om, E = law.amplitude, law.E
+    if np.all(h1.ravel()[m] >= om) and not np.any(np.ravel(P0)[m] > 0):
+        return np.zeros(shape), np.zeros(shape)
+    C = elasticity.liner.C[np.ix_(m, m)]
+    A = elasticity.area[m]
+    g0 = h1.ravel()[m] - om
+    Pmax = law.P_max
+    cw = law.wavelength / (4.0 * om)
+
+    def energy(P):
+        u = P / E
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(u > 0, 0.5 * u * u * (K2 - K1 * np.log(u * cw)) + 0.25 * K1 * u * u, 0.0)
+        AP = A * P
+        return 0.5 * AP @ (C @ AP) + A @ (g0 * P + om * E * w)
+
+    P = np.clip(np.ravel(P0)[m], 0.0, Pmax)
+    res = np.inf
+    for _ in range(max_iter):
+        delta, ddelta = law.approach(P)
+        R = g0 + C @ (A * P) + om * delta            # gap beyond the contact onset [m]
+        free = ~(((P <= 0.0) & (R > 0.0)) | ((P >= Pmax) & (R < 0.0)))
+        res = float(np.max(np.abs(R[free]))) if free.any() else 0.0
+        if res <= tol:
+            break
+        f = np.flatnonzero(free)
+        H = C[np.ix_(f, f)] * A[f] + np.diag(om * ddelta[f])      # row-scaled Hessian / A
+        step = np.zeros_like(P)
+        step[f] = -np.linalg.solve(H, R[f])
+        phi0 = energy(P)
+        t = 1.0
+        while True:
+            Pt = np.clip(P + t * step, 0.0, Pmax)
+            if energy(Pt) <= phi0 + 1e-4 * (A * R) @ (Pt - P) or t < 1e-10:
+                break
+            t *= 0.5
+        if np.array_equal(Pt, P):
+            break
+        P = Pt
+    if res > tol:
+        raise ConvergenceError(f"barrel-contact deformation did not converge: residual {res:.3g} m > {tol:.3g} m "
+                               f"after {max_iter} projected Newton iterations; try a larger numerics.elastic_tol",
+                               iterations=max_iter, residual=res, tol=tol)
+    Pf = np.zeros(h1.size)
+    Pf[m] = P
+    return Pf.reshape(shape), elasticity.liner(Pf * elasticity.area).reshape(shape)
+
+
+# local film stiffness of the preconditioner: p ~ h^-STIFFNESS_EXPONENT near a node (squeeze: 3)
+STIFFNESS_EXPONENT = 3.0
+
+
+def _preconditioner(elasticity, p, h):
+    """LU of M = I + C_s A D, D = 3 p/h: minus the Jacobian of G(d) - d with the film's
+    pressure-gap response taken as local (its long-range part is left to the Anderson mixing)."""
+    D = STIFFNESS_EXPONENT * np.maximum(p, 0.0) / h
+    M = elasticity.skirt.C * (elasticity.area * D)
+    M[np.diag_indices_from(M)] += 1.0
+    return lu_factor(M, check_finite=False)
+
+
+class AndersonHistory:
+    """Secant pairs of the fixed point, kept across solves: the map changes little from one
+    trial piston position to the next, so the last solve's pairs start the next one informed."""
+
+    def __init__(self, memory=5):
+        self.memory = memory
+        self.dX: list = []
+        self.dF: list = []
+        self.lu = None          # the preconditioner the pairs were measured with
+
+    def push(self, dx, df):
+        self.dX.append(dx)
+        self.dF.append(df)
+        if len(self.dX) > self.memory:
+            self.dX.pop(0), self.dF.pop(0)
+
+    def clear(self):
+        self.dX.clear(), self.dF.clear()
+        self.lu = None
+
+
+def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=0.5, max_iter=200, history=None,
+                  where=""):
+    """Solve the coupled film-contact-deformation problem (module docstring).
+
+    ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
+    (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
+    ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None).
+    Raises ConvergenceError naming ``where``.
+    """
+    shape = h0.shape
+    x = d_s0.ravel().copy()
+    P_c = P0
+    hist = history if history is not None else AndersonHistory()
+    x_prev = f_prev = x_best = None
+    best = np.inf
+    beta = relax
+    for k in range(1, max_iter + 1):
+        h1 = h0 + x.reshape(shape)
+        P_try, d_c = liner_contact(h1, P_c, law, elasticity, 0.1 * tol, mask)
+        h = h1 + d_c
+        if h.min() <= 0.0:
+            if x_prev is None:
+                raise ConvergenceError(f"elastic coupling{where}: the warm-start deformation closes the gap",
+                                       iterations=k, residual=np.inf, tol=tol)
+            x = 0.5 * (x + x_prev)          # backtrack toward the last admissible iterate
+            hist.clear()
+            continue
+        P_c = P_try
+        sol = film(h)
+        f = elasticity.skirt(sol.p.ravel() * elasticity.area) - x
+        res = float(np.max(np.abs(f)))
+        if not np.isfinite(res):
+            raise ConvergenceError(f"elastic coupling{where}: non-finite deformation at iteration {k}",
+                                   iterations=k, residual=res, tol=tol)
+        if res <= tol:
+            return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, k, res)
+        if res > 10.0 * best:
+            # the mixing went astray (stale pairs, or a step beyond the map's stable range):
+            # restart it from the best iterate, more strongly relaxed
+            hist.clear()
+            beta *= 0.5
+            if beta < relax / 16:
+                break
+            x, f, res, x_prev = x_best.copy(), f_best.copy(), best, None
+        elif res < best:
+            best, x_best, f_best = res, x.copy(), f.copy()
+        if hist.lu is None:
+            hist.lu = _preconditioner(elasticity, sol.p.ravel(), h.ravel())
+        f = lu_solve(hist.lu, f)            # preconditioned: a Newton step of the local film stiffness
+        if x_prev is not None:
+            hist.push(x - x_prev, f - f_prev)
+        x_prev, f_prev = x.copy(), f.copy()
+        step = beta * f
+        if hist.dF:
+            Fm = np.column_stack(hist.dF)
+            gamma = np.linalg.lstsq(Fm, f, rcond=None)[0]
+            step = step - (np.column_stack(hist.dX) + beta * Fm) @ gamma
+        x = x + step
+    raise ConvergenceError(
+        f"elastic coupling{where} did not converge: max |G(d) - d| = {res:.3g} m > numerics.elastic_tol "
+        f"({tol:.3g} m) after {k} film solves; try a smaller numerics.elastic_relax or a larger "
+        "numerics.max_elastic", iterations=k, residual=res, tol=tol)

@@ -1,0 +1,88 @@
+"""The elastic skirt and barrel in the cycle (coarse settings): the coupled solve is consistent
+with the pressures it reports, the barrel contact meets its complementarity conditions, and the
+elastic and rigid skirts differ as the paper reports."""
+
+import numpy as np
+import pytest
+
+from examples.presets import COARSE
+from taichi_lube import load_config, simulate
+from taichi_lube.contact import Johnson, eq10
+from taichi_lube.coupling import liner_contact
+from taichi_lube.cycle import Simulation
+
+ELASTIC = {**COARSE, "numerics.elastic": True}
+
+
+@pytest.fixture(scope="module")
+def runs():
+    el = Simulation(load_config(**ELASTIC), build_progress=False)
+    r_el = el.run()
+    r_rg = simulate(load_config(**{**ELASTIC, "numerics.elastic": False}), build_progress=False)
+    return el, r_el, r_rg
+
+
+@pytest.mark.slow
+def test_elastic_cycle_converges_and_reports_its_compliance(runs):
+    sim, r, _ = runs
+    s = r.summary()
+    assert s["converged"], s["message"]
+    assert s["elastic"] and s["compliance"]["skirt"]["source"] == "builtin"
+    assert s["periodicity_errors"][-1] <= sim.case.numerics["periodic_tol"]
+    assert 1.0 < s["d_max_um"] < sim.c * 1e6                     # opens the gap, by less than c
+    assert np.all(r.array("elastic_iters") >= 1)
+
+
+@pytest.mark.slow
+def test_reported_deformation_is_the_influence_sum_of_the_reported_pressure(runs):
+    """Recompute d = C_s (p A) + C_c (P_c A) from the cached matrices, read independently, at
+    every step of the last cycle, and the film h = h_rigid(e) + d."""
+    sim, r, _ = runs
+    info = r.summary()["compliance"]
+    with np.load(info["skirt"]["cache"]) as f:
+        Cs = f["C"]
+    with np.load(info["liner"]["cache"]) as f:
+        Cc = f["C"]
+    A = sim.grid.area.ravel()
+    tol = sim.case.numerics["elastic_tol"] * sim.c
+    e_t, e_b = r.array("e_t"), r.array("e_b")
+    for k in range(0, len(r.crank), 5):
+        p, Pc, d, h = (r.fields[n][k] for n in ("p", "P_c", "d", "h"))
+        d_ref = (Cs @ (p.ravel() * A) + Cc @ (Pc.ravel() * A)).reshape(p.shape)
+        # d_s is the fixed point to tol; the film solve at the last iterate adds its own noise
+        assert np.abs(d - d_ref).max() <= 10 * tol, r.crank[k]
+        h_ref = sim.grid.thickness(sim.c, e_t[k], e_b[k]) + d_ref
+        assert np.abs(h - h_ref).max() <= 10 * tol
+
+
+@pytest.mark.slow
+def test_elastic_and_rigid_skirts_differ_as_in_the_paper(runs):
+    """Paper Fig. 7: the elastic skirt's minimum film comes early in the power stroke (near
+    395 deg), the rigid one's late (550 deg). Both runs here are the same case but for
+    numerics.elastic."""
+    _, r_el, r_rg = runs
+    se, sr = r_el.summary(), r_rg.summary()
+    assert sr["converged"] and sr["d_max_um"] == 0.0
+    assert 360 < se["h_min_crank_deg"] < sr["h_min_crank_deg"] < 540
+    # the yielding skirt lets its lower end travel further toward the thrust side
+    assert se["e_b_range_um"][0] < sr["e_b_range_um"][0]
+
+
+def test_barrel_contact_meets_its_complementarity_conditions():
+    sim = Simulation(load_config(**{**ELASTIC, "surface.waviness_amplitude": "12 um"}), build_progress=False)
+    law = Johnson(12e-6, 250e-6, sim.E)
+    g = sim.grid
+    # a tilted skirt pressed into the bore: the lower thrust-side nodes would overlap Omega
+    h1 = g.thickness(sim.c, -20e-6, -30e-6)
+    mask = ~g.relief
+    P, d_c = liner_contact(h1, np.zeros_like(h1), law, sim.elastic, 1e-13, mask)
+    h = h1 + d_c
+    on = P > 0
+    assert on.sum() >= 3 and not np.any(P[~mask])
+    assert np.allclose(d_c.ravel(), sim.elastic.liner.C @ (P.ravel() * sim.elastic.area), rtol=1e-12, atol=1e-18)
+    # in contact: eq. 10 holds at the deformed film; out of it: the film is at or above Omega
+    delta = (12e-6 - h[on]) / 12e-6
+    assert np.all(np.abs(eq10(P[on] / sim.E, delta, 12e-6, 250e-6)) <= 1e-13 / 12e-6)   # the gap tolerance
+    assert np.all(h[mask & ~on] >= 12e-6 * (1 - 1e-8))
+    # the barrel yields: less pressure than the rigid barrel would carry at the same h1
+    assert P.max() < law.pressure(np.where(mask, h1, np.inf)).max()
