@@ -1,0 +1,176 @@
+"""Visual output read back with the tools that wrote it: the Rerun recording with rerun's own
+reader, the static Meshcat page in a real headless Chromium, the live viewer over HTTP, and
+the report's PNGs."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+
+from conftest import COARSE
+from taichi_lube import load_config, simulate
+
+ENV = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON"}
+
+
+@pytest.fixture(scope="module")
+def result_nc(tmp_path_factory):
+    out = tmp_path_factory.mktemp("res")
+    r = simulate(load_config(**{**COARSE, "surface.waviness_amplitude": "12 um"}), build_progress=False)
+    assert r.converged
+    return r, r.write(str(out))["results.nc"]
+
+
+def test_rrd_reads_back_with_rerun_and_equals_the_result(result_nc, tmp_path):
+    from rerun.chunk import RrdReader
+
+    from viz.rerun_rec import SERIES, record
+
+    r, nc = result_nc
+    path = record(nc, tmp_path / "cycle.rrd")
+    store = RrdReader(path).stream().collect()
+    rows, values, static = {}, {}, set()
+    for ch in store.stream():
+        e = str(ch.entity_path)
+        if ch.is_static:
+            static.add(e)
+            continue
+        rows[e] = rows.get(e, 0) + ch.num_rows
+        b = ch.to_record_batch()
+        if "Scalars:scalars" in b.schema.names:
+            steps = np.asarray(b.column("step").to_pylist())
+            vals = np.array([v[0] for v in b.column("Scalars:scalars").to_pylist()])
+            values.setdefault(e, {}).update(zip(steps.tolist(), vals.tolist()))
+    n = len(r.crank)
+    for name, (entity, k) in SERIES.items():
+        assert rows["/" + entity] == n, entity            # one row per step of the last cycle
+        got = np.array([values["/" + entity][i] for i in range(n)])
+        assert np.allclose(got, r.array(name) * k, rtol=1e-12, atol=0), entity
+    for e in ("/world/piston", "/world/piston/skirt", "/maps/pressure", "/maps/fill"):
+        assert rows[e] == n, e
+    assert {"/world/bore", "/summary", "/world/piston/skirt", "/maps/scale"} <= static
+
+
+def test_run_records_while_it_runs(tmp_path):
+    rrd = tmp_path / "run.rrd"
+    args = ["run", "--set", "numerics.crank_step=4", "--set", "numerics.grid_theta=19", "--set",
+            "numerics.grid_axial=11", "--set", "numerics.elastic=false", "--out", str(tmp_path / "out"),
+            "--quiet", "--rrd", str(rrd)]
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", *args], capture_output=True, text=True, env=ENV,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr
+    from rerun.chunk import RrdReader
+
+    ents = {str(ch.entity_path) for ch in RrdReader(str(rrd)).stream().collect().stream()}
+    assert "/series/h_min_um" in ents and "/world/piston/skirt" in ents
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _screenshot(html, png):
+    subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--use-angle=swiftshader",
+                    "--enable-unsafe-swiftshader", "--disable-background-networking", "--disable-component-update",
+                    "--no-first-run", f"--user-data-dir={tempfile.mkdtemp()}", "--window-size=800,600",
+                    "--virtual-time-budget=10000", f"--screenshot={png}", f"file://{html}"],
+                   capture_output=True, timeout=120, check=True)
+    import matplotlib.image as mpimg
+
+    return mpimg.imread(png)[..., :3]
+
+
+def test_static_html_has_the_frames_and_no_external_request(result_nc, tmp_path):
+    from viz.meshcat_view import write_html
+
+    _, nc = result_nc
+    html = tmp_path / "cycle.html"
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "view", nc, "--html", str(html), "--frames", "24"],
+                       capture_output=True, text=True, env=ENV, timeout=300)
+    assert p.returncode == 0, p.stderr
+    text = html.read_text()
+    import base64
+    import re
+
+    import umsgpack
+
+    # the scene is a list of meshcat commands, each fetched from an inline data: URL
+    fetched = re.findall(r'fetch\("([^"]*)"\)', text)
+    assert fetched and all(u.startswith("data:") for u in fetched)
+    commands = [umsgpack.unpackb(base64.b64decode(u.split(",", 1)[1])) for u in fetched]
+    meshes = {c["path"] for c in commands if c.get("type") == "set_object"}
+    assert {f"/meshcat/piston/frame{k:03d}" for k in range(24)} <= meshes
+    anim = [c for c in commands if c.get("type") == "set_animation"]
+    assert anim and len(anim[0]["animations"]) >= 24
+    # every script and resource is inline: no src/href to a network address
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", text)
+    if CHROMIUM is None:
+        pytest.skip("Debian's chromium is not installed (.ci/run installs it): the page was not rendered")
+    import meshcat
+
+    import contextlib
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        vis = meshcat.Visualizer()
+    empty = tmp_path / "empty.html"
+    empty.write_text(vis.static_html())
+    vis.window.server_proc.terminate()
+    shot = _screenshot(html, tmp_path / "cycle.png")
+    base = _screenshot(empty, tmp_path / "empty.png")
+    assert shot.std() > 0.01                            # not blank
+    changed = np.abs(shot - base).max(axis=-1) > 0.1
+    assert changed.mean() > 0.01, changed.mean()        # the skirt and bore are drawn over the empty scene
+
+
+def test_live_viewer_serves_on_localhost_and_stops_cleanly(result_nc):
+    _, nc = result_nc
+    p = subprocess.Popen([sys.executable, "-u", "-m", "taichi_lube.cli", "view", nc, "--frames", "8"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        line = ""
+        t0 = time.time()
+        while "serving the cycle at" not in line and time.time() - t0 < 120:
+            line = p.stdout.readline()
+            assert line or p.poll() is None, p.stderr.read()
+        url = line.split(" at ")[1].split()[0]
+        assert url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(url, timeout=10) as resp:
+            assert resp.status == 200 and b"<html" in resp.read(2000).lower()
+    finally:
+        p.send_signal(signal.SIGINT)
+        rc = p.wait(timeout=30)
+    assert rc == 0
+    with pytest.raises(OSError):                       # the server went with it
+        urllib.request.urlopen(url, timeout=5)
+
+
+def test_report_writes_every_figure_as_a_valid_png(result_nc, tmp_path):
+    import matplotlib.image as mpimg
+
+    from viz.report import FIGURES
+
+    _, nc = result_nc
+    out = tmp_path / "fig"
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "report", nc, "--out", str(out), "--angles", "360", "400"],
+                       capture_output=True, text=True, env=ENV, timeout=300)
+    assert p.returncode == 0, p.stderr
+    listed = [os.path.basename(x) for x in p.stdout.split()]
+    assert set(FIGURES) <= set(listed) and sum(x.startswith("pressure_") for x in listed) == 2
+    for name in listed:
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+        img = mpimg.imread(out / name)
+        assert img.ndim == 3 and img.shape[0] > 200 and img[..., :3].std() > 0.01
+
+
+def test_physics_never_imports_viz():
+    code = "import sys, taichi_lube, taichi_lube.cycle, taichi_lube.cli; print(any(m.startswith('viz') for m in sys.modules))"
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
+    assert p.stdout.strip() == "False", p.stderr

@@ -1,0 +1,113 @@
+"""Meshcat scene of a cycle result: the bore, the piston moving (exaggerated, see
+``viz/scene.py``) and the skirt's total pressure frame by frame.
+
+Meshcat animates transforms and properties, not vertex colours, so each frame is its own
+coloured mesh (on a skirt coarsened to at most ``max_theta`` x ``max_y`` nodes, and at most
+``max_frames`` frames of the last cycle), and the animation keys each frame's ``visible``.
+
+- ``serve(result)``: a live viewer on localhost (meshcat's own server); returns it and its URL.
+- ``write_html(result, path)``: a self-contained page (three.js and the scene inlined as data
+  URLs): it works offline.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .scene import EXAGGERATION, bore_rings, colour_scale, load_result, mirror, piston_pose, pressure_scale, skirt_mesh
+
+
+def _frames(n, max_frames):
+    return np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
+
+
+def build_scene(vis, result, exaggeration=EXAGGERATION, max_frames=72, max_theta=19, max_y=11, fps=24):
+    """Fill ``vis`` (a meshcat Visualizer) with the scene and its animation; return the frames."""
+    import meshcat.animation as ma
+    import meshcat.geometry as mg
+    import meshcat.transformations as mt
+
+    res = load_result(result) if not hasattr(result, "ds") else result
+    theta, y = res.ds["theta"].values, res.ds["y"].values
+    ti = np.unique(np.linspace(0, theta.size - 1, min(theta.size, max_theta)).round().astype(int))
+    yi = np.unique(np.linspace(0, y.size - 1, min(y.size, max_y)).round().astype(int))
+    V, F = skirt_mesh(theta[ti], y[yi], res.R)
+    V, F = V / 1e3, F.astype(np.uint32)          # meshcat works in metres
+    vis.delete()
+    for k, strip in enumerate(bore_rings(res.R, res.L, res.c)):
+        vis["bore"][f"line{k}"].set_object(mg.Line(mg.PointsGeometry((strip / 1e3).T), mg.LineBasicMaterial(color=0x999999)))
+    frames = _frames(res.crank.size, max_frames)
+    ptot = res.total_pressure()[:, ti][:, :, yi] if res.has_fields() else None
+    vmax = pressure_scale(res) if res.has_fields() else 1.0
+    for n, i in enumerate(frames):
+        if ptot is not None:
+            col = colour_scale(mirror(theta[ti], ptot[i][None])[0], vmax).reshape(-1, 3)
+        else:
+            col = np.full((V.shape[0], 3), 0.7)
+        vis["piston"][f"frame{n:03d}"].set_object(mg.TriangularMeshGeometry(V, F, color=col),
+                                                   mg.MeshLambertMaterial(vertexColors=True))
+        vis["piston"][f"frame{n:03d}"].set_property("visible", n == 0)
+    anim = ma.Animation(default_framerate=fps)
+    e_t, e_b = res.series("e_t"), res.series("e_b")
+    for n, i in enumerate(frames):
+        tr, tilt = piston_pose(e_t[i], e_b[i], res.L, exaggeration)
+        with anim.at_frame(vis, n) as f:
+            f["piston"].set_transform(mt.translation_matrix(tr / 1e3) @ mt.rotation_matrix(tilt, [0, 1, 0]))
+            # a boolean track holds its value between keys: each frame's mesh is keyed
+            # visible at its own frame and hidden at its neighbours'
+            for m in range(max(0, n - 1), min(frames.size, n + 2)):
+                f["piston"][f"frame{m:03d}"].set_property("visible", "boolean", m == n)
+    vis.set_animation(anim, play=True, repetitions=0)
+    # the default camera frames a metre-sized scene; the piston is a tenth of that
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.2, 0.12, 0.22])
+    vis["/Grid"].set_property("visible", False)
+    return frames
+
+
+def serve(result, **kw):
+    """Start meshcat's server (localhost), build the scene; return (visualizer, url)."""
+    import meshcat
+
+    vis = meshcat.Visualizer()
+    build_scene(vis, result, **kw)
+    return vis, vis.url()
+
+
+def write_html(result, path, **kw):
+    """Write a self-contained HTML page of the scene (no network requests) to ``path``."""
+    import os
+    import tempfile
+
+    import contextlib
+    import io
+
+    import meshcat
+
+    with contextlib.redirect_stdout(io.StringIO()):      # meshcat prints its URL
+        vis = meshcat.Visualizer()
+    try:
+        frames = build_scene(vis, result, **kw)
+        html = vis.static_html()
+    finally:
+        _stop(vis)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".html.tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(html)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+    return len(frames)
+
+
+def _stop(vis):
+    """Stop the meshcat server subprocess behind ``vis``."""
+    win = getattr(vis, "window", None)
+    proc = getattr(win, "server_proc", None)
+    if proc is not None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except Exception:  # noqa: BLE001
+            proc.kill()

@@ -1,0 +1,97 @@
+"""Rerun recordings (rerun-sdk 0.41) of a cycle result: ``record(result, "cycle.rrd")``.
+
+Entities (lengths in mm, the motion exaggerated; see ``viz/scene.py``):
+
+- ``world/bore``: the bore, line strips (static);
+- ``world/piston``: the piston's transform per step (lateral shift and tilt, exaggerated);
+  ``world/piston/skirt``: the full skirt surface, vertex colours = total pressure (film +
+  contact) on viridis from 0 to ``scale_MPa`` (the cycle's largest film pressure; white above);
+- ``maps/pressure`` and ``maps/fill``: the pressure and the fill fraction over (theta, y) as
+  images, theta down the rows (half domain), y across;
+- ``series/<name>``: e_t, e_b, h_min [um], F_h, F_c, F_fh, F_fc [N], p_max, p_c_max [MPa], one
+  row per step of the last cycle, sent as columns;
+- ``summary``: the run's summary.json as a text document (static).
+
+Timelines: ``step`` (0, 1, ...) and ``crank_angle`` (the crank angle in degrees, a sequence of
+integers when every step is a whole degree, else of millidegrees: ``crank_angle_mdeg``).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from .scene import EXAGGERATION, bore_rings, colour_scale, load_result, mirror, piston_pose, pressure_scale, skirt_mesh
+
+# series name in the result -> (entity, factor to the unit in the entity name)
+SERIES = {"e_t": ("series/e_t_um", 1e6), "e_b": ("series/e_b_um", 1e6), "h_min": ("series/h_min_um", 1e6),
+          "F_h": ("series/F_h_N", 1.0), "F_c": ("series/F_c_N", 1.0), "F_f": ("series/F_fh_N", 1.0),
+          "F_fc": ("series/F_fc_N", 1.0), "p_max": ("series/p_max_MPa", 1e-6),
+          "p_c_max": ("series/p_c_max_MPa", 1e-6)}
+
+
+def _timelines(crank):
+    import rerun as rr
+
+    steps = np.arange(crank.size)
+    if np.allclose(crank, np.round(crank)):
+        return steps, ("crank_angle", np.round(crank).astype(np.int64)), rr
+    return steps, ("crank_angle_mdeg", np.round(crank * 1e3).astype(np.int64)), rr
+
+
+def record(result, path, exaggeration=EXAGGERATION, spawn=False):
+    """Write ``result`` (a path to results.nc, or a ``viz.scene.Result``) to the .rrd ``path``."""
+    import rerun as rr
+
+    res = load_result(result) if isinstance(result, (str, bytes)) or hasattr(result, "__fspath__") else result
+    rec = rr.RecordingStream("taichi-lube")
+    rec.save(str(path))
+    crank = res.crank
+    steps, (tl_name, tl_vals), _ = _timelines(crank)
+    summary = dict(res.summary)
+    rec.log("summary", rr.TextDocument(json.dumps({k: v for k, v in summary.items() if k != "case"}, indent=2)
+                                       + f"\n\nexaggeration of the motion: {exaggeration:g}x",
+                                       media_type=rr.MediaType.TEXT), static=True)
+    rec.log("world/bore", rr.LineStrips3D(bore_rings(res.R, res.L, res.c), colors=[[160, 160, 160]]), static=True)
+    idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn(tl_name, sequence=tl_vals)]
+    for name, (entity, k) in SERIES.items():
+        rec.send_columns(entity, indexes=idx, columns=rr.Scalars.columns(scalars=res.series(name) * k))
+    e_t, e_b = res.series("e_t"), res.series("e_b")
+    theta, y = res.ds["theta"].values, res.ds["y"].values
+    if res.has_fields():
+        V, F = skirt_mesh(theta, y, res.R)
+        rec.log("world/piston/skirt", rr.Mesh3D(vertex_positions=V, triangle_indices=F), static=True)
+        ptot = res.total_pressure()
+        vmax = pressure_scale(res)
+        rec.log("maps/scale", rr.TextDocument(f"colour: total pressure (film + contact), viridis from 0 to "
+                                              f"{vmax / 1e6:.3f} MPa; white above"), static=True)
+        p, g = res.ds["p"].values, res.ds["g"].values
+    for i in range(crank.size):
+        rec.set_time("step", sequence=int(steps[i]))
+        rec.set_time(tl_name, sequence=int(tl_vals[i]))
+        tr, tilt = piston_pose(e_t[i], e_b[i], res.L, exaggeration)
+        rec.log("world/piston", rr.Transform3D(translation=tr, rotation_axis_angle=rr.RotationAxisAngle(
+            axis=[0.0, 1.0, 0.0], angle=rr.Angle(rad=float(tilt)))))
+        if res.has_fields():
+            cols = colour_scale(mirror(theta, ptot[i][None])[0], vmax).reshape(-1, 3)
+            rec.log("world/piston/skirt", rr.Mesh3D.from_fields(vertex_colors=(cols * 255).astype(np.uint8)))
+            rec.log("maps/pressure", rr.Image((colour_scale(p[i], vmax) * 255).astype(np.uint8)))
+            rec.log("maps/fill", rr.Image((np.clip(g[i], 0, 1) * 255).astype(np.uint8), color_model="L"))
+    rec.flush()
+    rec.disconnect()
+    if spawn:
+        spawn_viewer(path)
+    return str(path)
+
+
+def spawn_viewer(path):
+    """Open ``path`` in the Rerun viewer (the ``rerun`` executable), if one is installed."""
+    import shutil
+    import subprocess
+
+    exe = shutil.which("rerun")
+    if exe is None:
+        print(f"taichi-lube: no Rerun viewer on PATH; open {path} with `rerun {path}`")
+        return None
+    return subprocess.Popen([exe, str(path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -1,0 +1,114 @@
+"""What every view of a result shares: reading ``results.nc``, the skirt and bore geometry,
+the piston motion and the colour scale.
+
+Frames (as ``taichi_lube/film.py``): X toward the anti-thrust side, Z up, the skirt top at
+Z = 0; lengths in mm. A skirt node at ``theta`` sits at ``X = -R cos(theta)``,
+``Y = R sin(theta)``; the half domain is mirrored to the full circumference (``theta`` and
+``-theta``). The piston's lateral motion ``e(y) = e_t + (e_b - e_t) y/L`` is drawn exaggerated
+by ``exaggeration`` (default 200: 10 um show as 2 mm).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+EXAGGERATION = 200.0
+
+
+@dataclass(frozen=True)
+class Result:
+    """A cycle result read back from results.nc (SI, as written)."""
+
+    ds: object               # the xarray Dataset
+    summary: dict
+    R: float                 # skirt radius [m]
+    L: float                 # skirt length [m]
+    c: float                 # clearance [m]
+
+    @property
+    def crank(self):
+        return self.ds["crank"].values
+
+    def series(self, name):
+        return self.ds[name].values
+
+    def has_fields(self):
+        return "p" in self.ds
+
+    def total_pressure(self):
+        """Film plus contact pressure [Pa], (crank, theta, y)."""
+        return self.ds["p"].values + self.ds["P_c"].values
+
+
+def load_result(path) -> Result:
+    import xarray as xr
+
+    try:
+        ds = xr.open_dataset(path, engine="h5netcdf").load()
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"results file {str(path)!r}: cannot be read as a taichi-lube results.nc ({exc})") from None
+    if "summary" not in ds.attrs or "crank" not in ds.coords:
+        raise ValueError(f"results file {str(path)!r}: not a taichi-lube result (no summary, no crank axis)")
+    s = json.loads(ds.attrs["summary"])
+    case = s["case"]
+    return Result(ds, s, case["engine"]["bore"] / 2.0, case["skirt"]["length"], case["skirt"]["clearance"])
+
+
+def mirror(theta, field=None):
+    """Full-circumference angles (and field columns) from the half domain [0, pi]."""
+    th = np.concatenate([theta, -theta[-2:0:-1]])
+    if field is None:
+        return th
+    return np.concatenate([field, field[..., -2:0:-1, :]], axis=-2)
+
+
+def skirt_mesh(theta, y, R):
+    """Vertices (n, 3) [mm] and triangles (m, 3) of the full skirt surface, rows of theta_full."""
+    th = mirror(theta)
+    nt, ny = th.size, y.size
+    T, Y = np.meshgrid(th, y, indexing="ij")
+    V = np.column_stack([-R * np.cos(T).ravel(), R * np.sin(T).ravel(), -Y.ravel()]) * 1e3
+    idx = np.arange(nt * ny).reshape(nt, ny)
+    a, b = idx, np.roll(idx, -1, axis=0)                  # close the ring
+    quads = np.stack([a[:, :-1], b[:, :-1], b[:, 1:], a[:, 1:]], axis=-1).reshape(-1, 4)
+    F = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    return V, F
+
+
+def bore_rings(R, L, c, n=96):
+    """Line strips [mm] of the bore: rings at the skirt top and bottom, and a few generators."""
+    q = np.linspace(0, 2 * np.pi, n + 1)
+    r = (R + c) * 1e3
+    rings = [np.column_stack([r * np.cos(q), r * np.sin(q), np.full_like(q, z)]) for z in (10.0, -L * 1e3 - 10.0)]
+    gens = [np.array([[r * np.cos(a), r * np.sin(a), 10.0], [r * np.cos(a), r * np.sin(a), -L * 1e3 - 10.0]])
+            for a in np.linspace(0, 2 * np.pi, 8, endpoint=False)]
+    return rings + gens
+
+
+def piston_pose(e_t, e_b, L, exaggeration=EXAGGERATION):
+    """(translation [mm], tilt about +Y [rad]) of the skirt, exaggerated.
+
+    The skirt top moves by e_t (negative toward the thrust side, -X); the tilt
+    (e_b - e_t)/L moves the lower skirt further: X(Z) = k e_t + k (e_b - e_t)(-Z)/L, a rotation by
+    -k (e_b - e_t)/L about +Y for small angles.
+    """
+    k = exaggeration
+    return np.array([k * e_t * 1e3, 0.0, 0.0]), -k * (e_b - e_t) / L
+
+
+def colour_scale(values, vmax):
+    """RGB in [0, 1] of a perceptual map (viridis, sampled) for values / vmax, white above 1."""
+    from matplotlib import colormaps
+
+    x = np.clip(np.asarray(values, float) / vmax, 0.0, None)
+    rgb = colormaps["viridis"](np.minimum(x, 1.0))[..., :3]
+    return np.where((x > 1.0)[..., None], 1.0, rgb)
+
+
+def pressure_scale(result):
+    """The colour scale's top [Pa]: the largest film pressure of the cycle (contact above
+    it shows white), so the film's map is not washed out by the stiff contact's spikes."""
+    return max(float(result.ds["p"].values.max()), 1.0)
