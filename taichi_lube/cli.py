@@ -78,6 +78,15 @@ def _parser():
     demo.add_argument("--grid", type=_grid, default=(128, 33), help="film grid NXxNY (default 128x33)")
     demo.add_argument("--quiet", action="store_true", help="print only the result table")
     _runtime_args(demo)
+    sw = sub.add_parser("sweep", help="run a design study on Dask (resumable)")
+    sw.add_argument("sweep", help="sweep TOML (base case, [sweep] lists, [design] ranges)")
+    sw.add_argument("--out", required=True, help="study folder: cases/, summary.csv, summary.nc, failed.json")
+    sw.add_argument("--dask", default="local", help="'local' (a LocalCluster on this machine) or a scheduler address")
+    sw.add_argument("--workers", type=int, default=None, help="local workers (default: one per core)")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    swr = sub.add_parser("sweep-report", help="PNG figures of chosen metrics against the swept parameters")
+    swr.add_argument("dir", help="study folder of `taichi-lube sweep`")
+    swr.add_argument("--metrics", nargs="+", default=None, help="summary.json keys (default h_min_um E_f_J ...)")
     return p
 
 
@@ -226,6 +235,22 @@ def main(argv=None) -> int:
             from viz.report import report
 
             for path in report(args.results, args.out, angles=args.angles):
+                print(path)
+            return 0
+        if args.command == "sweep":
+            from .sweep import load_sweep, run_sweep
+
+            sweep = load_sweep(args.sweep)
+            r = run_sweep(sweep, args.out, dask=args.dask, workers=args.workers, progress=not args.quiet)
+            print(f"taichi-lube: {r['cases']} cases: {r['ran']} run, {r['skipped']} already done, "
+                  f"{r['failed']} failed; table in {args.out}/summary.csv")
+            for k, err in r["failures"].items():
+                print(f"taichi-lube: case {k} failed: {err}", file=sys.stderr)
+            return 1 if r["failed"] else 0
+        if args.command == "sweep-report":
+            from viz.sweep_report import DEFAULT_METRICS, sweep_report
+
+            for path in sweep_report(args.dir, metrics=args.metrics or DEFAULT_METRICS):
                 print(path)
             return 0
         if args.command == "demo":

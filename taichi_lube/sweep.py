@@ -1,0 +1,270 @@
+"""Design studies: many cycle simulations on Dask (dask.distributed), resumable.
+
+A sweep file (TOML):
+
+    base = "case.toml"              # optional; the embedded default case when absent
+    [sweep]                         # full factorial over the lists
+    "operating.rpm" = [800, 1200]
+    "surface.waviness_amplitude" = ["12 um", "14 um"]
+    [design]                        # optional: ranges sampled by Latin hypercube
+    samples = 8
+    seed = 1
+    "skirt.clearance" = ["25 um", "40 um"]     # [low, high], in the key's units
+
+Each case is the base case with one combination of overrides, named by a stable hash of them
+(``case_key``). ``run_sweep`` validates every case before anything runs, then submits the
+unfinished ones to a Dask cluster: a ``LocalCluster`` sized to the machine, or a running
+scheduler's address. Each case writes ``DIR/cases/<key>/`` (results.nc, series.csv,
+summary.json, overrides.json) into a temporary folder that is renamed when complete, so a
+killed sweep leaves only whole cases: run it again and those are skipped. A case that raises
+or does not converge is reported with its error in ``DIR/failed.json`` and retried next time;
+it never stops the others. ``DIR/summary.csv`` and ``DIR/summary.nc`` gather a row per
+finished case: a column per swept key and per scalar metric of its summary.json.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import ConfigError, _read_toml, default_case_path, load_config
+
+
+class SweepError(ValueError):
+    """A sweep file that cannot run; the message names the key."""
+
+
+@dataclass(frozen=True)
+class Sweep:
+    base: str                          # the base case file
+    keys: tuple                        # swept dotted keys, in order
+    cases: tuple                       # tuple of dicts {dotted key: value as written}
+    source: str = ""
+    settings: dict = field(default_factory=dict)
+
+
+def case_key(base_text: str, overrides: dict) -> str:
+    """Stable name of a case: a hash of the base case's text and the overrides."""
+    payload = json.dumps({"base": hashlib.sha256(base_text.encode()).hexdigest(),
+                          "over": {k: overrides[k] for k in sorted(overrides)}}, sort_keys=True, default=repr)
+    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def _latin_hypercube(ranges, n, seed):
+    """n samples of the ranges {key: (lo, hi, unit)}: one per stratum of every axis."""
+    rng = np.random.default_rng(seed)
+    out = [dict() for _ in range(n)]
+    for key, (lo, hi, unit) in ranges.items():
+        u = (rng.permutation(n) + rng.uniform(size=n)) / n
+        for i in range(n):
+            v = lo + u[i] * (hi - lo)
+            out[i][key] = f"{v:.6g} {unit}" if unit else float(f"{v:.6g}")
+    return out
+
+
+def _split_value(key, v):
+    """(number, unit) of a range end given as a number or "<number> <unit>"."""
+    if isinstance(v, bool):
+        raise SweepError(f"[design] {key}: expected numbers or quantities, got {v!r}")
+    if isinstance(v, (int, float)):
+        return float(v), ""
+    if isinstance(v, str) and len(v.split()) == 2:
+        try:
+            return float(v.split()[0]), v.split()[1]
+        except ValueError:
+            pass
+    raise SweepError(f"[design] {key}: {v!r} is not a number or '<number> <unit>'")
+
+
+def load_sweep(path) -> Sweep:
+    """Read and validate a sweep file: every case is checked by load_config before any runs."""
+    raw = _read_toml(path)
+    unknown = set(raw) - {"base", "sweep", "design"}
+    if unknown:
+        raise SweepError(f"sweep file {str(path)!r}: unknown entry {sorted(unknown)[0]!r}; expected base, [sweep], [design]")
+    base = raw.get("base")
+    if base is None:
+        base = default_case_path()
+    elif not os.path.isabs(base):
+        base = os.path.join(os.path.dirname(os.path.abspath(path)), base)
+    if not os.path.exists(base):
+        raise SweepError(f"base={raw.get('base')!r}: no such case file")
+    grid = raw.get("sweep", {})
+    design = dict(raw.get("design", {}))
+    if not isinstance(grid, dict) or not isinstance(design, dict):
+        raise SweepError("[sweep] and [design] must be tables")
+    for key, values in grid.items():
+        if not isinstance(values, list):
+            raise SweepError(f"[sweep] {key} = {values!r}: expected a list of values")
+        if not values:
+            raise SweepError(f"[sweep] {key}: empty list; give at least one value")
+    n = design.pop("samples", None)
+    seed = design.pop("seed", 0)
+    ranges = {}
+    for key, v in design.items():
+        if key in grid:
+            raise SweepError(f"{key}: in both [sweep] and [design]; give it in one")
+        if not (isinstance(v, list) and len(v) == 2):
+            raise SweepError(f"[design] {key} = {v!r}: expected a range [low, high]")
+        (lo, ul), (hi, uh) = _split_value(key, v[0]), _split_value(key, v[1])
+        if ul != uh:
+            raise SweepError(f"[design] {key} = {v!r}: both ends need the same unit")
+        if not lo < hi:
+            raise SweepError(f"[design] {key} = {v!r}: empty range; expected low < high")
+        ranges[key] = (lo, hi, ul)
+    if ranges and not (isinstance(n, int) and not isinstance(n, bool) and n >= 1):
+        raise SweepError(f"[design] samples = {n!r}: expected a whole number >= 1 with ranges")
+    keys = tuple(grid) + tuple(ranges)
+    if not keys:
+        raise SweepError(f"sweep file {str(path)!r}: nothing to vary; add a [sweep] or [design] table")
+    combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())] if grid else [{}]
+    samples = _latin_hypercube(ranges, n, seed) if ranges else [{}]
+    cases = tuple({**a, **b} for a in combos for b in samples)
+    for over in cases:
+        try:
+            load_config(base, **over)
+        except ConfigError as exc:
+            raise SweepError(f"case {over}: {exc}") from None
+    return Sweep(base, keys, cases, source=str(path), settings={"samples": n, "seed": seed})
+
+
+# --------------------------------------------------------------------------- one case (on a worker)
+
+def run_case(base, overrides, out_dir, key):
+    """Simulate one case and write it into ``out_dir/cases/key`` atomically.
+
+    Returns ``{"key", "ok", "error", "summary"}``; never raises for a failed simulation.
+    """
+    import traceback
+
+    from .cycle import simulate
+
+    final = os.path.join(out_dir, "cases", key)
+    tmp = tempfile.mkdtemp(prefix=f".{key}.", dir=os.path.join(out_dir, "cases"))
+    try:
+        res = simulate(load_config(base, **overrides), build_progress=False)
+        res.write(tmp)
+        with open(os.path.join(tmp, "overrides.json"), "w") as f:
+            json.dump(overrides, f, indent=2)
+        s = res.summary()
+        if not (res.converged and not res.failed):
+            return dict(key=key, ok=False, error=res.message or "not converged", summary=None)
+        if os.path.exists(final):            # another run finished it meanwhile
+            shutil.rmtree(tmp)
+        else:
+            os.rename(tmp, final)
+        return dict(key=key, ok=True, error="", summary=_metrics(s))
+    except Exception as exc:  # noqa: BLE001 - a failed case is reported, never fatal
+        return dict(key=key, ok=False, error=f"{type(exc).__name__}: {exc}",
+                    summary=None, trace=traceback.format_exc(limit=3))
+    finally:
+        if os.path.exists(tmp):
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _metrics(summary):
+    """The scalar metrics of a summary.json (numbers and booleans)."""
+    return {k: v for k, v in summary.items() if isinstance(v, (int, float, bool)) and not isinstance(v, dict)}
+
+
+# --------------------------------------------------------------------------- the sweep
+
+def _client(dask, workers):
+    from dask.distributed import Client, LocalCluster
+
+    if dask in (None, "local"):
+        n = workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+        return Client(cluster), cluster
+    return Client(dask), None
+
+
+def run_sweep(sweep: Sweep, out_dir, dask=None, workers=None, progress=True):
+    """Run the unfinished cases of ``sweep`` on Dask; gather the tables. Returns a report dict."""
+    from dask.distributed import as_completed
+
+    os.makedirs(os.path.join(out_dir, "cases"), exist_ok=True)
+    with open(sweep.base) as f:
+        base_text = f.read()
+    keyed = [(case_key(base_text, over), over) for over in sweep.cases]
+    todo = [(k, o) for k, o in keyed if not os.path.exists(os.path.join(out_dir, "cases", k, "summary.json"))]
+    failed = {}
+    if todo:
+        client, cluster = _client(dask, workers)
+        try:
+            futures = [client.submit(run_case, sweep.base, o, os.path.abspath(out_dir), k, key=f"case-{k}", pure=False)
+                       for k, o in todo]
+            bar = None
+            if progress:
+                from tqdm import tqdm
+
+                bar = tqdm(total=len(keyed), initial=len(keyed) - len(todo), desc="sweep", unit="case")
+            for fut in as_completed(futures):
+                r = fut.result()
+                if not r["ok"]:
+                    failed[r["key"]] = r["error"]
+                if bar is not None:
+                    bar.update(1)
+            if bar is not None:
+                bar.close()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    _write_json(os.path.join(out_dir, "failed.json"),
+                [dict(key=k, overrides=o, error=failed[k]) for k, o in keyed if k in failed])
+    table = gather(sweep, out_dir, keyed)
+    return dict(cases=len(keyed), ran=len(todo), skipped=len(keyed) - len(todo), failed=len(failed),
+                failures={k: failed[k] for k in failed}, table=table)
+
+
+def _write_json(path, obj):
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(obj, f, indent=2)
+    os.replace(tmp, path)
+
+
+def gather(sweep: Sweep, out_dir, keyed=None):
+    """Write DIR/summary.csv and DIR/summary.nc from the finished cases; return the rows."""
+    import csv
+
+    if keyed is None:
+        with open(sweep.base) as f:
+            text = f.read()
+        keyed = [(case_key(text, o), o) for o in sweep.cases]
+    rows = []
+    for k, over in keyed:
+        p = os.path.join(out_dir, "cases", k, "summary.json")
+        if os.path.exists(p):
+            with open(p) as f:
+                s = json.load(f)
+            rows.append({"case": k, **{key: over.get(key, "") for key in sweep.keys}, **_metrics(s)})
+    metrics = sorted({m for r in rows for m in r} - {"case", *sweep.keys})
+    cols = ["case", *sweep.keys, *metrics]
+    fd, tmp = tempfile.mkstemp(dir=out_dir, suffix=".csv.tmp")
+    with os.fdopen(fd, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([r.get(c, "") for c in cols])
+    os.replace(tmp, os.path.join(out_dir, "summary.csv"))
+    import xarray as xr
+
+    data = {}
+    for c in cols[1:]:
+        vals = [r.get(c, np.nan) for r in rows]
+        data[c] = ("case", np.array([str(v) for v in vals]) if c in sweep.keys else np.array(vals, dtype=float))
+    ds = xr.Dataset(data, coords={"case": [r["case"] for r in rows]}, attrs={"sweep": sweep.source})
+    fd, tmp = tempfile.mkstemp(dir=out_dir, suffix=".nc.tmp")
+    os.close(fd)
+    ds.to_netcdf(tmp, engine="h5netcdf")
+    os.replace(tmp, os.path.join(out_dir, "summary.nc"))
+    return rows
