@@ -184,16 +184,18 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=0.5, 
             return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, k, res)
         if res > 10.0 * best:
             # the mixing went astray (stale pairs, or a step beyond the map's stable range):
-            # restart it from the best iterate, more strongly relaxed
+            # restart it from the best iterate, more strongly relaxed, with the preconditioner
+            # of the best iterate's film
             hist.clear()
-            beta *= 0.5
-            if beta < relax / 16:
-                break
+            beta = max(0.5 * beta, relax / 64)
             x, f, res, x_prev = x_best.copy(), f_best.copy(), best, None
-        elif res < best:
-            best, x_best, f_best = res, x.copy(), f.copy()
+            p_pre, h_pre = best_film
+        else:
+            p_pre, h_pre = sol.p.ravel(), h.ravel()
+            if res < best:
+                best, x_best, f_best, best_film = res, x.copy(), f.copy(), (p_pre, h_pre)
         if hist.lu is None:
-            hist.lu = _preconditioner(elasticity, sol.p.ravel(), h.ravel())
+            hist.lu = _preconditioner(elasticity, p_pre, h_pre)
         f = lu_solve(hist.lu, f)            # preconditioned: a Newton step of the local film stiffness
         if x_prev is not None:
             hist.push(x - x_prev, f - f_prev)

@@ -21,12 +21,14 @@ def test_default_cycle_converges_and_is_periodic(coarse_run):
     assert s["periodicity_errors"][-1] <= sim.case.numerics["periodic_tol"]
     # run one more cycle from the final state: it must retrace the last one
     e = np.c_[res.array("e_t"), res.array("e_b")]
-    state = _State(e[-1], e[-2], res.fields["h"][-1], res.fields["g"][-1], res.fields["p"][-1])
+    z = np.zeros_like(res.fields["h"][-1])            # rigid: no deformation
+    state = _State(e[-1], e[-2], res.fields["h"][-1], res.fields["g"][-1], res.fields["p"][-1], z, z,
+                   res.fields["P_c"][-1])
     again = []
     for n in range(1, sim.n_steps + 1):
         x, h, sol, loads, info = sim.step(n * sim.step_deg, state)
         again.append(x)
-        state = _State(x, state.e1, h, sol.g, sol.p)
+        state = _State(x, state.e1, h, sol.g, sol.p, z, z, loads.P_c)
     assert np.abs(np.array(again) - e).max() <= 2 * sim.case.numerics["periodic_tol"] * sim.c
 
 

@@ -27,6 +27,16 @@ def _pyplot():
     return plt
 
 
+def save(fig, path):
+    """Lay out, write and close a figure; return its path."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def curves(path, x, ys, xlabel, ylabel, title=""):
     """One figure of several curves ``ys`` = {label: values} against ``x``, written to ``path``."""
     plt = _pyplot()
@@ -40,10 +50,7 @@ def curves(path, x, ys, xlabel, ylabel, title=""):
     ax.grid(alpha=0.3)
     if len(ys) > 1:
         ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def report(result, out_dir, angles=(360.0, 395.0, 450.0)):
@@ -81,9 +88,5 @@ def report(result, out_dir, angles=(360.0, 395.0, 450.0)):
             ax.set_ylabel("y [mm] from the skirt top")
             ax.invert_yaxis()
             ax.set_title(f"Skirt pressure at {crank[i]:g} deg")
-            fig.tight_layout()
-            p = os.path.join(out_dir, f"pressure_{crank[i]:g}deg.png")
-            fig.savefig(p)
-            plt.close(fig)
-            paths.append(p)
+            paths.append(save(fig, os.path.join(out_dir, f"pressure_{crank[i]:g}deg.png")))
     return paths

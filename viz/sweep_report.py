@@ -9,7 +9,7 @@ import os
 
 import numpy as np
 
-from .report import _pyplot
+from .report import _pyplot, save
 
 DEFAULT_METRICS = ("h_min_um", "E_f_J", "E_c_over_E_f", "p_c_max_MPa")
 
@@ -55,9 +55,5 @@ def sweep_report(out_dir, metrics=DEFAULT_METRICS, fig_dir=None):
             ax.grid(alpha=0.3)
             if others:
                 ax.legend(fontsize=7)
-            fig.tight_layout()
-            out = os.path.join(fig_dir, f"{m}_vs_{p}.png")
-            fig.savefig(out)
-            plt.close(fig)
-            written.append(out)
+            written.append(save(fig, os.path.join(fig_dir, f"{m}_vs_{p}.png")))
     return written
