@@ -115,7 +115,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "crank_step": Spec("angle", 1.0, "crank-angle step; 720 must be a whole multiple"),
         "cavitation": Spec("choice", "jfo", "film cavitation model", CAVITATION),
         "elastic": Spec("bool", True, "elastic skirt and cylinder ([compliance]); false: rigid"),
-        "elastic_tol": Spec("ratio", 3e-6, "deformation fixed point: max |G(d) - d| / clearance"),
+        "elastic_tol": Spec("ratio", 1e-6, "deformation fixed point: max |G(d) - d| / clearance"),
         "elastic_relax": Spec("ratio", 0.5, "relaxation of the deformation fixed point, in (0, 1]"),
         "max_elastic": Spec("int", 200, "film solves per deformation fixed point"),
         "reynolds_tol": Spec("ratio", 1e-7, "relative residual of each film solve"),

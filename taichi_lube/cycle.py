@@ -34,7 +34,7 @@ SERIES = ("e_t", "e_b", "e_t_dot", "e_b_dot", "h_min", "h_min_theta", "h_min_y",
 
 # film solves inside the deformation fixed point run this much tighter than numerics.reynolds_tol:
 # the fixed point's residual cannot fall below the noise the film solve leaves in p
-ELASTIC_REYNOLDS_FACTOR = 0.01
+ELASTIC_REYNOLDS_FACTOR = 0.001
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,7 @@ CASES = [
     (dict(edit={'skirt = "builtin"': 'skirt = "rigid"'}), "compliance.skirt='rigid': expected 'builtin' or a matrix path"),
     (dict(edit={'liner = "builtin"': 'liner = "fe/none.mtx"'}), "compliance.liner='fe/none.mtx': no such file"),
     (dict(edit={'skirt_thickness = "6 mm"': 'skirt_thickness = "0 mm"'}), "compliance.skirt_thickness='0 mm': expected a value > 0"),
-    (dict(edit={"elastic_tol = 3e-6": "elastic_tol = 2.0"}), "numerics.elastic_tol=2.0: expected a number in (0, 1)"),
+    (dict(edit={"elastic_tol = 1e-6": "elastic_tol = 2.0"}), "numerics.elastic_tol=2.0: expected a number in (0, 1)"),
     (dict(edit={"rpm = 1000": 'rpm = "fast"'}), "operating.rpm='fast': expected '<number> <unit>'"),
 ]
 

@@ -1,0 +1,53 @@
+"""The paper's elasticity and cavitation studies at Omega = 12 um, 1000 rpm (Figs. 7-9):
+elastic against rigid skirt, with and without cavitation, printed beside the paper's numbers:
+the minimum film, where it occurs, and the contact ranges.
+
+    python examples/elastic_study.py [--coarse]
+
+The same case for all four runs (the default elastic case's geometry); only
+numerics.elastic and numerics.cavitation change.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from taichi_lube import load_config, simulate
+
+try:
+    from . import presets
+except ImportError:                 # run as a script
+    import presets
+
+# (elastic, cavitation): the paper's minimum film [um], where [deg], contact range [deg]
+PAPER = {(True, "jfo"): (9.736, "near 395", "[385, 420]"),
+         (False, "jfo"): (7.65, "550", "[445, 560]"),
+         (True, "none"): (None, "-", "[420, 425]"),
+         (False, "none"): (None, "-", "-")}
+
+
+def run(amplitude="12 um", **overrides):
+    rows = []
+    for elastic in (True, False):
+        for cav in ("jfo", "none"):
+            s = simulate(load_config(**{**overrides, "surface.waviness_amplitude": amplitude,
+                                        "numerics.elastic": elastic, "numerics.cavitation": cav}),
+                         build_progress=False).summary()
+            rows.append(((elastic, cav), s))
+    return rows
+
+
+def table(rows):
+    out = [f"{'skirt':>8s} {'cavitation':>10s} {'h_min [um]':>11s} {'at [deg]':>9s} {'contact [deg]':>34s} {'converged':>9s}"
+           f"   | paper: h_min, at, contact"]
+    for (elastic, cav), s in rows:
+        p = PAPER[(elastic, cav)]
+        out.append(f"{'elastic' if elastic else 'rigid':>8s} {cav:>10s} {s.get('h_min_um', float('nan')):11.3f} "
+                   f"{s.get('h_min_crank_deg', float('nan')):9g} {str(s.get('contact_ranges_deg')):>34s} "
+                   f"{str(s['converged']):>9s}   | {p[0] if p[0] else '-'}, {p[1]}, {p[2]}")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    over = dict(presets.COARSE) if "--coarse" in sys.argv else {}
+    print(table(run(**over)))
