@@ -5,7 +5,10 @@ the minimum film, where it occurs, and the contact ranges.
     python examples/elastic_study.py [--coarse]
 
 The same case for all four runs (the default elastic case's geometry); only
-numerics.elastic and numerics.cavitation change.
+numerics.elastic and numerics.cavitation change. "Without cavitation" is the half-Sommerfeld
+film (negative pressures clipped, no mass conservation): the full-Sommerfeld film's suction
+of several MPa, which no oil sustains, pulls the elastic skirt outward and the coupled solve
+does not settle (420 deg at coarse settings).
 """
 
 from __future__ import annotations
@@ -22,14 +25,14 @@ except ImportError:                 # run as a script
 # (elastic, cavitation): the paper's minimum film [um], where [deg], contact range [deg]
 PAPER = {(True, "jfo"): (9.736, "near 395", "[385, 420]"),
          (False, "jfo"): (7.65, "550", "[445, 560]"),
-         (True, "none"): (None, "-", "[420, 425]"),
-         (False, "none"): (None, "-", "-")}
+         (True, "half-sommerfeld"): (None, "-", "[420, 425]"),
+         (False, "half-sommerfeld"): (None, "-", "-")}
 
 
 def run(amplitude="12 um", **overrides):
     rows = []
     for elastic in (True, False):
-        for cav in ("jfo", "none"):
+        for cav in ("jfo", "half-sommerfeld"):
             s = simulate(load_config(**{**overrides, "surface.waviness_amplitude": amplitude,
                                         "numerics.elastic": elastic, "numerics.cavitation": cav}),
                          build_progress=False).summary()
@@ -38,11 +41,11 @@ def run(amplitude="12 um", **overrides):
 
 
 def table(rows):
-    out = [f"{'skirt':>8s} {'cavitation':>10s} {'h_min [um]':>11s} {'at [deg]':>9s} {'contact [deg]':>34s} {'converged':>9s}"
+    out = [f"{'skirt':>8s} {'cavitation':>15s} {'h_min [um]':>11s} {'at [deg]':>9s} {'contact [deg]':>34s} {'converged':>9s}"
            f"   | paper: h_min, at, contact"]
     for (elastic, cav), s in rows:
         p = PAPER[(elastic, cav)]
-        out.append(f"{'elastic' if elastic else 'rigid':>8s} {cav:>10s} {s.get('h_min_um', float('nan')):11.3f} "
+        out.append(f"{'elastic' if elastic else 'rigid':>8s} {cav:>15s} {s.get('h_min_um', float('nan')):11.3f} "
                    f"{s.get('h_min_crank_deg', float('nan')):9g} {str(s.get('contact_ranges_deg')):>34s} "
                    f"{str(s['converged']):>9s}   | {p[0] if p[0] else '-'}, {p[1]}, {p[2]}")
     return "\n".join(out)
