@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -40,8 +41,6 @@ def main(argv):
     case = load_config(**over)
     runtime.ensure_init()
     grid = SkirtGrid.from_case(case)
-    import os
-
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["TAICHI_LUBE_CACHE"] = tmp
         t0 = time.perf_counter()

@@ -186,10 +186,9 @@ def _view(args):
 
     signal.signal(signal.SIGTERM, _interrupt)      # a service manager's stop is a clean stop too
     try:
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        pass
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C or SIGTERM ends the serving
+            while True:
+                time.sleep(1.0)
     finally:
         meshcat_view._stop(vis)
     return 0

@@ -216,11 +216,10 @@ def shell_compliance(shell: Shell, theta, y, loaded=None, progress=None, block=6
 # --------------------------------------------------------------------------- the cache
 
 def cache_dir() -> str:
-    base = os.environ.get("TAICHI_LUBE_CACHE")
-    if base:
-        return os.path.join(base, "compliance")
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return os.path.join(base, "taichi-lube", "compliance")
+    """``compliance/`` under the project's cache folder (``runtime.cache_root``)."""
+    from .runtime import cache_root
+
+    return os.path.join(cache_root(), "compliance")
 
 
 def _key(shell, theta, y, loaded):

@@ -67,7 +67,7 @@ def liner_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
     om, E = law.amplitude, law.E
     if np.all(h1.ravel()[m] >= om) and not np.any(np.ravel(P0)[m] > 0):
         return np.zeros(shape), np.zeros(shape)
-    C = elasticity.liner.C[np.ix_(m, m)]
+    C = elasticity.liner_block(m)
     A = elasticity.area[m]
     g0 = h1.ravel()[m] - om
     Pmax = law.P_max

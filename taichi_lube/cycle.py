@@ -119,16 +119,19 @@ class Simulation:
         self._base = None       # (e, d_s) of the last elastic evaluation
 
     # ---------------------------------------------------------------- one film state
-    def _film(self, e, state: _State, v_liner):
-        h = self.grid.thickness(self.c, e[0], e[1])
+    def _solve_film(self, h, state: _State, v_liner, p0, g0, tol):
+        """One transient film solve at the film ``h`` [m], warm-started from ``p0``, ``g0``."""
         nu = self.case.numerics
         sol = solve_reynolds(h, self.grid.dx, self.grid.dy, mu=self.mu, U=(0.0, v_liner), bc=self.bc,
                              cavitation=nu["cavitation"], fixed=self.grid.relief, dt=self.dt,
-                             h_old=state.h, g_old=state.g, p0=state.p, g0=state.g,
-                             tol=nu["reynolds_tol"], flow_factors=self.flow_factors)
+                             h_old=state.h, g_old=state.g, p0=p0, g0=g0, tol=tol,
+                             flow_factors=self.flow_factors)
         self.solves += 1
-        return h, sol
+        return sol
 
+    def _film(self, e, state: _State, v_liner):
+        h = self.grid.thickness(self.c, e[0], e[1])
+        return h, self._solve_film(h, state, v_liner, state.p, state.g, self.case.numerics["reynolds_tol"])
 
     def _elastic_film(self, e, state, v_liner, deg):
         """The film, contact and deformation at ``e``, solved together (coupling.py)."""
@@ -143,12 +146,8 @@ class Simulation:
             d_s0 = self._base[1] + (self._sens @ (np.asarray(e) - self._base[0])).reshape(d_s0.shape)
 
         def film(h):
-            sol = solve_reynolds(h, self.grid.dx, self.grid.dy, mu=self.mu, U=(0.0, v_liner), bc=self.bc,
-                                 cavitation=nu["cavitation"], fixed=self.grid.relief, dt=self.dt,
-                                 h_old=state.h, g_old=state.g, p0=cur["p"], g0=cur["g"],
-                                 tol=ELASTIC_REYNOLDS_FACTOR * nu["reynolds_tol"], flow_factors=self.flow_factors)
+            sol = self._solve_film(h, state, v_liner, cur["p"], cur["g"], ELASTIC_REYNOLDS_FACTOR * nu["reynolds_tol"])
             cur["p"], cur["g"] = sol.p, sol.g
-            self.solves += 1
             return sol
 
         es = solve_elastic(h0, film, self.law, self.elastic, d_s0, warm[2], ~self.grid.relief,

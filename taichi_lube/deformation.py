@@ -17,7 +17,7 @@ holds both operators of a case and builds or imports the matrices.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -95,6 +95,15 @@ class Elasticity:
     liner: InfluenceSum | None          # None: rigid barrel
     area: np.ndarray                    # (n,) [m^2], the half-domain area weights
     info: dict                          # where the matrices came from, build times, ranks
+    _blocks: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def liner_block(self, nodes):
+        """C_c restricted to ``nodes`` (flat indices), kept: the contact solve asks for it
+        at every fixed-point iteration, always for the same film nodes."""
+        key = nodes.tobytes()
+        if key not in self._blocks:
+            self._blocks[key] = np.ascontiguousarray(self.liner.C[np.ix_(nodes, nodes)])
+        return self._blocks[key]
 
     def skirt_opening(self, p):
         return self.skirt(np.ravel(p) * self.area).reshape(np.shape(p))

@@ -41,9 +41,18 @@ _config: RuntimeConfig | None = None
 _started: RuntimeConfig | None = None
 
 
-def _default_cache_dir() -> str:
+def _user_cache() -> str:
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return os.path.join(base, "taichi-lube", "ticache")
+    return os.path.join(base, "taichi-lube")
+
+
+def cache_root() -> str:
+    """Where cached results live: ``$TAICHI_LUBE_CACHE``, else ``$XDG_CACHE_HOME/taichi-lube``."""
+    return os.environ.get("TAICHI_LUBE_CACHE") or _user_cache()
+
+
+def _default_cache_dir() -> str:
+    return os.path.join(_user_cache(), "ticache")
 
 
 def _from_env() -> RuntimeConfig:

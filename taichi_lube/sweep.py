@@ -69,17 +69,23 @@ def _latin_hypercube(ranges, n, seed):
     return out
 
 
+def _is_number(text):
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def _split_value(key, v):
     """(number, unit) of a range end given as a number or "<number> <unit>"."""
     if isinstance(v, bool):
         raise SweepError(f"[design] {key}: expected numbers or quantities, got {v!r}")
     if isinstance(v, (int, float)):
         return float(v), ""
-    if isinstance(v, str) and len(v.split()) == 2:
-        try:
-            return float(v.split()[0]), v.split()[1]
-        except ValueError:
-            pass
+    parts = v.split() if isinstance(v, str) else []
+    if len(parts) == 2 and _is_number(parts[0]):
+        return float(parts[0]), parts[1]
     raise SweepError(f"[design] {key}: {v!r} is not a number or '<number> <unit>'")
 
 

@@ -32,12 +32,11 @@ SERIES = {"e_t": ("series/e_t_um", 1e6), "e_b": ("series/e_b_um", 1e6), "h_min":
 
 
 def _timelines(crank):
-    import rerun as rr
-
+    """(step indices, (crank timeline name, its integer values))."""
     steps = np.arange(crank.size)
     if np.allclose(crank, np.round(crank)):
-        return steps, ("crank_angle", np.round(crank).astype(np.int64)), rr
-    return steps, ("crank_angle_mdeg", np.round(crank * 1e3).astype(np.int64)), rr
+        return steps, ("crank_angle", np.round(crank).astype(np.int64))
+    return steps, ("crank_angle_mdeg", np.round(crank * 1e3).astype(np.int64))
 
 
 def record(result, path, exaggeration=EXAGGERATION, spawn=False):
@@ -48,7 +47,7 @@ def record(result, path, exaggeration=EXAGGERATION, spawn=False):
     rec = rr.RecordingStream("taichi-lube")
     rec.save(str(path))
     crank = res.crank
-    steps, (tl_name, tl_vals), _ = _timelines(crank)
+    steps, (tl_name, tl_vals) = _timelines(crank)
     summary = dict(res.summary)
     rec.log("summary", rr.TextDocument(json.dumps({k: v for k, v in summary.items() if k != "case"}, indent=2)
                                        + f"\n\nexaggeration of the motion: {exaggeration:g}x",
