@@ -202,6 +202,30 @@ def reynolds_sweep_leftover(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F6
                     mode, omega, p_cav)
 
 
+@ti.kernel
+def reynolds_sweep_downstream(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
+                              hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
+                              inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64,
+                              mode: ti.i32, omega: ti.f64, p_cav: ti.f64, axis: ti.i32,
+                              forward: ti.i32):
+    """One Gauss-Seidel sweep in the order of the Couette flow: lines across the flow in
+    parallel, each marched downstream along ``axis`` (0: x, 1: y; ``forward``: toward +).
+    The fill fraction of a cavitated zone is carried by the flow alone, so one such sweep
+    carries it the zone's whole length, where a red-black sweep moves it two nodes."""
+    nx = p.shape[0]
+    ny = p.shape[1]
+    n_line = ny if axis == 0 else nx
+    n_march = nx if axis == 0 else ny
+    for line in range(n_line):
+        for s in range(n_march):
+            k = s if forward == 1 else n_march - 1 - s
+            i = k if axis == 0 else line
+            j = line if axis == 0 else k
+            if fixed[i, j] == 0:
+                _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
+                        mode, omega, p_cav)
+
+
 @ti.func
 def _residual_max(p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
                   hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
@@ -274,6 +298,158 @@ def reynolds_solve_serial(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_
         rmax, nbad = _residual_max(p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px,
                                    py, g_in, mode, p_cav)
     return ti.Vector([ti.cast(it, ti.f64), rmax, nbad])
+
+
+# --------------------------------------------------------------------------- multigrid
+# Grid transfers of the FAS multigrid (multigrid.py). A coarse node (I, J) sits on the fine
+# node (I*(1+cx), J*(1+cy)); cx, cy = 1 where that axis is coarsened, 0 where it is kept.
+# Off a non-periodic edge the transfers mirror (the edge is a symmetry line or fixed, where
+# the values do not matter); a periodic axis wraps.
+
+
+@ti.func
+def _wrap(i, n, periodic):
+    k = i
+    if periodic == 1:
+        k = (i + n) % n
+    else:
+        if k < 0:
+            k = -k
+        if k >= n:
+            k = 2 * (n - 1) - k
+    return k
+
+
+@ti.func
+def _coarse_pair(i, nc, periodic, c):
+    """The coarse nodes either side of fine node i (the same one twice on a coarse node)."""
+    i0 = i
+    i1 = i
+    if c == 1:
+        i0 = i // 2
+        i1 = i0 + i % 2
+        if periodic == 1:
+            i1 = i1 % nc
+    return i0, i1
+
+
+@ti.kernel
+def reynolds_residual_field(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
+                            sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
+                            px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32, p_cav: ti.f64,
+                            r: F64_2D):
+    """Signed residual [m/s] at each free node (0 on fixed ones): aP (p_loc - p) + bP (g_loc - g),
+    the balance R(p, g) wherever the node's local complementarity solution is interior."""
+    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
+        v = 0.0
+        if fixed[i, j] == 0:
+            R0, aP, bP = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in)
+            p_loc, g_loc = _local_solution(R0, aP, bP, p[i, j], g[i, j], mode, p_cav)
+            v = aP * (p_loc - p[i, j]) + bP * (g_loc - g[i, j])
+        r[i, j] = v
+
+
+@ti.func
+def _blocked(p: ti.template(), g: ti.template(), fm: ti.template(), i, j, mode, p_cav):
+    """A fine node the coarse correction leaves alone: fixed (or frozen, ``fm``), or at the
+    cavitation limit (not full film) under a cavitation model."""
+    out = fm[i, j] != 0
+    if mode != MODE_LINEAR and (g[i, j] < 1.0 or p[i, j] <= p_cav):
+        out = True
+    return out
+
+
+@ti.kernel
+def fas_restrict(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i32, p_cav: ti.f64,
+                 pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
+                 hy: F64_2D, sq: F64_2D, zero: F64_2D, fixed: I32_2D, mask: I32_2D, s0c: F64_2D,
+                 inv_dx: ti.f64, inv_dy: ti.f64, px: ti.i32, py: ti.i32, cx: ti.i32, cy: ti.i32,
+                 g_in: ti.f64):
+    """One launch from a fine level to the next coarser one (coefficients ``kx``... coarse):
+
+    mask <- the coarse nodes held (fixed, or with a blocked fine node among the fine nodes
+    they stand for: see ``_blocked``; the coarse problem is linear on the rest);
+    pc, gc (and the copy pc0) <- injection of p, g; then on the coarse nodes not held the
+    FAS source s0c <- FW(r) - Rc(pc, gc), with Rc the coarse balance without a source
+    (``zero``) and FW full weighting of the fine residual r.
+    """
+    nxf, nyf = p.shape[0], p.shape[1]
+    for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
+        i0 = I * (1 + cx)
+        j0 = J * (1 + cy)
+        pc[I, J] = p[i0, j0]
+        pc0[I, J] = p[i0, j0]
+        gc[I, J] = g[i0, j0]
+        gc0[I, J] = g[i0, j0]
+        held = fixed[I, J]
+        if _blocked(p, g, fm, i0, j0, mode, p_cav):
+            held = 1
+        mask[I, J] = held
+    for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
+        v = 0.0
+        if mask[I, J] == 0:
+            R0, aP, bP = _node_terms(I, J, pc, gc, kx, ky, hx, hy, sq, zero, inv_dx, inv_dy, px,
+                                     py, g_in)
+            i0 = I * (1 + cx)
+            j0 = J * (1 + cy)
+            s = 0.0
+            for a in ti.static(range(-1, 2)):
+                for b in ti.static(range(-1, 2)):
+                    wa = 1.0 if a == 0 else 0.0
+                    wb = 1.0 if b == 0 else 0.0
+                    if cx == 1:
+                        wa = 0.5 if a == 0 else 0.25
+                    if cy == 1:
+                        wb = 0.5 if b == 0 else 0.25
+                    if wa * wb > 0.0:
+                        s += wa * wb * r[_wrap(i0 + a, nxf, px), _wrap(j0 + b, nyf, py)]
+            v = s - (R0 - aP * pc[I, J] - bP * gc[I, J])
+        s0c[I, J] = v
+
+
+@ti.kernel
+def fas_correct(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D,
+                fm: I32_2D, px: ti.i32, py: ti.i32, cx: ti.i32, cy: ti.i32, mode: ti.i32,
+                p_cav: ti.f64, coarse_mode: ti.i32):
+    """Add the coarse correction (pc - pc0, gc - gc0), bilinearly interpolated, to the fine
+    nodes that are not blocked (``_blocked``, under ``mode``): p where the film is full; g
+    where it is cavitated, when the coarse problem is JFO itself (``coarse_mode``); projected
+    on p >= p_cav, 0 <= g <= 1."""
+    ncx, ncy = pc.shape[0], pc.shape[1]
+    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
+        I0, I1 = _coarse_pair(i, ncx, px, cx)
+        J0, J1 = _coarse_pair(j, ncy, py, cy)
+        if not _blocked(p, g, fm, i, j, mode, p_cav):
+            ep = 0.25 * (pc[I0, J0] - pc0[I0, J0] + pc[I1, J0] - pc0[I1, J0]
+                         + pc[I0, J1] - pc0[I0, J1] + pc[I1, J1] - pc0[I1, J1])
+            v = p[i, j] + ep
+            if mode != MODE_LINEAR:
+                v = ti.max(v, p_cav)
+            p[i, j] = v
+        elif coarse_mode == MODE_JFO and fm[i, j] == 0 and g[i, j] < 1.0:
+            eg = 0.25 * (gc[I0, J0] - gc0[I0, J0] + gc[I1, J0] - gc0[I1, J0]
+                         + gc[I0, J1] - gc0[I0, J1] + gc[I1, J1] - gc0[I1, J1])
+            g[i, j] = ti.min(ti.max(g[i, j] + eg, 0.0), 1.0)
+
+
+@ti.kernel
+def fmg_interpolate(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: I32_2D, px: ti.i32,
+                    py: ti.i32, cx: ti.i32, cy: ti.i32, mode: ti.i32, p_cav: ti.f64):
+    """Start a finer level from the coarser one's solution: bilinear p and g on free nodes,
+    projected (p >= p_cav, 0 <= g <= 1, g = 1 where the film is full)."""
+    ncx, ncy = pc.shape[0], pc.shape[1]
+    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
+        if fixed[i, j] == 0:
+            I0, I1 = _coarse_pair(i, ncx, px, cx)
+            J0, J1 = _coarse_pair(j, ncy, py, cy)
+            v = 0.25 * (pc[I0, J0] + pc[I1, J0] + pc[I0, J1] + pc[I1, J1])
+            w = 0.25 * (gc[I0, J0] + gc[I1, J0] + gc[I0, J1] + gc[I1, J1])
+            if mode != MODE_LINEAR:
+                v = ti.max(v, p_cav)
+            if mode != MODE_JFO or v > p_cav:
+                w = 1.0
+            p[i, j] = v
+            g[i, j] = ti.min(ti.max(w, 0.0), 1.0)
 
 
 # --------------------------------------------------------------------------- influence sums

@@ -41,6 +41,10 @@ from .flow_factors import FlowFactors, Smooth
 
 CAVITATION_MODELS = ("jfo", "reynolds", "half-sommerfeld", "none")
 BACKENDS = ("taichi", "scipy")
+SOLVERS = ("auto", "sor", "multigrid")
+MULTIGRID_MIN_NODES = 4096
+"""``solver="auto"`` takes multigrid from this many nodes (and 3 levels) up, SOR below."""
+MULTIGRID_MAX_CYCLES = 500
 BC_KEYS = ("x-", "x+", "y-", "y+")
 _MODE = {"none": 0, "half-sommerfeld": 0, "reynolds": 1, "jfo": 2}
 OMEGA_MAX_CAVITATION = 1.95
@@ -53,8 +57,10 @@ class ReynoldsSolution:
     """Result of :func:`solve_reynolds`.
 
     p : (nx, ny) pressure [Pa]; g : (nx, ny) fill fraction [-] (1 in full film, g_in on
-    fixed-pressure nodes); iterations : sweeps (taichi) or active-set passes (scipy);
-    residual : relative residual reached; converged : residual <= tol.
+    fixed-pressure nodes); iterations : sweeps (taichi SOR), V-cycles (taichi multigrid) or
+    active-set passes (scipy); residual : relative residual reached; converged : residual <=
+    tol; solver : "sor", "multigrid" or "direct"; sweep_equivalents : the work in sweeps of
+    the finest grid (all levels' sweeps weighted by their node counts; SOR: its sweeps).
     """
 
     p: np.ndarray
@@ -64,6 +70,8 @@ class ReynoldsSolution:
     converged: bool
     backend: str = "taichi"
     omega: float = float("nan")
+    solver: str = "sor"
+    sweep_equivalents: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -333,8 +341,12 @@ def residual_field(d: Discretisation, st: _Stencil, p, g):
 
 def _omega_auto(d: Discretisation) -> float:
     """Optimal SOR factor of the constant-coefficient problem on this grid and these edges."""
+    return _omega_for(d.x, d.y, d.mode)
+
+
+def _omega_for(ax: _Axis, ay: _Axis, mode: int) -> float:
     terms, weights = [], []
-    for a in (d.x, d.y):
+    for a in (ax, ay):
         if a.n == 1:
             continue
         n_fixed = (a.lo is not None) + (a.hi is not None)
@@ -348,10 +360,10 @@ def _omega_auto(d: Discretisation) -> float:
         weights.append(1.0 / a.d ** 2)
     rho = sum(terms) / sum(weights)
     if rho >= 1.0:  # pinned only by interior fixed nodes or cavitation: take the longest axis
-        n = max(d.x.n, d.y.n)
+        n = max(ax.n, ay.n)
         rho = math.cos(math.pi / (2 * n))
     omega = 2.0 / (1.0 + math.sqrt(max(1.0 - rho * rho, 0.0)))
-    if d.mode != 0:
+    if mode != 0:
         # the switch at the cavitation boundary does not tolerate factors much closer to 2:
         # at 512x512 the linear optimum 1.988 stalled the JFO journal at a residual of 3e-2
         # after 30000 sweeps, where 1.95 converged in 8304
@@ -383,10 +395,18 @@ class _Workspace:
         cls._cache.clear()
 
 
-def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega):
+def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", cold=True):
     from . import kernels, runtime
 
     cfg = runtime.ensure_init()
+    if solver == "multigrid":
+        from .multigrid import solve_multigrid
+
+        # the hierarchy is built from host arrays and moved to the device level by level
+        p_out, g_out, it, res, nbad, stats = solve_multigrid(
+            d, np.ascontiguousarray(p), np.ascontiguousarray(g), tol, max_iter, omega,
+            device=cfg.arch != "cpu", fmg=cold)
+        return _checked(p_out, g_out, it, res, nbad, stats.fine_sweep_equivalents, omega, solver, tol)
     nx, ny = p.shape
     arrays = (("p", p), ("g", g), ("kx", d.kx), ("ky", d.ky), ("hx", d.hx), ("hy", d.hy),
               ("sq", d.sq), ("s0", d.s0), ("fixed", d.fixed))
@@ -410,6 +430,7 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega):
         it, r, nbad = kernels.reynolds_solve_serial(*common, omega, d.p_cav, tol * d.scale,
                                                     int(max_iter), kernels.CHECK_EVERY)
         it, res, nbad = int(it), r / d.scale, int(nbad)
+        work = float(it)
     else:
         leftover = (d.x.periodic and nx % 2 == 1) or (d.y.periodic and ny % 2 == 1)
 
@@ -426,17 +447,22 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega):
                     kernels.reynolds_sweep_leftover(*common, omega, d.p_cav)
             it += kernels.CHECK_EVERY
             res, nbad = residual()
+        work = float(it)
     p_out = ws["p"] if cfg.arch == "cpu" else ws["p"].to_numpy()
     g_out = ws["g"] if cfg.arch == "cpu" else ws["g"].to_numpy()
+    return _checked(p_out, g_out, it, res, nbad, work, omega, solver, tol)
+
+
+def _checked(p_out, g_out, it, res, nbad, work, omega, solver, tol):
     if nbad:
         bad = np.argwhere(~np.isfinite(p_out) | ~np.isfinite(g_out))
         where = tuple(int(b) for b in bad[0]) if bad.size else "?"
         raise ConvergenceError(
             f"Reynolds solve produced non-finite values at {nbad} node(s) (first at {where}) after "
-            f"{it} sweeps; the SOR iteration diverged: lower omega (was {omega:.3f}) or check h and "
-            "U for extreme values",
+            f"{it} {'V-cycles' if solver == 'multigrid' else 'sweeps'}; the {solver} iteration "
+            f"diverged: lower omega (was {omega:.3f}) or check h and U for extreme values",
             iterations=it, residual=float("inf"), tol=tol)
-    return p_out, g_out, it, res
+    return p_out, g_out, it, res, work
 
 
 def _sparse_operators(d: Discretisation, st: _Stencil):
@@ -538,7 +564,7 @@ def _solve_scipy(d: Discretisation, st: _Stencil, p, g, warm=False, max_passes=2
 def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.0,
                    dt=None, h_old=None, g_old=None, flow_factors=None,
                    p0=None, g0=None, tol=1e-8, max_iter=200_000, backend="taichi",
-                   fixed=None, p_fixed=0.0, omega=None, raise_on_failure=True):
+                   fixed=None, p_fixed=0.0, omega=None, raise_on_failure=True, solver="auto"):
     """Solve the (average) Reynolds equation with cavitation on a uniform grid.
 
     Parameters
@@ -573,14 +599,21 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
     tol : float
         Relative residual to reach (see the module docstring).
     max_iter : int
-        Most sweeps (taichi backend).
+        Most sweeps (taichi SOR) or V-cycles (taichi multigrid, at most
+        ``MULTIGRID_MAX_CYCLES``).
     backend : {"taichi", "scipy"}
         Red-black SOR in Taichi kernels, or a direct sparse solve (SuperLU) in an
         active-set loop: the same discretisation, used as the independent reference.
     fixed : (nx, ny) bool array, optional
         Extra nodes held at ``p_fixed`` [Pa] (e.g. a feed groove or a relief with no film).
     omega : float, optional
-        SOR factor in (0, 2); default: the optimum of the constant-coefficient problem.
+        SOR factor in (0, 2); default: the optimum of the constant-coefficient problem for
+        SOR, 1 (Gauss-Seidel smoothing) for multigrid.
+    solver : {"auto", "sor", "multigrid"}
+        Taichi backend: single-grid red-black SOR, or FAS multigrid with the same update as
+        smoother (``multigrid.py``); "auto" takes multigrid from ``MULTIGRID_MIN_NODES``
+        nodes and three levels up (a periodic axis needs an even node count, a bounded one an
+        odd one to coarsen).
     raise_on_failure : bool
         If False, a solve that misses ``tol`` returns ``converged=False`` instead of
         raising :class:`~taichi_lube.errors.ConvergenceError`.
@@ -615,6 +648,8 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
         raise ValueError(f"cavitation={cavitation!r}: expected one of {', '.join(CAVITATION_MODELS)}")
     if backend not in BACKENDS:
         raise ValueError(f"backend={backend!r}: expected one of {', '.join(BACKENDS)}")
+    if solver not in SOLVERS:
+        raise ValueError(f"solver={solver!r}: expected one of {', '.join(SOLVERS)}")
     if not (isinstance(p_cav, numbers.Real) and math.isfinite(p_cav)):
         raise ValueError(f"p_cav={p_cav!r}: expected a finite pressure [Pa]")
     if not (isinstance(g_in, numbers.Real) and 0.0 <= g_in <= 1.0):
@@ -667,22 +702,47 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
     g[fx] = d.g_in
 
     if backend == "taichi":
-        w = _omega_auto(d) if omega is None else float(omega)
-        p, g, it, res = _solve_taichi(d, p, g, tol, int(max_iter), w)
+        kind = _choose_solver(d, solver)
+        if kind == "multigrid":
+            w = 1.0 if omega is None else float(omega)
+            n_it = min(int(max_iter), MULTIGRID_MAX_CYCLES)
+        else:
+            w = _omega_auto(d) if omega is None else float(omega)
+            n_it = int(max_iter)
+        p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=p0 is None)
     else:
-        w = float("nan")
+        w, kind = float("nan"), "direct"
         p, g, it = _solve_scipy(d, st, p, g, warm=p0 is not None)
         res = float(residual_field(d, st, p, g).max() / d.scale)
+        work = float("nan")
     if d.clip:
         p = np.maximum(p, d.p_cav)
     converged = bool(res <= tol)
     if not converged and raise_on_failure:
         raise ConvergenceError(
-            f"Reynolds solve ({backend}, cavitation={cavitation!r}, grid {shape[0]}x{shape[1]}) did "
-            f"not converge: relative residual {res:.3e} > tol {tol:.1e} after {it} iterations; try "
+            f"Reynolds solve ({backend}, {kind}, cavitation={cavitation!r}, grid {shape[0]}x{shape[1]}) "
+            f"did not converge: relative residual {res:.3e} > tol {tol:.1e} after {it} "
+            f"{'V-cycles' if kind == 'multigrid' else 'iterations'}; try "
+            f"{'solver=sor, ' if kind == 'multigrid' else ''}"
             f"a larger max_iter (was {max_iter}), a warm start (p0, g0), omega closer to 1, a tol "
             f"above the round-off floor (about 1e-16 * {max(shape)}^2 here), or "
             f"raise_on_failure=False to inspect the field",
             iterations=it, residual=res, tol=tol)
     return ReynoldsSolution(p=p, g=g, iterations=int(it), residual=float(res),
-                            converged=converged, backend=backend, omega=w)
+                            converged=converged, backend=backend, omega=w, solver=kind,
+                            sweep_equivalents=work)
+
+
+def _choose_solver(d: Discretisation, solver: str) -> str:
+    from .multigrid import MIN_LEVELS, n_levels
+
+    if solver == "multigrid":
+        if n_levels(d) < 2:
+            raise ValueError(
+                f"solver='multigrid': the grid {d.x.n}x{d.y.n} cannot be coarsened (a periodic "
+                "axis needs an even node count >= 8, a bounded one an odd count >= 5); use "
+                "solver='sor'")
+        return "multigrid"
+    if solver == "auto" and d.x.n * d.y.n >= MULTIGRID_MIN_NODES and n_levels(d) >= MIN_LEVELS:
+        return "multigrid"
+    return "sor"

@@ -30,8 +30,8 @@ def random_gap(rng, nx, ny, c=20e-6):
     return c * h
 
 
-def _compare(h, dx, dy, **kw):
-    a = solve_reynolds(h, dx, dy, backend="taichi", tol=1e-11, **kw)
+def _compare(h, dx, dy, solver="sor", **kw):
+    a = solve_reynolds(h, dx, dy, backend="taichi", tol=1e-11, solver=solver, **kw)
     b = solve_reynolds(h, dx, dy, backend="scipy", **kw)
     scale = np.abs(b.p).max()
     assert np.abs(a.p - b.p).max() <= 1e-7 * scale

@@ -1,0 +1,343 @@
+"""FAS multigrid for the Reynolds/cavitation problem of ``reynolds.py``: :func:`solve_multigrid`.
+
+Units and layout as in ``reynolds.py`` and ``kernels.py`` (SI; node (i, j) at (i dx, j dy);
+x-faces (nx+1, ny), y-faces (nx, ny+1)).
+
+Method: the full approximation scheme (Brandt), with the single-grid solver's projected
+red-black Gauss-Seidel update as the smoother, in the manner of Brandt & Cryer's projected
+multigrid for complementarity problems and Venner & Lubrecht's multilevel lubrication
+solvers. On each coarser level the same discretisation is built from the fine one's
+coefficients (face conductances in series: harmonic means; Couette coefficients and node
+terms by injection), and the coarse problem carries the FAS source
+
+    s0_c = FW(r_f) - R_c(I p_f, I g_f)     (R_c: the coarse balance with no source)
+
+so the coarse solution is the injected fine one exactly when the fine residual vanishes.
+The coarse correction acts on p where the fine film is full and on g where it is cavitated
+(``kernels.fas_correct``); the smoother settles the free boundary.
+
+Coarsening: a periodic axis with an even node count, a bounded axis with an odd one
+(n = 2^k + 1 keeps coarsening); the axis with the finer spacing is coarsened first
+(semi-coarsening while the cells are more than 1.5 times longer one way than the other),
+since a point smoother leaves the weakly coupled direction rough.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+COARSEST_NODES = 64
+"""A level with at most this many nodes is solved by SOR in one launch."""
+ANISOTROPY = 1.5
+NU_PRE = 2
+NU_POST = 2
+FMG_CYCLES = 1
+"""V-cycles on each coarser level of the full-multigrid start."""
+MIN_LEVELS = 3
+"""Grids with fewer levels than this are left to single-grid SOR by ``solver="auto"``."""
+
+
+@dataclass(frozen=True)
+class Level:
+    """One grid of the hierarchy: coefficients (built once per solve) and work arrays."""
+
+    kx: np.ndarray
+    ky: np.ndarray
+    hx: np.ndarray
+    hy: np.ndarray
+    sq: np.ndarray
+    s0: np.ndarray          # the source the kernels see: src on the finest level of a cycle, FAS below
+    src: np.ndarray         # this level's own source g_old h_old/dt (injected), for FMG
+    fixed: np.ndarray
+    p: np.ndarray
+    g: np.ndarray
+    r: np.ndarray           # residual field [m/s]
+    p0: np.ndarray          # the injected state, to form the correction
+    g0: np.ndarray
+    mask: np.ndarray        # int32: nodes held in the coarse (linear) problem of this cycle
+    zero: np.ndarray
+    x: object               # reynolds._Axis
+    y: object
+    cx: int = 0             # 1 if the next coarser level halves this axis
+    cy: int = 0
+
+
+def _coarsenable(a) -> bool:
+    if a.periodic:
+        return a.n % 2 == 0 and a.n >= 8
+    return a.n % 2 == 1 and a.n >= 5
+
+
+def _choose(ax, ay):
+    """(cx, cy) for the next level: finer spacing first, both when nearly isotropic."""
+    okx, oky = _coarsenable(ax), _coarsenable(ay)
+    if ax.n == 1 or ay.n == 1:
+        return int(okx and ax.n > 1), int(oky and ay.n > 1)
+    if ax.d > ANISOTROPY * ay.d:
+        cx, cy = 0, 1
+    elif ay.d > ANISOTROPY * ax.d:
+        cx, cy = 1, 0
+    else:
+        cx, cy = 1, 1
+    cx, cy = cx and okx, cy and oky
+    if not (cx or cy):
+        cx, cy = okx, oky
+    return int(cx), int(cy)
+
+
+def _coarse_axis(a):
+    from .reynolds import _Axis
+
+    n = a.n // 2 if a.periodic else (a.n + 1) // 2
+    return _Axis(n, 2.0 * a.d, a.periodic, a.lo, a.hi)
+
+
+def _coarsen_faces(k, axis, a, harmonic):
+    """Faces along ``axis`` of a halved axis: the two fine faces between coarse neighbours."""
+    k = np.moveaxis(k, axis, 0)
+    n = a.n
+    if a.periodic:
+        nc = n // 2
+        F = np.arange(nc + 1)
+        lo, hi = k[(2 * F - 1) % n], k[(2 * F) % n]
+    else:
+        nc = (n + 1) // 2
+        F = np.arange(nc + 1)
+        lo, hi = k[np.clip(2 * F - 1, 0, n)], k[np.clip(2 * F, 0, n)]
+    if harmonic:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = np.where(lo + hi > 0.0, 2.0 * lo * hi / (lo + hi), 0.0)
+    else:
+        out = 0.5 * (lo + hi)
+    return np.moveaxis(out, 0, axis)
+
+
+def _coarsen(L: Level, cx, cy) -> tuple:
+    sx = slice(None, None, 2) if cx else slice(None)
+    sy = slice(None, None, 2) if cy else slice(None)
+    kx, hx, ky, hy = L.kx, L.hx, L.ky, L.hy
+    if cx:
+        kx = _coarsen_faces(kx, 0, L.x, True)
+        hx = _coarsen_faces(hx, 0, L.x, False)
+    if cy:
+        ky = _coarsen_faces(ky, 1, L.y, True)
+        hy = _coarsen_faces(hy, 1, L.y, False)
+    kx, hx = kx[:, sy], hx[:, sy]
+    ky, hy = ky[sx, :], hy[sx, :]
+    return (np.ascontiguousarray(kx), np.ascontiguousarray(ky), np.ascontiguousarray(hx),
+            np.ascontiguousarray(hy), np.ascontiguousarray(L.sq[sx, sy]),
+            np.ascontiguousarray(L.fixed[sx, sy]))
+
+
+def _level(kx, ky, hx, hy, sq, src, fixed, p, g, ax, ay):
+    z = lambda: np.zeros(p.shape)  # noqa: E731
+    return Level(kx, ky, hx, hy, sq, z(), np.ascontiguousarray(src), fixed, p, g, z(), z(), z(),
+                 fixed.copy(), z(), ax, ay)
+
+
+def hierarchy(d, p, g, coarsest=COARSEST_NODES):
+    """The levels, finest first, for the Discretisation ``d`` and the state arrays p, g."""
+    ax, ay = d.x, d.y
+    levels = [_level(d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, p, g, ax, ay)]
+    while ax.n * ay.n > coarsest:
+        cx, cy = _choose(ax, ay)
+        if not (cx or cy):
+            break
+        L = levels[-1]
+        levels[-1] = Level(**{**L.__dict__, "cx": cx, "cy": cy})
+        kx, ky, hx, hy, sq, fixed = _coarsen(L, cx, cy)
+        src = L.src[:: 1 + cx, :: 1 + cy]
+        ax = _coarse_axis(ax) if cx else ax
+        ay = _coarse_axis(ay) if cy else ay
+        pc = np.ascontiguousarray(L.p[:: 1 + cx, :: 1 + cy])
+        gc = np.ascontiguousarray(L.g[:: 1 + cx, :: 1 + cy])
+        levels.append(_level(kx, ky, hx, hy, sq, src, fixed, pc, gc, ax, ay))
+    return levels
+
+
+def n_levels(d, coarsest=COARSEST_NODES) -> int:
+    """How many levels :func:`hierarchy` would build for ``d`` (without building them)."""
+    ax, ay, n = d.x, d.y, 1
+    while ax.n * ay.n > coarsest:
+        cx, cy = _choose(ax, ay)
+        if not (cx or cy):
+            break
+        ax = _coarse_axis(ax) if cx else ax
+        ay = _coarse_axis(ay) if cy else ay
+        n += 1
+    return n
+
+
+def _nonlinear(d) -> bool:
+    """Whether the coarse problems keep the cavitation model (FAS proper: JFO, whose coarse
+    grids then move the free boundary and the fill fraction) or are linear on the current
+    full-film set (truncated multigrid: the projected model, whose FAS cycles alternate)."""
+    return d.mode == 2 and NONLINEAR_JFO
+
+
+def _common(L: Level, s0, d, top=True):
+    """The kernels' arguments for level L: its own problem on the cycle's finest level (top),
+    and below it the coarse problem of ``_nonlinear``."""
+    keep = top or _nonlinear(d)
+    return (L.p, L.g, L.kx, L.ky, L.hx, L.hy, L.sq, s0, L.fixed if keep else L.mask,
+            1.0 / L.x.d, 1.0 / L.y.d, int(L.x.periodic), int(L.y.periodic), d.g_in,
+            d.mode if keep else 0)
+
+
+def _smooth(L: Level, s0, d, n, omega, top=True):
+    from . import kernels
+
+    c = _common(L, s0, d, top)
+    leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
+    for _ in range(n):
+        kernels.reynolds_sweep(*c, omega, d.p_cav)
+        if leftover:
+            kernels.reynolds_sweep_leftover(*c, omega, d.p_cav)
+
+
+def _coarsest(L: Level, s0, d, tol_abs, counts, k, top=True):
+    from . import kernels
+    from .reynolds import _omega_for
+
+    w = _omega_for(L.x, L.y, d.mode if top else 0)
+    it, _, _ = kernels.reynolds_solve_serial(*_common(L, s0, d, top), w, d.p_cav, tol_abs,
+                                             4 * max(L.x.n, L.y.n) + 40, kernels.CHECK_EVERY)
+    counts[k] += int(it)
+
+
+def _vcycle(levels, k, top, d, omega, coarse_tol, counts):
+    """One V(NU_PRE, NU_POST) cycle from level ``k``. Level ``top`` (the cycle's finest) is
+    smoothed on its own problem, cavitation and all; the levels below it correct its pressure
+    on its full-film nodes by the linear problem there (a truncated multigrid: the free
+    boundary is the smoother's, and the fill fraction of a cavitated zone the downstream
+    sweep's)."""
+    from . import kernels
+
+    L = levels[k]
+    is_top = k == top
+    s0 = L.src if is_top else L.s0
+    if k == len(levels) - 1:
+        _coarsest(L, s0, d, coarse_tol, counts, k, is_top)
+        return
+    _smooth(L, s0, d, NU_PRE, omega, is_top)
+    c = _common(L, s0, d, is_top)
+    kernels.reynolds_residual_field(*c, d.p_cav, L.r)
+    C = levels[k + 1]
+    fm, mode = c[8], c[14]
+    if _nonlinear(d):
+        mode = 0            # hold nothing but the fixed nodes
+    kernels.fas_restrict(L.r, L.p, L.g, fm, mode, d.p_cav, C.p, C.g, C.p0, C.g0, C.kx, C.ky, C.hx,
+                         C.hy, C.sq, C.zero, C.fixed, C.mask, C.s0, 1.0 / C.x.d, 1.0 / C.y.d,
+                         int(C.x.periodic), int(C.y.periodic), L.cx, L.cy, d.g_in)
+    _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts)
+    kernels.fas_correct(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, int(L.x.periodic), int(L.y.periodic),
+                        L.cx, L.cy, c[14], d.p_cav, _common(C, C.s0, d, False)[14])
+    _smooth(L, s0, d, NU_POST, omega, is_top)
+    counts[k] += NU_PRE + NU_POST
+    if is_top and d.mode == 2 and DOWNSTREAM:
+        axis, fwd = _flow(levels[0])
+        kernels.reynolds_sweep_downstream(*c, 1.0, d.p_cav, axis, fwd)
+        counts[k] += 1
+
+
+DOWNSTREAM = True
+NONLINEAR_JFO = True
+
+
+def _flow(L: Level):
+    """(axis, forward) of the dominant Couette flow of a level (from its face coefficients)."""
+    ux, uy = float(np.sum(L.hx)), float(np.sum(L.hy))
+    return (0, int(ux >= 0.0)) if abs(ux) >= abs(uy) else (1, int(uy >= 0.0))
+
+
+def _fmg(levels, d, omega, counts, cycles=FMG_CYCLES):
+    """Full multigrid start: solve the coarsest level, then interpolate up, ``cycles``
+    V-cycles on each level, so the finest level starts with its free boundary nearly in place."""
+    from . import kernels
+
+    K = len(levels) - 1
+    C = levels[K]
+    _coarsest(C, C.src, d, 0.0, counts, K)
+    for k in range(K - 1, -1, -1):
+        L, C = levels[k], levels[k + 1]
+        kernels.fmg_interpolate(L.p, L.g, C.p, C.g, L.fixed, int(L.x.periodic), int(L.y.periodic),
+                                L.cx, L.cy, d.mode, d.p_cav)
+        for _ in range(cycles if k > 0 else 0):
+            _vcycle(levels, k, k, d, omega, 0.0, counts)
+
+
+@dataclass(frozen=True)
+class MultigridStats:
+    """Work of one multigrid solve: V-cycles, and sweeps done on each level (finest first)."""
+
+    cycles: int
+    sweeps: tuple
+    shapes: tuple
+
+    @property
+    def fine_sweep_equivalents(self) -> float:
+        """Sweeps of all levels, weighted by their node counts relative to the finest."""
+        n0 = self.shapes[0][0] * self.shapes[0][1]
+        return float(sum(s * a * b / n0 for s, (a, b) in zip(self.sweeps, self.shapes)))
+
+
+def _to_device(L: Level) -> Level:
+    import taichi as ti
+
+    def dev(a):
+        out = ti.ndarray(ti.i32 if a.dtype == np.int32 else ti.f64, shape=a.shape)
+        out.from_numpy(np.ascontiguousarray(a))
+        return out
+
+    return Level(**{k: (dev(v) if isinstance(v, np.ndarray) else v) for k, v in L.__dict__.items()})
+
+
+def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True):
+    """V(2,2) cycles until the relative residual of the finest level is <= ``tol``.
+
+    ``p``, ``g``: C-contiguous float64 arrays (updated in place on the CPU arch);
+    ``device``: move the levels to Taichi ndarrays (GPU arches); ``fmg``: start by full
+    multigrid from the coarsest level (for a cold start; a warm start passes False).
+    Returns (p, g, cycles, residual, non-finite count, MultigridStats).
+    """
+    from . import kernels
+
+    levels = hierarchy(d, p, g)
+    shapes = tuple(L.p.shape for L in levels)
+    if device:
+        levels = [_to_device(L) for L in levels]
+    counts = [0] * len(levels)
+    fine = levels[0]
+
+    def residual():
+        r, nbad = kernels.reynolds_residual(*_common(fine, fine.src, d), d.p_cav)
+        return float(r), int(nbad)
+
+    if fmg:
+        _fmg(levels, d, omega, counts)
+    r_abs, nbad = residual()
+    cycles = 0
+    while r_abs > tol * d.scale and nbad == 0 and cycles < max_cycles:
+        _vcycle(levels, 0, 0, d, omega, 0.01 * r_abs, counts)
+        cycles += 1
+        r_abs, nbad = residual()
+    stats = MultigridStats(cycles, tuple(counts), shapes)
+    p_out, g_out = (fine.p.to_numpy(), fine.g.to_numpy()) if device else (fine.p, fine.g)
+    return p_out, g_out, cycles, r_abs / d.scale, nbad, stats
+
+
+def describe(d) -> str:
+    """The level shapes, e.g. '512x513 > 512x257 > ...', for messages and benchmarks."""
+    ax, ay = d.x, d.y
+    out = [f"{ax.n}x{ay.n}"]
+    while ax.n * ay.n > COARSEST_NODES:
+        cx, cy = _choose(ax, ay)
+        if not (cx or cy):
+            break
+        ax = _coarse_axis(ax) if cx else ax
+        ay = _coarse_axis(ay) if cy else ay
+        out.append(f"{ax.n}x{ay.n}")
+    return " > ".join(out)
+

@@ -1,0 +1,100 @@
+"""FAS multigrid (taichi_lube.multigrid) against the scipy direct path and single-grid SOR:
+the same solutions for every cavitation model and boundary type, and a cost per solve that
+stays flat as the grid is refined where SOR's grows."""
+
+import zlib
+
+import numpy as np
+import pytest
+
+from taichi_lube import solve_reynolds
+from taichi_lube.demo import setup
+
+from test_backends import BCS, MODELS, random_gap
+
+# node counts that coarsen: even round a periodic axis, 2^k + 1 along a bounded one
+SHAPES = {"x-periodic": (64, 33), "mixed-symmetry": (65, 33), "y-periodic": (65, 32),
+          "all-fixed": (65, 33)}
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("bcname", list(BCS))
+def test_multigrid_agrees_with_the_direct_path(model, bcname):
+    rng = np.random.default_rng(zlib.crc32(f"mg {model} {bcname}".encode()))
+    nx, ny = SHAPES[bcname]
+    h = random_gap(rng, nx, ny)
+    kw = dict(mu=0.02, U=(rng.uniform(1, 5), rng.uniform(-2, 2)), bc=BCS[bcname], cavitation=model,
+              p_cav=-2e3 if bcname == "all-fixed" else 0.0)
+    a = solve_reynolds(h, 1e-3, 0.7e-3, solver="multigrid", tol=1e-11, **kw)
+    b = solve_reynolds(h, 1e-3, 0.7e-3, backend="scipy", **kw)
+    assert a.solver == "multigrid" and a.converged
+    scale = np.abs(b.p).max()
+    assert np.abs(a.p - b.p).max() <= 1e-7 * scale
+    assert np.abs(a.g - b.g).max() <= 1e-6
+    if model == "jfo":
+        assert (b.g < 1).any()
+
+
+def test_multigrid_transient_with_flow_factors_and_warm_start():
+    from taichi_lube.flow_factors import PaperWaviness
+
+    rng = np.random.default_rng(11)
+    nx, ny = 64, 33
+    h = random_gap(rng, nx, ny)
+    h_old = h * (1 + 0.05 * random_gap(rng, nx, ny) / 20e-6)
+    g_old = np.clip(1 - 0.5 * rng.random((nx, ny)), 0, 1)
+    kw = dict(mu=0.02 * (1 + 0.2 * rng.random((nx, ny))), U=(0.0, 3.0), bc=BCS["x-periodic"],
+              cavitation="jfo", dt=1e-4, h_old=h_old, g_old=g_old, flow_factors=PaperWaviness(6e-6))
+    cold = solve_reynolds(h, 1e-3, 1e-3, solver="multigrid", tol=1e-11, **kw)
+    ref = solve_reynolds(h, 1e-3, 1e-3, backend="scipy", **kw)
+    assert np.abs(cold.p - ref.p).max() <= 1e-7 * np.abs(ref.p).max()
+    # a warm start from a nearby state (the next crank-angle step) needs fewer cycles
+    h2 = h * (1 + 1e-3 * np.cos(np.arange(nx) * 2 * np.pi / nx))[:, None]
+    warm = solve_reynolds(h2, 1e-3, 1e-3, solver="multigrid", tol=1e-11, p0=cold.p, g0=cold.g, **kw)
+    ref2 = solve_reynolds(h2, 1e-3, 1e-3, backend="scipy", **kw)
+    assert np.abs(warm.p - ref2.p).max() <= 1e-7 * np.abs(ref2.p).max()
+    assert warm.iterations < cold.iterations
+
+
+def _work(n, solver):
+    _, h, dx, dy, kw, _ = setup(n, n + 1)
+    s = solve_reynolds(h, dx, dy, tol=1e-8, solver=solver, **kw)
+    assert s.solver == solver
+    return s.sweep_equivalents
+
+
+def test_multigrid_work_per_solve_stays_flat_with_the_grid():
+    # fitted growth exponent of the work (fine-grid sweep equivalents) against node count, on
+    # the JFO journal bearing: about 0 for multigrid; single-grid SOR grows (sweeps ~ n)
+    grids = [32, 64, 128, 256]
+    nodes = np.array([n * (n + 1) for n in grids], float)
+    mg = np.array([_work(n, "multigrid") for n in grids])
+    slope_mg = np.polyfit(np.log(nodes), np.log(mg), 1)[0]
+    sor = np.array([_work(n, "sor") for n in grids[:3]])
+    slope_sor = np.polyfit(np.log(nodes[:3]), np.log(sor), 1)[0]
+    assert slope_mg < 0.25, (mg, slope_mg)
+    assert slope_sor > 0.5, (sor, slope_sor)
+
+
+def test_multigrid_and_sor_give_the_same_journal_solution():
+    _, h, dx, dy, kw, _ = setup(128, 129)
+    a = solve_reynolds(h, dx, dy, tol=1e-10, solver="multigrid", **kw)
+    b = solve_reynolds(h, dx, dy, tol=1e-10, solver="sor", **kw)
+    assert np.abs(a.p - b.p).max() <= 1e-7 * b.p.max()
+    assert np.abs(a.g - b.g).max() <= 1e-5
+    assert a.sweep_equivalents < 0.5 * b.sweep_equivalents
+
+
+def test_auto_picks_multigrid_on_large_coarsenable_grids_only():
+    _, h, dx, dy, kw, _ = setup(128, 129)
+    assert solve_reynolds(h, dx, dy, **kw).solver == "multigrid"
+    _, h, dx, dy, kw, _ = setup(36, 21)                  # 756 nodes: one launch of SOR
+    assert solve_reynolds(h, dx, dy, **kw).solver == "sor"
+
+
+def test_multigrid_refuses_a_grid_it_cannot_coarsen():
+    _, h, dx, dy, kw, _ = setup(37, 20)                  # odd periodic, even bounded
+    with pytest.raises(ValueError, match="solver='multigrid'.*cannot be coarsened.*solver='sor'"):
+        solve_reynolds(h, dx, dy, solver="multigrid", **kw)
+    with pytest.raises(ValueError, match="solver='fast': expected one of auto, sor, multigrid"):
+        solve_reynolds(h, dx, dy, solver="fast", **kw)
