@@ -122,6 +122,9 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "newton_tol": Spec("ratio", 1e-6, "normalised residual of the equations of motion (above the "
                            "film forces' noise, about reynolds_tol)"),
         "max_newton": Spec("int", 30, "Newton iterations per step"),
+        "jacobian": Spec("choice", "carry", "Newton Jacobian of each step: carry (the last step's, "
+                         "Broyden-updated, measured afresh when it stops paying) or fresh (finite "
+                         "differences at every step: two more film evaluations)", ("carry", "fresh")),
         "max_cycles": Spec("int", 20, "cycles before giving up on periodicity"),
         "periodic_tol": Spec("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance"),
     },

@@ -114,15 +114,40 @@ def liner_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
 
 # local film stiffness of the preconditioner: p ~ h^-STIFFNESS_EXPONENT near a node (squeeze: 3)
 STIFFNESS_EXPONENT = 3.0
+# film solves of one coupled solve beyond which its preconditioner is built afresh for the next
+REBUILD_AFTER = 8
 
 
-def _preconditioner(elasticity, p, h):
-    """LU of M = I + C_s A D, D = 3 p/h: minus the Jacobian of G(d) - d with the film's
-    pressure-gap response taken as local (its long-range part is left to the Anderson mixing)."""
-    D = STIFFNESS_EXPONENT * np.maximum(p, 0.0) / h
-    M = elasticity.skirt.C * (elasticity.area * D)
-    M[np.diag_indices_from(M)] += 1.0
-    return lu_factor(M, check_finite=False)
+class Preconditioner:
+    """Applies M^-1, M = I - C_s A J minus the Jacobian of G(d) - d, J = dp/dh [Pa/m] the film's
+    response at the film ``h``, solution ``sol``.
+
+    With the film's linearisation ``lin`` (``reynolds.film_linearisation``: M_f z = -B dh, p = E z)
+    M = I + U M_f^-1 B with U = C_s A E, inverted by Woodbury: M^-1 = I - U (M_f + B U)^-1 B,
+    one dense LU of the active set's size. Without it, J is taken as local, -diag(3 p/h), and
+    M factorised directly (the long-range part then left to the Anderson mixing).
+    """
+
+    def __init__(self, elasticity, h, sol, lin=None):
+        C, A = elasticity.skirt.C, elasticity.area
+        self.U = self.B = None
+        if lin is None:
+            M = C * (A * STIFFNESS_EXPONENT * np.maximum(sol.p.ravel(), 0.0) / h.ravel())
+            M[np.diag_indices_from(M)] += 1.0
+            self.lu = lu_factor(M, check_finite=False)
+            return
+        m = lin.M.shape[0]
+        U = np.zeros((C.shape[0], m))
+        k = np.flatnonzero(lin.resp >= 0)
+        U[:, k] = C[:, lin.resp[k]] * A[lin.resp[k]]
+        W = lin.M.toarray() + lin.B @ U
+        self.U, self.B = U, lin.B
+        self.lu = lu_factor(W, check_finite=False)
+
+    def __call__(self, f):
+        if self.U is None:
+            return lu_solve(self.lu, f)
+        return f - self.U @ lu_solve(self.lu, self.B @ f)
 
 
 class AndersonHistory:
@@ -133,7 +158,7 @@ class AndersonHistory:
         self.memory = memory
         self.dX: list = []
         self.dF: list = []
-        self.lu = None          # the preconditioner the pairs were measured with
+        self.pre = None         # the Preconditioner the pairs were measured with
 
     def push(self, dx, df):
         self.dX.append(dx)
@@ -143,17 +168,19 @@ class AndersonHistory:
 
     def clear(self):
         self.dX.clear(), self.dF.clear()
-        self.lu = None
+        self.pre = None
 
 
 def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=0.5, max_iter=200, history=None,
-                  where=""):
+                  where="", sensitivity=None):
     """Solve the coupled film-contact-deformation problem (module docstring).
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
     (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
-    ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None).
-    Raises ConvergenceError naming ``where``.
+    ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None);
+    ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
+    (None: its local estimate). The preconditioner is kept in ``history`` and built afresh once a
+    solve needs more than ``REBUILD_AFTER`` film solves. Raises ConvergenceError naming ``where``.
     """
     shape = h0.shape
     x = d_s0.ravel().copy()
@@ -181,6 +208,8 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=0.5, 
             raise ConvergenceError(f"elastic coupling{where}: non-finite deformation at iteration {k}",
                                    iterations=k, residual=res, tol=tol)
         if res <= tol:
+            if k > REBUILD_AFTER:
+                hist.clear()        # the film has moved on from the preconditioner's
             return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, k, res)
         if res > 10.0 * best:
             # the mixing went astray (stale pairs, or a step beyond the map's stable range):
@@ -189,14 +218,16 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=0.5, 
             hist.clear()
             beta = max(0.5 * beta, relax / 64)
             x, f, res, x_prev = x_best.copy(), f_best.copy(), best, None
-            p_pre, h_pre = best_film
+            film_pre = best_film
         else:
-            p_pre, h_pre = sol.p.ravel(), h.ravel()
+            film_pre = (h, sol)
             if res < best:
-                best, x_best, f_best, best_film = res, x.copy(), f.copy(), (p_pre, h_pre)
-        if hist.lu is None:
-            hist.lu = _preconditioner(elasticity, p_pre, h_pre)
-        f = lu_solve(hist.lu, f)            # preconditioned: a Newton step of the local film stiffness
+                best, x_best, f_best, best_film = res, x.copy(), f.copy(), film_pre
+        if hist.pre is None:
+            h_pre, sol_pre = film_pre
+            lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
+            hist.pre = Preconditioner(elasticity, h_pre, sol_pre, lin)
+        f = hist.pre(f)                     # preconditioned: a Newton step of the film's response
         if x_prev is not None:
             hist.push(x - x_prev, f - f_prev)
         x_prev, f_prev = x.copy(), f.copy()

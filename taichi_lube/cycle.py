@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import contact, flow_factors
 from .coupling import AndersonHistory, solve_elastic
@@ -24,7 +25,7 @@ from .errors import ConvergenceError
 from .film import SkirtGrid, film_loads
 from .kinematics import CrankSlider
 from .loads import P_ATM, GasPressure
-from .reynolds import solve_reynolds
+from .reynolds import film_linearisation, solve_reynolds
 from .results import CycleResult
 
 SERIES = ("e_t", "e_b", "e_t_dot", "e_b_dot", "h_min", "h_min_theta", "h_min_y", "p_max", "F_h",
@@ -35,6 +36,12 @@ SERIES = ("e_t", "e_b", "e_t_dot", "e_b_dot", "h_min", "h_min_theta", "h_min_y",
 # film solves inside the deformation fixed point run this much tighter than numerics.reynolds_tol:
 # the fixed point's residual cannot fall below the noise the film solve leaves in p
 ELASTIC_REYNOLDS_FACTOR = 0.001
+# a Jacobian carried over from the last step is kept while its Newton steps cut the residual by
+# at least this factor; otherwise it is measured afresh
+REUSE_DECREASE = 0.5
+PREDICTOR = 3
+PRECONDITIONER = "film"
+BLAS_THREADS = 1
 
 
 @dataclass(frozen=True)
@@ -117,15 +124,22 @@ class Simulation:
         self._history = AndersonHistory()
         self._sens = None       # d(d_s)/de (n, 2) from the last Jacobian's differences
         self._base = None       # (e, d_s) of the last elastic evaluation
+        self._J = None          # the last step's Jacobian of the equations of motion
+        self._e3 = None         # e three steps back (run() sets it): the quadratic predictor
+        self._d2 = None         # d_s two steps back (run() sets it): the deformation's predictor
+        self._step_start = False
 
     # ---------------------------------------------------------------- one film state
+    def _film_args(self, state: _State, v_liner):
+        """The film problem of a step (all but h): solve_reynolds' and film_sensitivity's."""
+        return dict(mu=self.mu, U=(0.0, v_liner), bc=self.bc, cavitation=self.case.numerics["cavitation"],
+                    fixed=self.grid.relief, dt=self.dt, h_old=state.h, g_old=state.g,
+                    flow_factors=self.flow_factors)
+
     def _solve_film(self, h, state: _State, v_liner, p0, g0, tol):
         """One transient film solve at the film ``h`` [m], warm-started from ``p0``, ``g0``."""
-        nu = self.case.numerics
-        sol = solve_reynolds(h, self.grid.dx, self.grid.dy, mu=self.mu, U=(0.0, v_liner), bc=self.bc,
-                             cavitation=nu["cavitation"], fixed=self.grid.relief, dt=self.dt,
-                             h_old=state.h, g_old=state.g, p0=p0, g0=g0, tol=tol,
-                             flow_factors=self.flow_factors)
+        sol = solve_reynolds(h, self.grid.dx, self.grid.dy, p0=p0, g0=g0, tol=tol,
+                             **self._film_args(state, v_liner))
         self.solves += 1
         return sol
 
@@ -140,22 +154,41 @@ class Simulation:
         warm = self._warm or (state.d_s, state.d_c, state.P_c, state.p, state.g)
         cur = {"p": warm[3], "g": warm[4]}
         d_s0 = warm[0]
-        if self._sens is not None and self._base is not None:
+        base = self._base
+        if self._d2 is not None and self._step_start:
+            # a step's first evaluation: the deformation moves with time too (the film's speed
+            # and squeeze), so extrapolate the last two steps' in time, as the predictor does e
+            base = (2.0 * state.e1 - state.e2, 2.0 * state.d_s - self._d2)
+        if self._sens is not None and base is not None:
             # the deformation follows the piston: predict it from the last solved position
-            # with the sensitivity d(d_s)/de measured by the Jacobian's differences
-            d_s0 = self._base[1] + (self._sens @ (np.asarray(e) - self._base[0])).reshape(d_s0.shape)
+            # with the sensitivity d(d_s)/de (finite differences, then secant updates)
+            d_s0 = base[1] + (self._sens @ (np.asarray(e) - base[0])).reshape(d_s0.shape)
+        self._step_start = False
 
         def film(h):
             sol = self._solve_film(h, state, v_liner, cur["p"], cur["g"], ELASTIC_REYNOLDS_FACTOR * nu["reynolds_tol"])
             cur["p"], cur["g"] = sol.p, sol.g
             return sol
 
+        def sensitivity(h, sol):
+            return film_linearisation(sol, h, self.grid.dx, self.grid.dy, **self._film_args(state, v_liner))
+
         es = solve_elastic(h0, film, self.law, self.elastic, d_s0, warm[2], ~self.grid.relief,
                            tol=nu["elastic_tol"] * self.c,
                            relax=nu["elastic_relax"], max_iter=nu["max_elastic"], history=self._history,
-                           where=f" at {deg:g} deg")
+                           where=f" at {deg:g} deg",
+                           sensitivity=sensitivity if PRECONDITIONER == "film" else None)
         self._warm = (es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
-        self._base = (np.array(e, float), es.d_s)
+        e = np.array(e, float)
+        if self._base is not None:
+            # secant (Broyden) update of d(d_s)/de from the last two evaluations, so the
+            # prediction stays informed between the Jacobian's finite differences
+            de = e - self._base[0]
+            if float(de @ de) > 0.0:
+                sens = np.zeros((es.d_s.size, 2)) if self._sens is None else self._sens
+                dd = (es.d_s - self._base[1]).ravel()
+                self._sens = sens + np.outer(dd - sens @ de, de) / float(de @ de)
+        self._base = (e, es.d_s)
         return es
 
     def _residual(self, e, state, kin):
@@ -205,7 +238,11 @@ class Simulation:
         nu = self.case.numerics
         kin = self.kinematics(deg)
         c = self.c
-        x = 2.0 * state.e1 - state.e2                      # predictor
+        if PREDICTOR == 3 and self._e3 is not None:
+            x = 3.0 * state.e1 - 3.0 * state.e2 + self._e3   # quadratic predictor
+        else:
+            x = 2.0 * state.e1 - state.e2                      # predictor
+        self._step_start = True
         solves0 = self.solves
 
         # the deformation of the last evaluation opens (or closes) the gap a trial position sees
@@ -227,21 +264,27 @@ class Simulation:
             self._history.clear()
             x = state.e1.copy()
             R, h, sol, loads = self._residual(x, state, kin)
-        J = None
+        # the last step's Jacobian (Broyden-updated) starts this one: the equations change
+        # little over a crank-angle step, and a fresh one costs two more film evaluations
+        J, fresh = (self._J if nu["jacobian"] == "carry" else None), False
         it = 0
         for it in range(1, nu["max_newton"] + 1):
             if np.max(np.abs(R)) <= nu["newton_tol"]:
                 break
             if J is None:
-                J = self._jacobian(x, R, state, kin)
+                J, fresh = self._jacobian(x, R, state, kin), True
             try:
                 dx = -np.linalg.solve(J, R)
             except np.linalg.LinAlgError:
+                if not fresh:
+                    J = None
+                    continue
                 raise StepError(f"singular Jacobian of the equations of motion at {deg:g} deg", deg,
                                 float(np.max(np.abs(R)))) from None
             lam = 1.0
             while True:
                 xt = x + lam * dx
+                Rt = None
                 if admissible(xt):
                     try:
                         Rt, ht, solt, loadst = self._residual(xt, state, kin)
@@ -250,24 +293,29 @@ class Simulation:
                             raise
                         # a trial the elastic film cannot settle is too far: shorten the step
                         self._history.clear()
-                        Rt = None
-                    if Rt is not None and (np.max(np.abs(Rt)) < (1.0 - 1e-4 * lam) * np.max(np.abs(R))
-                                           or lam < 1.0 / 64):
-                        break
+                if not fresh and (Rt is None or np.max(np.abs(Rt)) > REUSE_DECREASE * np.max(np.abs(R))):
+                    break           # a carried-over Jacobian that does not pay: measure a fresh one
+                if Rt is not None and (np.max(np.abs(Rt)) < (1.0 - 1e-4 * lam) * np.max(np.abs(R))
+                                       or lam < 1.0 / 64):
+                    break
                 lam *= 0.5
                 if lam < 1.0 / 1024:
                     raise StepError(f"line search failed at {deg:g} deg: every trial closed the gap"
                                     + (" or left the elastic film unsettled" if self.elastic else ""),
                                     deg, float(np.max(np.abs(R))))
+            if not fresh and (Rt is None or np.max(np.abs(Rt)) > REUSE_DECREASE * np.max(np.abs(R))):
+                J = None
+                continue
             s = xt - x
             switched = (loadst.P_c > 0).sum() != (loads.P_c > 0).sum()
             if lam < 1.0 or switched:
                 # the contact is stiff (dP/dh ~ 1e15 Pa/m): where it switches, or the step had
                 # to be cut, a secant update cannot follow; take a fresh Jacobian
-                J = None
+                J, fresh = None, False
             else:
                 J = J + np.outer((Rt - R) - J @ s, s) / float(s @ s)      # Broyden update
             x, R, h, sol, loads = xt, Rt, ht, solt, loadst
+        self._J = J
         res = float(np.max(np.abs(R)))
         if res > nu["newton_tol"]:
             raise StepError(
@@ -280,13 +328,19 @@ class Simulation:
 
     # ---------------------------------------------------------------- the cycles
     def run(self, progress=None) -> CycleResult:
+        # the coupling's dense algebra is small (n ~ 800): threaded BLAS gains nothing on it and
+        # its spinning threads slowed each elastic step 1.7-fold on 2 cores (README, performance)
+        with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
+            return self._run(progress)
+
+    def _run(self, progress) -> CycleResult:
         nu = self.case.numerics
         nt, ny = self.grid.theta.size, self.grid.y.size
         zero = np.zeros(2)
         h0 = self.grid.thickness(self.c, 0.0, 0.0)
         z = np.zeros((nt, ny))
         state = _State(zero.copy(), zero.copy(), h0, np.ones((nt, ny)), z, z, z, z)
-        self._warm = self._sens = self._base = None
+        self._warm = self._sens = self._base = self._J = self._e3 = self._d2 = None
         result = CycleResult(self, SERIES)
         e_start = zero.copy()
         periodic_err = float("nan")
@@ -302,6 +356,7 @@ class Simulation:
                 edot = (e - state.e1) / self.dt
                 result.record(deg, e, edot, h, sol, loads, info)
                 ds, dc = self._warm[:2] if self._warm is not None else (state.d_s, state.d_c)
+                self._e3, self._d2 = state.e2, state.d_s
                 state = _State(e, state.e1, h, sol.g, sol.p, ds, dc, loads.P_c)
                 if progress is not None:
                     progress(cycle, n, self.n_steps)

@@ -42,7 +42,7 @@ from .flow_factors import FlowFactors, Smooth
 CAVITATION_MODELS = ("jfo", "reynolds", "half-sommerfeld", "none")
 BACKENDS = ("taichi", "scipy")
 SOLVERS = ("auto", "sor", "multigrid")
-MULTIGRID_MIN_NODES = 4096
+MULTIGRID_MIN_NODES = 32768
 """``solver="auto"`` takes multigrid from this many nodes (and 3 levels) up, SOR below."""
 MULTIGRID_MAX_CYCLES = 500
 BC_KEYS = ("x-", "x+", "y-", "y+")
@@ -623,68 +623,17 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
     ReynoldsSolution
         Fields ``p``, ``g``, ``iterations``, ``residual``, ``converged``.
     """
-    h = _as_float_array("h", h)
-    if h.ndim != 2 or min(h.shape) < 1:
-        raise ValueError(f"h: expected a 2-D array (nx, ny), got shape {h.shape}")
-    if np.any(h <= 0.0):
-        bad = np.argwhere(h <= 0.0)[0]
-        raise ValueError(f"h: film thickness must be > 0, got {h[tuple(bad)]:g} m at index {tuple(int(b) for b in bad)}")
-    shape = h.shape
-    dx = _positive_scalar("dx", dx)
-    dy = _positive_scalar("dy", dy)
-    if np.ndim(mu) == 0:
-        mu = _positive_scalar("mu", mu) if isinstance(mu, numbers.Real) else _positive_scalar("mu", float(mu))
-    else:
-        mu = _as_float_array("mu", mu, shape)
-        if np.any(mu <= 0.0):
-            raise ValueError(f"mu: viscosity must be > 0, got min {mu.min():g} Pa s")
-    try:
-        U = tuple(float(u) for u in U)
-    except TypeError:
-        raise ValueError(f"U={U!r}: expected a pair (Ux, Uy) of velocities [m/s]") from None
-    if len(U) != 2 or not all(math.isfinite(u) for u in U):
-        raise ValueError(f"U={U!r}: expected a pair (Ux, Uy) of finite velocities [m/s]")
-    if cavitation not in CAVITATION_MODELS:
-        raise ValueError(f"cavitation={cavitation!r}: expected one of {', '.join(CAVITATION_MODELS)}")
     if backend not in BACKENDS:
         raise ValueError(f"backend={backend!r}: expected one of {', '.join(BACKENDS)}")
     if solver not in SOLVERS:
         raise ValueError(f"solver={solver!r}: expected one of {', '.join(SOLVERS)}")
-    if not (isinstance(p_cav, numbers.Real) and math.isfinite(p_cav)):
-        raise ValueError(f"p_cav={p_cav!r}: expected a finite pressure [Pa]")
-    if not (isinstance(g_in, numbers.Real) and 0.0 <= g_in <= 1.0):
-        raise ValueError(f"g_in={g_in!r}: expected a fill fraction in [0, 1]")
-    ax, ay = _parse_bc(bc, shape[0], shape[1], dx, dy)
-    if dt is not None:
-        dt = _positive_scalar("dt", dt)
-        if h_old is None:
-            raise ValueError("h_old: required with dt (film thickness [m] at the previous step)")
-        h_old = _as_float_array("h_old", h_old, shape)
-        if np.any(h_old <= 0.0):
-            raise ValueError(f"h_old: film thickness must be > 0, got min {h_old.min():g} m")
-        g_old = np.ones(shape) if g_old is None else _as_float_array("g_old", g_old, shape)
-        if np.any((g_old < 0.0) | (g_old > 1.0)):
-            raise ValueError("g_old: fill fraction must lie in [0, 1]")
-    elif h_old is not None or g_old is not None:
-        raise ValueError("h_old/g_old: given without dt; pass dt [s] for a transient solve")
     tol = _positive_scalar("tol", tol)
     if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) or max_iter < 1:
         raise ValueError(f"max_iter={max_iter!r}: expected a whole number >= 1")
     if omega is not None and not (isinstance(omega, numbers.Real) and 0.0 < omega < 2.0):
         raise ValueError(f"omega={omega!r}: expected a number in (0, 2)")
-    if fixed is not None:
-        fixed = np.asarray(fixed)
-        if fixed.shape != shape or fixed.dtype != bool:
-            raise ValueError(f"fixed: expected a boolean array of shape {shape}, got {fixed.dtype} {fixed.shape}")
-    p_fixed = _as_float_array("p_fixed", p_fixed)
-    if p_fixed.ndim and p_fixed.shape != shape:
-        raise ValueError(f"p_fixed: expected a number or an array of shape {shape}")
-    ff = Smooth() if flow_factors is None else flow_factors
-    if not callable(ff):
-        raise ValueError(f"flow_factors={flow_factors!r}: expected None or a model from taichi_lube.flow_factors")
-
-    d, st = _assemble(h, mu, U, ax, ay, cavitation, float(p_cav), float(g_in), dt, h_old,
-                      g_old, ff, fixed, p_fixed)
+    h, shape, dx, dy, d, st = _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old, g_old,
+                                       flow_factors, fixed, p_fixed)
     if cavitation in ("none", "half-sommerfeld") and not d.fixed.any():
         raise ValueError(
             f"bc: no fixed pressure anywhere (bc={bc}, no fixed nodes): with cavitation="
@@ -733,6 +682,65 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
                             sweep_equivalents=work)
 
 
+def _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old, g_old, flow_factors, fixed,
+             p_fixed):
+    """Validate the problem's inputs (see solve_reynolds) and assemble it."""
+    h = _as_float_array("h", h)
+    if h.ndim != 2 or min(h.shape) < 1:
+        raise ValueError(f"h: expected a 2-D array (nx, ny), got shape {h.shape}")
+    if np.any(h <= 0.0):
+        bad = np.argwhere(h <= 0.0)[0]
+        raise ValueError(f"h: film thickness must be > 0, got {h[tuple(bad)]:g} m at index {tuple(int(b) for b in bad)}")
+    shape = h.shape
+    dx = _positive_scalar("dx", dx)
+    dy = _positive_scalar("dy", dy)
+    if np.ndim(mu) == 0:
+        mu = _positive_scalar("mu", mu) if isinstance(mu, numbers.Real) else _positive_scalar("mu", float(mu))
+    else:
+        mu = _as_float_array("mu", mu, shape)
+        if np.any(mu <= 0.0):
+            raise ValueError(f"mu: viscosity must be > 0, got min {mu.min():g} Pa s")
+    try:
+        U = tuple(float(u) for u in U)
+    except TypeError:
+        raise ValueError(f"U={U!r}: expected a pair (Ux, Uy) of velocities [m/s]") from None
+    if len(U) != 2 or not all(math.isfinite(u) for u in U):
+        raise ValueError(f"U={U!r}: expected a pair (Ux, Uy) of finite velocities [m/s]")
+    if cavitation not in CAVITATION_MODELS:
+        raise ValueError(f"cavitation={cavitation!r}: expected one of {', '.join(CAVITATION_MODELS)}")
+    if not (isinstance(p_cav, numbers.Real) and math.isfinite(p_cav)):
+        raise ValueError(f"p_cav={p_cav!r}: expected a finite pressure [Pa]")
+    if not (isinstance(g_in, numbers.Real) and 0.0 <= g_in <= 1.0):
+        raise ValueError(f"g_in={g_in!r}: expected a fill fraction in [0, 1]")
+    ax, ay = _parse_bc(bc, shape[0], shape[1], dx, dy)
+    if dt is not None:
+        dt = _positive_scalar("dt", dt)
+        if h_old is None:
+            raise ValueError("h_old: required with dt (film thickness [m] at the previous step)")
+        h_old = _as_float_array("h_old", h_old, shape)
+        if np.any(h_old <= 0.0):
+            raise ValueError(f"h_old: film thickness must be > 0, got min {h_old.min():g} m")
+        g_old = np.ones(shape) if g_old is None else _as_float_array("g_old", g_old, shape)
+        if np.any((g_old < 0.0) | (g_old > 1.0)):
+            raise ValueError("g_old: fill fraction must lie in [0, 1]")
+    elif h_old is not None or g_old is not None:
+        raise ValueError("h_old/g_old: given without dt; pass dt [s] for a transient solve")
+    if fixed is not None:
+        fixed = np.asarray(fixed)
+        if fixed.shape != shape or fixed.dtype != bool:
+            raise ValueError(f"fixed: expected a boolean array of shape {shape}, got {fixed.dtype} {fixed.shape}")
+    p_fixed = _as_float_array("p_fixed", p_fixed)
+    if p_fixed.ndim and p_fixed.shape != shape:
+        raise ValueError(f"p_fixed: expected a number or an array of shape {shape}")
+    ff = Smooth() if flow_factors is None else flow_factors
+    if not callable(ff):
+        raise ValueError(f"flow_factors={flow_factors!r}: expected None or a model from taichi_lube.flow_factors")
+
+    d, st = _assemble(h, mu, U, ax, ay, cavitation, float(p_cav), float(g_in), dt, h_old,
+                      g_old, ff, fixed, p_fixed)
+    return h, shape, dx, dy, d, st
+
+
 def _choose_solver(d: Discretisation, solver: str) -> str:
     from .multigrid import MIN_LEVELS, n_levels
 
@@ -746,3 +754,116 @@ def _choose_solver(d: Discretisation, solver: str) -> str:
     if solver == "auto" and d.x.n * d.y.n >= MULTIGRID_MIN_NODES and n_levels(d) >= MIN_LEVELS:
         return "multigrid"
     return "sor"
+
+
+def _stencil_rows(st: _Stencil, shape):
+    """(5, n): the rows of R that h at node k enters (k and its four neighbours), C order;
+    a repeat within a column (an edge node's missing neighbour is itself) is -1."""
+    ny = shape[1]
+    i, j = np.indices(shape)
+    rows = np.stack([i * ny + j, st.iw[i] * ny + j, st.ie[i] * ny + j, i * ny + st.js[j],
+                     i * ny + st.jn[j]]).reshape(5, -1)
+    s = np.sort(rows, axis=0)
+    s[1:][s[1:] == s[:-1]] = -1
+    return s
+
+
+def _colouring(rows, shape):
+    """Node colours (C order) such that no two nodes of a colour share a row of ``rows``
+    (``_stencil_rows``), so one assembly per colour gives those columns of dR/dh: the
+    pattern (i + 2j) mod 5 where it holds, else greedy (a periodic axis whose length does
+    not suit the pattern)."""
+    n = rows.shape[1]
+    i, j = np.indices(shape)
+    colour = ((i + 2 * j) % 5).ravel()
+    if all(np.bincount(rows[:, colour == c][rows[:, colour == c] >= 0], minlength=n).max() <= 1
+           for c in range(5)):
+        return colour
+    taken: set = set()
+    for k in range(n):
+        own = [int(r) for r in rows[:, k] if r >= 0]
+        c = 0
+        while any((c, r) in taken for r in own):
+            c += 1
+        colour[k] = c
+        taken.update((c, r) for r in own)
+    return colour
+
+
+@dataclass(frozen=True)
+class FilmLinearisation:
+    """The discrete film problem linearised at a solution (``film_linearisation``):
+
+    ``M z = -B dh``, z the response of the active unknowns (p on full-film nodes, then g on
+    cavitated JFO nodes), dh [m] the film change at every node (C order); ``resp`` (n_p,) the
+    node index of each p unknown, -1 where its pressure does not answer (half-Sommerfeld: clipped
+    to p_cav). M (m, m) and B (m, n) are sparse.
+    """
+
+    M: object
+    B: object
+    resp: np.ndarray
+    n: int
+
+    def dense(self) -> np.ndarray:
+        """dp/dh [Pa/m] (n, n)."""
+        Z = spla.splu(self.M.tocsc()).solve(-self.B.toarray())
+        J = np.zeros((self.n, self.n))
+        on = self.resp >= 0
+        J[self.resp[on]] = Z[: self.resp.size][on]
+        return J
+
+
+def film_linearisation(sol: ReynoldsSolution, h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0,
+                       g_in=1.0, dt=None, h_old=None, g_old=None, flow_factors=None, fixed=None,
+                       p_fixed=0.0) -> FilmLinearisation:
+    """The response of the discrete solution ``sol`` (of :func:`solve_reynolds` with these
+    arguments) to the film thickness, linearised on its active set (the unknowns of the scipy
+    path's last pass: p on full-film nodes, g on cavitated JFO nodes; nodes held at p_cav or
+    fixed do not respond). dR/dh comes from coloured finite differences of the assembly, one
+    per colour of ``_colouring``."""
+    h, shape, dx, dy, d, st = _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old,
+                                       g_old, flow_factors, fixed, p_fixed)
+    p, g = np.asarray(sol.p, float), np.asarray(sol.g, float)
+    n = h.size
+    R0 = _balance(st, p, g).ravel()
+    rows5 = _stencil_rows(st, shape)
+    colour = _colouring(rows5, shape)
+    eps = 1e-6 * h.ravel()
+    rows, cols, vals = [], [], []
+    for c in range(colour.max() + 1):
+        on = colour == c
+        hp = h + np.where(on, eps, 0.0).reshape(shape)
+        stc = _problem(hp, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old, g_old,
+                       flow_factors, fixed, p_fixed)[5]
+        dR = _balance(stc, p, g).ravel() - R0
+        rr = rows5[:, on]
+        kk = np.broadcast_to(np.flatnonzero(on), rr.shape)
+        keep = rr >= 0
+        rows.append(rr[keep])
+        cols.append(kk[keep])
+        vals.append(dR[rr[keep]] / eps[kk[keep]])
+    B = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    Ap, Ag = _sparse_operators(d, st)
+    free = (d.fixed == 0).ravel()
+    pf, gf = p.ravel(), g.ravel()
+    if d.mode == 2:
+        up = free & (gf >= 1.0)
+        ug = free & ~up & (st.bP.ravel() > 0.0) & (gf > 0.0)
+    elif d.mode == 1:
+        up = free & (pf > d.p_cav)
+        ug = np.zeros_like(free)
+    else:
+        up = free.copy()
+        ug = np.zeros_like(free)
+    rowset = up | ug
+    M = sp.hstack([Ap[:, up], Ag[:, ug]]).tocsc()[rowset]
+    resp = np.flatnonzero(up)
+    if d.clip:
+        resp = np.where(pf[resp] > d.p_cav, resp, -1)
+    return FilmLinearisation(M.tocsc(), B[rowset].tocsr(), resp, n)
+
+
+def film_sensitivity(sol: ReynoldsSolution, h, dx, dy, **problem) -> np.ndarray:
+    """dp/dh [Pa/m], dense (n, n) with n = nx*ny in C order (see :func:`film_linearisation`)."""
+    return film_linearisation(sol, h, dx, dy, **problem).dense()

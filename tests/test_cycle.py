@@ -123,3 +123,19 @@ def test_speed_study_minimum_film_rises_with_speed():
     assert all(r[3]["converged"] for r in rows)
     assert h[0] < h[1] < h[2], h
     assert "paper h_min" in speed_study.table(rows)
+
+
+def test_carried_jacobian_gives_the_fresh_jacobian_cycle_with_fewer_solves(coarse_run):
+    # numerics.jacobian: "carry" (default) against finite differences at every step. Both
+    # solve the same equations to newton_tol, so the motions agree to well below the
+    # periodicity tolerance, and carrying saves most fresh Jacobians (two evaluations each;
+    # at these 4 deg steps a carried one often stops paying, so the saving is modest here)
+    sim, res = coarse_run
+    assert sim.case.numerics["jacobian"] == "carry"
+    fresh_sim = Simulation(load_config(**{**COARSE, "numerics.jacobian": "fresh"}))
+    fresh = fresh_sim.run()
+    assert fresh.summary()["cycles"] == res.summary()["cycles"]
+    for key in ("e_t", "e_b"):
+        assert np.abs(res.array(key) - fresh.array(key)).max() <= 1e-4 * sim.c
+    assert res.summary()["h_min_um"] == pytest.approx(fresh.summary()["h_min_um"], abs=1e-3)
+    assert sim.solves < 0.95 * fresh_sim.solves, (sim.solves, fresh_sim.solves)   # 0.91 measured

@@ -86,8 +86,11 @@ def test_multigrid_and_sor_give_the_same_journal_solution():
 
 
 def test_auto_picks_multigrid_on_large_coarsenable_grids_only():
-    _, h, dx, dy, kw, _ = setup(128, 129)
+    # the crossover measured by benchmarks/bench_reynolds.py lies between 128x129 and 256x257
+    _, h, dx, dy, kw, _ = setup(256, 257)
     assert solve_reynolds(h, dx, dy, **kw).solver == "multigrid"
+    _, h, dx, dy, kw, _ = setup(128, 129)
+    assert solve_reynolds(h, dx, dy, **kw).solver == "sor"
     _, h, dx, dy, kw, _ = setup(36, 21)                  # 756 nodes: one launch of SOR
     assert solve_reynolds(h, dx, dy, **kw).solver == "sor"
 
@@ -98,3 +101,4 @@ def test_multigrid_refuses_a_grid_it_cannot_coarsen():
         solve_reynolds(h, dx, dy, solver="multigrid", **kw)
     with pytest.raises(ValueError, match="solver='fast': expected one of auto, sor, multigrid"):
         solve_reynolds(h, dx, dy, solver="fast", **kw)
+
