@@ -282,6 +282,7 @@ class Simulation:
                 raise StepError(f"singular Jacobian of the equations of motion at {deg:g} deg", deg,
                                 float(np.max(np.abs(R)))) from None
             lam = 1.0
+            at_x = (self._warm, self._base, self._sens)   # the elastic state solved at x
             while True:
                 xt = x + lam * dx
                 Rt = None
@@ -304,7 +305,9 @@ class Simulation:
                                     + (" or left the elastic film unsettled" if self.elastic else ""),
                                     deg, float(np.max(np.abs(R))))
             if not fresh and (Rt is None or np.max(np.abs(Rt)) > REUSE_DECREASE * np.max(np.abs(R))):
+                # back to x: the fresh Jacobian's differences and predictions start from there
                 J = None
+                self._warm, self._base, self._sens = at_x
                 continue
             s = xt - x
             switched = (loadst.P_c > 0).sum() != (loads.P_c > 0).sum()
