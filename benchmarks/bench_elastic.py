@@ -3,8 +3,11 @@
 1. building the compliance matrices: cold (empty cache folder) and cached;
 2. one influence sum d = C x (n = film nodes): numpy BLAS, the dense Taichi kernel, and the
    truncated low-rank form with its rank and spectral error;
-3. the coupling inside the cycle: one elastic and one rigid cycle from rest (numerics.max_cycles
-   = 1, so they need not be periodic), time per crank-angle step and film solves per step.
+3. the coupling inside the cycle: one cycle from rest (numerics.max_cycles = 1, so it need not
+   be periodic) rigid, elastic, and elastic with the reference paths (finite-difference
+   Jacobians at every step; the local-stiffness preconditioner): time per crank-angle step,
+   film solves per step, and the step's cost in single-grid film solves, the reference being
+   one film solve of the rigid cycle timed in the same run.
 
     python benchmarks/bench_elastic.py [--set key=value ...]
 """
@@ -65,18 +68,53 @@ def main(argv):
         print(f"| {method}{'' if tol is None else f' (tol {tol:g})'} | {1e6 * _best(lambda: op(x)):.1f} | "
               f"{op.rank} | {op.error:.2e} | {err:.2e} |")
     print()
-    print("| one cycle from rest | wall [s] | steps | film solves/step | time/step [ms] | film solves of the accepted evaluation |")
-    print("|---|---|---|---|---|---|")
-    for elastic in (True, False):
-        sim = Simulation(load_config(**{**over, "numerics.elastic": elastic, "numerics.max_cycles": 1}),
-                         build_progress=False)
-        t0 = time.perf_counter()
-        res = sim.run()
-        wall = time.perf_counter() - t0
+    # the cost of a step in single-grid film solves: the reference is one film solve of the rigid
+    # cycle (the same grid and numerics.reynolds_tol, warm-started), timed inside the same run
+    print("| one cycle from rest | wall [s] | steps | film solves/step | time/step [ms] | "
+          "single-grid solve equivalents/step | film solves per coupled solve | fresh Jacobians/step |")
+    print("|---|---|---|---|---|---|---|---|")
+    import taichi_lube.cycle as cycle_mod
+
+    variants = (("rigid", {"numerics.elastic": False}, {}),
+                ("elastic (default)", {}, {}),
+                ("elastic, jacobian = fresh", {"numerics.jacobian": "fresh"}, {}),
+                ("elastic, local preconditioner", {}, {"PRECONDITIONER": "local"}))
+    t_solve = None
+    for name, settings, constants in variants:
+        saved = {k: getattr(cycle_mod, k) for k in constants}
+        for k, v in constants.items():
+            setattr(cycle_mod, k, v)
+        try:
+            sim = Simulation(load_config(**{**over, "numerics.max_cycles": 1, **settings}), build_progress=False)
+            film_time = [0.0]
+            solve_film, jacobian = sim._solve_film, sim._jacobian
+            n_jac = [0]
+
+            def timed_film(*a, **k):
+                t = time.perf_counter()
+                out = solve_film(*a, **k)
+                film_time[0] += time.perf_counter() - t
+                return out
+
+            def counted_jacobian(*a):
+                n_jac[0] += 1
+                return jacobian(*a)
+
+            sim._solve_film, sim._jacobian = timed_film, counted_jacobian
+            t0 = time.perf_counter()
+            res = sim.run()
+            wall = time.perf_counter() - t0
+        finally:
+            for k, v in saved.items():
+                setattr(cycle_mod, k, v)
         steps = len(res.crank)
+        if t_solve is None:
+            t_solve = film_time[0] / sim.solves
+            print(f"(reference: one single-grid film solve of the rigid cycle, {1e3 * t_solve:.2f} ms)")
         it = res.array("elastic_iters")
-        print(f"| {'elastic' if elastic else 'rigid'} | {wall:.1f} | {steps} | {sim.solves / steps:.1f} | "
-              f"{1e3 * wall / steps:.1f} | {it.mean() if elastic else 1:.1f} |")
+        print(f"| {name} | {wall:.1f} | {steps} | {sim.solves / steps:.1f} | {1e3 * wall / steps:.1f} | "
+              f"{wall / steps / t_solve:.1f} | {it.mean() if settings.get('numerics.elastic', True) else 1:.1f} | "
+              f"{n_jac[0] / steps:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -116,7 +116,8 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "cavitation": Spec("choice", "jfo", "film cavitation model", CAVITATION),
         "elastic": Spec("bool", True, "elastic skirt and cylinder ([compliance]); false: rigid"),
         "elastic_tol": Spec("ratio", 1e-6, "deformation fixed point: max |G(d) - d| / clearance"),
-        "elastic_relax": Spec("ratio", 0.5, "relaxation of the deformation fixed point, in (0, 1]"),
+        "elastic_relax": Spec("ratio", 1.0, "step of the deformation fixed point, in (0, 1]: 1 is the Newton "
+                              "step of the film-response preconditioner; restarts halve it"),
         "max_elastic": Spec("int", 200, "film solves per deformation fixed point"),
         "reynolds_tol": Spec("ratio", 1e-7, "relative residual of each film solve"),
         "newton_tol": Spec("ratio", 1e-6, "normalised residual of the equations of motion (above the "

@@ -14,11 +14,12 @@ Two nested solvers, because the two couplings differ by orders of magnitude in s
   given ``d_s`` it is solved exactly in the contact pressure, as the minimum of a convex
   potential by projected Newton (``liner_contact``);
 - the skirt-film part is a fixed point ``d_s = G(d_s)``, each ``G`` one film solve warm-started
-  from the last. Its residual is preconditioned by the local film stiffness
-  (``M = I + C_s A D``, ``D = 3 p/h``: a Newton step if the film's pressure answered each
-  node's gap alone) and accelerated by Anderson mixing (relaxation ``relax``, secant pairs kept
-  across solves in an ``AndersonHistory``); a mixing that goes astray restarts from the best
-  iterate, more strongly relaxed, and a trial that would close the gap is backtracked.
+  from the last. Its residual is preconditioned by ``M = I - C_s A J`` with ``J = dp/dh`` the
+  film's linearised response (``Preconditioner``: a Newton step of the fixed point; or, without
+  a linearisation, its local estimate ``-3 p/h``), and accelerated by Anderson mixing (step
+  ``relax``, secant pairs kept across solves in an ``AndersonHistory``); a mixing that goes
+  astray restarts from the best iterate with half the step, and a trial that would close the
+  gap is backtracked.
 
 Converged when ``max |G(d_s) - d_s| <= tol`` [m] and the contact residual is below it too.
 """
@@ -28,7 +29,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lu_factor
+from scipy.linalg.lapack import dgetrs
 
 from .contact import K1, K2
 from .errors import ConvergenceError
@@ -146,8 +148,16 @@ class Preconditioner:
 
     def __call__(self, f):
         if self.U is None:
-            return lu_solve(self.lu, f)
-        return f - self.U @ lu_solve(self.lu, self.B @ f)
+            return _getrs(self.lu, f)
+        return f - self.U @ _getrs(self.lu, self.B @ f)
+
+
+def _getrs(lu, b):
+    """lu_solve without its checks and dispatch (0.3 ms a call, several per coupled solve)."""
+    x, info = dgetrs(lu[0], lu[1], b)
+    if info != 0:
+        raise ValueError(f"dgetrs: illegal argument {-info}")
+    return x
 
 
 class AndersonHistory:
@@ -171,7 +181,7 @@ class AndersonHistory:
         self.pre = None
 
 
-def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=0.5, max_iter=200, history=None,
+def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
                   where="", sensitivity=None):
     """Solve the coupled film-contact-deformation problem (module docstring).
 

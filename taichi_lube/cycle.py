@@ -126,7 +126,8 @@ class Simulation:
         self._base = None       # (e, d_s) of the last elastic evaluation
         self._J = None          # the last step's Jacobian of the equations of motion
         self._e3 = None         # e three steps back (run() sets it): the quadratic predictor
-        self._d2 = None         # d_s two steps back (run() sets it): the deformation's predictor
+        self._d2 = None         # d_s two and three steps back (run() sets them): the
+        self._d3 = None         # deformation's predictor
         self._step_start = False
 
     # ---------------------------------------------------------------- one film state
@@ -157,8 +158,12 @@ class Simulation:
         base = self._base
         if self._d2 is not None and self._step_start:
             # a step's first evaluation: the deformation moves with time too (the film's speed
-            # and squeeze), so extrapolate the last two steps' in time, as the predictor does e
-            base = (2.0 * state.e1 - state.e2, 2.0 * state.d_s - self._d2)
+            # and squeeze), so extrapolate the last steps' in time, as the predictor does e
+            if PREDICTOR == 3 and self._d3 is not None and self._e3 is not None:
+                base = (3.0 * state.e1 - 3.0 * state.e2 + self._e3,
+                        3.0 * state.d_s - 3.0 * self._d2 + self._d3)
+            else:
+                base = (2.0 * state.e1 - state.e2, 2.0 * state.d_s - self._d2)
         if self._sens is not None and base is not None:
             # the deformation follows the piston: predict it from the last solved position
             # with the sensitivity d(d_s)/de (finite differences, then secant updates)
@@ -343,7 +348,7 @@ class Simulation:
         h0 = self.grid.thickness(self.c, 0.0, 0.0)
         z = np.zeros((nt, ny))
         state = _State(zero.copy(), zero.copy(), h0, np.ones((nt, ny)), z, z, z, z)
-        self._warm = self._sens = self._base = self._J = self._e3 = self._d2 = None
+        self._warm = self._sens = self._base = self._J = self._e3 = self._d2 = self._d3 = None
         result = CycleResult(self, SERIES)
         e_start = zero.copy()
         periodic_err = float("nan")
@@ -359,7 +364,7 @@ class Simulation:
                 edot = (e - state.e1) / self.dt
                 result.record(deg, e, edot, h, sol, loads, info)
                 ds, dc = self._warm[:2] if self._warm is not None else (state.d_s, state.d_c)
-                self._e3, self._d2 = state.e2, state.d_s
+                self._e3, self._d3, self._d2 = state.e2, self._d2, state.d_s
                 state = _State(e, state.e1, h, sol.g, sol.p, ds, dc, loads.P_c)
                 if progress is not None:
                     progress(cycle, n, self.n_steps)

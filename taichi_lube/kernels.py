@@ -156,6 +156,20 @@ def _update(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.
         g[i, j] = 1.0
 
 
+@ti.func
+def _red_black(mx, my, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
+               hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
+               fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, omega, p_cav):
+    """One red-black sweep of the first mx x my nodes, each colour a parallel loop (inlined at
+    a kernel's top level)."""
+    for colour in ti.static(range(2)):
+        for i, jj in ti.ndrange(mx, (my + 1) // 2):
+            j = 2 * jj + (i + colour) % 2
+            if j < my and fixed[i, j] == 0:
+                _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
+                        mode, omega, p_cav)
+
+
 @ti.kernel
 def reynolds_sweep(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
                    sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
@@ -170,12 +184,8 @@ def reynolds_sweep(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy:
     ny = p.shape[1]
     mx = nx - 1 if (px == 1 and nx % 2 == 1) else nx
     my = ny - 1 if (py == 1 and ny % 2 == 1) else ny
-    for colour in ti.static(range(2)):
-        for i, jj in ti.ndrange(mx, (my + 1) // 2):
-            j = 2 * jj + (i + colour) % 2
-            if j < my and fixed[i, j] == 0:
-                _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
-                        mode, omega, p_cav)
+    _red_black(mx, my, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in, mode,
+               omega, p_cav)
 
 
 @ti.kernel
@@ -341,12 +351,39 @@ def reynolds_residual_field(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F6
     """Signed residual [m/s] at each free node (0 on fixed ones): aP (p_loc - p) + bP (g_loc - g),
     the balance R(p, g) wherever the node's local complementarity solution is interior."""
     for i, j in ti.ndrange(p.shape[0], p.shape[1]):
-        v = 0.0
-        if fixed[i, j] == 0:
-            R0, aP, bP = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in)
-            p_loc, g_loc = _local_solution(R0, aP, bP, p[i, j], g[i, j], mode, p_cav)
-            v = aP * (p_loc - p[i, j]) + bP * (g_loc - g[i, j])
-        r[i, j] = v
+        r[i, j] = _signed_residual(i, j, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px,
+                                   py, g_in, mode, p_cav)
+
+
+@ti.func
+def _signed_residual(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
+                     hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
+                     fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, p_cav):
+    v = 0.0
+    if fixed[i, j] == 0:
+        R0, aP, bP = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in)
+        p_loc, g_loc = _local_solution(R0, aP, bP, p[i, j], g[i, j], mode, p_cav)
+        v = aP * (p_loc - p[i, j]) + bP * (g_loc - g[i, j])
+    return v
+
+
+@ti.kernel
+def reynolds_smooth(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
+                    sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
+                    px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32, omega: ti.f64,
+                    p_cav: ti.f64, r: F64_2D, n: ti.template(), residual: ti.template()):
+    """``n`` red-black sweeps in one launch (launches cost more than a coarse level's sweep),
+    then, if ``residual``, the signed residual field into r. For grids whose periodic axes have
+    even node counts (every multigrid level that is smoothed this way)."""
+    nx = p.shape[0]
+    ny = p.shape[1]
+    for _s in ti.static(range(n)):
+        _red_black(nx, ny, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
+                   mode, omega, p_cav)
+    if ti.static(residual):
+        for i, j in ti.ndrange(nx, ny):
+            r[i, j] = _signed_residual(i, j, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy,
+                                       px, py, g_in, mode, p_cav)
 
 
 @ti.func

@@ -157,17 +157,22 @@ def hierarchy(d, p, g, coarsest=COARSEST_NODES):
     return levels
 
 
-def n_levels(d, coarsest=COARSEST_NODES) -> int:
-    """How many levels :func:`hierarchy` would build for ``d`` (without building them)."""
-    ax, ay, n = d.x, d.y, 1
+def level_shapes(d, coarsest=COARSEST_NODES) -> list:
+    """The (nx, ny) of the levels :func:`hierarchy` builds for ``d``, finest first."""
+    ax, ay = d.x, d.y
+    out = [(ax.n, ay.n)]
     while ax.n * ay.n > coarsest:
         cx, cy = _choose(ax, ay)
         if not (cx or cy):
             break
         ax = _coarse_axis(ax) if cx else ax
         ay = _coarse_axis(ay) if cy else ay
-        n += 1
-    return n
+        out.append((ax.n, ay.n))
+    return out
+
+
+def n_levels(d, coarsest=COARSEST_NODES) -> int:
+    return len(level_shapes(d, coarsest))
 
 
 def _nonlinear(d) -> bool:
@@ -186,15 +191,21 @@ def _common(L: Level, s0, d, top=True):
             d.mode if keep else 0)
 
 
-def _smooth(L: Level, s0, d, n, omega, top=True):
+def _smooth(L: Level, s0, d, n, omega, top=True, residual=False):
+    """n sweeps, then (``residual``) the signed residual into L.r: one launch where the
+    periodic axes have even node counts."""
     from . import kernels
 
     c = _common(L, s0, d, top)
     leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
+    if not leftover:
+        kernels.reynolds_smooth(*c, omega, d.p_cav, L.r, n, residual)
+        return
     for _ in range(n):
         kernels.reynolds_sweep(*c, omega, d.p_cav)
-        if leftover:
-            kernels.reynolds_sweep_leftover(*c, omega, d.p_cav)
+        kernels.reynolds_sweep_leftover(*c, omega, d.p_cav)
+    if residual:
+        kernels.reynolds_residual_field(*c, d.p_cav, L.r)
 
 
 def _coarsest(L: Level, s0, d, tol_abs, counts, k, top=True):
@@ -221,9 +232,8 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts):
     if k == len(levels) - 1:
         _coarsest(L, s0, d, coarse_tol, counts, k, is_top)
         return
-    _smooth(L, s0, d, NU_PRE, omega, is_top)
+    _smooth(L, s0, d, NU_PRE, omega, is_top, residual=True)
     c = _common(L, s0, d, is_top)
-    kernels.reynolds_residual_field(*c, d.p_cav, L.r)
     C = levels[k + 1]
     fm, mode = c[8], c[14]
     if _nonlinear(d):
@@ -237,8 +247,7 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts):
     _smooth(L, s0, d, NU_POST, omega, is_top)
     counts[k] += NU_PRE + NU_POST
     if is_top and d.mode == 2 and DOWNSTREAM:
-        axis, fwd = _flow(levels[0])
-        kernels.reynolds_sweep_downstream(*c, 1.0, d.p_cav, axis, fwd)
+        kernels.reynolds_sweep_downstream(*c, 1.0, d.p_cav, *flow_direction(d))
         counts[k] += 1
 
 
@@ -246,9 +255,9 @@ DOWNSTREAM = True
 NONLINEAR_JFO = True
 
 
-def _flow(L: Level):
-    """(axis, forward) of the dominant Couette flow of a level (from its face coefficients)."""
-    ux, uy = float(np.sum(L.hx)), float(np.sum(L.hy))
+def flow_direction(d):
+    """(axis, forward) of the dominant Couette flow of ``d`` (from its face coefficients)."""
+    ux, uy = float(np.sum(d.hx)), float(np.sum(d.hy))
     return (0, int(ux >= 0.0)) if abs(ux) >= abs(uy) else (1, int(uy >= 0.0))
 
 
@@ -302,8 +311,9 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True)
     multigrid from the coarsest level (for a cold start; a warm start passes False).
     Returns (p, g, cycles, residual, non-finite count, MultigridStats).
     """
-    from . import kernels
+    from . import kernels, runtime
 
+    runtime.ensure_init()
     levels = hierarchy(d, p, g)
     shapes = tuple(L.p.shape for L in levels)
     if device:
@@ -330,14 +340,4 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True)
 
 def describe(d) -> str:
     """The level shapes, e.g. '512x513 > 512x257 > ...', for messages and benchmarks."""
-    ax, ay = d.x, d.y
-    out = [f"{ax.n}x{ay.n}"]
-    while ax.n * ay.n > COARSEST_NODES:
-        cx, cy = _choose(ax, ay)
-        if not (cx or cy):
-            break
-        ax = _coarse_axis(ax) if cx else ax
-        ay = _coarse_axis(ay) if cy else ay
-        out.append(f"{ax.n}x{ay.n}")
-    return " > ".join(out)
-
+    return " > ".join(f"{a}x{b}" for a, b in level_shapes(d))

@@ -102,3 +102,22 @@ def test_multigrid_refuses_a_grid_it_cannot_coarsen():
     with pytest.raises(ValueError, match="solver='fast': expected one of auto, sor, multigrid"):
         solve_reynolds(h, dx, dy, solver="fast", **kw)
 
+
+
+def test_the_device_path_of_the_hierarchy_gives_the_host_path_answer():
+    # on a GPU arch the levels live in Taichi ndarrays (multigrid._to_device); the CPU runs the
+    # same code path here, and it must give the host arrays' answer bit for bit
+    from taichi_lube import multigrid
+    from taichi_lube.reynolds import _problem
+
+    _, h, dx, dy, kw, _ = setup(64, 65)
+    _, _, _, _, d, _ = _problem(h, dx, dy, kw["mu"], kw["U"], kw["bc"], "jfo", 0.0, 1.0, None, None,
+                                None, None, kw["fixed"], kw["p_fixed"])
+    out = []
+    for device in (False, True):
+        p = np.where(d.fixed == 1, d.p_fixed, 0.0)
+        g = np.where(d.fixed == 1, d.g_in, 1.0)
+        out.append(multigrid.solve_multigrid(d, p, g, 1e-9, 100, device=device))
+    (p0, g0, c0, r0, _, _), (p1, g1, c1, r1, _, _) = out
+    assert c0 == c1 and r0 == r1 and r0 <= 1e-9
+    assert np.array_equal(p0, p1) and np.array_equal(g0, g1)
