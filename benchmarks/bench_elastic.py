@@ -5,9 +5,9 @@
    truncated low-rank form with its rank and spectral error;
 3. the coupling inside the cycle: one cycle from rest (numerics.max_cycles = 1, so it need not
    be periodic) rigid, elastic, and elastic with the reference paths (finite-difference
-   Jacobians at every step; the local-stiffness preconditioner): time per crank-angle step,
-   film solves per step, and the step's cost in single-grid film solves, the reference being
-   one film solve of the rigid cycle timed in the same run.
+   Jacobians at every step; the local-stiffness preconditioner, with its step 0.5): time per
+   crank-angle step, film solves per step, and the step's cost in single-grid film solves,
+   the reference being one film solve of the rigid cycle timed in the same run.
 
     python benchmarks/bench_elastic.py [--set key=value ...]
 """
@@ -78,7 +78,7 @@ def main(argv):
     variants = (("rigid", {"numerics.elastic": False}, {}),
                 ("elastic (default)", {}, {}),
                 ("elastic, jacobian = fresh", {"numerics.jacobian": "fresh"}, {}),
-                ("elastic, local preconditioner", {}, {"PRECONDITIONER": "local"}))
+                ("elastic, local preconditioner", {"numerics.elastic_relax": 0.5}, {"PRECONDITIONER": "local"}))
     t_solve = None
     for name, settings, constants in variants:
         saved = {k: getattr(cycle_mod, k) for k in constants}

@@ -11,7 +11,10 @@ and the largest pressure difference from the single-grid and the direct solution
 
 Traffic model of one red-black sweep: each colour pass streams the 8 float64 arrays and
 the int32 mask once (cache lines hold both colours) and writes p and g back:
-2 * (8*8 + 4) + 2*8 = 152 bytes per node per sweep. For multigrid the model counts its
+2 * (8*8 + 4) + 2*8 = 152 bytes per node per sweep. Floating-point work of one node update
+(kernels._update, counted by hand: control-volume weights 2, aP 5, R0 10, the two Couette
+axes 14, the local JFO solution 7, the relaxed update 4): 42 flops. At 0.28 flop/byte the
+sweep is bound by memory traffic, not arithmetic, so the bandwidth fraction is the measure. For multigrid the model counts its
 sweeps on every level (weighted by node count) and leaves out the grid transfers and
 residuals, so its fraction is a lower bound.
 
@@ -32,6 +35,7 @@ from taichi_lube.demo import setup
 from taichi_lube.reynolds import _parse_bc
 
 BYTES_PER_NODE_SWEEP = 2 * (8 * 8 + 4) + 2 * 8
+FLOPS_PER_NODE_UPDATE = 42
 
 
 def bandwidth_gbs(n_bytes=512 * 2 ** 20, repeats=5):
@@ -73,6 +77,8 @@ def main(argv=None):
     bw = bandwidth_gbs()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Taichi arch={cfg.arch}; numpy copy bandwidth {bw:.1f} GB/s; tol {args.tol:g}")
+    print(f"model of a sweep: {BYTES_PER_NODE_SWEEP} bytes and {FLOPS_PER_NODE_UPDATE} flops per node "
+          f"({FLOPS_PER_NODE_UPDATE / BYTES_PER_NODE_SWEEP:.2f} flop/byte)")
     print()
     print("| grid | solver | time [s] | V-cycles / sweeps / passes | fine-sweep equivalents | "
           "node updates/s | bandwidth fraction | scipy / this | SOR / this | max abs(dp)/p_max vs SOR | vs scipy |")
