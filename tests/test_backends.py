@@ -1,6 +1,8 @@
 """The Taichi red-black kernels and the scipy direct/active-set path agree on random
 smooth gaps, for every cavitation model and every boundary type, steady and transient."""
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -43,7 +45,7 @@ def _compare(h, dx, dy, solver="sor", **kw):
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("bcname", list(BCS))
 def test_backends_agree_steady(model, bcname):
-    rng = np.random.default_rng(abs(hash((model, bcname))) % 2 ** 32)
+    rng = np.random.default_rng(zlib.crc32(f"{model} {bcname}".encode()))   # hash() varies per run
     nx, ny = 37, 24    # odd periodic x exercises the wrap of the red-black colouring
     h = random_gap(rng, nx, ny)
     U = (rng.uniform(1, 5), rng.uniform(-2, 2))
