@@ -138,4 +138,6 @@ def test_carried_jacobian_gives_the_fresh_jacobian_cycle_with_fewer_solves(coars
     for key in ("e_t", "e_b"):
         assert np.abs(res.array(key) - fresh.array(key)).max() <= 1e-4 * sim.c
     assert res.summary()["h_min_um"] == pytest.approx(fresh.summary()["h_min_um"], abs=1e-3)
-    assert sim.solves < 0.95 * fresh_sim.solves, (sim.solves, fresh_sim.solves)   # 0.91 measured
+    # the run's own count (other tests step the shared simulation further)
+    carried, fresh_n = res.array("solves").sum(), fresh.array("solves").sum()
+    assert carried < 0.95 * fresh_n, (carried, fresh_n)   # 0.91 measured
