@@ -13,8 +13,20 @@ terms by injection), and the coarse problem carries the FAS source
     s0_c = FW(r_f) - R_c(I p_f, I g_f)     (R_c: the coarse balance with no source)
 
 so the coarse solution is the injected fine one exactly when the fine residual vanishes.
-The coarse correction acts on p where the fine film is full and on g where it is cavitated
-(``kernels.fas_correct``); the smoother settles the free boundary.
+
+- JFO: the coarse problems keep the cavitation model, so the coarse grids move the free
+  boundary too; the correction acts on p where the fine film is full and on g where it is
+  cavitated (``kernels.fas_correct``). After each V-cycle one Gauss-Seidel sweep in the order
+  of the Couette flow (``kernels.reynolds_sweep_downstream``) carries the fill fraction across
+  a cavitated zone, which red-black sweeps move two nodes at a time (25 V-cycles at 256x257
+  without it, 11 with it).
+- Projected (Swift-Stieber): the coarse problems are linear, on the nodes whose fine node is
+  in full film (``mask``; a truncated multigrid), and correct p there only: with the obstacle
+  on the coarse grids the FAS cycles alternated between two states.
+- Linear (full and half-Sommerfeld): plain FAS, the same as the correction scheme.
+
+A cold start begins by full multigrid (FMG): the coarsest level solved, then each finer one
+started from the coarser one's solution, with one V-cycle there.
 
 Coarsening: a periodic axis with an even node count, a bounded axis with an odd one
 (n = 2^k + 1 keeps coarsening); the axis with the finer spacing is coarsened first
