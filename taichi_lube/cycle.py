@@ -39,8 +39,13 @@ ELASTIC_REYNOLDS_FACTOR = 0.001
 # a Jacobian carried over from the last step is kept while its Newton steps cut the residual by
 # at least this factor; otherwise it is measured afresh
 REUSE_DECREASE = 0.5
+# order of the extrapolation in time that starts each step (e, and the deformation): 3 is
+# quadratic (about 17% fewer film solves than linear on the coarse rigid cycle), 2 linear
 PREDICTOR = 3
+# the coupling's preconditioner: "film" (the film's linearised response, reynolds.film_linearisation)
+# or "local" (its local estimate, -3 p/h; the reference path of benchmarks/bench_elastic.py)
 PRECONDITIONER = "film"
+# BLAS threads while a cycle runs (threadpoolctl): see Simulation.run
 BLAS_THREADS = 1
 
 
