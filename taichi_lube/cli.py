@@ -185,6 +185,9 @@ def _view(args):
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _interrupt)      # a service manager's stop is a clean stop too
+    # a process started in the background by a shell inherits SIGINT ignored, and Python then
+    # leaves it so: Ctrl-C (or kill -INT) must stop the viewer however it was started
+    signal.signal(signal.SIGINT, _interrupt)
     try:
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C or SIGTERM ends the serving
             while True:

@@ -102,16 +102,8 @@ def write_html(result, path, **kw):
 
 
 def _stop(vis):
-    """Stop the meshcat server subprocess behind ``vis``.
-
-    The client's zmq socket is closed first, without lingering: a request left unanswered by
-    a server that is gone would otherwise hold the interpreter's exit (zmq's context waits for
-    its sockets), which a CI run once showed as a viewer not stopping within 30 s of Ctrl-C.
-    """
+    """Stop the meshcat server subprocess behind ``vis``."""
     win = getattr(vis, "window", None)
-    sock = getattr(win, "zmq_socket", None)
-    if sock is not None:
-        sock.close(linger=0)
     proc = getattr(win, "server_proc", None)
     if proc is not None:
         proc.terminate()
