@@ -118,7 +118,7 @@ def main(argv=None):
                   f"{fmt(ratio_sor, '.1f')} | {fmt(d_sor, '.1e')} | {fmt(d_sp, '.1e')} |", flush=True)
         rows.append((nodes, t.get("multigrid", np.nan), t.get("sor", np.nan), t.get("direct", np.nan)))
         ax, ay = _parse_bc(kw["bc"], n, n + 1, dx, dy)
-        levels[n] = multigrid.describe(type("D", (), {"x": ax, "y": ay})())
+        levels[n] = multigrid.describe(ax, ay)
     ns = [r[0] for r in rows]
     print()
     print(f"growth exponent of time vs node count, {grids[0]} to {grids[-1]}: multigrid "

@@ -49,6 +49,14 @@ PRECONDITIONER = "film"
 BLAS_THREADS = 1
 
 
+def _extrapolate(x1, x2, x3=None):
+    """The next value in time from the last ones (x1 newest): quadratic with x3 (PREDICTOR 3),
+    else linear."""
+    if PREDICTOR == 3 and x3 is not None:
+        return 3.0 * x1 - 3.0 * x2 + x3
+    return 2.0 * x1 - x2
+
+
 @dataclass(frozen=True)
 class Loads:
     """Film and contact loads of one state, the contact pressure [Pa] and deformation [m]."""
@@ -137,7 +145,7 @@ class Simulation:
 
     # ---------------------------------------------------------------- one film state
     def _film_args(self, state: _State, v_liner):
-        """The film problem of a step (all but h): solve_reynolds' and film_sensitivity's."""
+        """The film problem of a step (all but h): solve_reynolds' and film_linearisation's."""
         return dict(mu=self.mu, U=(0.0, v_liner), bc=self.bc, cavitation=self.case.numerics["cavitation"],
                     fixed=self.grid.relief, dt=self.dt, h_old=state.h, g_old=state.g,
                     flow_factors=self.flow_factors)
@@ -164,11 +172,8 @@ class Simulation:
         if self._d2 is not None and self._step_start:
             # a step's first evaluation: the deformation moves with time too (the film's speed
             # and squeeze), so extrapolate the last steps' in time, as the predictor does e
-            if PREDICTOR == 3 and self._d3 is not None and self._e3 is not None:
-                base = (3.0 * state.e1 - 3.0 * state.e2 + self._e3,
-                        3.0 * state.d_s - 3.0 * self._d2 + self._d3)
-            else:
-                base = (2.0 * state.e1 - state.e2, 2.0 * state.d_s - self._d2)
+            d3, e3 = (self._d3, self._e3) if self._d3 is not None else (None, None)
+            base = (_extrapolate(state.e1, state.e2, e3), _extrapolate(state.d_s, self._d2, d3))
         if self._sens is not None and base is not None:
             # the deformation follows the piston: predict it from the last solved position
             # with the sensitivity d(d_s)/de (finite differences, then secant updates)
@@ -248,10 +253,7 @@ class Simulation:
         nu = self.case.numerics
         kin = self.kinematics(deg)
         c = self.c
-        if PREDICTOR == 3 and self._e3 is not None:
-            x = 3.0 * state.e1 - 3.0 * state.e2 + self._e3   # quadratic predictor
-        else:
-            x = 2.0 * state.e1 - state.e2                      # predictor
+        x = _extrapolate(state.e1, state.e2, self._e3)     # predictor
         self._step_start = True
         solves0 = self.solves
 
@@ -304,7 +306,9 @@ class Simulation:
                             raise
                         # a trial the elastic film cannot settle is too far: shorten the step
                         self._history.clear()
-                if not fresh and (Rt is None or np.max(np.abs(Rt)) > REUSE_DECREASE * np.max(np.abs(R))):
+                rejected = not fresh and (Rt is None
+                                          or np.max(np.abs(Rt)) > REUSE_DECREASE * np.max(np.abs(R)))
+                if rejected:
                     break           # a carried-over Jacobian that does not pay: measure a fresh one
                 if Rt is not None and (np.max(np.abs(Rt)) < (1.0 - 1e-4 * lam) * np.max(np.abs(R))
                                        or lam < 1.0 / 64):
@@ -314,7 +318,7 @@ class Simulation:
                     raise StepError(f"line search failed at {deg:g} deg: every trial closed the gap"
                                     + (" or left the elastic film unsettled" if self.elastic else ""),
                                     deg, float(np.max(np.abs(R))))
-            if not fresh and (Rt is None or np.max(np.abs(Rt)) > REUSE_DECREASE * np.max(np.abs(R))):
+            if rejected:
                 # back to x: the fresh Jacobian's differences and predictions start from there
                 J = None
                 self._warm, self._base, self._sens = at_x

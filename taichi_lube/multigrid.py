@@ -149,58 +149,54 @@ def _level(kx, ky, hx, hy, sq, src, fixed, p, g, ax, ay):
                  fixed.copy(), z(), ax, ay)
 
 
-def hierarchy(d, p, g, coarsest=COARSEST_NODES):
-    """The levels, finest first, for the Discretisation ``d`` and the state arrays p, g."""
-    ax, ay = d.x, d.y
-    levels = [_level(d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, p, g, ax, ay)]
+def _plan(ax, ay, coarsest=COARSEST_NODES):
+    """The coarsening steps from the axes (ax, ay): (cx, cy, coarse ax, coarse ay) each."""
     while ax.n * ay.n > coarsest:
         cx, cy = _choose(ax, ay)
         if not (cx or cy):
-            break
+            return
+        ax = _coarse_axis(ax) if cx else ax
+        ay = _coarse_axis(ay) if cy else ay
+        yield cx, cy, ax, ay
+
+
+def hierarchy(d, p, g, coarsest=COARSEST_NODES):
+    """The levels, finest first, for the Discretisation ``d`` and the state arrays p, g."""
+    levels = [_level(d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, p, g, d.x, d.y)]
+    for cx, cy, ax, ay in _plan(d.x, d.y, coarsest):
         L = levels[-1]
         levels[-1] = Level(**{**L.__dict__, "cx": cx, "cy": cy})
         kx, ky, hx, hy, sq, fixed = _coarsen(L, cx, cy)
-        src = L.src[:: 1 + cx, :: 1 + cy]
-        ax = _coarse_axis(ax) if cx else ax
-        ay = _coarse_axis(ay) if cy else ay
-        pc = np.ascontiguousarray(L.p[:: 1 + cx, :: 1 + cy])
-        gc = np.ascontiguousarray(L.g[:: 1 + cx, :: 1 + cy])
-        levels.append(_level(kx, ky, hx, hy, sq, src, fixed, pc, gc, ax, ay))
+        s = np.s_[:: 1 + cx, :: 1 + cy]
+        levels.append(_level(kx, ky, hx, hy, sq, L.src[s], fixed, np.ascontiguousarray(L.p[s]),
+                             np.ascontiguousarray(L.g[s]), ax, ay))
     return levels
 
 
-def level_shapes(d, coarsest=COARSEST_NODES) -> list:
-    """The (nx, ny) of the levels :func:`hierarchy` builds for ``d``, finest first."""
-    ax, ay = d.x, d.y
-    out = [(ax.n, ay.n)]
-    while ax.n * ay.n > coarsest:
-        cx, cy = _choose(ax, ay)
-        if not (cx or cy):
-            break
-        ax = _coarse_axis(ax) if cx else ax
-        ay = _coarse_axis(ay) if cy else ay
-        out.append((ax.n, ay.n))
-    return out
+def level_shapes(ax, ay, coarsest=COARSEST_NODES) -> list:
+    """The (nx, ny) of the levels :func:`hierarchy` builds on the axes (ax, ay), finest first."""
+    return [(ax.n, ay.n)] + [(cax.n, cay.n) for _, _, cax, cay in _plan(ax, ay, coarsest)]
 
 
-def n_levels(d, coarsest=COARSEST_NODES) -> int:
-    return len(level_shapes(d, coarsest))
-
-
-def _nonlinear(d) -> bool:
+def _keeps_model(d) -> bool:
     """Whether the coarse problems keep the cavitation model (FAS proper: JFO, whose coarse
     grids then move the free boundary and the fill fraction) or are linear on the current
-    full-film set (truncated multigrid: the projected model, whose FAS cycles alternate)."""
-    return d.mode == 2 and NONLINEAR_JFO
+    full-film set (truncated multigrid: the projected model, whose FAS cycles alternated)."""
+    return d.mode == 2
+
+
+def _held(L: Level, d, top):
+    """(mask, mode) of level L's problem: its own on the cycle's finest level (top); below it
+    the coarse problem of ``_keeps_model``."""
+    keep = top or _keeps_model(d)
+    return (L.fixed, d.mode) if keep else (L.mask, 0)
 
 
 def _common(L: Level, s0, d, top=True):
-    """The kernels' arguments for level L: its own problem on the cycle's finest level (top),
-    and below it the coarse problem of ``_nonlinear``."""
-    keep = top or _nonlinear(d)
-    return (L.p, L.g, L.kx, L.ky, L.hx, L.hy, L.sq, s0, L.fixed if keep else L.mask,
-            1.0 / L.x.d, 1.0 / L.y.d, int(L.x.periodic), int(L.y.periodic), d.g_in,
-            d.mode if keep else 0)
+    """The kernels' arguments for level L (see ``_held``)."""
+    mask, mode = _held(L, d, top)
+    return (L.p, L.g, L.kx, L.ky, L.hx, L.hy, L.sq, s0, mask, 1.0 / L.x.d, 1.0 / L.y.d,
+            int(L.x.periodic), int(L.y.periodic), d.g_in, mode)
 
 
 def _smooth(L: Level, s0, d, n, omega, top=True, residual=False):
@@ -224,18 +220,17 @@ def _coarsest(L: Level, s0, d, tol_abs, counts, k, top=True):
     from . import kernels
     from .reynolds import _omega_for
 
-    w = _omega_for(L.x, L.y, d.mode if top else 0)
+    w = _omega_for(L.x, L.y, _held(L, d, top)[1])
     it, _, _ = kernels.reynolds_solve_serial(*_common(L, s0, d, top), w, d.p_cav, tol_abs,
                                              4 * max(L.x.n, L.y.n) + 40, kernels.CHECK_EVERY)
     counts[k] += int(it)
 
 
-def _vcycle(levels, k, top, d, omega, coarse_tol, counts):
+def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow):
     """One V(NU_PRE, NU_POST) cycle from level ``k``. Level ``top`` (the cycle's finest) is
-    smoothed on its own problem, cavitation and all; the levels below it correct its pressure
-    on its full-film nodes by the linear problem there (a truncated multigrid: the free
-    boundary is the smoother's, and the fill fraction of a cavitated zone the downstream
-    sweep's)."""
+    smoothed on its own problem, cavitation and all; the levels below it carry the coarse
+    problems of ``_keeps_model``. Under JFO the cycle ends with one sweep downstream along
+    ``flow`` (``flow_direction``), which carries the fill fraction across cavitated zones."""
     from . import kernels
 
     L = levels[k]
@@ -245,26 +240,22 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts):
         _coarsest(L, s0, d, coarse_tol, counts, k, is_top)
         return
     _smooth(L, s0, d, NU_PRE, omega, is_top, residual=True)
-    c = _common(L, s0, d, is_top)
     C = levels[k + 1]
-    fm, mode = c[8], c[14]
-    if _nonlinear(d):
-        mode = 0            # hold nothing but the fixed nodes
-    kernels.fas_restrict(L.r, L.p, L.g, fm, mode, d.p_cav, C.p, C.g, C.p0, C.g0, C.kx, C.ky, C.hx,
-                         C.hy, C.sq, C.zero, C.fixed, C.mask, C.s0, 1.0 / C.x.d, 1.0 / C.y.d,
+    fm, mode = _held(L, d, is_top)
+    # the nodes the coarse problem holds: the fixed ones, and under a linear coarse problem
+    # those whose fine node is not in full film
+    block_mode = 0 if _keeps_model(d) else mode
+    kernels.fas_restrict(L.r, L.p, L.g, fm, block_mode, d.p_cav, C.p, C.g, C.p0, C.g0, C.kx, C.ky,
+                         C.hx, C.hy, C.sq, C.zero, C.fixed, C.mask, C.s0, 1.0 / C.x.d, 1.0 / C.y.d,
                          int(C.x.periodic), int(C.y.periodic), L.cx, L.cy, d.g_in)
-    _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts)
+    _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts, flow)
     kernels.fas_correct(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, int(L.x.periodic), int(L.y.periodic),
-                        L.cx, L.cy, c[14], d.p_cav, _common(C, C.s0, d, False)[14])
+                        L.cx, L.cy, mode, d.p_cav, _held(C, d, False)[1])
     _smooth(L, s0, d, NU_POST, omega, is_top)
     counts[k] += NU_PRE + NU_POST
-    if is_top and d.mode == 2 and DOWNSTREAM:
-        kernels.reynolds_sweep_downstream(*c, 1.0, d.p_cav, *flow_direction(d))
+    if is_top and d.mode == 2:
+        kernels.reynolds_sweep_downstream(*_common(L, s0, d), 1.0, d.p_cav, *flow)
         counts[k] += 1
-
-
-DOWNSTREAM = True
-NONLINEAR_JFO = True
 
 
 def flow_direction(d):
@@ -273,7 +264,7 @@ def flow_direction(d):
     return (0, int(ux >= 0.0)) if abs(ux) >= abs(uy) else (1, int(uy >= 0.0))
 
 
-def _fmg(levels, d, omega, counts, cycles=FMG_CYCLES):
+def _fmg(levels, d, omega, counts, flow, cycles=FMG_CYCLES):
     """Full multigrid start: solve the coarsest level, then interpolate up, ``cycles``
     V-cycles on each level, so the finest level starts with its free boundary nearly in place."""
     from . import kernels
@@ -286,7 +277,7 @@ def _fmg(levels, d, omega, counts, cycles=FMG_CYCLES):
         kernels.fmg_interpolate(L.p, L.g, C.p, C.g, L.fixed, int(L.x.periodic), int(L.y.periodic),
                                 L.cx, L.cy, d.mode, d.p_cav)
         for _ in range(cycles if k > 0 else 0):
-            _vcycle(levels, k, k, d, omega, 0.0, counts)
+            _vcycle(levels, k, k, d, omega, 0.0, counts, flow)
 
 
 @dataclass(frozen=True)
@@ -337,12 +328,13 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True)
         r, nbad = kernels.reynolds_residual(*_common(fine, fine.src, d), d.p_cav)
         return float(r), int(nbad)
 
+    flow = flow_direction(d)
     if fmg:
-        _fmg(levels, d, omega, counts)
+        _fmg(levels, d, omega, counts, flow)
     r_abs, nbad = residual()
     cycles = 0
     while r_abs > tol * d.scale and nbad == 0 and cycles < max_cycles:
-        _vcycle(levels, 0, 0, d, omega, 0.01 * r_abs, counts)
+        _vcycle(levels, 0, 0, d, omega, 0.01 * r_abs, counts, flow)
         cycles += 1
         r_abs, nbad = residual()
     stats = MultigridStats(cycles, tuple(counts), shapes)
@@ -350,6 +342,6 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True)
     return p_out, g_out, cycles, r_abs / d.scale, nbad, stats
 
 
-def describe(d) -> str:
-    """The level shapes, e.g. '512x513 > 512x257 > ...', for messages and benchmarks."""
-    return " > ".join(f"{a}x{b}" for a, b in level_shapes(d))
+def describe(ax, ay) -> str:
+    """The level shapes on the axes (ax, ay), e.g. '512x513 > 512x257 > ...'."""
+    return " > ".join(f"{a}x{b}" for a, b in level_shapes(ax, ay))

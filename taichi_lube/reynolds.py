@@ -632,8 +632,8 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
         raise ValueError(f"max_iter={max_iter!r}: expected a whole number >= 1")
     if omega is not None and not (isinstance(omega, numbers.Real) and 0.0 < omega < 2.0):
         raise ValueError(f"omega={omega!r}: expected a number in (0, 2)")
-    h, shape, dx, dy, d, st = _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old, g_old,
-                                       flow_factors, fixed, p_fixed)
+    h, shape, dx, dy, d, st, _ = _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old,
+                                          g_old, flow_factors, fixed, p_fixed)
     if cavitation in ("none", "half-sommerfeld") and not d.fixed.any():
         raise ValueError(
             f"bc: no fixed pressure anywhere (bc={bc}, no fixed nodes): with cavitation="
@@ -684,7 +684,8 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
 
 def _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old, g_old, flow_factors, fixed,
              p_fixed):
-    """Validate the problem's inputs (see solve_reynolds) and assemble it."""
+    """Validate the problem's inputs (see solve_reynolds) and assemble it; the last item
+    returned assembles the same problem at another film thickness (already validated)."""
     h = _as_float_array("h", h)
     if h.ndim != 2 or min(h.shape) < 1:
         raise ValueError(f"h: expected a 2-D array (nx, ny), got shape {h.shape}")
@@ -736,22 +737,26 @@ def _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old, g_old, fl
     if not callable(ff):
         raise ValueError(f"flow_factors={flow_factors!r}: expected None or a model from taichi_lube.flow_factors")
 
-    d, st = _assemble(h, mu, U, ax, ay, cavitation, float(p_cav), float(g_in), dt, h_old,
-                      g_old, ff, fixed, p_fixed)
-    return h, shape, dx, dy, d, st
+    def assemble(hh):
+        return _assemble(hh, mu, U, ax, ay, cavitation, float(p_cav), float(g_in), dt, h_old,
+                         g_old, ff, fixed, p_fixed)
+
+    d, st = assemble(h)
+    return h, shape, dx, dy, d, st, assemble
 
 
 def _choose_solver(d: Discretisation, solver: str) -> str:
-    from .multigrid import MIN_LEVELS, n_levels
+    from .multigrid import MIN_LEVELS, level_shapes
 
+    levels = len(level_shapes(d.x, d.y))
     if solver == "multigrid":
-        if n_levels(d) < 2:
+        if levels < 2:
             raise ValueError(
                 f"solver='multigrid': the grid {d.x.n}x{d.y.n} cannot be coarsened (a periodic "
                 "axis needs an even node count >= 8, a bounded one an odd count >= 5); use "
                 "solver='sor'")
         return "multigrid"
-    if solver == "auto" and d.x.n * d.y.n >= MULTIGRID_MIN_NODES and n_levels(d) >= MIN_LEVELS:
+    if solver == "auto" and d.x.n * d.y.n >= MULTIGRID_MIN_NODES and levels >= MIN_LEVELS:
         return "multigrid"
     return "sor"
 
@@ -822,8 +827,8 @@ def film_linearisation(sol: ReynoldsSolution, h, dx, dy, *, mu, U, bc, cavitatio
     path's last pass: p on full-film nodes, g on cavitated JFO nodes; nodes held at p_cav or
     fixed do not respond). dR/dh comes from coloured finite differences of the assembly, one
     per colour of ``_colouring``."""
-    h, shape, dx, dy, d, st = _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old,
-                                       g_old, flow_factors, fixed, p_fixed)
+    h, shape, dx, dy, d, st, assemble = _problem(h, dx, dy, mu, U, bc, cavitation, p_cav, g_in,
+                                                 dt, h_old, g_old, flow_factors, fixed, p_fixed)
     p, g = np.asarray(sol.p, float), np.asarray(sol.g, float)
     n = h.size
     R0 = _balance(st, p, g).ravel()
@@ -834,8 +839,7 @@ def film_linearisation(sol: ReynoldsSolution, h, dx, dy, *, mu, U, bc, cavitatio
     for c in range(colour.max() + 1):
         on = colour == c
         hp = h + np.where(on, eps, 0.0).reshape(shape)
-        stc = _problem(hp, dx, dy, mu, U, bc, cavitation, p_cav, g_in, dt, h_old, g_old,
-                       flow_factors, fixed, p_fixed)[5]
+        stc = assemble(hp)[1]
         dR = _balance(stc, p, g).ravel() - R0
         rr = rows5[:, on]
         kk = np.broadcast_to(np.flatnonzero(on), rr.shape)

@@ -111,8 +111,8 @@ def test_the_device_path_of_the_hierarchy_gives_the_host_path_answer():
     from taichi_lube.reynolds import _problem
 
     _, h, dx, dy, kw, _ = setup(64, 65)
-    _, _, _, _, d, _ = _problem(h, dx, dy, kw["mu"], kw["U"], kw["bc"], "jfo", 0.0, 1.0, None, None,
-                                None, None, kw["fixed"], kw["p_fixed"])
+    d = _problem(h, dx, dy, kw["mu"], kw["U"], kw["bc"], "jfo", 0.0, 1.0, None, None, None, None,
+                 kw["fixed"], kw["p_fixed"])[4]
     out = []
     for device in (False, True):
         p = np.where(d.fixed == 1, d.p_fixed, 0.0)
