@@ -14,7 +14,7 @@ import time
 
 from taichi_lube import load_config, runtime
 from taichi_lube.cli import _setting
-from taichi_lube.cycle import Simulation
+from taichi_lube.engine.cycle import Simulation
 
 
 def main(argv):
@@ -34,9 +34,9 @@ def main(argv):
     wall = time.perf_counter() - t0
     s = res.summary()
     steps = s["cycles"] * sim.n_steps
-    print(f"grid {case.numerics['grid_theta']}x{case.numerics['grid_axial']}, crank step "
-          f"{case.numerics['crank_step']:g} deg, {case.numerics['cavitation']}, "
-          f"{'elastic' if case.numerics['elastic'] else 'rigid'} skirt")
+    print(f"grid {case.numerics.grid_theta}x{case.numerics.grid_axial}, crank step "
+          f"{case.numerics.crank_step:g} deg, {case.numerics.cavitation}, "
+          f"{'elastic' if case.numerics.elastic else 'rigid'} skirt")
     print(f"| wall [s] | cycles | steps | solves/step | time/solve [ms] | time/step [ms] | h_min [um] |")
     print(f"|---|---|---|---|---|---|---|")
     print(f"| {wall:.1f} | {s['cycles']} | {steps} | {sim.solves / steps:.2f} | "

@@ -23,9 +23,9 @@ import numpy as np
 
 from taichi_lube import load_config, runtime
 from taichi_lube.cli import _setting
-from taichi_lube.cycle import Simulation
-from taichi_lube.deformation import Elasticity, InfluenceSum
-from taichi_lube.film import SkirtGrid
+from taichi_lube.engine.cycle import Simulation
+from taichi_lube.solid.deformation import Elasticity, InfluenceSum
+from taichi_lube.film.skirt import SkirtGrid
 
 
 def _best(f, repeat=200):
@@ -54,7 +54,7 @@ def main(argv):
         warm = time.perf_counter() - t0
     del os.environ["TAICHI_LUBE_CACHE"]
     n = grid.theta.size * grid.y.size
-    print(f"grid {grid.theta.size}x{grid.y.size} (n = {n}), layers {case.compliance['layers']}")
+    print(f"grid {grid.theta.size}x{grid.y.size} (n = {n}), layers {case.compliance.layers}")
     print(f"| compliance build | skirt [s] | barrel [s] | both [s] |\n|---|---|---|---|")
     print(f"| cold | {el.info['skirt']['seconds']:.1f} | {el.info['liner']['seconds']:.1f} | {cold:.1f} |")
     print(f"| cached | - | - | {warm:.3f} |\n")
@@ -73,48 +73,24 @@ def main(argv):
     print("| one cycle from rest | wall [s] | steps | film solves/step | time/step [ms] | "
           "single-grid solve equivalents/step | film solves per coupled solve | fresh Jacobians/step |")
     print("|---|---|---|---|---|---|---|---|")
-    import taichi_lube.cycle as cycle_mod
-
-    variants = (("rigid", {"numerics.elastic": False}, {}),
-                ("elastic (default)", {}, {}),
-                ("elastic, jacobian = fresh", {"numerics.jacobian": "fresh"}, {}),
-                ("elastic, local preconditioner", {"numerics.elastic_relax": 0.5}, {"PRECONDITIONER": "local"}))
+    variants = (("rigid", {"numerics.elastic": False}),
+                ("elastic (default)", {}),
+                ("elastic, jacobian = fresh", {"numerics.jacobian": "fresh"}),
+                ("elastic, local preconditioner", {"numerics.elastic_relax": 0.5, "numerics.preconditioner": "local"}))
     t_solve = None
-    for name, settings, constants in variants:
-        saved = {k: getattr(cycle_mod, k) for k in constants}
-        for k, v in constants.items():
-            setattr(cycle_mod, k, v)
-        try:
-            sim = Simulation(load_config(**{**over, "numerics.max_cycles": 1, **settings}), build_progress=False)
-            film_time = [0.0]
-            solve_film, jacobian = sim._solve_film, sim._jacobian
-            n_jac = [0]
-
-            def timed_film(*a, **k):
-                t = time.perf_counter()
-                out = solve_film(*a, **k)
-                film_time[0] += time.perf_counter() - t
-                return out
-
-            def counted_jacobian(*a):
-                n_jac[0] += 1
-                return jacobian(*a)
-
-            sim._solve_film, sim._jacobian = timed_film, counted_jacobian
-            t0 = time.perf_counter()
-            res = sim.run()
-            wall = time.perf_counter() - t0
-        finally:
-            for k, v in saved.items():
-                setattr(cycle_mod, k, v)
+    for name, settings in variants:
+        sim = Simulation(load_config(**{**over, "numerics.max_cycles": 1, **settings}), build_progress=False)
+        t0 = time.perf_counter()
+        res = sim.run()
+        wall = time.perf_counter() - t0
         steps = len(res.crank)
         if t_solve is None:
-            t_solve = film_time[0] / sim.solves
+            t_solve = sim.model.film_seconds / sim.solves
             print(f"(reference: one single-grid film solve of the rigid cycle, {1e3 * t_solve:.2f} ms)")
         it = res.array("elastic_iters")
         print(f"| {name} | {wall:.1f} | {steps} | {sim.solves / steps:.1f} | {1e3 * wall / steps:.1f} | "
               f"{wall / steps / t_solve:.1f} | {it.mean() if settings.get('numerics.elastic', True) else 1:.1f} | "
-              f"{n_jac[0] / steps:.2f} |", flush=True)
+              f"{sim.stepper.fresh_jacobians / steps:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -30,9 +30,10 @@ import time
 
 import numpy as np
 
-from taichi_lube import multigrid, runtime, solve_reynolds
+from taichi_lube import runtime, solve_reynolds
+from taichi_lube.film import multigrid
 from taichi_lube.demo import setup
-from taichi_lube.reynolds import _parse_bc
+from taichi_lube.film.problem import parse_bc
 
 BYTES_PER_NODE_SWEEP = 2 * (8 * 8 + 4) + 2 * 8
 FLOPS_PER_NODE_UPDATE = 42
@@ -117,7 +118,7 @@ def main(argv=None):
                   f"{fmt(ups, '.3g')} | {fmt(frac, '.3f')} | {fmt(ratio_sp, '.1f')} | "
                   f"{fmt(ratio_sor, '.1f')} | {fmt(d_sor, '.1e')} | {fmt(d_sp, '.1e')} |", flush=True)
         rows.append((nodes, t.get("multigrid", np.nan), t.get("sor", np.nan), t.get("direct", np.nan)))
-        ax, ay = _parse_bc(kw["bc"], n, n + 1, dx, dy)
+        ax, ay = parse_bc(kw["bc"], n, n + 1, dx, dy)
         levels[n] = multigrid.describe(ax, ay)
     ns = [r[0] for r in rows]
     print()

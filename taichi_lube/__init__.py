@@ -3,10 +3,11 @@
 SI units everywhere (m, s, Pa, N, J, kg). See README.md and docs/ for the model.
 """
 
-from .config import Case, ConfigError, load_config
-from .cycle import simulate
+from .case import Case
+from .config import ConfigError, load_config
+from .engine.cycle import simulate
 from .errors import ConvergenceError
-from .reynolds import ReynoldsSolution, solve_reynolds
+from .film import ReynoldsSolution, solve_reynolds
 
 __version__ = "0.1.0"
 

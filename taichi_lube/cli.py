@@ -144,7 +144,7 @@ def _run(args):
     from . import load_config, simulate
 
     case = load_config(args.case, **_overrides(args))
-    out_dir = args.out or case.output["dir"]
+    out_dir = args.out or case.output.dir
     update, close = _progress(args.quiet)
     t0 = time.perf_counter()
     result = simulate(case, progress=update, build_progress=not args.quiet and sys.stderr.isatty())
@@ -156,7 +156,7 @@ def _run(args):
 
         record(paths["results.nc"], args.rrd, spawn=args.spawn)
     if not args.quiet:
-        print(f"taichi-lube: {case.source} at {case.operating['rpm']:g} rpm, "
+        print(f"taichi-lube: {case.source} at {case.operating.rpm:g} rpm, "
               f"{time.perf_counter() - t0:.1f} s, results in {out_dir}/")
         print(_table(summary))
     if result.failed or not result.converged:
@@ -210,8 +210,8 @@ def main(argv=None) -> int:
             from . import load_config
 
             case = load_config(args.case)
-            print(f"{args.case}: ok ({case.operating['rpm']:g} rpm, clearance "
-                  f"{case.skirt['clearance'] * 1e6:g} um, {case.numerics['cavitation']} cavitation)")
+            print(f"{args.case}: ok ({case.operating.rpm:g} rpm, clearance "
+                  f"{case.skirt.clearance * 1e6:g} um, {case.numerics.cavitation} cavitation)")
             return 0
         if args.command == "tribometer":
             import json

@@ -6,7 +6,8 @@ embedded Deutz F8L413-like default (``taichi_lube/cases/f8l413.toml``, the same 
 or, in Python, ``operating__rpm=1500``.
 
 Every error is a ``ConfigError`` (a ValueError) whose message names the key, the value and what
-is allowed. The table ``SCHEMA`` below documents each key, its unit and its default.
+is allowed. ``SCHEMA`` (made from the typed sections of ``case.py``) documents each key, its
+unit and its default.
 """
 
 from __future__ import annotations
@@ -15,11 +16,11 @@ import csv
 import difflib
 import math
 import os
-from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
 
+from .case import CAVITATION, REQUIRED, SCHEMA, SECTIONS, Case, Spec, profile  # noqa: F401
 from .units import to_si
 
 try:
@@ -30,154 +31,6 @@ except ModuleNotFoundError:  # Python 3.10
 
 class ConfigError(ValueError):
     """A case that failed validation; the message names the key."""
-
-
-REQUIRED = object()
-
-
-@dataclass(frozen=True)
-class Spec:
-    kind: str                 # a unit dimension, or "int", "bool", "str", "lengths", "choice"
-    default: object = REQUIRED
-    doc: str = ""
-    choices: tuple = ()
-
-
-CAVITATION = ("jfo", "reynolds", "half-sommerfeld", "none")
-
-SCHEMA: dict[str, dict[str, Spec]] = {
-    "engine": {
-        "bore": Spec("length", doc="cylinder bore; the skirt radius R is bore/2"),
-        "stroke": Spec("length", None, "piston stroke (give stroke or crank_radius)"),
-        "crank_radius": Spec("length", None, "crank radius r = stroke/2"),
-        "rod_length": Spec("length", doc="connecting-rod length l, centre to centre"),
-        "compression_ratio": Spec("ratio", 18.0, "geometric compression ratio (gas model)"),
-    },
-    "piston": {
-        "mass": Spec("mass", doc="piston mass without pin"),
-        "pin_mass": Spec("mass", doc="wrist-pin mass"),
-        "inertia": Spec("inertia", doc="piston moment of inertia about its CG, pin axis direction"),
-        "a": Spec("length", doc="skirt top to pin axis, along the axis"),
-        "b": Spec("length", doc="skirt top to piston CG, along the axis"),
-        "pin_offset": Spec("length", 0.0, "C_p: pin axis from piston axis, + toward anti-thrust"),
-        "cg_offset": Spec("length", 0.0, "C_g: CG from piston axis, + toward anti-thrust"),
-    },
-    "skirt": {
-        "length": Spec("length", doc="skirt length L"),
-        "clearance": Spec("length", doc="radial clearance c"),
-        "profile": Spec("lengths", ["0 um"], "coefficients f_k of f(y) = sum f_k xi^k, "
-                        "xi = (y - profile_center L)/L, degree <= 4"),
-        "profile_center": Spec("ratio", 0.5, "where the barrel crown sits, as a fraction of L"),
-        "relief_start": Spec("angle", 60.0, "theta_1: start of the pin-boss relief (no film)"),
-        "relief_end": Spec("angle", 120.0, "theta_2: end of the pin-boss relief"),
-    },
-    "lubricant": {
-        "viscosity": Spec("viscosity", doc="dynamic viscosity of the oil in the skirt film"),
-    },
-    "surface": {
-        "waviness_amplitude": Spec("length", 0.0, "Omega: machining waviness amplitude"),
-        "waviness_wavelength": Spec("length", 250e-6, "lambda: waviness wavelength"),
-        "flow_factors": Spec("choice", "paper", "waviness flow factors in the film: paper (eq. 6), "
-                             "sinusoidal (exact averages) or smooth", ("paper", "sinusoidal", "smooth")),
-    },
-    "materials": {
-        "skirt_modulus": Spec("pressure", 70e9, "Young's modulus of the skirt (aluminium alloy)"),
-        "skirt_poisson": Spec("ratio", 0.33, ""),
-        "liner_modulus": Spec("pressure", 120e9, "Young's modulus of the cylinder (grey cast iron)"),
-        "liner_poisson": Spec("ratio", 0.26, ""),
-    },
-    "friction": {
-        "contact_mu": Spec("mu", "ploughing", "contact friction coefficient: 'ploughing' (2 Omega/lambda, "
-                           "Bowden-Tabor) or a measured value, e.g. from `taichi-lube tribometer`"),
-    },
-    "operating": {
-        "rpm": Spec("speed", doc="engine speed"),
-        "gas_pressure": Spec("str", "wiebe", "'wiebe' (built-in model) or a CSV path of crank "
-                             "angle [deg] and pressure (unit in the header)"),
-        "intake_pressure": Spec("pressure", 1e5, "cylinder pressure during gas exchange"),
-    },
-    "combustion": {
-        "start": Spec("angle", 355.0, "start of combustion (firing TDC at 360 deg)"),
-        "premixed_fraction": Spec("ratio", 0.15, "share of heat in the premixed Wiebe"),
-        "premixed_duration": Spec("angle", 12.0, ""),
-        "diffusion_duration": Spec("angle", 60.0, ""),
-        "premixed_shape": Spec("ratio", 2.0, "Wiebe shape m of the premixed phase"),
-        "diffusion_shape": Spec("ratio", 1.0, "Wiebe shape m of the diffusion phase"),
-        "wiebe_a": Spec("ratio", 6.9, "Wiebe efficiency parameter a"),
-        "heat_release": Spec("energy", 3400.0, "net heat released per cycle"),
-        "gamma": Spec("ratio", 1.35, "ratio of specific heats, single zone"),
-        "ivc": Spec("angle", 215.0, "intake valve closing"),
-        "evo": Spec("angle", 490.0, "exhaust valve opening"),
-    },
-    "numerics": {
-        "grid_theta": Spec("int", 37, "film nodes over the half circumference 0..180 deg"),
-        "grid_axial": Spec("int", 21, "film nodes along the skirt"),
-        "crank_step": Spec("angle", 1.0, "crank-angle step; 720 must be a whole multiple"),
-        "cavitation": Spec("choice", "jfo", "film cavitation model", CAVITATION),
-        "elastic": Spec("bool", True, "elastic skirt and cylinder ([compliance]); false: rigid"),
-        "elastic_tol": Spec("ratio", 1e-6, "deformation fixed point: max |G(d) - d| / clearance"),
-        "elastic_relax": Spec("ratio", 1.0, "step of the deformation fixed point, in (0, 1]: 1 is the Newton "
-                              "step of the film-response preconditioner; restarts halve it"),
-        "max_elastic": Spec("int", 200, "film solves per deformation fixed point"),
-        "reynolds_tol": Spec("ratio", 1e-7, "relative residual of each film solve"),
-        "newton_tol": Spec("ratio", 1e-6, "normalised residual of the equations of motion (above the "
-                           "film forces' noise, about reynolds_tol)"),
-        "max_newton": Spec("int", 30, "Newton iterations per step"),
-        "jacobian": Spec("choice", "carry", "Newton Jacobian of each step: carry (the last step's, "
-                         "Broyden-updated, measured afresh when it stops paying) or fresh (finite "
-                         "differences at every step: two more film evaluations)", ("carry", "fresh")),
-        "max_cycles": Spec("int", 20, "cycles before giving up on periodicity"),
-        "periodic_tol": Spec("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance"),
-    },
-    "compliance": {
-        "skirt": Spec("str", "builtin", "skirt compliance: 'builtin' (the FE model below) or the path of an "
-                      "exported matrix (.npz with C, theta, y; or .mtx/.csv with skirt_nodes)"),
-        "liner": Spec("str", "builtin", "barrel compliance: 'builtin', 'rigid' or a matrix path"),
-        "skirt_nodes": Spec("str", None, "node CSV (theta_rad, y_m) of a .mtx/.csv skirt matrix"),
-        "liner_nodes": Spec("str", None, "node CSV (theta_rad, y_m) of a .mtx/.csv barrel matrix"),
-        "skirt_thickness": Spec("length", 6e-3, "skirt wall thickness (built-in FE model)"),
-        "liner_thickness": Spec("length", 8e-3, "barrel wall thickness (built-in FE model)"),
-        "liner_extension": Spec("length", 40e-3, "barrel modelled beyond each skirt edge, held at its ends"),
-        "boss_radius": Spec("length", 30e-3, "pin boss: the fixed patch around the pin axis at 90 deg"),
-        "layers": Spec("int", 1, "quadratic tetrahedra through each wall"),
-        "method": Spec("choice", "auto", "influence sums: auto (numpy BLAS on a CPU, the Taichi kernel on a GPU), "
-                       "numpy, taichi or lowrank", ("auto", "numpy", "taichi", "lowrank")),
-        "lowrank_tol": Spec("ratio", 1e-3, "lowrank: spectral error sigma_r+1/sigma_1 of the truncation"),
-    },
-    "output": {
-        "dir": Spec("str", "taichi-lube-out", "output folder"),
-        "fields": Spec("bool", True, "write p, g, h fields of the last cycle to results.nc"),
-    },
-}
-
-
-@dataclass(frozen=True)
-class Case:
-    """A validated case in SI (rpm for speed, degrees for crank angles), by section."""
-
-    engine: dict
-    materials: dict
-    friction: dict
-    piston: dict
-    skirt: dict
-    lubricant: dict
-    surface: dict
-    operating: dict
-    combustion: dict
-    numerics: dict
-    compliance: dict
-    output: dict
-    raw: dict = field(repr=False)           # the case as written, overrides applied
-    source: str = ""
-    gas_table: tuple | None = field(default=None, repr=False)   # (deg, Pa) from a CSV
-
-    @property
-    def R(self) -> float:
-        return self.engine["bore"] / 2.0
-
-    def as_dict(self) -> dict:
-        """The case in SI, JSON-ready (for result files)."""
-        return {s: dict(getattr(self, s)) for s in SCHEMA} | {"source": self.source}
 
 
 def _suggest(name, options):
@@ -303,7 +156,9 @@ def validate(raw: dict, source: str = "") -> Case:
             raise ConfigError(f"compliance.{k}={co[k]!r}: no such file (expected 'builtin'"
                               f"{', ' + repr('rigid') if k == 'liner' else ''} or a matrix path)")
         co[k] = v
-    return Case(**out, raw=raw, source=source, gas_table=gas_table)
+    sections = {name: SECTIONS[name](**{k: tuple(v) if isinstance(v, list) else v for k, v in vals.items()})
+                for name, vals in out.items()}
+    return Case(**sections, raw=raw, source=source, gas_table=gas_table)
 
 
 def _shown(raw, dotted, v):
@@ -346,7 +201,7 @@ def _check_physics(out, raw):
     if sk["clearance"] >= e["bore"] / 20:
         raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m")
     y = np.linspace(0.0, L, 401)
-    f = profile(sk, y)
+    f = profile(sk["profile"], sk["profile_center"], L, y)
     if np.min(sk["clearance"] + f) <= 0.0:
         i = int(np.argmin(sk["clearance"] + f))
         raise ConfigError(f"skirt.profile={_shown(raw, 'skirt.profile', 0)}: closes the gap (c + f(y) = "
@@ -388,12 +243,6 @@ def _check_physics(out, raw):
         raise ConfigError(f"combustion.ivc/evo=({c['ivc']:g}, {c['evo']:g}) deg: expected 180 < ivc < 360 < evo < 540")
     if not 0 <= c["premixed_fraction"] <= 1:
         raise ConfigError(f"combustion.premixed_fraction={c['premixed_fraction']:g}: expected a value in [0, 1]")
-
-
-def profile(skirt: dict, y):
-    """Axial skirt profile f(y) [m] (barrel), y [m] from the skirt top."""
-    xi = (np.asarray(y, float) - skirt["profile_center"] * skirt["length"]) / skirt["length"]
-    return sum(fk * xi ** k for k, fk in enumerate(skirt["profile"]))
 
 
 _P_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5}

@@ -1,5 +1,5 @@
-"""A finite journal bearing with an axial feed groove and JFO cavitation: the film solver
-demo that ``taichi-lube run`` shows until the engine cycle exists (also examples/journal_bearing.py).
+"""A finite journal bearing with an axial feed groove and JFO cavitation: the film solver's
+demo, ``taichi-lube demo`` (also examples/journal_bearing.py).
 
 The film ruptures in the diverging half and reforms ahead of the groove; the demo solves
 with both backends and reports the load, the attitude angle and the cavitated area.

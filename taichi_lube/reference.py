@@ -1,6 +1,6 @@
 """Closed-form solutions of the Reynolds equation, used by the tests and the examples.
 
-SI units. Conventions match :func:`taichi_lube.reynolds.solve_reynolds`: the moving
+SI units. Conventions match :func:`taichi_lube.film.solve_reynolds`: the moving
 surface slides at ``U`` in +x; the Couette flux is ``U h/2``.
 
 Inclined slider (infinitely wide), x in [0, B], ``X = x/B``, gap falling from ``h0 (1+K)`` at

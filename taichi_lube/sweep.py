@@ -150,7 +150,7 @@ def run_case(base, overrides, out_dir, key):
     """
     import traceback
 
-    from .cycle import simulate
+    from .engine.cycle import simulate
 
     final = os.path.join(out_dir, "cases", key)
     tmp = tempfile.mkdtemp(prefix=f".{key}.", dir=os.path.join(out_dir, "cases"))

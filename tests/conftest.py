@@ -18,7 +18,7 @@ COARSE = {**_COARSE, **RIGID}
 def coarse_run():
     """One converged default cycle at coarse settings, shared by the cycle tests."""
     from taichi_lube import load_config
-    from taichi_lube.cycle import Simulation
+    from taichi_lube.engine.cycle import Simulation
 
     sim = Simulation(load_config(**COARSE))
     return sim, sim.run()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from taichi_lube import solve_reynolds
-from taichi_lube import kernels
+from taichi_lube.film import tolerances
 
 MODELS = ["jfo", "reynolds", "half-sommerfeld", "none"]
 BCS = {
@@ -57,7 +57,7 @@ def test_backends_agree_steady(model, bcname):
 
 @pytest.mark.parametrize("model", ["jfo", "reynolds"])
 def test_backends_agree_transient_with_flow_factors(model):
-    from taichi_lube.flow_factors import PaperWaviness
+    from taichi_lube.film.flow_factors import PaperWaviness
 
     rng = np.random.default_rng(7)
     nx, ny = 30, 22
@@ -75,7 +75,7 @@ def test_backends_agree_on_the_parallel_kernel_path(model, monkeypatch):
     # column of an odd periodic axis (193 nodes round the journal)
     from examples import journal_bearing as jb
 
-    monkeypatch.setattr(kernels, "SERIAL_MAX_NODES", 0)
+    monkeypatch.setattr(tolerances, "SERIAL_MAX_NODES", 0)
     nx, ny = 193, 49
     _, h, dx, dy, kw, _ = jb.setup(nx, ny)
     a, b = _compare(h, dx, dy, cavitation=model, **kw)

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from taichi_lube import compliance as cp
+from taichi_lube.solid import compliance as cp
 from taichi_lube.reference import ReferenceSolutions
 
 E, NU = 70e9, 0.33
@@ -136,7 +136,7 @@ def test_cache_returns_the_same_matrix_and_leaves_no_partial_file(tmp_path):
 
 
 def test_influence_sum_methods_agree(skirt_C):
-    from taichi_lube.deformation import InfluenceSum
+    from taichi_lube.solid.deformation import InfluenceSum
 
     x = np.random.default_rng(3).uniform(0, 10, skirt_C.shape[0])
     ref = skirt_C @ x

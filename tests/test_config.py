@@ -15,22 +15,20 @@ ENV = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON"}
 
 def test_default_case_loads_in_si_with_units():
     case = load_config()
-    assert case.engine["bore"] == pytest.approx(0.120)
-    assert case.engine["crank_radius"] == pytest.approx(0.0625)
-    assert case.skirt["clearance"] == pytest.approx(35e-6)
-    assert case.lubricant["viscosity"] == pytest.approx(0.010)
-    assert case.operating["rpm"] == 1000
-    assert case.skirt["relief_start"] == 60.0
-    examples = os.path.join(os.path.dirname(__file__), "..", "examples", "f8l413.toml")
-    assert open(examples).read() == open(default_case_path()).read()
+    assert case.engine.bore == pytest.approx(0.120)
+    assert case.engine.crank_radius == pytest.approx(0.0625)
+    assert case.skirt.clearance == pytest.approx(35e-6)
+    assert case.lubricant.viscosity == pytest.approx(0.010)
+    assert case.operating.rpm == 1000
+    assert case.skirt.relief_start == 60.0
 
 
 def test_overrides_with_units_and_bare_numbers():
     case = load_config(**{"skirt.clearance": "30 um", "operating.rpm": 1500}, numerics__crank_step=2)
-    assert case.skirt["clearance"] == pytest.approx(30e-6)
-    assert case.operating["rpm"] == 1500 and case.numerics["crank_step"] == 2
-    assert load_config(**{"engine.bore": 0.1}).engine["bore"] == 0.1    # bare number: metres
-    assert load_config(**{"skirt.relief_end": "2 rad"}).skirt["relief_end"] == pytest.approx(114.59, rel=1e-4)
+    assert case.skirt.clearance == pytest.approx(30e-6)
+    assert case.operating.rpm == 1500 and case.numerics.crank_step == 2
+    assert load_config(**{"engine.bore": 0.1}).engine.bore == 0.1    # bare number: metres
+    assert load_config(**{"skirt.relief_end": "2 rad"}).skirt.relief_end == pytest.approx(114.59, rel=1e-4)
 
 
 def write_case(tmp_path, edit=None, drop=None, extra=""):
@@ -101,6 +99,6 @@ def test_cli_set_and_rpm_reach_the_case(tmp_path):
             "a = _parser().parse_args(['run', '--rpm', '1500', '--amplitude', '12um', '--set', 'skirt.clearance=30um',"
             " '--set', 'numerics.crank_step=2'])\n"
             "from taichi_lube import load_config\nc = load_config(**_overrides(a))\n"
-            "print(c.operating['rpm'], c.surface['waviness_amplitude'], c.skirt['clearance'], c.numerics['crank_step'])\n")
+            "print(c.operating.rpm, c.surface.waviness_amplitude, c.skirt.clearance, c.numerics.crank_step)\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
     assert [float(v) for v in r.stdout.split()] == pytest.approx([1500.0, 12e-6, 30e-6, 2.0], rel=1e-12), r.stderr

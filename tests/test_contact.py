@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from taichi_lube.contact import K1, K2, composite_modulus, eq10, johnson_pressure, ploughing_mu, u_max
+from taichi_lube.solid.contact import K1, K2, composite_modulus, eq10, johnson_pressure, ploughing_mu, u_max
 
 OM, LAM = 12e-6, 250e-6
 E = composite_modulus(70e9, 0.33, 120e9, 0.26)

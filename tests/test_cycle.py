@@ -9,27 +9,28 @@ import pytest
 
 from conftest import COARSE
 from taichi_lube import load_config, simulate
-from taichi_lube.cycle import Simulation, _State
-from taichi_lube.results import energy_loss
+from taichi_lube.engine.cycle import Simulation
+from taichi_lube.engine.state import StepState
+from taichi_lube.engine.results import energy_loss
 
 
 def test_default_cycle_converges_and_is_periodic(coarse_run):
     sim, res = coarse_run
     s = res.summary()
     assert s["converged"] and not s["failed"]
-    assert 2 <= s["cycles"] <= sim.case.numerics["max_cycles"]
-    assert s["periodicity_errors"][-1] <= sim.case.numerics["periodic_tol"]
+    assert 2 <= s["cycles"] <= sim.case.numerics.max_cycles
+    assert s["periodicity_errors"][-1] <= sim.case.numerics.periodic_tol
     # run one more cycle from the final state: it must retrace the last one
     e = np.c_[res.array("e_t"), res.array("e_b")]
     z = np.zeros_like(res.fields["h"][-1])            # rigid: no deformation
-    state = _State(e[-1], e[-2], res.fields["h"][-1], res.fields["g"][-1], res.fields["p"][-1], z, z,
-                   res.fields["P_c"][-1])
+    state = StepState(e[-1], e[-2], e[-3], res.fields["h"][-1], res.fields["g"][-1], res.fields["p"][-1], z, None,
+                      None, z, res.fields["P_c"][-1])
     again = []
     for n in range(1, sim.n_steps + 1):
-        x, h, sol, loads, info = sim.step(n * sim.step_deg, state)
+        x, ev, loads, info = sim.step(n * sim.step_deg, state)
         again.append(x)
-        state = _State(x, state.e1, h, sol.g, sol.p, z, z, loads.P_c)
-    assert np.abs(np.array(again) - e).max() <= 2 * sim.case.numerics["periodic_tol"] * sim.c
+        state = state.advance(x, ev.h, ev.sol.g, ev.sol.p, z, z, ev.P_c)
+    assert np.abs(np.array(again) - e).max() <= 2 * sim.case.numerics.periodic_tol * sim.c
 
 
 def test_secondary_motion_makes_physical_sense(coarse_run):
@@ -131,7 +132,7 @@ def test_carried_jacobian_gives_the_fresh_jacobian_cycle_with_fewer_solves(coars
     # periodicity tolerance, and carrying saves most fresh Jacobians (two evaluations each;
     # at these 4 deg steps a carried one often stops paying, so the saving is modest here)
     sim, res = coarse_run
-    assert sim.case.numerics["jacobian"] == "carry"
+    assert sim.case.numerics.jacobian == "carry"
     fresh_sim = Simulation(load_config(**{**COARSE, "numerics.jacobian": "fresh"}))
     fresh = fresh_sim.run()
     assert fresh.summary()["cycles"] == res.summary()["cycles"]

@@ -7,9 +7,9 @@ import pytest
 
 from examples.presets import COARSE
 from taichi_lube import load_config, simulate
-from taichi_lube.contact import Johnson, eq10
-from taichi_lube.coupling import liner_contact
-from taichi_lube.cycle import Simulation
+from taichi_lube.solid.contact import Johnson, eq10
+from taichi_lube.solid.coupling import barrel_contact
+from taichi_lube.engine.cycle import Simulation
 
 ELASTIC = {**COARSE, "numerics.elastic": True}
 
@@ -28,7 +28,7 @@ def test_elastic_cycle_converges_and_reports_its_compliance(runs):
     s = r.summary()
     assert s["converged"], s["message"]
     assert s["elastic"] and s["compliance"]["skirt"]["source"] == "builtin"
-    assert s["periodicity_errors"][-1] <= sim.case.numerics["periodic_tol"]
+    assert s["periodicity_errors"][-1] <= sim.case.numerics.periodic_tol
     assert 1.0 < s["d_max_um"] < sim.c * 1e6                     # opens the gap, by less than c
     assert np.all(r.array("elastic_iters") >= 1)
 
@@ -44,7 +44,7 @@ def test_reported_deformation_is_the_influence_sum_of_the_reported_pressure(runs
     with np.load(info["liner"]["cache"]) as f:
         Cc = f["C"]
     A = sim.grid.area.ravel()
-    tol = sim.case.numerics["elastic_tol"] * sim.c
+    tol = sim.case.numerics.elastic_tol * sim.c
     e_t, e_b = r.array("e_t"), r.array("e_b")
     for k in range(0, len(r.crank), 5):
         p, Pc, d, h = (r.fields[n][k] for n in ("p", "P_c", "d", "h"))
@@ -75,11 +75,11 @@ def test_barrel_contact_meets_its_complementarity_conditions():
     # a tilted skirt pressed into the bore: the lower thrust-side nodes would overlap Omega
     h1 = g.thickness(sim.c, -20e-6, -30e-6)
     mask = ~g.relief
-    P, d_c = liner_contact(h1, np.zeros_like(h1), law, sim.elastic, 1e-13, mask)
+    P, d_c = barrel_contact(h1, np.zeros_like(h1), law, sim.elastic, 1e-13, mask)
     h = h1 + d_c
     on = P > 0
     assert on.sum() >= 3 and not np.any(P[~mask])
-    assert np.allclose(d_c.ravel(), sim.elastic.liner.C @ (P.ravel() * sim.elastic.area), rtol=1e-12, atol=1e-18)
+    assert np.allclose(d_c.ravel(), sim.elastic.barrel.C @ (P.ravel() * sim.elastic.area), rtol=1e-12, atol=1e-18)
     # in contact: eq. 10 holds at the deformed film; out of it: the film is at or above Omega
     delta = (12e-6 - h[on]) / 12e-6
     assert np.all(np.abs(eq10(P[on] / sim.E, delta, 12e-6, 250e-6)) <= 1e-13 / 12e-6)   # the gap tolerance

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from taichi_lube import solve_reynolds
-from taichi_lube.flow_factors import FlowFactors, PaperWaviness, SinusoidalWaviness, Smooth
+from taichi_lube.film.flow_factors import FlowFactors, PaperWaviness, SinusoidalWaviness, Smooth
 
 
 @pytest.mark.parametrize("a", [0.0, 0.2, 0.5, 0.8])

@@ -64,10 +64,9 @@ def test_non_convergence_raises_or_reports():
 def test_divergence_is_reported_not_silent_nan():
     # a factor far outside the SOR range on purpose: the iteration blows up, and the
     # solver must say so instead of returning inf/NaN
-    import taichi_lube.reynolds as r
+    from taichi_lube.film import FilmProblem, solvers
 
     h = np.full((40, 40), 10e-6) * (1 + np.linspace(0, 1, 40))[:, None]
-    d, st = r._assemble(h, 0.01, (1.0, 0.0), *r._parse_bc(BC, 40, 40, 1e-3, 1e-3), "none", 0.0,
-                        1.0, None, None, None, r.Smooth(), None, 0.0)
+    d, st = FilmProblem.build(h.shape, 1e-3, 1e-3, mu=0.01, bc=BC, cavitation="none").discretise(h, (1.0, 0.0))
     with pytest.raises(ConvergenceError, match="non-finite values"):
-        r._solve_taichi(d, np.zeros((40, 40)), np.ones((40, 40)), 1e-10, 100000, 2.6)
+        solvers._solve_taichi(d, np.zeros((40, 40)), np.ones((40, 40)), 1e-10, 100000, 2.6)

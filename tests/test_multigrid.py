@@ -36,7 +36,7 @@ def test_multigrid_agrees_with_the_direct_path(model, bcname):
 
 
 def test_multigrid_transient_with_flow_factors_and_warm_start():
-    from taichi_lube.flow_factors import PaperWaviness
+    from taichi_lube.film.flow_factors import PaperWaviness
 
     rng = np.random.default_rng(11)
     nx, ny = 64, 33
@@ -107,12 +107,12 @@ def test_multigrid_refuses_a_grid_it_cannot_coarsen():
 def test_the_device_path_of_the_hierarchy_gives_the_host_path_answer():
     # on a GPU arch the levels live in Taichi ndarrays (multigrid._to_device); the CPU runs the
     # same code path here, and it must give the host arrays' answer bit for bit
-    from taichi_lube import multigrid
-    from taichi_lube.reynolds import _problem
+    from taichi_lube.film import FilmProblem, multigrid
 
     _, h, dx, dy, kw, _ = setup(64, 65)
-    d = _problem(h, dx, dy, kw["mu"], kw["U"], kw["bc"], "jfo", 0.0, 1.0, None, None, None, None,
-                 kw["fixed"], kw["p_fixed"])[4]
+    problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation="jfo", fixed=kw["fixed"],
+                                p_fixed=kw["p_fixed"])
+    d = problem.discretise(h, kw["U"])[0]
     out = []
     for device in (False, True):
         p = np.where(d.fixed == 1, d.p_fixed, 0.0)

@@ -1,4 +1,4 @@
-"""The film's linearised response dp/dh (reynolds.film_linearisation) against differences of
+"""The film's linearised response dp/dh (film.linearise) against differences of
 real solves, and the coupling's Woodbury preconditioner against the dense inverse it replaces."""
 
 import numpy as np
@@ -19,13 +19,13 @@ def _squeeze_film(cavitation):
 
 @pytest.mark.parametrize("cavitation", ["jfo", "none"])
 def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
-    from taichi_lube.reynolds import film_sensitivity
+    from taichi_lube.film import film_linearisation
 
     h, dx, dy, kw, x, y = _squeeze_film(cavitation)
     s = solve_reynolds(h, dx, dy, tol=1e-12, **kw)
     if cavitation == "jfo":
         assert 0.2 < (s.g < 1).mean() < 0.6           # a cavitated zone the linearisation keeps
-    J = film_sensitivity(s, h, dx, dy, **kw)
+    J = film_linearisation(s, h, dx, dy, **kw).dense()
     dh = 1e-4 * h * np.cos(5 * x) * np.sin(4 * y + 0.3)
     up = solve_reynolds(h + dh, dx, dy, tol=1e-12, p0=s.p, g0=s.g, **kw)
     dn = solve_reynolds(h - dh, dx, dy, tol=1e-12, p0=s.p, g0=s.g, **kw)
@@ -36,8 +36,8 @@ def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
 def test_woodbury_preconditioner_is_the_inverse_of_the_film_jacobian():
     from types import SimpleNamespace
 
-    from taichi_lube.coupling import Preconditioner
-    from taichi_lube.reynolds import film_linearisation
+    from taichi_lube.solid.coupling import Preconditioner
+    from taichi_lube.film import film_linearisation
 
     h, dx, dy, kw, _, _ = _squeeze_film("jfo")
     s = solve_reynolds(h, dx, dy, tol=1e-12, **kw)

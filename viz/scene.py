@@ -1,7 +1,7 @@
 """What every view of a result shares: reading ``results.nc``, the skirt and bore geometry,
 the piston motion and the colour scale.
 
-Frames (as ``taichi_lube/film.py``): X toward the anti-thrust side, Z up, the skirt top at
+Frames (as ``taichi_lube/film/skirt.py``): X toward the anti-thrust side, Z up, the skirt top at
 Z = 0; lengths in mm. A skirt node at ``theta`` sits at ``X = -R cos(theta)``,
 ``Y = R sin(theta)``; the half domain is mirrored to the full circumference (``theta`` and
 ``-theta``). The piston's lateral motion ``e(y) = e_t + (e_b - e_t) y/L`` is drawn exaggerated

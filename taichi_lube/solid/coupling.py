@@ -12,7 +12,7 @@ Two nested solvers, because the two couplings differ by orders of magnitude in s
 
 - the barrel-contact part is local and extremely stiff (``dP_c/dh`` about 1e15 Pa/m): for a
   given ``d_s`` it is solved exactly in the contact pressure, as the minimum of a convex
-  potential by projected Newton (``liner_contact``);
+  potential by projected Newton (``barrel_contact``);
 - the skirt-film part is a fixed point ``d_s = G(d_s)``, each ``G`` one film solve warm-started
   from the last. Its residual is preconditioned by ``M = I - C_s A J`` with ``J = dp/dh`` the
   film's linearised response (``Preconditioner``: a Newton step of the fixed point; or, without
@@ -33,7 +33,7 @@ from scipy.linalg import lu_factor
 from scipy.linalg.lapack import dgetrs
 
 from .contact import K1, K2
-from .errors import ConvergenceError
+from ..errors import ConvergenceError
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,7 @@ class ElasticSolution:
     residual: float        # max |G(d_s) - d_s| [m]
 
 
-def liner_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
+def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
     """Contact pressure ``P`` [Pa] and barrel opening ``d_c = C_c (P A)`` [m] for the film
     ``h1 + d_c`` (module docstring), with ``law`` a :class:`~taichi_lube.contact.Johnson`.
 
@@ -62,14 +62,14 @@ def liner_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
     search, which cannot cycle between active sets. ``P0``: warm start; ``mask``: where a
     surface can touch. A rigid barrel takes ``P_c(h1)`` directly.
     """
-    if elasticity.liner is None or law.amplitude <= 0.0:
+    if elasticity.barrel is None or law.amplitude <= 0.0:
         return law.pressure(np.where(mask, h1, np.inf)), np.zeros_like(h1)
     shape = h1.shape
     m = np.flatnonzero(np.ravel(mask))
     om, E = law.amplitude, law.E
     if np.all(h1.ravel()[m] >= om) and not np.any(np.ravel(P0)[m] > 0):
         return np.zeros(shape), np.zeros(shape)
-    C = elasticity.liner_block(m)
+    C = elasticity.barrel_block(m)
     A = elasticity.area[m]
     g0 = h1.ravel()[m] - om
     Pmax = law.P_max
@@ -111,7 +111,7 @@ def liner_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
                                iterations=max_iter, residual=res, tol=tol)
     Pf = np.zeros(h1.size)
     Pf[m] = P
-    return Pf.reshape(shape), elasticity.liner(Pf * elasticity.area).reshape(shape)
+    return Pf.reshape(shape), elasticity.barrel(Pf * elasticity.area).reshape(shape)
 
 
 # local film stiffness of the preconditioner: p ~ h^-STIFFNESS_EXPONENT near a node (squeeze: 3)
@@ -201,7 +201,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     beta = relax
     for k in range(1, max_iter + 1):
         h1 = h0 + x.reshape(shape)
-        P_try, d_c = liner_contact(h1, P_c, law, elasticity, 0.1 * tol, mask)
+        P_try, d_c = barrel_contact(h1, P_c, law, elasticity, 0.1 * tol, mask)
         h = h1 + d_c
         if h.min() <= 0.0:
             if x_prev is None:

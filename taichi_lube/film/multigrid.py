@@ -1,6 +1,6 @@
-"""FAS multigrid for the Reynolds/cavitation problem of ``reynolds.py``: :func:`solve_multigrid`.
+"""FAS multigrid for the Reynolds/cavitation problem of ``discretisation.py``: :func:`solve_multigrid`.
 
-Units and layout as in ``reynolds.py`` and ``kernels.py`` (SI; node (i, j) at (i dx, j dy);
+Units and layout as in ``discretisation.py`` (SI; node (i, j) at (i dx, j dy);
 x-faces (nx+1, ny), y-faces (nx, ny+1)).
 
 Method: the full approximation scheme (Brandt), with the single-grid solver's projected
@@ -40,16 +40,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-COARSEST_NODES = 64
-"""A level with at most this many nodes is solved by SOR in one launch."""
-ANISOTROPY = 1.5
-NU_PRE = 2
-NU_POST = 2
-FMG_CYCLES = 1
-"""V-cycles on each coarser level of the full-multigrid start."""
-MIN_LEVELS = 3
-"""Grids with fewer levels than this are left to single-grid SOR by ``solver="auto"``."""
-
+from .. import runtime
+from . import kernels
+from . import tolerances as T
+from .discretisation import Axis, omega_for
 
 @dataclass(frozen=True)
 class Level:
@@ -70,8 +64,8 @@ class Level:
     g0: np.ndarray
     mask: np.ndarray        # int32: nodes held in the coarse (linear) problem of this cycle
     zero: np.ndarray
-    x: object               # reynolds._Axis
-    y: object
+    x: Axis
+    y: Axis
     cx: int = 0             # 1 if the next coarser level halves this axis
     cy: int = 0
 
@@ -87,9 +81,9 @@ def _choose(ax, ay):
     okx, oky = _coarsenable(ax), _coarsenable(ay)
     if ax.n == 1 or ay.n == 1:
         return int(okx and ax.n > 1), int(oky and ay.n > 1)
-    if ax.d > ANISOTROPY * ay.d:
+    if ax.d > T.ANISOTROPY * ay.d:
         cx, cy = 0, 1
-    elif ay.d > ANISOTROPY * ax.d:
+    elif ay.d > T.ANISOTROPY * ax.d:
         cx, cy = 1, 0
     else:
         cx, cy = 1, 1
@@ -100,10 +94,8 @@ def _choose(ax, ay):
 
 
 def _coarse_axis(a):
-    from .reynolds import _Axis
-
     n = a.n // 2 if a.periodic else (a.n + 1) // 2
-    return _Axis(n, 2.0 * a.d, a.periodic, a.lo, a.hi)
+    return Axis(n, 2.0 * a.d, a.periodic, a.lo, a.hi)
 
 
 def _coarsen_faces(k, axis, a, harmonic):
@@ -149,7 +141,7 @@ def _level(kx, ky, hx, hy, sq, src, fixed, p, g, ax, ay):
                  fixed.copy(), z(), ax, ay)
 
 
-def _plan(ax, ay, coarsest=COARSEST_NODES):
+def _plan(ax, ay, coarsest=T.COARSEST_NODES):
     """The coarsening steps from the axes (ax, ay): (cx, cy, coarse ax, coarse ay) each."""
     while ax.n * ay.n > coarsest:
         cx, cy = _choose(ax, ay)
@@ -160,7 +152,7 @@ def _plan(ax, ay, coarsest=COARSEST_NODES):
         yield cx, cy, ax, ay
 
 
-def hierarchy(d, p, g, coarsest=COARSEST_NODES):
+def hierarchy(d, p, g, coarsest=T.COARSEST_NODES):
     """The levels, finest first, for the Discretisation ``d`` and the state arrays p, g."""
     levels = [_level(d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, p, g, d.x, d.y)]
     for cx, cy, ax, ay in _plan(d.x, d.y, coarsest):
@@ -173,7 +165,7 @@ def hierarchy(d, p, g, coarsest=COARSEST_NODES):
     return levels
 
 
-def level_shapes(ax, ay, coarsest=COARSEST_NODES) -> list:
+def level_shapes(ax, ay, coarsest=T.COARSEST_NODES) -> list:
     """The (nx, ny) of the levels :func:`hierarchy` builds on the axes (ax, ay), finest first."""
     return [(ax.n, ay.n)] + [(cax.n, cay.n) for _, _, cax, cay in _plan(ax, ay, coarsest)]
 
@@ -202,8 +194,6 @@ def _common(L: Level, s0, d, top=True):
 def _smooth(L: Level, s0, d, n, omega, top=True, residual=False):
     """n sweeps, then (``residual``) the signed residual into L.r: one launch where the
     periodic axes have even node counts."""
-    from . import kernels
-
     c = _common(L, s0, d, top)
     leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
     if not leftover:
@@ -217,12 +207,9 @@ def _smooth(L: Level, s0, d, n, omega, top=True, residual=False):
 
 
 def _coarsest(L: Level, s0, d, tol_abs, counts, k, top=True):
-    from . import kernels
-    from .reynolds import _omega_for
-
-    w = _omega_for(L.x, L.y, _held(L, d, top)[1])
+    w = omega_for(L.x, L.y, _held(L, d, top)[1])
     it, _, _ = kernels.reynolds_solve_serial(*_common(L, s0, d, top), w, d.p_cav, tol_abs,
-                                             4 * max(L.x.n, L.y.n) + 40, kernels.CHECK_EVERY)
+                                             4 * max(L.x.n, L.y.n) + 40, T.CHECK_EVERY)
     counts[k] += int(it)
 
 
@@ -231,15 +218,13 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow):
     smoothed on its own problem, cavitation and all; the levels below it carry the coarse
     problems of ``_keeps_model``. Under JFO the cycle ends with one sweep downstream along
     ``flow`` (``flow_direction``), which carries the fill fraction across cavitated zones."""
-    from . import kernels
-
     L = levels[k]
     is_top = k == top
     s0 = L.src if is_top else L.s0
     if k == len(levels) - 1:
         _coarsest(L, s0, d, coarse_tol, counts, k, is_top)
         return
-    _smooth(L, s0, d, NU_PRE, omega, is_top, residual=True)
+    _smooth(L, s0, d, T.NU_PRE, omega, is_top, residual=True)
     C = levels[k + 1]
     fm, mode = _held(L, d, is_top)
     # the nodes the coarse problem holds: the fixed ones, and under a linear coarse problem
@@ -251,8 +236,8 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow):
     _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts, flow)
     kernels.fas_correct(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, int(L.x.periodic), int(L.y.periodic),
                         L.cx, L.cy, mode, d.p_cav, _held(C, d, False)[1])
-    _smooth(L, s0, d, NU_POST, omega, is_top)
-    counts[k] += NU_PRE + NU_POST
+    _smooth(L, s0, d, T.NU_POST, omega, is_top)
+    counts[k] += T.NU_PRE + T.NU_POST
     if is_top and d.mode == 2:
         kernels.reynolds_sweep_downstream(*_common(L, s0, d), 1.0, d.p_cav, *flow)
         counts[k] += 1
@@ -264,11 +249,9 @@ def flow_direction(d):
     return (0, int(ux >= 0.0)) if abs(ux) >= abs(uy) else (1, int(uy >= 0.0))
 
 
-def _fmg(levels, d, omega, counts, flow, cycles=FMG_CYCLES):
+def _fmg(levels, d, omega, counts, flow, cycles=T.FMG_CYCLES):
     """Full multigrid start: solve the coarsest level, then interpolate up, ``cycles``
     V-cycles on each level, so the finest level starts with its free boundary nearly in place."""
-    from . import kernels
-
     K = len(levels) - 1
     C = levels[K]
     _coarsest(C, C.src, d, 0.0, counts, K)
@@ -314,8 +297,6 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True)
     multigrid from the coarsest level (for a cold start; a warm start passes False).
     Returns (p, g, cycles, residual, non-finite count, MultigridStats).
     """
-    from . import kernels, runtime
-
     runtime.ensure_init()
     levels = hierarchy(d, p, g)
     shapes = tuple(L.p.shape for L in levels)

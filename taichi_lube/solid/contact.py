@@ -98,7 +98,7 @@ def johnson_pressure(h, amplitude, wavelength, E, tol=1e-13, max_iter=60) -> Con
 
 @dataclass(frozen=True)
 class ContactLoads:
-    """Loads of the asperity contact on the piston [N, N m] (frames as in film.py)."""
+    """Loads of the asperity contact on the piston [N, N m] (frames as in film/skirt.py)."""
 
     F: float        # lateral, + toward anti-thrust
     M: float        # about the pin axis
@@ -107,18 +107,19 @@ class ContactLoads:
     N: float        # total normal contact load
 
 
-def contact_loads(grid, P, v_liner, mu, a, pin_offset) -> ContactLoads:
+def contact_loads(grid, P, v, mu_c, a, pin_offset) -> ContactLoads:
     """Normal and friction loads of a contact-pressure field ``P`` on the skirt grid.
 
     Friction opposes the piston's sliding: axial ``-sign(v) mu P dA`` with ``v`` the piston's
-    upward speed (equal to the liner's speed along +y in the piston frame).
+    upward speed (equal to the barrel's speed along +y in the piston frame); ``mu_c`` the
+    contact friction coefficient.
     """
     A = 2.0 * grid.area * ~grid.relief
     cos = np.cos(grid.theta)[:, None]
     dN = A * P
     F = float(np.sum(dN * cos))
     M = float(np.sum(dN * cos * (grid.y - a)[None, :]))
-    dFz = -np.sign(v_liner) * mu * dN
+    dFz = -np.sign(v) * mu_c * dN
     return ContactLoads(F, M, float(np.sum(dFz)), float(np.sum(dFz * (-grid.R * cos - pin_offset))),
                         float(np.sum(dN)))
 

@@ -1,142 +1,22 @@
-"""All Taichi kernels of taichi_lube, driven by thin Python elsewhere.
+"""The film's Taichi kernels, driven by thin Python in ``solvers.py`` and ``multigrid.py``.
 
-Reynolds / cavitation (finite-volume discretisation documented in ``reynolds.py``):
+Reynolds / cavitation: the terms of the balance are ``discretisation.py``'s Taichi forms, inlined
+here; this module holds the sweeps, the residuals and the multigrid transfers.
 
-Arrays, all float64 and C-ordered, node (i, j) at x = i*dx, y = j*dy:
-
-- ``p`` (nx, ny) pressure [Pa], ``g`` (nx, ny) fill fraction [-], updated in place;
-- ``kx`` (nx+1, ny): x-face conductance phi_x h^3/(12 mu) [m^3/(Pa s)]; face f lies between
-  nodes f-1 and f (face 0 and face nx are the domain's edges, equal on a periodic axis);
-- ``hx`` (nx+1, ny): x-face Couette coefficient Ux/2 * h_c [m^2/s];
-- ``ky``, ``hy`` (nx, ny+1): the same for y;
-- ``sq`` (nx, ny): h/dt [m/s] (0 when steady); ``s0`` (nx, ny): g_old h_old/dt [m/s];
-- ``fixed`` (nx, ny) int32: 1 where the pressure is prescribed (Dirichlet edges, masks).
-
-Mass balance at a free node, per unit area [m/s]:
-
-    R(p_P, g_P) = R0 - aP p_P - bP g_P = 0
-
-with the Couette fill fraction taken upwind of each face (g_in on inflow through an edge
-that is not periodic). ``mode``: 0 linear (full Sommerfeld), 1 Swift-Stieber projection
-(p >= p_cav, g = 1), 2 JFO p-g complementarity (Elrod-Adams/Ausas local solve).
+Arrays (float64, C-ordered; ``fixed`` int32), their layout and the balance ``R0 - aP p - bP g``
+are those of ``discretisation.py``; ``p`` and ``g`` are updated in place.
 """
 
 
-from . import runtime  # noqa: F401  (sets Taichi's environment before the import below)
+from .. import runtime  # noqa: F401  (sets Taichi's environment before the import below)
+from .discretisation import MODE_JFO, MODE_LINEAR, MODE_PROJECTED  # noqa: F401
+from .discretisation import local_solution_ti as _local_solution
+from .discretisation import node_terms_ti as _node_terms
 
-import taichi as ti
+import taichi as ti  # noqa: E402
 
 F64_2D = ti.types.ndarray(dtype=ti.f64, ndim=2)
 I32_2D = ti.types.ndarray(dtype=ti.i32, ndim=2)
-
-MODE_LINEAR = 0
-MODE_PROJECTED = 1
-MODE_JFO = 2
-
-# Grids up to this many nodes are solved in one single-threaded launch (launches cost
-# ~0.1 ms each, more than a sweep of a small grid); larger ones sweep in parallel.
-SERIAL_MAX_NODES = 70000
-# Sweeps between convergence checks.
-CHECK_EVERY = 8
-
-
-@ti.func
-def _axis_neighbours(i, n, periodic, inv_d):
-    """(low neighbour, high neighbour, inverse control-volume width) along one axis.
-
-    Off a non-periodic edge the neighbour is the node itself and the cell is half wide; an
-    axis of one node contributes nothing.
-    """
-    lo = i - 1
-    hi = i + 1
-    inv_w = inv_d
-    if periodic == 1:
-        if lo < 0:
-            lo = n - 1
-        if hi >= n:
-            hi = 0
-    else:
-        if lo < 0:
-            lo = i
-            inv_w = 2.0 * inv_d
-        if hi >= n:
-            hi = i
-            inv_w = 2.0 * inv_d
-    if n == 1:
-        inv_w = 0.0
-    return lo, hi, inv_w
-
-
-@ti.func
-def _couette_axis(g: ti.template(), i_lo, j_lo, i_hi, j_hi, h_lo, h_hi, k, n, periodic, inv_w, g_in):
-    """Couette terms of one axis: (part of R0, part of bP).
-
-    ``h_lo``/``h_hi``: the low and high faces' coefficients U/2 hc (> 0: flow toward +); ``k`` is
-    the node's index along the axis of ``n`` nodes;
-    an outflow face carries g_P (into bP), an inflow face the upwind neighbour's g (read only
-    then: this kernel is load-bound), or g_in on a domain edge that is not periodic.
-    """
-    dR = 0.0
-    dB = 0.0
-    if h_hi > 0.0:
-        dB += inv_w * h_hi
-    else:
-        gh = g_in
-        if periodic == 1 or k < n - 1:
-            gh = g[i_hi, j_hi]
-        dR -= inv_w * h_hi * gh
-    if h_lo > 0.0:
-        gl = g_in
-        if periodic == 1 or k > 0:
-            gl = g[i_lo, j_lo]
-        dR += inv_w * h_lo * gl
-    else:
-        dB -= inv_w * h_lo
-    return dR, dB
-
-
-@ti.func
-def _node_terms(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
-                hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
-                inv_dx, inv_dy, px, py, g_in):
-    """(R0, aP, bP) of node (i, j) from the current neighbour values."""
-    iw, ie, inv_wx = _axis_neighbours(i, p.shape[0], px, inv_dx)
-    js, jn, inv_wy = _axis_neighbours(j, p.shape[1], py, inv_dy)
-    kw = kx[i, j]
-    ke = kx[i + 1, j]
-    ks = ky[i, j]
-    kn = ky[i, j + 1]
-    sx = inv_wx * inv_dx
-    sy = inv_wy * inv_dy
-    aP = sx * (ke + kw) + sy * (kn + ks)
-    R0 = sx * (ke * p[ie, j] + kw * p[iw, j]) + sy * (kn * p[i, jn] + ks * p[i, js]) + s0[i, j]
-    bP = sq[i, j]
-
-    # Couette fluxes F = H * g_upwind through each face; R gets -(F_out - F_in).
-    dR, dB = _couette_axis(g, iw, j, ie, j, hx[i, j], hx[i + 1, j], i, p.shape[0], px, inv_wx, g_in)
-    R0 += dR
-    bP += dB
-    dR, dB = _couette_axis(g, i, js, i, jn, hy[i, j], hy[i, j + 1], j, p.shape[1], py, inv_wy, g_in)
-    R0 += dR
-    bP += dB
-    return R0, aP, bP
-
-
-@ti.func
-def _local_solution(R0, aP, bP, p_old, g_old, mode, p_cav):
-    """Unrelaxed solution (p, g) of the node's own balance with its neighbours frozen."""
-    p_ff = (R0 - bP) / aP          # full film, g = 1
-    p_loc = p_ff
-    g_loc = 1.0
-    if mode == MODE_PROJECTED:
-        p_loc = ti.max(p_ff, p_cav)
-    elif mode == MODE_JFO:
-        if p_ff < p_cav:
-            p_loc = p_cav
-            g_loc = g_old
-            if bP > 0.0:
-                g_loc = ti.min(ti.max((R0 - aP * p_cav) / bP, 0.0), 1.0)
-    return p_loc, g_loc
 
 
 @ti.func
@@ -489,18 +369,14 @@ def fmg_interpolate(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: I32_2D,
             g[i, j] = ti.min(ti.max(w, 0.0), 1.0)
 
 
-# --------------------------------------------------------------------------- influence sums
-# Deformation (deformation.py): y_i = sum_j C_ij x_j, C (n, n) [m/N], x (n,) nodal forces [N],
-# y (n,) gap opening [m]. One thread per row; the row's sum runs in order (deterministic).
-
-F64_1D = ti.types.ndarray(dtype=ti.f64, ndim=1)
-
-
 @ti.kernel
-def dense_matvec(C: F64_2D, x: F64_1D, y: F64_1D):
-    n, m = C.shape[0], C.shape[1]
-    for i in range(n):
-        s = 0.0
-        for j in range(m):
-            s += C[i, j] * x[j]
-        y[i] = s
+def node_terms_field(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D, sq: F64_2D,
+                     s0: F64_2D, inv_dx: ti.f64, inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64,
+                     R0: F64_2D, aP: F64_2D, bP: F64_2D):
+    """(R0, aP, bP) of every node from ``discretisation.node_terms_ti``: the Taichi form of the
+    balance, laid out for comparison with the numpy form (``tests/test_discretisation.py``)."""
+    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
+        r, a, b = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in)
+        R0[i, j] = r
+        aP[i, j] = a
+        bP[i, j] = b

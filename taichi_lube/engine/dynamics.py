@@ -37,8 +37,7 @@ class RigidPiston:
     @classmethod
     def from_case(cls, case) -> "RigidPiston":
         p = case.piston
-        return cls(p["mass"], p["pin_mass"], p["inertia"], p["a"], p["b"], case.skirt["length"],
-                   p["pin_offset"], p["cg_offset"])
+        return cls(p.mass, p.pin_mass, p.inertia, p.a, p.b, case.skirt.length, p.pin_offset, p.cg_offset)
 
     def mass_matrix(self) -> np.ndarray:
         m, mp, I, a, b, L = self.m, self.m_pin, self.I, self.a, self.b, self.L

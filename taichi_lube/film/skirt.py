@@ -8,7 +8,7 @@ about the thrust plane), with trapezoid weights.
 Frames (docs/cycle.md): lateral X + toward the anti-thrust side, axial Z + up, moments
 counter-clockwise in the X-Z plane about the pin axis (+ raises the tilt (e_b - e_t)/L).
 A skirt point at theta sits at X = -R cos(theta); the film pushes it by p cos(theta) dA in +X.
-In the piston frame the liner slides along +y (downward) at the piston's upward speed.
+In the piston frame the cylinder barrel slides along +y (downward) at the piston's upward speed.
 """
 
 from __future__ import annotations
@@ -16,8 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from .config import profile
 
 
 @dataclass(frozen=True)
@@ -42,20 +40,20 @@ class SkirtGrid:
 
     @classmethod
     def from_case(cls, case) -> "SkirtGrid":
-        nt, ny = case.numerics["grid_theta"], case.numerics["grid_axial"]
+        nt, ny = case.numerics.grid_theta, case.numerics.grid_axial
         sk = case.skirt
         theta = np.linspace(0.0, np.pi, nt)
-        y = np.linspace(0.0, sk["length"], ny)
+        y = np.linspace(0.0, sk.length, ny)
         deg = np.degrees(theta)
         relief = np.zeros((nt, ny), bool)
         # nodes strictly inside the relief carry no film; its edges stay film nodes
-        relief[(deg > sk["relief_start"] + 1e-9) & (deg < sk["relief_end"] - 1e-9), :] = True
+        relief[(deg > sk.relief_start + 1e-9) & (deg < sk.relief_end - 1e-9), :] = True
         wt = np.full(nt, theta[1] - theta[0])
         wt[[0, -1]] *= 0.5
         wy = np.full(ny, y[1] - y[0])
         wy[[0, -1]] *= 0.5
         area = case.R * np.outer(wt, wy)
-        return cls(theta, y, case.R, sk["length"], profile(sk, y), relief, area)
+        return cls(theta, y, case.R, sk.length, sk.drop(y), relief, area)
 
     def thickness(self, c, e_t, e_b):
         """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(y) (MODEL.md eq. 4)."""
@@ -73,10 +71,10 @@ class FilmLoads:
     M_f: float      # moment of the friction force about the pin axis
 
 
-def film_loads(grid: SkirtGrid, p, g, h, mu, v_liner, a, pin_offset) -> FilmLoads:
+def film_loads(grid: SkirtGrid, p, g, h, viscosity, v, a, pin_offset) -> FilmLoads:
     """Pressure and shear loads of one film state.
 
-    ``v_liner`` [m/s]: the liner's velocity along +y in the piston frame (the piston's upward
+    ``v`` [m/s]: the barrel's velocity along +y in the piston frame (the piston's upward
     speed). Shear on the skirt along +y: ``tau = g mu v/h - (h/2) dp/dy`` (smooth shear
     factors; a cavity shears only its fraction g of the gap).
     """
@@ -87,7 +85,7 @@ def film_loads(grid: SkirtGrid, p, g, h, mu, v_liner, a, pin_offset) -> FilmLoad
     F = float(np.sum(A * p * cos))
     M = float(np.sum(A * p * cos * lever))
     dpdy = np.gradient(p, grid.dy, axis=1)
-    tau = g * mu * v_liner / h - 0.5 * h * dpdy
+    tau = g * viscosity * v / h - 0.5 * h * dpdy
     Fz = -A * tau                                   # on the piston, axial, + up
     F_f = float(np.sum(Fz))
     M_f = float(np.sum(Fz * (-grid.R * cos - pin_offset)))

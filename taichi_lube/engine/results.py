@@ -12,13 +12,70 @@ import csv
 import json
 import os
 import tempfile
+from dataclasses import dataclass
 
 import numpy as np
 
-UNITS = {"e_t": "m", "e_b": "m", "e_t_dot": "m/s", "e_b_dot": "m/s", "h_min": "m", "h_min_theta": "rad",
-         "h_min_y": "m", "p_max": "Pa", "F_h": "N", "M_h": "N m", "F_f": "N", "M_f": "N m",
-         "F_c": "N", "M_c": "N m", "F_fc": "N", "M_fc": "N m", "p_c_max": "Pa", "contact_nodes": "1", "F_side": "N",
-         "F_G": "N", "p_gas": "Pa", "s": "m", "v": "m/s", "d_max": "m", "elastic_iters": "1", "newton_iters": "1", "solves": "1", "residual": "1"}
+from .state import Crank, Evaluation, Loads, StepInfo  # noqa: F401
+
+SERIES = ("e_t", "e_b", "e_t_dot", "e_b_dot", "h_min", "h_min_theta", "h_min_y", "p_max", "F_h",
+          "M_h", "F_f", "M_f", "F_c", "M_c", "F_fc", "M_fc", "p_c_max", "contact_nodes", "F_side",
+          "F_G", "p_gas", "s", "v", "d_max", "elastic_iters", "newton_iters", "solves", "residual")
+"""The series recorded at every crank step, in this order."""
+
+# (units, long_name) of every variable of results.nc, CF-style
+VARIABLES = {
+    "e_t": ("m", "lateral eccentricity of the skirt top, + toward anti-thrust"),
+    "e_b": ("m", "lateral eccentricity of the skirt bottom, + toward anti-thrust"),
+    "e_t_dot": ("m/s", "rate of the skirt-top eccentricity"),
+    "e_b_dot": ("m/s", "rate of the skirt-bottom eccentricity"),
+    "h_min": ("m", "minimum film thickness on the wetted skirt"),
+    "h_min_theta": ("rad", "circumferential position of the minimum film, 0 at the major-thrust side"),
+    "h_min_y": ("m", "axial position of the minimum film below the skirt top"),
+    "p_max": ("Pa", "maximum film pressure"),
+    "F_h": ("N", "lateral film force on the piston, + toward anti-thrust"),
+    "M_h": ("N m", "film moment about the pin axis"),
+    "F_f": ("N", "axial film friction force on the piston, + up"),
+    "M_f": ("N m", "moment of the film friction about the pin axis"),
+    "F_c": ("N", "lateral asperity-contact force on the piston, + toward anti-thrust"),
+    "M_c": ("N m", "contact moment about the pin axis"),
+    "F_fc": ("N", "axial contact friction force on the piston, + up"),
+    "M_fc": ("N m", "moment of the contact friction about the pin axis"),
+    "p_c_max": ("Pa", "maximum asperity-contact pressure"),
+    "contact_nodes": ("1", "skirt nodes in asperity contact"),
+    "F_side": ("N", "lateral force of the connecting rod on the pin"),
+    "F_G": ("N", "axial gas force on the crown, + up"),
+    "p_gas": ("Pa", "cylinder pressure, absolute"),
+    "s": ("m", "piston distance below top dead centre"),
+    "v": ("m/s", "piston upward speed"),
+    "d_max": ("m", "largest gap opening by the skirt and barrel deformation"),
+    "elastic_iters": ("1", "film solves of the elastic coupling at the converged position"),
+    "newton_iters": ("1", "Newton iterations of the step"),
+    "solves": ("1", "film solves of the step"),
+    "residual": ("1", "normalised residual of the equations of motion reached"),
+    "p": ("Pa", "film pressure"),
+    "g": ("1", "fill fraction of the film (1: full film)"),
+    "h": ("m", "film thickness"),
+    "P_c": ("Pa", "asperity-contact pressure"),
+    "d": ("m", "gap opening by the skirt and barrel deformation"),
+}
+UNITS = {k: v[0] for k, v in VARIABLES.items()}
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What the recorder needs to know of the run, given once (it never reads the simulation)."""
+
+    theta: np.ndarray           # grid [rad]
+    y: np.ndarray               # grid [m]
+    relief: np.ndarray          # (nt, ny) bool: no film
+    crank_step_deg: float
+    rpm: float
+    dt: float                   # crank step [s]
+    mu_p: float                 # contact friction coefficient
+    compliance: dict | None     # where the compliance came from (None: rigid skirt)
+    case: dict                  # the case in SI (Case.as_dict)
+    keep_fields: bool           # record the fields of the last cycle
 
 
 def contact_ranges(crank, on, step):
@@ -42,15 +99,19 @@ def energy_loss(force, velocity, dt):
 
 
 class CycleResult:
-    def __init__(self, sim, names):
-        self.sim = sim
+    """The recorder of a run (``Simulation.run`` drives its lifecycle: ``begin_cycle``,
+    ``record`` at every step, ``end_cycle``, then ``finish`` or ``fail``) and what a user
+    reads: ``array``, ``summary``, ``to_dataset``, ``write``."""
+
+    def __init__(self, info: RunInfo, names=SERIES):
+        self.info = info
         self.names = names
         self.cycle = 0
         self.cycle_errors: list[float] = []
         self.converged = False
         self.failed = False
         self.message = ""
-        self.keep_fields = sim.case.output["fields"]
+        self.keep_fields = info.keep_fields
         self._reset()
 
     def _reset(self):
@@ -63,30 +124,31 @@ class CycleResult:
         self.cycle = cycle
         self._reset()
 
-    def record(self, deg, e, edot, h, sol, loads, info):
-        g = self.sim.grid
-        wet = ~g.relief
+    def record(self, e, edot, ev: Evaluation, loads: Loads, step: StepInfo, side_force):
+        """One converged step: eccentricities ``e`` [m] and their rates ``edot`` [m/s], the
+        evaluation and loads there, how it was solved, and the rod's side force [N]."""
+        wet = ~self.info.relief
+        h, sol = ev.h, ev.sol
         hw = np.where(wet, h, np.inf)
         k = np.unravel_index(int(np.argmin(hw)), h.shape)
-        kin = info["kin"]
+        kin = step.crank
         fl, cl = loads.film, loads.contact
         vals = dict(e_t=e[0], e_b=e[1], e_t_dot=edot[0], e_b_dot=edot[1], h_min=hw[k],
-                    h_min_theta=g.theta[k[0]], h_min_y=g.y[k[1]], p_max=float(sol.p.max()), F_h=fl.F,
+                    h_min_theta=self.info.theta[k[0]], h_min_y=self.info.y[k[1]], p_max=float(sol.p.max()), F_h=fl.F,
                     M_h=fl.M, F_f=fl.F_f, M_f=fl.M_f, F_c=cl.F, M_c=cl.M, F_fc=cl.F_f, M_fc=cl.M_f,
-                    p_c_max=float(loads.P_c.max()), contact_nodes=int((loads.P_c > 0).sum()),
-                    F_side=self.sim.piston.side_force(kin["F_G"], fl.F_f + cl.F_f, kin["z_ddot"], kin["phi"]),
-                    F_G=kin["F_G"], p_gas=kin["p_gas"], s=kin["s"], v=kin["v"],
-                    d_max=float(np.max(np.where(wet, loads.d, -np.inf))), elastic_iters=loads.elastic_iters,
-                    newton_iters=info["newton_iters"], solves=info["solves"], residual=info["residual"])
-        self.crank.append(deg)
+                    p_c_max=float(ev.P_c.max()), contact_nodes=int((ev.P_c > 0).sum()), F_side=side_force,
+                    F_G=kin.F_G, p_gas=kin.p_gas, s=kin.s, v=kin.v,
+                    d_max=float(np.max(np.where(wet, ev.d, -np.inf))), elastic_iters=ev.elastic_iters,
+                    newton_iters=step.newton_iters, solves=step.solves, residual=step.residual)
+        self.crank.append(kin.deg)
         for name in self.names:
             self.series[name].append(float(vals[name]))
         if self.keep_fields:
             self.fields["p"].append(sol.p.copy())
             self.fields["g"].append(sol.g.copy())
             self.fields["h"].append(h.copy())
-            self.fields["P_c"].append(loads.P_c.copy())
-            self.fields["d"].append(loads.d.copy())
+            self.fields["P_c"].append(ev.P_c.copy())
+            self.fields["d"].append(ev.d.copy())
 
     def end_cycle(self, periodic_err):
         self.cycle_errors.append(periodic_err)
@@ -109,7 +171,7 @@ class CycleResult:
         crank = np.asarray(self.crank)
         out = dict(converged=bool(self.converged), failed=bool(self.failed), message=self.message,
                    cycles=int(self.cycle), periodicity_errors=[float(x) for x in self.cycle_errors],
-                   steps=int(len(crank)), crank_step_deg=float(self.sim.step_deg), rpm=float(self.sim.rpm))
+                   steps=int(len(crank)), crank_step_deg=float(self.info.crank_step_deg), rpm=float(self.info.rpm))
         if len(crank):
             i = int(np.argmin(s["h_min"]))
             out.update(
@@ -122,37 +184,38 @@ class CycleResult:
                 F_h_max_N=float(s["F_h"][int(np.argmax(np.abs(s["F_h"])))]),
                 F_h_max_crank_deg=float(crank[int(np.argmax(np.abs(s["F_h"])))]),
                 F_fh_max_N=float(np.max(np.abs(s["F_f"]))),
-                E_h_J=energy_loss(s["F_f"], s["v"], self.sim.dt) if self.converged else float("nan"),
+                E_h_J=energy_loss(s["F_f"], s["v"], self.info.dt) if self.converged else float("nan"),
                 p_c_max_MPa=float(s["p_c_max"].max() / 1e6),
                 p_c_max_crank_deg=float(crank[int(np.argmax(s["p_c_max"]))]),
                 F_c_max_N=float(s["F_c"][int(np.argmax(np.abs(s["F_c"])))]),
                 F_fc_max_N=float(np.max(np.abs(s["F_fc"]))),
-                mu_p=float(self.sim.mu_p),
-                E_c_J=energy_loss(s["F_fc"], s["v"], self.sim.dt) if self.converged else float("nan"),
-                contact_ranges_deg=contact_ranges(crank, s["contact_nodes"] > 0, self.sim.step_deg),
+                mu_p=float(self.info.mu_p),
+                E_c_J=energy_loss(s["F_fc"], s["v"], self.info.dt) if self.converged else float("nan"),
+                contact_ranges_deg=contact_ranges(crank, s["contact_nodes"] > 0, self.info.crank_step_deg),
                 solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])),
                 d_max_um=float(s["d_max"].max() * 1e6))
-        el = self.sim.elastic
-        out["elastic"] = el is not None
-        if el is not None:
-            out["compliance"] = el.info
+        out["elastic"] = self.info.compliance is not None
+        if self.info.compliance is not None:
+            out["compliance"] = self.info.compliance
         if "E_h_J" in out:
             out["E_f_J"] = out["E_h_J"] + out["E_c_J"]
             out["E_c_over_E_f"] = out["E_c_J"] / out["E_f_J"] if out["E_f_J"] > 0 else float("nan")
-        out["case"] = self.sim.case.as_dict()
+        out["case"] = self.info.case
         return out
 
     def to_dataset(self):
         import xarray as xr
 
         crank = np.asarray(self.crank)
-        data = {k: ("crank", self.array(k), {"units": UNITS[k]}) for k in self.names}
-        coords = {"crank": ("crank", crank, {"units": "deg"}),
-                  "theta": ("theta", self.sim.grid.theta, {"units": "rad"}),
-                  "y": ("y", self.sim.grid.y, {"units": "m"})}
+        data = {k: ("crank", self.array(k), _attrs(k)) for k in self.names}
+        coords = {"crank": ("crank", crank, {"units": "deg", "long_name": "crank angle, 0 at TDC of intake, "
+                                             "firing TDC at 360"}),
+                  "theta": ("theta", self.info.theta, {"units": "rad", "long_name": "skirt angle from the "
+                                                       "major-thrust side"}),
+                  "y": ("y", self.info.y, {"units": "m", "long_name": "axial position below the skirt top"})}
         if self.keep_fields and self.fields["p"]:
-            for name, units in (("p", "Pa"), ("g", "1"), ("h", "m"), ("P_c", "Pa"), ("d", "m")):
-                data[name] = (("crank", "theta", "y"), np.stack(self.fields[name]), {"units": units})
+            for name in ("p", "g", "h", "P_c", "d"):
+                data[name] = (("crank", "theta", "y"), np.stack(self.fields[name]), _attrs(name))
         attrs = {"summary": json.dumps(self.summary()), "converged": int(self.converged)}
         return xr.Dataset(data, coords=coords, attrs=attrs)
 
@@ -179,6 +242,11 @@ class CycleResult:
 
         paths["summary.json"] = _atomic(out_dir, "summary.json", write_json)
         return paths
+
+
+def _attrs(name):
+    units, long_name = VARIABLES[name]
+    return {"units": units, "long_name": long_name}
 
 
 def _atomic(out_dir, name, writer):

@@ -217,7 +217,7 @@ def shell_compliance(shell: Shell, theta, y, loaded=None, progress=None, block=6
 
 def cache_dir() -> str:
     """``compliance/`` under the project's cache folder (``runtime.cache_root``)."""
-    from .runtime import cache_root
+    from ..runtime import cache_root
 
     return os.path.join(cache_root(), "compliance")
 

@@ -53,16 +53,16 @@ class GasPressure:
 def wiebe_trace(case, step_deg=0.1):
     """(deg, p) of the built-in single-zone double-Wiebe model on a fine grid."""
     e, c = case.engine, case.combustion
-    ks = CrankSlider(e["crank_radius"], e["rod_length"])
-    area = np.pi * e["bore"] ** 2 / 4.0
-    vd = area * e["stroke"]
-    vc = vd / (e["compression_ratio"] - 1.0)
+    ks = CrankSlider(e.crank_radius, e.rod_length)
+    area = np.pi * e.bore ** 2 / 4.0
+    vd = area * e.stroke
+    vc = vd / (e.compression_ratio - 1.0)
     deg = np.arange(0.0, 720.0, step_deg)
     V = lambda d: vc + area * ks.s(np.radians(d))  # noqa: E731
-    Q = lambda d: c["heat_release"] * (  # noqa: E731
-        c["premixed_fraction"] * wiebe(d, c["start"], c["premixed_duration"], c["premixed_shape"], c["wiebe_a"])
-        + (1 - c["premixed_fraction"]) * wiebe(d, c["start"], c["diffusion_duration"], c["diffusion_shape"], c["wiebe_a"]))
-    g = c["gamma"]
+    Q = lambda d: c.heat_release * (  # noqa: E731
+        c.premixed_fraction * wiebe(d, c.start, c.premixed_duration, c.premixed_shape, c.wiebe_a)
+        + (1 - c.premixed_fraction) * wiebe(d, c.start, c.diffusion_duration, c.diffusion_shape, c.wiebe_a))
+    g = c.gamma
 
     def dp(d, p):
         h = 1e-3
@@ -70,8 +70,8 @@ def wiebe_trace(case, step_deg=0.1):
         dQ = (Q(d + h) - Q(d - h)) / (2 * h)
         return ((g - 1.0) * dQ - g * p * dV) / V(d)
 
-    p_in = case.operating["intake_pressure"]
-    closed = (deg >= c["ivc"]) & (deg <= c["evo"])
+    p_in = case.operating.intake_pressure
+    closed = (deg >= c.ivc) & (deg <= c.evo)
     dc = deg[closed]
     pc = np.empty_like(dc)
     p = p_in
@@ -86,7 +86,7 @@ def wiebe_trace(case, step_deg=0.1):
         pc[k] = p
     out = np.full_like(deg, p_in)
     out[closed] = pc
-    after = np.mod(deg - c["evo"], 720.0)
+    after = np.mod(deg - c.evo, 720.0)
     open_ = ~closed
     out[open_] = p_in + (pc[-1] - p_in) * np.exp(-after[open_] / BLOWDOWN_DEG)
     return deg, out

@@ -35,7 +35,7 @@ class InfluenceSum:
             raise ValueError(f"method={method!r}: expected one of {', '.join(METHODS)}")
         if method == "auto":
             # BLAS beat the dense kernel on the CPU (README, performance); a GPU arch runs it
-            from . import runtime
+            from .. import runtime
 
             method = "taichi" if runtime.ensure_init().arch != "cpu" else "numpy"
         self.C = C
@@ -68,7 +68,8 @@ class InfluenceSum:
         return self._taichi(x)
 
     def _taichi(self, x):
-        from . import kernels, runtime
+        from .. import runtime
+        from . import kernels
 
         cfg = runtime.ensure_init()
         if cfg.arch == "cpu":
@@ -92,26 +93,18 @@ class Elasticity:
     """The two influence sums of a case (built once per analysis)."""
 
     skirt: InfluenceSum
-    liner: InfluenceSum | None          # None: rigid barrel
+    barrel: InfluenceSum | None         # None: rigid barrel (case keys: compliance.liner...)
     area: np.ndarray                    # (n,) [m^2], the half-domain area weights
     info: dict                          # where the matrices came from, build times, ranks
     _blocks: dict = field(default_factory=dict, repr=False, compare=False)
 
-    def liner_block(self, nodes):
+    def barrel_block(self, nodes):
         """C_c restricted to ``nodes`` (flat indices), kept: the contact solve asks for it
         at every fixed-point iteration, always for the same film nodes."""
         key = nodes.tobytes()
         if key not in self._blocks:
-            self._blocks[key] = np.ascontiguousarray(self.liner.C[np.ix_(nodes, nodes)])
+            self._blocks[key] = np.ascontiguousarray(self.barrel.C[np.ix_(nodes, nodes)])
         return self._blocks[key]
-
-    def skirt_opening(self, p):
-        return self.skirt(np.ravel(p) * self.area).reshape(np.shape(p))
-
-    def liner_opening(self, P_c):
-        if self.liner is None:
-            return np.zeros(np.shape(P_c))
-        return self.liner(np.ravel(P_c) * self.area).reshape(np.shape(P_c))
 
     @classmethod
     def from_case(cls, case, grid, progress=True) -> "Elasticity":
@@ -123,15 +116,15 @@ class Elasticity:
         mats = {}
         R, L = grid.R, grid.L
         shells = {
-            "skirt": cp.Shell(R - co["skirt_thickness"], R, 0.0, L, m["skirt_modulus"], m["skirt_poisson"], "outer",
-                              clamp_lo=True, boss_y=case.piston["a"], boss_radius=co["boss_radius"],
-                              layers=co["layers"]),
-            "liner": cp.Shell(R, R + co["liner_thickness"], -co["liner_extension"], L + co["liner_extension"],
-                              m["liner_modulus"], m["liner_poisson"], "inner", clamp_lo=True, clamp_hi=True,
-                              layers=co["layers"]),
+            "skirt": cp.Shell(R - co.skirt_thickness, R, 0.0, L, m.skirt_modulus, m.skirt_poisson, "outer",
+                              clamp_lo=True, boss_y=case.piston.a, boss_radius=co.boss_radius,
+                              layers=co.layers),
+            "liner": cp.Shell(R, R + co.liner_thickness, -co.liner_extension, L + co.liner_extension,
+                              m.liner_modulus, m.liner_poisson, "inner", clamp_lo=True, clamp_hi=True,
+                              layers=co.layers),
         }
         for part in ("skirt", "liner"):
-            src = co[part]
+            src = getattr(co, part)
             t0 = time.perf_counter()
             if src == "rigid":
                 mats[part] = None
@@ -145,12 +138,12 @@ class Elasticity:
                     bar.close()
                 info[part] = dict(source="builtin", cache=path, cached=cached)
             else:
-                C = cp.import_compliance(src, grid.theta, grid.y, R, L, nodes=co[f"{part}_nodes"],
+                C = cp.import_compliance(src, grid.theta, grid.y, R, L, nodes=getattr(co, f"{part}_nodes"),
                                          key=f"compliance.{part}")
                 info[part] = dict(source=src)
             info[part]["seconds"] = time.perf_counter() - t0
             mats[part] = C
-        ops = {k: None if C is None else InfluenceSum(C, co["method"], co["lowrank_tol"]) for k, C in mats.items()}
+        ops = {k: None if C is None else InfluenceSum(C, co.method, co.lowrank_tol) for k, C in mats.items()}
         for k, op in ops.items():
             if op is not None:
                 info[k].update(method=op.method, rank=op.rank, lowrank_error=op.error)

@@ -1,0 +1,291 @@
+"""The engine cycle: piston secondary motion and the skirt film, step by step, until periodic.
+
+Lifecycle (``Simulation``, as pyro2's): initialise once per analysis (grid, piston, kinematics,
+gas, the film problem, the residual model of ``models.py``), then ``run``: cycles of crank
+steps, each a Newton solve of the equations of motion with backward differences
+(e'' = (e_n - 2 e_{n-1} + e_{n-2})/dt^2; squeeze by backward Euler in the film solver; the
+JFO state g and h carried across steps in a ``StepState``), recorded by a ``CycleResult``,
+until e(720) and e(0) of a cycle agree to ``numerics.periodic_tol`` of the clearance.
+``simulate(case)`` runs it and returns the :class:`~taichi_lube.engine.results.CycleResult`.
+
+The step (:class:`Stepper`) is Newton's method with a Broyden-updated Jacobian, carried over
+from the last step (``numerics.jacobian = "carry"``) and measured afresh by forward
+differences when a carried one stops paying, where the contact switches, or where the line
+search had to cut the step; a backtracking line search keeps trial positions admissible.
+
+Units SI; crank angles in degrees at the interface (0..720, firing TDC at 360).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from ..errors import ConvergenceError
+from ..film import FilmProblem, flow_factors
+from ..film.skirt import SkirtGrid
+from ..solid import contact
+from . import tolerances as T
+from .dynamics import RigidPiston
+from .gas import P_ATM, GasPressure
+from .kinematics import CrankSlider
+from .models import ElasticSkirt, RigidSkirt, extrapolate
+from .results import SERIES, CycleResult, RunInfo
+from .state import Crank, StepInfo, StepState
+
+
+class StepError(RuntimeError):
+    """A crank-angle step whose Newton solve did not converge."""
+
+    def __init__(self, message, crank_deg, residual):
+        super().__init__(message)
+        self.crank_deg = crank_deg
+        self.residual = residual
+
+
+class Stepper:
+    """One crank step: Newton on the normalised residual of the equations of motion
+    (force / F_ref, moment / M_ref) over the trial eccentricities, the film from ``model``."""
+
+    def __init__(self, model, piston: RigidPiston, numerics, clearance, dt, F_ref, M_ref):
+        self.model = model
+        self.piston = piston
+        self.numerics = numerics
+        self.c = clearance
+        self.dt = dt
+        self.F_ref, self.M_ref = F_ref, M_ref
+        self.M = piston.mass_matrix()
+        self.J = None                   # the last step's Jacobian (carried, Broyden-updated)
+        self.fresh_jacobians = 0
+
+    def residual(self, e, state: StepState, crank: Crank):
+        """(normalised residual, evaluation, loads) at the trial position ``e``."""
+        ev = self.model.evaluate(e, state, crank)
+        loads = self.model.loads(ev, crank)
+        fl, cl = loads.film, loads.contact
+        e_ddot = (e - 2.0 * state.e1 + state.e2) / self.dt ** 2
+        rhs = self.piston.applied(fl.F + cl.F, fl.M + cl.M, fl.F_f + cl.F_f, fl.M_f + cl.M_f, crank.F_G,
+                                  crank.z_ddot, crank.phi)
+        r = self.M @ e_ddot - rhs
+        return np.array([r[0] / self.F_ref, r[1] / self.M_ref]), ev, loads
+
+    def jacobian(self, x, R, state, crank):
+        """Forward-difference Jacobian of the normalised residual [1/m]; the elastic model
+        measures its deformation's sensitivity from the same evaluations."""
+        self.fresh_jacobians += 1
+        J = np.empty((2, 2))
+        du = T.JACOBIAN_STEP * self.c
+        probe = self.model.probe_start()
+        for k in range(2):
+            xp = x.copy()
+            xp[k] += du
+            J[:, k] = (self.residual(xp, state, crank)[0] - R) / du
+            self.model.probe_column(probe, k, du)
+        self.model.probe_end(probe)
+        return J
+
+    def step(self, crank: Crank, state: StepState):
+        """Solve the step ending at ``crank``; return (e, evaluation, loads, StepInfo)."""
+        nu, model = self.numerics, self.model
+        deg = crank.deg
+        solves0 = model.solves
+        x = extrapolate(state.e1, state.e2, state.e3, nu.predictor)
+        model.begin_step(state)
+        opening = model.opening()       # the last evaluation's deformation: what a trial sees
+
+        def admissible(e):
+            return float((model.grid.thickness(self.c, e[0], e[1]) + opening).min()) > T.MIN_GAP * self.c
+
+        if not admissible(x):
+            x = state.e1.copy()
+        try:
+            R, ev, loads = self.residual(x, state, crank)
+        except ConvergenceError:
+            if not model.recover():
+                raise
+            x = state.e1.copy()
+            R, ev, loads = self.residual(x, state, crank)
+        # the last step's Jacobian starts this one: the equations change little over a step,
+        # and a fresh one costs two more film evaluations
+        J, fresh = (self.J if nu.jacobian == "carry" else None), False
+        it = 0
+        for it in range(1, nu.max_newton + 1):
+            if np.max(np.abs(R)) <= nu.newton_tol:
+                break
+            if J is None:
+                J, fresh = self.jacobian(x, R, state, crank), True
+            try:
+                dx = -np.linalg.solve(J, R)
+            except np.linalg.LinAlgError:
+                if not fresh:
+                    J = None
+                    continue
+                raise StepError(f"singular Jacobian of the equations of motion at {deg:g} deg", deg,
+                                float(np.max(np.abs(R)))) from None
+            at_x = model.snapshot()     # the model's state solved at x
+            trial = self._line_search(x, R, dx, fresh, admissible, state, crank)
+            if trial is None:
+                # a carried Jacobian that does not pay: back to x, where the fresh Jacobian's
+                # differences and predictions start
+                J = None
+                model.restore(at_x)
+                continue
+            lam, xt, Rt, evt, loadst = trial
+            s = xt - x
+            if lam < 1.0 or (evt.P_c > 0).sum() != (ev.P_c > 0).sum():
+                # the contact is stiff (dP/dh ~ 1e15 Pa/m): where it switches, or the step had
+                # to be cut, a secant update cannot follow; take a fresh Jacobian
+                J, fresh = None, False
+            else:
+                J = J + np.outer((Rt - R) - J @ s, s) / float(s @ s)      # Broyden update
+            x, R, ev, loads = xt, Rt, evt, loadst
+        self.J = J
+        res = float(np.max(np.abs(R)))
+        if res > nu.newton_tol:
+            raise StepError(
+                f"the equations of motion did not converge at crank angle {deg:g} deg: normalised "
+                f"residual {res:.2e} > numerics.newton_tol={nu.newton_tol:g} after {it} Newton "
+                "iterations; try a smaller numerics.crank_step, a larger numerics.max_newton, or a "
+                "tighter numerics.reynolds_tol", deg, res)
+        return x, ev, loads, StepInfo(crank, it, model.solves - solves0, res)
+
+    def _line_search(self, x, R, dx, fresh, admissible, state, crank):
+        """Backtrack along ``dx`` to sufficient decrease; return (lam, x, R, evaluation, loads),
+        or None where a carried Jacobian's full step fails to cut the residual by
+        ``REUSE_DECREASE`` (it is then measured afresh)."""
+        r0 = np.max(np.abs(R))
+        lam = 1.0
+        while True:
+            xt = x + lam * dx
+            Rt = None
+            if admissible(xt):
+                try:
+                    Rt, evt, loadst = self.residual(xt, state, crank)
+                except ConvergenceError:
+                    if not self.model.trial_failed():
+                        raise
+            if not fresh and (Rt is None or np.max(np.abs(Rt)) > T.REUSE_DECREASE * r0):
+                return None
+            if Rt is not None and (np.max(np.abs(Rt)) < (1.0 - T.ARMIJO * lam) * r0 or lam < T.MIN_STEP):
+                return lam, xt, Rt, evt, loadst
+            lam *= 0.5
+            if lam < T.GIVE_UP_STEP:
+                raise StepError(f"line search failed at {crank.deg:g} deg: every trial closed the gap"
+                                + (" or left the elastic film unsettled" if self.model.elastic else ""),
+                                crank.deg, float(r0))
+
+
+class Simulation:
+    """``Simulation(case, build_progress=True)``: initialise once (the compliance matrices of an
+    elastic case too, cached on disk; ``build_progress`` shows a bar), then ``run``."""
+
+    def __init__(self, case, build_progress=True):
+        self.case = case
+        nu = case.numerics
+        self.grid = SkirtGrid.from_case(case)
+        self.piston = RigidPiston.from_case(case)
+        e = case.engine
+        self.kin = CrankSlider(e.crank_radius, e.rod_length)
+        self.gas = GasPressure.from_case(case)
+        self.rpm = case.operating.rpm
+        self.omega = case.operating.omega
+        self.step_deg = nu.crank_step
+        self.dt = self.step_deg / (6.0 * self.rpm)
+        self.n_steps = int(round(720.0 / self.step_deg))
+        self.c = case.skirt.clearance
+        self.area = math.pi * e.bore ** 2 / 4.0
+        deg = np.arange(0.0, 720.0, 1.0)
+        F_ref = max(float(np.max(np.abs(self.gas(deg) - P_ATM))) * self.area, 1.0)
+        surf, m = case.surface, case.materials
+        amp = surf.waviness_amplitude
+        ff = flow_factors.MODELS[surf.flow_factors]
+        self.E = contact.composite_modulus(m.skirt_modulus, m.skirt_poisson, m.liner_modulus, m.liner_poisson)
+        mu_c = case.friction.contact_mu
+        self.mu_p = contact.ploughing_mu(amp, surf.waviness_wavelength) if mu_c == "ploughing" else mu_c
+        problem = FilmProblem.build(self.grid.theta.shape + self.grid.y.shape, self.grid.dx, self.grid.dy,
+                                    mu=case.lubricant.viscosity,
+                                    bc={"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 0.0},
+                                    cavitation=nu.cavitation, fixed=self.grid.relief,
+                                    flow_factors=None if amp == 0.0 or ff is flow_factors.Smooth else ff(amp))
+        args = (self.grid, problem, contact.Johnson(amp, surf.waviness_wavelength, self.E), self.mu_p,
+                self.piston, self.c, case.lubricant.viscosity, self.dt, nu)
+        self.elastic = None
+        if nu.elastic:
+            from ..solid.deformation import Elasticity
+
+            self.elastic = Elasticity.from_case(case, self.grid, progress=build_progress)
+            self.model = ElasticSkirt(*args, elasticity=self.elastic)
+        else:
+            self.model = RigidSkirt(*args)
+        self.stepper = Stepper(self.model, self.piston, nu, self.c, self.dt, F_ref, F_ref * self.grid.L)
+
+    @property
+    def solves(self) -> int:
+        """Film solves so far."""
+        return self.model.solves
+
+    def crank(self, deg) -> Crank:
+        """The imposed motion and gas load at ``deg``."""
+        b = math.radians(deg)
+        p_gas = float(self.gas(deg))
+        return Crank(deg=deg, s=float(self.kin.s(b)), v=-float(self.kin.s_dot(b, self.omega)),
+                     z_ddot=-float(self.kin.s_ddot(b, self.omega)), phi=float(self.kin.phi(b)),
+                     p_gas=p_gas, F_G=-(p_gas - P_ATM) * self.area)
+
+    def step(self, deg, state: StepState):
+        """Solve the step ending at ``deg`` from ``state``; return (e, evaluation, loads, info)."""
+        return self.stepper.step(self.crank(deg), state)
+
+    def side_force(self, loads, crank: Crank) -> float:
+        """Lateral force of the rod on the pin [N]."""
+        return self.piston.side_force(crank.F_G, loads.film.F_f + loads.contact.F_f, crank.z_ddot, crank.phi)
+
+    def run_info(self) -> RunInfo:
+        return RunInfo(theta=self.grid.theta, y=self.grid.y, relief=self.grid.relief, crank_step_deg=self.step_deg,
+                       rpm=self.rpm, dt=self.dt, mu_p=self.mu_p,
+                       compliance=None if self.elastic is None else self.elastic.info,
+                       case=self.case.as_dict(), keep_fields=self.case.output.fields)
+
+    # ---------------------------------------------------------------- the cycles
+    def run(self, progress=None) -> CycleResult:
+        with threadpool_limits(limits=T.BLAS_THREADS, user_api="blas"):
+            return self._run(progress)
+
+    def _run(self, progress) -> CycleResult:
+        nu = self.case.numerics
+        state = StepState.at_rest(self.grid.thickness(self.c, 0.0, 0.0))
+        self.model.reset()
+        self.stepper.J = None
+        result = CycleResult(self.run_info(), SERIES)
+        e_start = np.zeros(2)
+        periodic_err = float("nan")
+        for cycle in range(1, nu.max_cycles + 1):
+            result.begin_cycle(cycle)
+            for n in range(1, self.n_steps + 1):
+                try:
+                    e, ev, loads, info = self.step(n * self.step_deg, state)
+                except (StepError, ConvergenceError) as exc:
+                    result.fail(str(exc))
+                    return result
+                result.record(e, (e - state.e1) / self.dt, ev, loads, info, self.side_force(loads, info.crank))
+                state = state.advance(e, ev.h, ev.sol.g, ev.sol.p, *self.model.end_step(state), ev.P_c)
+                if progress is not None:
+                    progress(cycle, n, self.n_steps)
+            periodic_err = float(np.max(np.abs(state.e1 - e_start)) / self.c)
+            result.end_cycle(periodic_err)
+            if periodic_err <= nu.periodic_tol:
+                result.finish(converged=True)
+                return result
+            e_start = state.e1.copy()
+        result.finish(converged=False, message=(
+            f"not periodic after numerics.max_cycles={nu.max_cycles} cycles: |e(720) - e(0)| = "
+            f"{periodic_err:.3g} of the clearance > numerics.periodic_tol={nu.periodic_tol:g}; "
+            "raise max_cycles"))
+        return result
+
+
+def simulate(case, progress=None, build_progress=True) -> CycleResult:
+    """Run the engine cycle of ``case`` (from :func:`taichi_lube.load_config`) until periodic."""
+    return Simulation(case, build_progress=build_progress).run(progress=progress)

@@ -1,0 +1,226 @@
+"""Residual models of the cycle: the film state at a trial piston position, rigid or elastic skirt.
+
+A model answers ``evaluate(e, state, crank) -> Evaluation`` (the deformed film, its solution,
+the contact pressure, the deformation) and ``loads(evaluation, crank) -> Loads``; the stepper
+(``cycle.py``) turns these into the residual of the equations of motion. Units SI; ``e`` =
+(e_t, e_b) [m]; fields on the skirt grid.
+
+- :class:`RigidSkirt`: the film thickness of MODEL.md eq. 4, one transient film solve, the
+  contact pressure of that film.
+- :class:`ElasticSkirt`: the film, the contact and the deformation solved together
+  (``solid/coupling.py``). It owns what makes that fast from one evaluation to the next: the
+  deformation's predictor (in time at a step's first evaluation, then by the sensitivity
+  d(d_s)/de from the last solved position), the sensitivity itself (finite differences during
+  the Jacobian, secant updates between), the Anderson history and its preconditioner, and the
+  warm start of the last evaluation.
+
+The hooks the stepper calls (``begin_step``, ``opening``, ``recover``, ``trial_failed``,
+``snapshot``/``restore``, ``probe_*``, ``end_step``) do nothing for the rigid skirt.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..film import Transient, linearise, solve
+from ..film.skirt import film_loads
+from ..solid.contact import contact_loads
+from ..solid.coupling import AndersonHistory, solve_elastic
+from . import tolerances as T
+from .state import Crank, Evaluation, Loads, StepState
+
+
+def extrapolate(x1, x2, x3=None, order="quadratic"):
+    """The next value in time from the last ones (x1 newest): quadratic with x3, else linear."""
+    if order == "quadratic" and x3 is not None:
+        return 3.0 * x1 - 3.0 * x2 + x3
+    return 2.0 * x1 - x2
+
+
+class RigidSkirt:
+    """The rigid skirt's film (module docstring). Built once per analysis."""
+
+    elastic = False
+
+    def __init__(self, grid, problem, law, mu_p, piston, clearance, viscosity, dt, numerics):
+        self.grid = grid
+        self.problem = problem          # film.FilmProblem of the case
+        self.law = law                  # solid.contact.Johnson
+        self.mu_p = mu_p                # contact friction coefficient
+        self.piston = piston
+        self.c = clearance
+        self.viscosity = viscosity
+        self.dt = dt
+        self.numerics = numerics
+        self.solves = 0                 # film solves so far
+        self.film_seconds = 0.0         # their wall time [s]
+
+    # ---------------------------------------------------------------- the film
+    def solve_film(self, h, state: StepState, v, p0, g0, tol):
+        """One transient film solve at ``h`` [m], sliding at ``v`` [m/s], warm-started."""
+        t0 = time.perf_counter()
+        sol = solve(self.problem, h, (0.0, v), transient=Transient(self.dt, state.h, state.g), p0=p0, g0=g0,
+                    tol=tol)
+        self.film_seconds += time.perf_counter() - t0
+        self.solves += 1
+        return sol
+
+    def evaluate(self, e, state: StepState, crank: Crank) -> Evaluation:
+        h = self.grid.thickness(self.c, e[0], e[1])
+        sol = self.solve_film(h, state, crank.v, state.p, state.g, self.numerics.reynolds_tol)
+        P_c = self.law.pressure(np.where(self.grid.relief, np.inf, h))
+        return Evaluation(h, sol, P_c, np.zeros_like(h), 0)
+
+    def loads(self, ev: Evaluation, crank: Crank) -> Loads:
+        pis = self.piston
+        film = film_loads(self.grid, ev.sol.p, ev.sol.g, ev.h, self.viscosity, crank.v, pis.a, pis.C_p)
+        con = contact_loads(self.grid, ev.P_c, crank.v, self.mu_p, pis.a, pis.C_p)
+        return Loads(film, con)
+
+    # ---------------------------------------------------------------- the stepper's hooks
+    def reset(self):
+        """Forget the last evaluation (a run starts)."""
+
+    def begin_step(self, state: StepState):
+        """A step's first evaluation comes next."""
+
+    def opening(self):
+        """The gap opening [m] of the last evaluation (a trial position's admissibility)."""
+        return 0.0
+
+    def recover(self) -> bool:
+        """After a failed first evaluation: True if a retry from the last position may succeed."""
+        return False
+
+    def trial_failed(self) -> bool:
+        """After a failed line-search trial: True if a shorter step may succeed."""
+        return False
+
+    def snapshot(self):
+        return None
+
+    def restore(self, saved):
+        pass
+
+    def probe_start(self):
+        return None
+
+    def probe_column(self, base, k, du):
+        pass
+
+    def probe_end(self, base):
+        pass
+
+    def end_step(self, state: StepState):
+        """(d_s, d_c) [m] to carry into the next step's state."""
+        return state.d_s, state.d_c
+
+
+class ElasticSkirt(RigidSkirt):
+    """The elastic skirt's film (module docstring). ``elasticity``: solid.deformation.Elasticity."""
+
+    elastic = True
+
+    def __init__(self, *args, elasticity, **kw):
+        super().__init__(*args, **kw)
+        self.elasticity = elasticity
+        self.history = AndersonHistory()
+        self._warm = None       # (d_s, d_c, P_c, p, g) of the last evaluation
+        self._sens = None       # d(d_s)/de (n, 2): finite differences, then secant updates
+        self._base = None       # (e, d_s) of the last evaluation
+        self._step_start = False
+
+    def reset(self):
+        self._warm = self._sens = self._base = None
+
+    def begin_step(self, state):
+        self._step_start = True
+
+    def opening(self):
+        return 0.0 if self._warm is None else self._warm[0] + self._warm[1]
+
+    def recover(self):
+        # the predictor can ask the elastic film for a state it cannot reach; start over from
+        # the last converged position
+        self._warm = None
+        self.history.clear()
+        return True
+
+    def trial_failed(self):
+        # a trial the elastic film cannot settle is too far: shorten the step
+        self.history.clear()
+        return True
+
+    def snapshot(self):
+        return (self._warm, self._base, self._sens)
+
+    def restore(self, saved):
+        self._warm, self._base, self._sens = saved
+
+    def probe_start(self):
+        """Start the Jacobian's finite differences: each perturbed evaluation gives a column of
+        d(d_s)/de (``probe_column``), measured from the position solved last."""
+        base = self._base
+        return (base, np.zeros((base[1].size, 2))) if base is not None else None
+
+    def probe_column(self, probe, k, du):
+        if probe is not None:
+            base, sens = probe
+            sens[:, k] = (self._base[1] - base[1]).ravel() / du
+            self._base = base
+
+    def probe_end(self, probe):
+        if probe is not None:
+            self._sens = probe[1]
+
+    def end_step(self, state):
+        return self._warm[:2] if self._warm is not None else (state.d_s, state.d_c)
+
+    def _predicted_deformation(self, e, state: StepState, d_s0):
+        base = self._base
+        order = self.numerics.predictor
+        if state.d_s2 is not None and self._step_start:
+            # a step's first evaluation: the deformation moves with time too (the film's speed
+            # and squeeze), so extrapolate the last steps' in time, as the predictor does e
+            d3, e3 = (state.d_s3, state.e3) if state.d_s3 is not None else (None, None)
+            base = (extrapolate(state.e1, state.e2, e3, order), extrapolate(state.d_s, state.d_s2, d3, order))
+        if self._sens is not None and base is not None:
+            # the deformation follows the piston: predict it from the last solved position
+            # with the sensitivity d(d_s)/de
+            d_s0 = base[1] + (self._sens @ (np.asarray(e) - base[0])).reshape(d_s0.shape)
+        self._step_start = False
+        return d_s0
+
+    def evaluate(self, e, state, crank):
+        nu = self.numerics
+        h0 = self.grid.thickness(self.c, e[0], e[1])
+        warm = self._warm or (state.d_s, state.d_c, state.P_c, state.p, state.g)
+        d_s0 = self._predicted_deformation(e, state, warm[0])
+        cur = {"p": warm[3], "g": warm[4]}
+
+        def film(h):
+            sol = self.solve_film(h, state, crank.v, cur["p"], cur["g"], T.ELASTIC_REYNOLDS_FACTOR * nu.reynolds_tol)
+            cur["p"], cur["g"] = sol.p, sol.g
+            return sol
+
+        es = solve_elastic(h0, film, self.law, self.elasticity, d_s0, warm[2], ~self.grid.relief,
+                           tol=nu.elastic_tol * self.c, relax=nu.elastic_relax, max_iter=nu.max_elastic,
+                           history=self.history, where=f" at {crank.deg:g} deg",
+                           sensitivity=(lambda h, sol: linearise(self.problem, sol)) if nu.preconditioner == "film"
+                           else None)
+        self._warm = (es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
+        self._secant_update(np.array(e, float), es.d_s)
+        return Evaluation(es.h, es.sol, es.P_c, es.d_s + es.d_c, es.iterations)
+
+    def _secant_update(self, e, d_s):
+        """Broyden update of d(d_s)/de from the last two evaluations, so the prediction stays
+        informed between the Jacobian's finite differences."""
+        if self._base is not None:
+            de = e - self._base[0]
+            if float(de @ de) > 0.0:
+                sens = np.zeros((d_s.size, 2)) if self._sens is None else self._sens
+                dd = (d_s - self._base[1]).ravel()
+                self._sens = sens + np.outer(dd - sens @ de, de) / float(de @ de)
+        self._base = (e, d_s)

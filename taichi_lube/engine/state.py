@@ -1,0 +1,84 @@
+"""Typed state of the cycle, by lifetime: per crank angle (:class:`Crank`), carried from step to
+step (:class:`StepState`), and per evaluation of the residual (:class:`Evaluation`, :class:`Loads`).
+
+Units SI; crank angles in degrees (0..720, firing TDC at 360); eccentricities ``e = (e_t, e_b)``
+[m], + toward the anti-thrust side; fields (n_theta, n_y) on the skirt grid (``film/skirt.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Crank:
+    """The imposed motion and gas load at one crank angle."""
+
+    deg: float          # crank angle [deg]
+    s: float            # piston's distance below TDC [m]
+    v: float            # piston's upward speed [m/s]: the barrel's speed along +y in the piston frame
+    z_ddot: float       # piston's axial acceleration [m/s^2], + up
+    phi: float          # rod angle [rad]
+    p_gas: float        # cylinder pressure [Pa], absolute
+    F_G: float          # axial gas force on the crown [N], + up
+
+
+@dataclass(frozen=True)
+class StepState:
+    """What a step needs from the last ones: the motion for the backward differences and the
+    predictor, the film for the squeeze term and the JFO mass, and warm starts."""
+
+    e1: np.ndarray                  # e at n-1 [m]
+    e2: np.ndarray                  # e at n-2
+    e3: np.ndarray | None           # e at n-3 (None until known): the quadratic predictor
+    h: np.ndarray                   # film at n-1 [m] (squeeze)
+    g: np.ndarray                   # fill fraction at n-1 (JFO mass)
+    p: np.ndarray                   # film pressure at n-1 [Pa] (warm start)
+    d_s: np.ndarray                 # skirt opening at n-1 [m]
+    d_s2: np.ndarray | None         # skirt opening at n-2, n-3 (None until known): the
+    d_s3: np.ndarray | None         # deformation's predictor
+    d_c: np.ndarray                 # barrel opening at n-1 [m]
+    P_c: np.ndarray                 # contact pressure at n-1 [Pa] (warm start)
+
+    @classmethod
+    def at_rest(cls, h0) -> "StepState":
+        """The piston centred and at rest, a full film ``h0`` without pressure or deformation."""
+        z = np.zeros_like(h0)
+        return cls(np.zeros(2), np.zeros(2), None, h0, np.ones_like(h0), z, z, None, None, z, z)
+
+    def advance(self, e, h, g, p, d_s, d_c, P_c) -> "StepState":
+        """The state after a step that ended at ``e`` with this film and deformation."""
+        return StepState(e, self.e1, self.e2, h, g, p, d_s, self.d_s, self.d_s2, d_c, P_c)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The film state at one trial position: deformed film ``h`` [m], the film solution, the
+    contact pressure ``P_c`` [Pa], the deformation ``d = d_s + d_c`` [m] (0 for a rigid skirt)
+    and the film solves it took."""
+
+    h: np.ndarray
+    sol: object             # film.ReynoldsSolution
+    P_c: np.ndarray
+    d: np.ndarray
+    elastic_iters: int = 0
+
+
+@dataclass(frozen=True)
+class Loads:
+    """Film and contact loads of one evaluation (``film.skirt.FilmLoads``, ``solid.contact.ContactLoads``)."""
+
+    film: object
+    contact: object
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """How a step was solved."""
+
+    crank: Crank
+    newton_iters: int
+    solves: int             # film solves
+    residual: float         # normalised residual of the equations of motion reached

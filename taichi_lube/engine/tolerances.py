@@ -1,0 +1,27 @@
+"""The stepper's settings, each with the reason for its value (read at call time).
+
+The user-facing tolerances (``numerics.newton_tol``, ``elastic_tol``, ...) live in the case; these
+are the fixed choices of the method.
+"""
+
+ELASTIC_REYNOLDS_FACTOR = 0.001
+"""Film solves inside the deformation fixed point run this much tighter than
+``numerics.reynolds_tol``: the fixed point's residual cannot fall below the noise the film
+solve leaves in p (3e-6 of the clearance left Newton stalled at 1e-5)."""
+REUSE_DECREASE = 0.5
+"""A Jacobian carried over from the last step is kept while its Newton steps cut the residual
+by at least this factor; otherwise it is measured afresh."""
+JACOBIAN_STEP = 1e-5
+"""Forward-difference step of the Newton Jacobian, relative to the clearance: above the film
+forces' noise at numerics.reynolds_tol, well inside their linear range."""
+MIN_GAP = 1e-3
+"""A trial position is admissible while the film stays above this fraction of the clearance."""
+ARMIJO = 1e-4
+"""Sufficient decrease of the line search: max |R| must fall by this fraction of the step."""
+MIN_STEP = 1.0 / 64
+"""The line search accepts a step this short even without sufficient decrease."""
+GIVE_UP_STEP = 1.0 / 1024
+"""A line search that has to cut the step below this fails the crank step."""
+BLAS_THREADS = 1
+"""BLAS threads while a cycle runs (threadpoolctl): the coupling's dense algebra is small
+(n ~ 800), and OpenBLAS's spinning threads slowed each elastic step 1.7-fold on 2 cores."""

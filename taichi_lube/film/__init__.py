@@ -1,0 +1,17 @@
+"""The lubricant film: the average Reynolds equation with cavitation on the skirt.
+
+- ``problem``: :class:`FilmProblem` (built and validated once) and :class:`Transient`;
+- ``discretisation``: the finite-volume balance, each term in numpy and Taichi side by side;
+- ``solvers``: :func:`solve` (single-grid SOR, multigrid, or the scipy reference) and
+  :func:`solve_reynolds`; ``multigrid``: the FAS hierarchy; ``kernels``: the Taichi kernels;
+- ``linearise``: the solution's response to the film thickness;
+- ``flow_factors``: the waviness flow factors; ``skirt``: the skirt's grid, film thickness and
+  the film's loads on the piston; ``tolerances``: the solvers' settings, with their reasons.
+"""
+
+from .linearise import FilmLinearisation, film_linearisation, linearise
+from .problem import FilmProblem, Transient
+from .solvers import ReynoldsSolution, solve, solve_reynolds
+
+__all__ = ["FilmLinearisation", "FilmProblem", "ReynoldsSolution", "Transient", "film_linearisation",
+           "linearise", "solve", "solve_reynolds"]

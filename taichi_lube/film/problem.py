@@ -1,0 +1,173 @@
+"""The film problem of one case: built and validated once, solved at many film thicknesses.
+
+Units SI (m, s, Pa, Pa s); node (i, j) of an (nx, ny) grid at (i dx, j dy). A
+:class:`FilmProblem` holds what stays fixed over an analysis (grid, edges, cavitation model,
+flow-factor model, viscosity, cavitation pressure, fixed nodes); what changes per solve is the
+film ``h`` [m], the sliding velocity ``U`` [m/s] and, for a transient solve, the previous state
+(:class:`Transient`). ``solvers.solve(problem, h, U, ...)`` solves it;
+``linearise.linearise(problem, solution)`` linearises it at a solution.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+
+from .discretisation import MODE_LINEAR, MODES, Axis, Discretisation, Stencil, assemble
+from .flow_factors import Smooth
+from .inputs import as_float_array, film_thickness, positive_scalar
+
+CAVITATION_MODELS = tuple(MODES)
+BC_KEYS = ("x-", "x+", "y-", "y+")
+
+
+@dataclass(frozen=True)
+class Transient:
+    """The previous state of a transient solve: the squeeze term is backward Euler over ``dt``
+    [s], ``(g h - g_old h_old)/dt``, so successive solves conserve the fluid volume."""
+
+    dt: float
+    h_old: np.ndarray      # film thickness at the previous step [m]
+    g_old: np.ndarray      # fill fraction at the previous step [-]
+
+
+@dataclass(frozen=True)
+class FilmProblem:
+    """A validated film problem on an (nx, ny) grid (see :meth:`build`)."""
+
+    shape: tuple
+    dx: float
+    dy: float
+    x: Axis
+    y: Axis
+    mu: object                  # viscosity [Pa s]: float or (nx, ny) array
+    cavitation: str
+    p_cav: float                # cavitation pressure [Pa]
+    g_in: float                 # fill fraction of fluid entering through an edge
+    flow_factors: object        # callable h -> FlowFactors
+    fixed: np.ndarray | None    # (nx, ny) bool: extra nodes held at p_fixed
+    p_fixed: np.ndarray         # [Pa], a scalar or (nx, ny)
+
+    @property
+    def mode(self) -> int:
+        return MODES[self.cavitation]
+
+    @classmethod
+    def build(cls, shape, dx, dy, *, mu, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, flow_factors=None,
+              fixed=None, p_fixed=0.0) -> "FilmProblem":
+        """Check every input (a ValueError names the argument) and build the problem.
+
+        ``bc``: keys ``"x-", "x+", "y-", "y+"``, each ``"periodic"`` (both edges of the axis),
+        ``"symmetry"`` or a fixed pressure [Pa]. ``cavitation``: ``"jfo"``, ``"reynolds"``,
+        ``"half-sommerfeld"`` or ``"none"``. The other arguments as in ``solve_reynolds``.
+        """
+        shape = tuple(int(n) for n in shape)
+        dx = positive_scalar("dx", dx)
+        dy = positive_scalar("dy", dy)
+        if np.ndim(mu) == 0:
+            mu = positive_scalar("mu", mu) if isinstance(mu, numbers.Real) else positive_scalar("mu", float(mu))
+        else:
+            mu = as_float_array("mu", mu, shape)
+            if np.any(mu <= 0.0):
+                raise ValueError(f"mu: viscosity must be > 0, got min {mu.min():g} Pa s")
+        if cavitation not in CAVITATION_MODELS:
+            raise ValueError(f"cavitation={cavitation!r}: expected one of {', '.join(CAVITATION_MODELS)}")
+        if not (isinstance(p_cav, numbers.Real) and math.isfinite(p_cav)):
+            raise ValueError(f"p_cav={p_cav!r}: expected a finite pressure [Pa]")
+        if not (isinstance(g_in, numbers.Real) and 0.0 <= g_in <= 1.0):
+            raise ValueError(f"g_in={g_in!r}: expected a fill fraction in [0, 1]")
+        ax, ay = parse_bc(bc, shape[0], shape[1], dx, dy)
+        if fixed is not None:
+            fixed = np.asarray(fixed)
+            if fixed.shape != shape or fixed.dtype != bool:
+                raise ValueError(f"fixed: expected a boolean array of shape {shape}, got {fixed.dtype} {fixed.shape}")
+        p_fixed = as_float_array("p_fixed", p_fixed)
+        if p_fixed.ndim and p_fixed.shape != shape:
+            raise ValueError(f"p_fixed: expected a number or an array of shape {shape}")
+        ff = Smooth() if flow_factors is None else flow_factors
+        if not callable(ff):
+            raise ValueError(f"flow_factors={flow_factors!r}: expected None or a model from taichi_lube.flow_factors")
+        pinned = (fixed is not None and fixed.any()) or any(v is not None for v in (ax.lo, ax.hi, ay.lo, ay.hi))
+        if MODES[cavitation] == MODE_LINEAR and not pinned:
+            raise ValueError(
+                f"bc: no fixed pressure anywhere (bc={bc}, no fixed nodes): with cavitation="
+                f"{cavitation!r} the pressure level is undetermined; give a number on an edge")
+        return cls(shape, dx, dy, ax, ay, mu, cavitation, float(p_cav), float(g_in), ff, fixed, p_fixed)
+
+    def thickness(self, h, name="h"):
+        """``h`` checked against the grid: finite, > 0, of this problem's shape."""
+        h = film_thickness(name, h)
+        if h.shape != self.shape:
+            raise ValueError(f"{name}: expected shape {self.shape} (the problem's grid), got {h.shape}")
+        return h
+
+    def transient(self, dt, h_old, g_old=None) -> Transient:
+        """A checked :class:`Transient` (``g_old`` defaults to a full film)."""
+        dt = positive_scalar("dt", dt)
+        if h_old is None:
+            raise ValueError("h_old: required with dt (film thickness [m] at the previous step)")
+        h_old = as_float_array("h_old", h_old, self.shape)
+        if np.any(h_old <= 0.0):
+            raise ValueError(f"h_old: film thickness must be > 0, got min {h_old.min():g} m")
+        g_old = np.ones(self.shape) if g_old is None else as_float_array("g_old", g_old, self.shape)
+        if np.any((g_old < 0.0) | (g_old > 1.0)):
+            raise ValueError("g_old: fill fraction must lie in [0, 1]")
+        return Transient(dt, h_old, g_old)
+
+    @staticmethod
+    def velocity(U) -> tuple:
+        """``U`` (Ux, Uy) [m/s] as a checked pair of floats."""
+        try:
+            U = tuple(float(u) for u in U)
+        except TypeError:
+            raise ValueError(f"U={U!r}: expected a pair (Ux, Uy) of velocities [m/s]") from None
+        if len(U) != 2 or not all(math.isfinite(u) for u in U):
+            raise ValueError(f"U={U!r}: expected a pair (Ux, Uy) of finite velocities [m/s]")
+        return U
+
+    def discretise(self, h, U, transient: Transient | None = None) -> tuple[Discretisation, Stencil]:
+        """The coefficients and stencil at the film ``h`` (checked already)."""
+        dt, h_old, g_old = (None, None, None) if transient is None else (transient.dt, transient.h_old,
+                                                                          transient.g_old)
+        return assemble(h, U, dt, h_old, g_old, mu=self.mu, ax=self.x, ay=self.y, cavitation=self.cavitation,
+                        p_cav=self.p_cav, g_in=self.g_in, flow_factors=self.flow_factors,
+                        fixed_mask=self.fixed, p_fixed=self.p_fixed)
+
+
+def parse_bc(bc, nx, ny, dx, dy) -> tuple[Axis, Axis]:
+    """The two axes of a ``bc`` dict (see :meth:`FilmProblem.build`)."""
+    if not isinstance(bc, dict):
+        raise ValueError(f"bc: expected a dict with keys {BC_KEYS}, got {type(bc).__name__}")
+    unknown = sorted(set(bc) - set(BC_KEYS))
+    missing = [k for k in BC_KEYS if k not in bc]
+    if unknown or missing:
+        raise ValueError(f"bc: keys must be exactly {list(BC_KEYS)}; missing {missing}, unknown {unknown}")
+    kinds = {}
+    for key in BC_KEYS:
+        v = bc[key]
+        if isinstance(v, str):
+            if v not in ("periodic", "symmetry"):
+                raise ValueError(f"bc[{key!r}]={v!r}: expected 'periodic', 'symmetry' or a pressure [Pa]")
+            kinds[key] = v
+        elif isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(float(v)):
+            kinds[key] = float(v)
+        else:
+            raise ValueError(f"bc[{key!r}]={v!r}: expected 'periodic', 'symmetry' or a finite pressure [Pa]")
+    axes = []
+    for ax, n, d in (("x", nx, dx), ("y", ny, dy)):
+        lo, hi = kinds[ax + "-"], kinds[ax + "+"]
+        per = lo == "periodic", hi == "periodic"
+        if per[0] != per[1]:
+            raise ValueError(
+                f"bc: axis {ax} is periodic on one edge only ({ax}-={lo!r}, {ax}+={hi!r}); "
+                "periodic must be given on both edges of an axis"
+            )
+        fixed_lo = lo if isinstance(lo, float) else None
+        fixed_hi = hi if isinstance(hi, float) else None
+        if n == 1 and (fixed_lo is not None or fixed_hi is not None):
+            raise ValueError(f"bc: axis {ax} has one node; its edges must be 'symmetry' or 'periodic'")
+        axes.append(Axis(n, d, per[0], fixed_lo, fixed_hi))
+    return axes[0], axes[1]

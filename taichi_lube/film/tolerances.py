@@ -1,0 +1,52 @@
+"""The film solvers' tolerances and numerical settings, each with the reason for its value.
+
+Everything here is read at call time (``from . import tolerances as T; T.NAME``), so a test or a
+benchmark may change a setting for one run.
+"""
+
+# --------------------------------------------------------------------------- the residual
+GROSS_FLOOR = 1e-6
+"""Least residual scale, relative to the gross accumulation and transport terms: the net
+source can be a cancellation (a film that barely moves, h/dt - h_old/dt), whose round-off a
+residual relative to it could never get below (``discretisation.assemble``)."""
+
+# --------------------------------------------------------------------------- single-grid SOR
+OMEGA_MAX_CAVITATION = 1.95
+"""Cap of the SOR factor under a cavitation model: at 512x512 the linear optimum 1.988 stalled
+the JFO journal at a residual of 3e-2 after 30000 sweeps, where 1.95 converged in 8304."""
+SERIAL_MAX_NODES = 70000
+"""Grids up to this many nodes are solved in one single-threaded launch: a launch costs about
+0.1 ms, more than a sweep of a small grid, and on 2 cores the parallel red-black sweep was no
+faster (4.2e7 node updates/s either way; README, performance)."""
+CHECK_EVERY = 8
+"""Sweeps between convergence checks (a check costs about one sweep)."""
+
+# --------------------------------------------------------------------------- multigrid
+MULTIGRID_MIN_NODES = 32768
+"""``solver="auto"`` takes multigrid from this many nodes (and MIN_LEVELS levels) up, SOR below:
+the crossover measured by ``benchmarks/bench_reynolds.py`` lies between 128x129 and 256x257."""
+MULTIGRID_MAX_CYCLES = 500
+"""Most V-cycles of one solve (a converging solve takes 11 to 17 on the benchmark's grids)."""
+MIN_LEVELS = 3
+"""Grids with fewer levels than this are left to single-grid SOR by ``solver="auto"``."""
+COARSEST_NODES = 64
+"""A level with at most this many nodes is solved by SOR in one launch."""
+ANISOTROPY = 1.5
+"""Cells more than this much longer one way than the other coarsen the finer-spaced axis alone
+(a point smoother leaves the weakly coupled direction rough)."""
+NU_PRE = 2
+NU_POST = 2
+"""Smoothing sweeps before and after each coarse-grid correction: V(2,2)."""
+FMG_CYCLES = 1
+"""V-cycles on each coarser level of the full-multigrid start."""
+
+# --------------------------------------------------------------------------- direct (scipy) path
+ACTIVE_SET_PASSES = 200
+"""Most passes of the scipy path's active-set loop."""
+ACTIVE_SET_EPS = 1e-12
+"""Relative margin of an active-set switch: far below any solver tolerance, above round-off."""
+
+# --------------------------------------------------------------------------- linearisation
+LINEARISATION_STEP = 1e-6
+"""Relative step in h of the coloured finite differences of the assembly (``linearise.py``):
+the assembly is smooth in h, so the truncation error is about 1e-6, above round-off (1e-10)."""
