@@ -13,8 +13,15 @@ E = composite_modulus(70e9, 0.33, 120e9, 0.26)
 
 
 def test_composite_modulus():
-    assert E == pytest.approx(2 / ((1 - 0.33 ** 2) / 70e9 + (1 - 0.26 ** 2) / 120e9))
-    assert composite_modulus(1e9, 0.0, 1e9, 0.0) == pytest.approx(1e9)
+    # independent: the plane-strain modulus 4 G (lam + G)/(lam + 2 G) from the Lame constants
+    # is the composite of two identical bodies, and twice it that of one body on a rigid one
+    for Y, nu in ((70e9, 0.33), (120e9, 0.26), (210e9, 0.0)):
+        G, lam = Y / (2 * (1 + nu)), Y * nu / ((1 + nu) * (1 - 2 * nu))
+        plane_strain = 4 * G * (lam + G) / (lam + 2 * G)
+        assert composite_modulus(Y, nu, Y, nu) == pytest.approx(plane_strain, rel=1e-12)
+        assert composite_modulus(Y, nu, 1e30, 0.3) == pytest.approx(2 * plane_strain, rel=1e-12)
+    # the series compliance of two different bodies lies between the two identical-body values
+    assert composite_modulus(70e9, 0.33, 70e9, 0.33) < E < composite_modulus(120e9, 0.26, 120e9, 0.26)
 
 
 def test_residual_vanishes_and_branch_is_monotonic():

@@ -60,8 +60,12 @@ def test_secondary_motion_makes_physical_sense(coarse_run):
 def test_energy_loss_is_the_integral_of_friction_power(coarse_run):
     sim, res = coarse_run
     s = res.summary()
-    E = energy_loss(res.array("F_f"), res.array("v"), sim.dt)
-    assert s["E_h_J"] == pytest.approx(E, rel=1e-12) and E > 0
+    # independent quadrature of eq. 15 in the displacement: |F_f| times the stroke covered over
+    # each step (the crank slider's s at the step's half-angles), against |F_f| |v| dt; the two
+    # differ by (d beta)^2/24 of the integral, 2e-4 at 4 deg steps
+    b, db = np.radians(np.asarray(res.crank)), np.radians(sim.step_deg)
+    E = float(np.sum(np.abs(res.array("F_f")) * np.abs(sim.kin.s(b + db / 2) - sim.kin.s(b - db / 2))))
+    assert s["E_h_J"] == pytest.approx(E, rel=1e-3) and E > 0
     # independent bound: |F_f| <= max|F_f| over a sliding distance of 4 strokes
     assert E <= s["F_fh_max_N"] * 4 * sim.kin.r * 2 * 1.0001
 

@@ -171,6 +171,7 @@ def test_report_writes_every_figure_as_a_valid_png(result_nc, tmp_path):
 
 
 def test_physics_never_imports_viz():
-    code = "import sys, taichi_lube, taichi_lube.cycle, taichi_lube.cli; print(any(m.startswith('viz') for m in sys.modules))"
+    code = ("import sys, taichi_lube, taichi_lube.engine.cycle, taichi_lube.solid.coupling, taichi_lube.sweep, "
+            "taichi_lube.cli; print(any(m.startswith('viz') for m in sys.modules))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
     assert p.stdout.strip() == "False", p.stderr

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import tolerances as T
+
 K1 = 0.635
 K2 = 1.0556
 
@@ -55,8 +57,10 @@ class ContactPressure:
     iterations: int
 
 
-def johnson_pressure(h, amplitude, wavelength, E, tol=1e-13, max_iter=60) -> ContactPressure:
+def johnson_pressure(h, amplitude, wavelength, E, tol=None, max_iter=None) -> ContactPressure:
     """Contact pressure field [Pa] for film thickness ``h`` [m] (any shape)."""
+    tol = T.JOHNSON_TOL if tol is None else tol
+    max_iter = T.JOHNSON_MAX_ITER if max_iter is None else max_iter
     h = np.asarray(h, float)
     P = np.zeros_like(h)
     if amplitude <= 0.0:

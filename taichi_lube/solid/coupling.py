@@ -34,6 +34,7 @@ from scipy.linalg.lapack import dgetrs
 
 from .contact import K1, K2
 from ..errors import ConvergenceError
+from . import tolerances as T
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class ElasticSolution:
     residual: float        # max |G(d_s) - d_s| [m]
 
 
-def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
+def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
     """Contact pressure ``P`` [Pa] and barrel opening ``d_c = C_c (P A)`` [m] for the film
     ``h1 + d_c`` (module docstring), with ``law`` a :class:`~taichi_lube.contact.Johnson`.
 
@@ -62,6 +63,7 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
     search, which cannot cycle between active sets. ``P0``: warm start; ``mask``: where a
     surface can touch. A rigid barrel takes ``P_c(h1)`` directly.
     """
+    max_iter = T.CONTACT_MAX_ITER if max_iter is None else max_iter
     if elasticity.barrel is None or law.amplitude <= 0.0:
         return law.pressure(np.where(mask, h1, np.inf)), np.zeros_like(h1)
     shape = h1.shape
@@ -99,7 +101,7 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
         t = 1.0
         while True:
             Pt = np.clip(P + t * step, 0.0, Pmax)
-            if energy(Pt) <= phi0 + 1e-4 * (A * R) @ (Pt - P) or t < 1e-10:
+            if energy(Pt) <= phi0 + T.ARMIJO * (A * R) @ (Pt - P) or t < T.MIN_STEP:
                 break
             t *= 0.5
         if np.array_equal(Pt, P):
@@ -114,10 +116,6 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=100):
     return Pf.reshape(shape), elasticity.barrel(Pf * elasticity.area).reshape(shape)
 
 
-# local film stiffness of the preconditioner: p ~ h^-STIFFNESS_EXPONENT near a node (squeeze: 3)
-STIFFNESS_EXPONENT = 3.0
-# film solves of one coupled solve beyond which its preconditioner is built afresh for the next
-REBUILD_AFTER = 8
 
 
 class Preconditioner:
@@ -134,7 +132,7 @@ class Preconditioner:
         C, A = elasticity.skirt.C, elasticity.area
         self.U = self.B = None
         if lin is None:
-            M = C * (A * STIFFNESS_EXPONENT * np.maximum(sol.p.ravel(), 0.0) / h.ravel())
+            M = C * (A * T.STIFFNESS_EXPONENT * np.maximum(sol.p.ravel(), 0.0) / h.ravel())
             M[np.diag_indices_from(M)] += 1.0
             self.lu = lu_factor(M, check_finite=False)
             return
@@ -164,8 +162,8 @@ class AndersonHistory:
     """Secant pairs of the fixed point, kept across solves: the map changes little from one
     trial piston position to the next, so the last solve's pairs start the next one informed."""
 
-    def __init__(self, memory=5):
-        self.memory = memory
+    def __init__(self, memory=None):
+        self.memory = T.ANDERSON_MEMORY if memory is None else memory
         self.dX: list = []
         self.dF: list = []
         self.pre = None         # the Preconditioner the pairs were measured with
@@ -190,7 +188,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None);
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
     (None: its local estimate). The preconditioner is kept in ``history`` and built afresh once a
-    solve needs more than ``REBUILD_AFTER`` film solves. Raises ConvergenceError naming ``where``.
+    solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises ConvergenceError naming ``where``.
     """
     shape = h0.shape
     x = d_s0.ravel().copy()
@@ -201,7 +199,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     beta = relax
     for k in range(1, max_iter + 1):
         h1 = h0 + x.reshape(shape)
-        P_try, d_c = barrel_contact(h1, P_c, law, elasticity, 0.1 * tol, mask)
+        P_try, d_c = barrel_contact(h1, P_c, law, elasticity, T.CONTACT_TOL_FACTOR * tol, mask)
         h = h1 + d_c
         if h.min() <= 0.0:
             if x_prev is None:
@@ -218,10 +216,10 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
             raise ConvergenceError(f"elastic coupling{where}: non-finite deformation at iteration {k}",
                                    iterations=k, residual=res, tol=tol)
         if res <= tol:
-            if k > REBUILD_AFTER:
+            if k > T.REBUILD_AFTER:
                 hist.clear()        # the film has moved on from the preconditioner's
             return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, k, res)
-        if res > 10.0 * best:
+        if res > T.RESTART_GROWTH * best:
             # the mixing went astray (stale pairs, or a step beyond the map's stable range):
             # restart it from the best iterate, more strongly relaxed, with the preconditioner
             # of the best iterate's film

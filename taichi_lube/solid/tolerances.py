@@ -1,0 +1,30 @@
+"""The solid bodies' tolerances and numerical settings, each with the reason for its value
+(read at call time, ``T.NAME``)."""
+
+# --------------------------------------------------------------------------- Johnson's contact law
+JOHNSON_TOL = 1e-13
+"""Relative step at which the per-node Newton-Raphson of eq. 10 stops: round-off level of u."""
+JOHNSON_MAX_ITER = 60
+"""Most Newton/bisection iterations per node (bisection alone halves the bracket 60 times)."""
+
+# --------------------------------------------------------------------------- the barrel contact
+CONTACT_TOL_FACTOR = 0.1
+"""The barrel-contact solve runs to this fraction of the coupling's tolerance, so that its
+error stays below the skirt-film fixed point's."""
+CONTACT_MAX_ITER = 100
+"""Most projected Newton iterations of the barrel contact (it converges in a few)."""
+ARMIJO = 1e-4
+"""Sufficient decrease of the projected Newton's Armijo search."""
+MIN_STEP = 1e-10
+"""The Armijo search accepts a step this short (the minimum is then reached to round-off)."""
+
+# --------------------------------------------------------------------------- the skirt-film fixed point
+STIFFNESS_EXPONENT = 3.0
+"""The local preconditioner's film stiffness: p ~ h^-3 near a node (squeeze)."""
+REBUILD_AFTER = 8
+"""Film solves of one coupled solve beyond which its preconditioner is built afresh for the next:
+the film has moved on from the one it was linearised at."""
+ANDERSON_MEMORY = 5
+"""Secant pairs kept by the Anderson mixing."""
+RESTART_GROWTH = 10.0
+"""A residual this many times the best so far restarts the mixing from the best iterate."""

@@ -1,0 +1,87 @@
+"""The layout's rules, read from the source (docs/architecture.md): imports run one way between
+the film, the solid bodies and the engine, nothing imports in a circle, and the physics never
+imports the visual output."""
+
+import ast
+import os
+
+import pytest
+
+ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "taichi_lube")
+
+
+def _modules():
+    out = {}
+    for folder, _, files in os.walk(ROOT):
+        for f in files:
+            if f.endswith(".py"):
+                path = os.path.join(folder, f)
+                rel = os.path.relpath(path, os.path.dirname(ROOT))[:-3].replace(os.sep, ".")
+                out[rel.removesuffix(".__init__")] = path
+    return out
+
+
+def _imports(name, path, modules):
+    """Modules of taichi_lube (and of viz) that ``name`` imports anywhere, top level or inside
+    functions; ``from pkg import x`` counts as importing ``pkg.x`` where that is a module."""
+    package = name if path.endswith("__init__.py") else name.rsplit(".", 1)[0]
+    found = set()
+    for node in ast.walk(ast.parse(open(path).read())):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            found.update(f"{mod}.{a.name}" if f"{mod}.{a.name}" in modules else mod for a in node.names)
+    return {t for t in found if (t in modules or t.split(".")[0] == "viz") and t != name}
+
+
+MODULES = _modules()
+GRAPH = {m: _imports(m, p, MODULES) for m, p in MODULES.items()}
+
+
+def test_the_graph_is_read():
+    assert {"taichi_lube.film", "taichi_lube.film.skirt"} <= GRAPH["taichi_lube.engine.models"]
+    assert "taichi_lube.film.discretisation" in GRAPH["taichi_lube.film.kernels"]
+
+
+@pytest.mark.parametrize("package, forbidden", [
+    ("taichi_lube.film", ("taichi_lube.solid", "taichi_lube.engine", "taichi_lube.config", "taichi_lube.case",
+                          "taichi_lube.cli", "taichi_lube.sweep")),
+    ("taichi_lube.solid", ("taichi_lube.engine", "taichi_lube.config", "taichi_lube.case", "taichi_lube.cli",
+                           "taichi_lube.sweep")),
+    ("taichi_lube.engine", ("taichi_lube.cli", "taichi_lube.sweep")),
+])
+def test_imports_run_one_way(package, forbidden):
+    bad = [(m, t) for m, ts in GRAPH.items() if m == package or m.startswith(package + ".")
+           for t in ts if any(t == f or t.startswith(f + ".") for f in forbidden)]
+    assert not bad, bad
+
+
+def test_only_the_cli_imports_the_visual_output():
+    # the CLI imports viz lazily for its viz commands; the physics never does
+    assert {m for m, ts in GRAPH.items() if any(t.split(".")[0] == "viz" for t in ts)} == {"taichi_lube.cli"}
+
+
+def test_no_module_imports_another_in_a_circle():
+    # the top-level package re-exports the API; a module's "from .. import runtime" is an
+    # import of taichi_lube.runtime, not of the package
+    edges = {m: {t for t in ts if t in MODULES and t != "taichi_lube"} for m, ts in GRAPH.items()}
+    state, cycles = {}, []
+
+    def visit(m, path):
+        state[m] = "open"
+        for t in sorted(edges[m]):
+            if state.get(t) == "open":
+                cycles.append(path[path.index(t):] + [t])
+            elif t not in state:
+                visit(t, path + [t])
+        state[m] = "done"
+
+    for m in sorted(edges):
+        if m not in state:
+            visit(m, [m])
+    assert not cycles, cycles
