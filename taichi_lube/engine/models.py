@@ -29,7 +29,7 @@ from ..film.skirt import film_loads
 from ..solid.contact import contact_loads
 from ..solid.coupling import AndersonHistory, solve_elastic
 from . import tolerances as T
-from .state import Crank, Evaluation, Loads, StepState
+from .state import Anchor, CoupledState, Crank, Evaluation, Loads, StepState
 
 
 def extrapolate(x1, x2, x3=None, order="quadratic"):
@@ -127,9 +127,9 @@ class ElasticSkirt(RigidSkirt):
         super().__init__(*args, **kw)
         self.elasticity = elasticity
         self.history = AndersonHistory()
-        self._warm = None       # (d_s, d_c, P_c, p, g) of the last evaluation
+        self._warm: CoupledState | None = None      # the last evaluation's solution
         self._sens = None       # d(d_s)/de (n, 2): finite differences, then secant updates
-        self._base = None       # (e, d_s) of the last evaluation
+        self._base: Anchor | None = None            # the last evaluated position
         self._step_start = False
 
     def reset(self):
@@ -139,7 +139,7 @@ class ElasticSkirt(RigidSkirt):
         self._step_start = True
 
     def opening(self):
-        return 0.0 if self._warm is None else self._warm[0] + self._warm[1]
+        return 0.0 if self._warm is None else self._warm.d_s + self._warm.d_c
 
     def recover(self):
         # the predictor can ask the elastic film for a state it cannot reach; start over from
@@ -163,12 +163,12 @@ class ElasticSkirt(RigidSkirt):
         """Start the Jacobian's finite differences: each perturbed evaluation gives a column of
         d(d_s)/de (``probe_column``), measured from the position solved last."""
         base = self._base
-        return (base, np.zeros((base[1].size, 2))) if base is not None else None
+        return (base, np.zeros((base.d_s.size, 2))) if base is not None else None
 
     def probe_column(self, probe, k, du):
         if probe is not None:
             base, sens = probe
-            sens[:, k] = (self._base[1] - base[1]).ravel() / du
+            sens[:, k] = (self._base.d_s - base.d_s).ravel() / du
             self._base = base
 
     def probe_end(self, probe):
@@ -176,7 +176,7 @@ class ElasticSkirt(RigidSkirt):
             self._sens = probe[1]
 
     def end_step(self, state):
-        return self._warm[:2] if self._warm is not None else (state.d_s, state.d_c)
+        return (self._warm.d_s, self._warm.d_c) if self._warm is not None else (state.d_s, state.d_c)
 
     def _predicted_deformation(self, e, state: StepState, d_s0):
         base = self._base
@@ -185,32 +185,33 @@ class ElasticSkirt(RigidSkirt):
             # a step's first evaluation: the deformation moves with time too (the film's speed
             # and squeeze), so extrapolate the last steps' in time, as the predictor does e
             d3, e3 = (state.d_s3, state.e3) if state.d_s3 is not None else (None, None)
-            base = (extrapolate(state.e1, state.e2, e3, order), extrapolate(state.d_s, state.d_s2, d3, order))
+            base = Anchor(extrapolate(state.e1, state.e2, e3, order), extrapolate(state.d_s, state.d_s2, d3, order))
         if self._sens is not None and base is not None:
             # the deformation follows the piston: predict it from the last solved position
             # with the sensitivity d(d_s)/de
-            d_s0 = base[1] + (self._sens @ (np.asarray(e) - base[0])).reshape(d_s0.shape)
+            d_s0 = base.d_s + (self._sens @ (np.asarray(e) - base.e)).reshape(d_s0.shape)
         self._step_start = False
         return d_s0
 
     def evaluate(self, e, state, crank):
         nu = self.numerics
         h0 = self.grid.thickness(self.c, e[0], e[1])
-        warm = self._warm or (state.d_s, state.d_c, state.P_c, state.p, state.g)
-        d_s0 = self._predicted_deformation(e, state, warm[0])
-        cur = {"p": warm[3], "g": warm[4]}
+        warm = self._warm or CoupledState.of_step(state)
+        d_s0 = self._predicted_deformation(e, state, warm.d_s)
+        last = warm             # each film solve starts from the one before
 
         def film(h):
-            sol = self.solve_film(h, state, crank.v, cur["p"], cur["g"], T.ELASTIC_REYNOLDS_FACTOR * nu.reynolds_tol)
-            cur["p"], cur["g"] = sol.p, sol.g
+            nonlocal last
+            sol = self.solve_film(h, state, crank.v, last.p, last.g, T.ELASTIC_REYNOLDS_FACTOR * nu.reynolds_tol)
+            last = sol
             return sol
 
-        es = solve_elastic(h0, film, self.law, self.elasticity, d_s0, warm[2], ~self.grid.relief,
+        es = solve_elastic(h0, film, self.law, self.elasticity, d_s0, warm.P_c, ~self.grid.relief,
                            tol=nu.elastic_tol * self.c, relax=nu.elastic_relax, max_iter=nu.max_elastic,
                            history=self.history, where=f" at {crank.deg:g} deg",
                            sensitivity=(lambda h, sol: linearise(self.problem, sol)) if nu.preconditioner == "film"
                            else None)
-        self._warm = (es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
+        self._warm = CoupledState(es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
         self._secant_update(np.array(e, float), es.d_s)
         return Evaluation(es.h, es.sol, es.P_c, es.d_s + es.d_c, es.iterations)
 
@@ -218,9 +219,9 @@ class ElasticSkirt(RigidSkirt):
         """Broyden update of d(d_s)/de from the last two evaluations, so the prediction stays
         informed between the Jacobian's finite differences."""
         if self._base is not None:
-            de = e - self._base[0]
+            de = e - self._base.e
             if float(de @ de) > 0.0:
                 sens = np.zeros((d_s.size, 2)) if self._sens is None else self._sens
-                dd = (d_s - self._base[1]).ravel()
+                dd = (d_s - self._base.d_s).ravel()
                 self._sens = sens + np.outer(dd - sens @ de, de) / float(de @ de)
-        self._base = (e, d_s)
+        self._base = Anchor(e, d_s)

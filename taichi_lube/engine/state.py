@@ -67,6 +67,31 @@ class Evaluation:
 
 
 @dataclass(frozen=True)
+class CoupledState:
+    """The elastic film's solution at the last evaluated position: the next evaluation's warm
+    start (skirt and barrel openings d_s, d_c [m], contact and film pressure [Pa], fill)."""
+
+    d_s: np.ndarray
+    d_c: np.ndarray
+    P_c: np.ndarray
+    p: np.ndarray
+    g: np.ndarray
+
+    @classmethod
+    def of_step(cls, state: StepState) -> "CoupledState":
+        return cls(state.d_s, state.d_c, state.P_c, state.p, state.g)
+
+
+@dataclass(frozen=True)
+class Anchor:
+    """A solved position ``e`` [m] and the skirt opening ``d_s`` [m] there: where the
+    deformation's predictions start from."""
+
+    e: np.ndarray
+    d_s: np.ndarray
+
+
+@dataclass(frozen=True)
 class Loads:
     """Film and contact loads of one evaluation (``film.skirt.FilmLoads``, ``solid.contact.ContactLoads``)."""
 
