@@ -52,7 +52,9 @@ def test_bad_input_names_the_argument(kw, match):
 
 
 def test_non_convergence_raises_or_reports():
-    kw = dict(h=np.full((40, 40), 10e-6) * (1 + np.linspace(0, 1, 40))[:, None], max_iter=8, tol=1e-12)
+    # an explicit solver that runs out of sweeps says so ("auto" would finish by the Newton)
+    kw = dict(h=np.full((40, 40), 10e-6) * (1 + np.linspace(0, 1, 40))[:, None], max_iter=8, tol=1e-12,
+              solver="sor")
     with pytest.raises(ConvergenceError) as e:
         call(**kw)
     assert e.value.iterations == 8 and e.value.residual > 1e-12

@@ -289,12 +289,13 @@ def _to_device(L: Level) -> Level:
     return Level(**{k: (dev(v) if isinstance(v, np.ndarray) else v) for k, v in L.__dict__.items()})
 
 
-def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True):
+def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True, stall=False):
     """V(2,2) cycles until the relative residual of the finest level is <= ``tol``.
 
     ``p``, ``g``: C-contiguous float64 arrays (updated in place on the CPU arch);
     ``device``: move the levels to Taichi ndarrays (GPU arches); ``fmg``: start by full
-    multigrid from the coarsest level (for a cold start; a warm start passes False).
+    multigrid from the coarsest level (for a cold start; a warm start passes False); ``stall``:
+    stop where the residual falls less than ``STALL_RATIO`` over ``STALL_CYCLES`` cycles.
     Returns (p, g, cycles, residual, non-finite count, MultigridStats).
     """
     runtime.ensure_init()
@@ -314,10 +315,14 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True)
         _fmg(levels, d, omega, counts, flow)
     r_abs, nbad = residual()
     cycles = 0
+    history = [r_abs]
     while r_abs > tol * d.scale and nbad == 0 and cycles < max_cycles:
         _vcycle(levels, 0, 0, d, omega, 0.01 * r_abs, counts, flow)
         cycles += 1
         r_abs, nbad = residual()
+        history.append(r_abs)
+        if stall and cycles >= T.STALL_CYCLES and r_abs > T.STALL_RATIO * history[-1 - T.STALL_CYCLES]:
+            break       # stagnating: the caller finishes by another method
     stats = MultigridStats(cycles, tuple(counts), shapes)
     p_out, g_out = (fine.p.to_numpy(), fine.g.to_numpy()) if device else (fine.p, fine.g)
     return p_out, g_out, cycles, r_abs / d.scale, nbad, stats

@@ -9,18 +9,18 @@ Backends:
 - ``taichi``: red-black SOR (projected SOR, p-g Gauss-Seidel for JFO) in Taichi kernels
   (``kernels.py``), on a single grid or as the smoother of the FAS multigrid
   (``multigrid.py``), chosen by ``solver``;
-- ``scipy``: the same discretisation solved by SuperLU inside a primal-dual active-set loop,
-  the independent reference.
+- ``scipy``: the same discretisation solved on the host with SuperLU: one direct solve for
+  the linear models, the smoothing Newton of ``newton.py`` for the cavitation models; the
+  independent reference. ``solver="auto"`` solves strips this way too, and finishes by the
+  Newton where the Taichi iteration stagnates.
 """
 
 from __future__ import annotations
 
-import math
 import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .. import runtime
@@ -29,11 +29,12 @@ from . import kernels
 from . import tolerances as T
 from .discretisation import MODE_JFO, MODE_LINEAR, Discretisation, Stencil, omega_auto, residual_field, sparse_operators
 from .multigrid import level_shapes, solve_multigrid
+from .newton import solve_newton
 from .inputs import as_float_array, film_thickness, positive_scalar
 from .problem import CAVITATION_MODELS, FilmProblem, Transient  # noqa: F401
 
 BACKENDS = ("taichi", "scipy")
-SOLVERS = ("auto", "sor", "multigrid")
+SOLVERS = ("auto", "sor", "multigrid", "newton")
 
 
 @dataclass(frozen=True)
@@ -100,12 +101,19 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
         else:
             w = omega_auto(d) if omega is None else float(omega)
             n_it = int(max_iter)
-        p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=p0 is None)
+        if kind == "newton":
+            p, g, it, res, work, kind = *_solve_direct(d, st, p, g, tol, cold=p0 is None), "newton"
+        else:
+            p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=p0 is None,
+                                                stall=solver == "auto")
+            if res > tol and solver == "auto":
+                # the point-wise iteration stagnates (films with steps and pockets): finish by
+                # the smoothing Newton, from where it got to
+                p, g, it2, res, _ = _solve_direct(d, st, p, g, tol, cold=False)
+                it, kind = it + it2, f"{kind}+newton"
     else:
         w, kind = float("nan"), "direct"
-        p, g, it = _solve_scipy(d, st, p, g, warm=p0 is not None)
-        res = float(residual_field(d, st, p, g).max() / d.scale)
-        work = float("nan")
+        p, g, it, res, work = _solve_direct(d, st, p, g, tol, cold=p0 is None)
     if d.clip:
         p = np.maximum(p, d.p_cav)
     converged = bool(res <= tol)
@@ -198,7 +206,20 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
                  backend=backend, solver=solver, omega=omega, raise_on_failure=raise_on_failure)
 
 
+def _solve_direct(d: Discretisation, st: Stencil, p, g, tol, cold):
+    """The host path: one sparse direct solve of a linear model, the smoothing Newton of
+    ``newton.py`` for a cavitation model. Returns (p, g, iterations, residual, work)."""
+    if d.mode == MODE_LINEAR:
+        p, g, it = _solve_linear(d, st, p, g)
+        return p, g, it, float(residual_field(d, st, p, g).max() / d.scale), float("nan")
+    p, g, it, res = solve_newton(d, st, p, g, tol, cold=cold)
+    return p, g, it, res, float("nan")
+
+
 def _choose_solver(d: Discretisation, solver: str) -> str:
+    if solver == "newton" or (solver == "auto" and min(d.x.n, d.y.n) <= T.STRIP_MAX_WIDTH):
+        # a strip is a 1-D problem: a direct solve costs O(n), SOR O(n^2) sweeps
+        return "newton"
     levels = len(level_shapes(d.x, d.y))
     if solver == "multigrid":
         if levels < 2:
@@ -236,13 +257,15 @@ class _Workspace:
         cls._cache.clear()
 
 
-def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", cold=True):
+def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", cold=True, stall=False):
+    """The Taichi iteration; with ``stall``, it stops early where it stagnates: the residual
+    falls less than ``STALL_RATIO`` over ``STALL_SWEEPS`` sweeps (``STALL_CYCLES`` V-cycles)."""
     cfg = runtime.ensure_init()
     if solver == "multigrid":
         # the hierarchy is built from host arrays and moved to the device level by level
         p_out, g_out, it, res, nbad, stats = solve_multigrid(
             d, np.ascontiguousarray(p), np.ascontiguousarray(g), tol, max_iter, omega,
-            device=cfg.arch != "cpu", fmg=cold)
+            device=cfg.arch != "cpu", fmg=cold, stall=stall)
         return _checked(p_out, g_out, it, res, nbad, stats.fine_sweep_equivalents, omega, solver, tol)
     nx, ny = p.shape
     arrays = (("p", p), ("g", g), ("kx", d.kx), ("ky", d.ky), ("hx", d.hx), ("hy", d.hy),
@@ -264,9 +287,16 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
 
     serial = cfg.arch == "cpu" and nx * ny <= T.SERIAL_MAX_NODES
     if serial:
-        it, r, nbad = kernels.reynolds_solve_serial(*common, omega, d.p_cav, tol * d.scale,
-                                                    int(max_iter), T.CHECK_EVERY)
-        it, res, nbad = int(it), r / d.scale, int(nbad)
+        it, prev = 0, np.inf
+        chunk = int(max_iter) if not stall else T.STALL_SWEEPS
+        while True:
+            # a relaunch continues the same red-black sequence (chunks are whole checks)
+            n, r, nbad = kernels.reynolds_solve_serial(*common, omega, d.p_cav, tol * d.scale,
+                                                       min(chunk, int(max_iter) - it), T.CHECK_EVERY)
+            it, res, nbad = it + int(n), r / d.scale, int(nbad)
+            if res <= tol or nbad or it >= max_iter or res > T.STALL_RATIO * prev:
+                break
+            prev = res
         work = float(it)
     else:
         leftover = (d.x.periodic and nx % 2 == 1) or (d.y.periodic and ny % 2 == 1)
@@ -277,6 +307,7 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
 
         it = 0
         res, nbad = residual()
+        mark = res
         while res > tol and nbad == 0 and it < max_iter:
             for _ in range(T.CHECK_EVERY):
                 kernels.reynolds_sweep(*common, omega, d.p_cav)
@@ -284,6 +315,10 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
                     kernels.reynolds_sweep_leftover(*common, omega, d.p_cav)
             it += T.CHECK_EVERY
             res, nbad = residual()
+            if stall and it % T.STALL_SWEEPS == 0:
+                if res > T.STALL_RATIO * mark:
+                    break
+                mark = res
         work = float(it)
     p_out = ws["p"] if cfg.arch == "cpu" else ws["p"].to_numpy()
     g_out = ws["g"] if cfg.arch == "cpu" else ws["g"].to_numpy()
@@ -302,77 +337,22 @@ def _checked(p_out, g_out, it, res, nbad, work, omega, solver, tol):
     return p_out, g_out, it, res, work
 
 
-def _solve_scipy(d: Discretisation, st: Stencil, p, g, warm=False):
-    """Direct sparse solve (SuperLU) inside a primal-dual active-set loop."""
+def _solve_linear(d: Discretisation, st: Stencil, p, g):
+    """The linear models (full and half-Sommerfeld: g = 1): one sparse direct solve (SuperLU)."""
     Ap, Ag = sparse_operators(d, st)
-    max_passes = T.ACTIVE_SET_PASSES
     free = (d.fixed == 0).ravel()
     p = p.ravel().copy()
-    g = g.ravel().copy()
-    bP = st.bP.ravel()
-    rc = st.rc.ravel()
-    pscale = max(float(np.abs(p[~free]).max()) if (~free).any() else 0.0, 1.0)
-    full = free.copy()
-    if d.mode == 2:
-        full &= g >= 1.0             # a warm start (g0 < 1) brings its cavitated set
-    elif d.mode == 1 and warm:
-        full &= p > d.p_cav
-    zero = np.zeros_like(free)       # JFO nodes held at g = 0 (no fluid, R(p_cav, 0) < 0)
-    passes = 0
-    for passes in range(1, max_passes + 1):
-        cav = free & ~full
-        solvable = cav & ~zero & (bP > 0.0) if d.mode == 2 else np.zeros_like(free)
-        up = full
-        ug = solvable
-        p_known = np.where(up, 0.0, np.where(cav, d.p_cav, p))
-        g_known = np.where(ug, 0.0, np.where(full, 1.0, np.where(zero, 0.0, g)))
-        if d.mode != 2:
-            g_known = np.where(free, 1.0, g)
-        rows = up | ug
-        rhs = -(Ap @ p_known + Ag @ g_known + rc)[rows]
-        M = sp.hstack([Ap[:, up], Ag[:, ug]]).tocsr()[rows]
-        try:
-            z = spla.spsolve(M.tocsc(), rhs)
-        except RuntimeError as exc:
-            raise ConvergenceError(
-                f"scipy backend: singular system ({exc}); the pressure level is undetermined "
-                "(give a fixed pressure on an edge or node)", iterations=passes,
-                residual=float("inf"), tol=0.0) from exc
-        if not np.all(np.isfinite(z)):
-            raise ConvergenceError(
-                "scipy backend: singular system (non-finite solution); give a fixed pressure "
-                "on an edge or node", iterations=passes, residual=float("inf"), tol=0.0)
-        p = p_known.copy()
-        g = g_known.copy()
-        nu = int(up.sum())
-        p[up] = z[:nu]
-        g[ug] = z[nu:]
-        if d.mode == 0:
-            break
-        eps = T.ACTIVE_SET_EPS * pscale
-        to_cav = full & (p < d.p_cav - eps)
-        if d.mode == 1:
-            R = Ap @ np.where(cav, d.p_cav, p) + Ag @ np.ones_like(g) + rc
-            to_full = cav & (R > T.ACTIVE_SET_EPS * d.scale)
-            new_zero = np.zeros_like(free)
-            leave_zero = np.zeros_like(free)
-        else:
-            to_full = solvable & (g > 1.0 + T.ACTIVE_SET_EPS)
-            new_zero = solvable & (g < 0.0)
-            g_try = np.where(zero, 0.0, g)
-            R0 = Ap @ np.where(cav, d.p_cav, p) + Ag @ g_try + rc
-            leave_zero = zero & (R0 > T.ACTIVE_SET_EPS * d.scale)
-        if not (to_cav.any() or to_full.any() or new_zero.any() or leave_zero.any()):
-            break
-        full = (full & ~to_cav) | to_full
-        zero = ((zero & ~leave_zero) | new_zero) & ~full
-    else:
+    g = np.where(free, 1.0, g.ravel())
+    rhs = -(Ap[:, ~free] @ p[~free] + Ag @ g + st.rc.ravel())[free]
+    try:
+        z = spla.spsolve(Ap[free][:, free].tocsc(), rhs)
+    except RuntimeError as exc:
         raise ConvergenceError(
-            f"scipy backend: the cavitation active set did not settle in {max_passes} passes; "
-            "try the taichi backend or a warm start (p0, g0)", iterations=max_passes,
-            residual=float("inf"), tol=0.0)
-    p = p.reshape(d.fixed.shape)
-    g = g.reshape(d.fixed.shape)
-    if d.mode == 2:
-        g = np.where(d.fixed == 1, d.g_in, g)
-    return p, g, passes
+            f"scipy backend: singular system ({exc}); the pressure level is undetermined "
+            "(give a fixed pressure on an edge or node)", iterations=1, residual=float("inf"), tol=0.0) from exc
+    if not np.all(np.isfinite(z)):
+        raise ConvergenceError(
+            "scipy backend: singular system (non-finite solution); give a fixed pressure "
+            "on an edge or node", iterations=1, residual=float("inf"), tol=0.0)
+    p[free] = z
+    return p.reshape(d.fixed.shape), g.reshape(d.fixed.shape), 1

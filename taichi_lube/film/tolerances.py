@@ -40,11 +40,43 @@ NU_POST = 2
 FMG_CYCLES = 1
 """V-cycles on each coarser level of the full-multigrid start."""
 
-# --------------------------------------------------------------------------- direct (scipy) path
-ACTIVE_SET_PASSES = 200
-"""Most passes of the scipy path's active-set loop."""
-ACTIVE_SET_EPS = 1e-12
-"""Relative margin of an active-set switch: far below any solver tolerance, above round-off."""
+# --------------------------------------------------------------------------- stagnation (solver="auto")
+STALL_SWEEPS = 2000
+"""SOR sweeps between stagnation checks under solver="auto" (the engine cycle's warm solves take
+a few hundred)."""
+STALL_CYCLES = 10
+"""V-cycles between stagnation checks (a converging solve takes 11 to 17 in all)."""
+STALL_RATIO = 0.1
+"""The iteration stagnates where the residual falls by less than this factor between checks;
+``auto`` then finishes by the smoothing Newton (``newton.py``) from where it got to."""
+STRIP_MAX_WIDTH = 3
+"""A grid this narrow in one direction is a strip (a 1-D problem): ``auto`` solves it on the host
+(the direct solve costs O(n); SOR needs O(n^2) sweeps)."""
+
+# --------------------------------------------------------------------------- smoothing Newton
+NEWTON_ACTIVE_SET_STEPS = 20
+"""Exact (unsmoothed) Newton steps tried before the continuation: a primal-dual active-set
+method, which settles in a few steps from a good start and can cycle from a poor one."""
+NEWTON_TOL_FACTOR = 0.1
+"""The Newton solve stops where every node's balance is below this share of the solve's
+tolerance (the kernels' residual, measured after, then meets it with room to spare)."""
+NEWTON_MU0 = 0.1
+"""First smoothing of max(u, 0), relative to the largest |u| of the start: smooth enough that
+Newton's first steps see the whole film, not one node's kink."""
+NEWTON_MU_FACTOR = 0.1
+"""The smoothing shrinks by this factor after each continuation stage."""
+NEWTON_MU_END = 1e-10
+"""Below this (relative) smoothing the continuation ends with exact active-set steps."""
+NEWTON_STEPS_PER_MU = 4
+"""Newton steps at most per continuation stage (the path is followed loosely)."""
+NEWTON_MAX_ITER = 50
+"""Most exact (mu = 0) Newton steps at the end."""
+NEWTON_DRY_PASSES = 5
+"""Solves at most while nodes are found running dry (each pass holds the new ones at g = 0)."""
+NEWTON_ARMIJO = 1e-4
+"""Sufficient decrease of the line search on |E/aP|^2."""
+NEWTON_MIN_STEP = 1e-10
+"""A line search below this step has stalled."""
 
 # --------------------------------------------------------------------------- linearisation
 LINEARISATION_STEP = 1e-6
