@@ -1,4 +1,4 @@
-"""FAS multigrid (taichi_lube.multigrid) against the scipy direct path and single-grid SOR:
+"""FAS multigrid (taichi_lube.film.multigrid) against the scipy direct path and single-grid SOR:
 the same solutions for every cavitation model and boundary type, and a cost per solve that
 stays flat as the grid is refined where SOR's grows."""
 
@@ -96,10 +96,10 @@ def test_auto_picks_multigrid_on_large_coarsenable_grids_only():
 
 
 def test_multigrid_refuses_a_grid_it_cannot_coarsen():
-    _, h, dx, dy, kw, _ = setup(37, 20)                  # odd periodic, even bounded
+    _, h, dx, dy, kw, _ = setup(6, 4)                    # 6 round a periodic axis, 4 across
     with pytest.raises(ValueError, match="solver='multigrid'.*cannot be coarsened.*solver='sor'"):
         solve_reynolds(h, dx, dy, solver="multigrid", **kw)
-    with pytest.raises(ValueError, match="solver='fast': expected one of auto, sor, multigrid"):
+    with pytest.raises(ValueError, match="solver='fast': expected one of auto, sor, multigrid, newton"):
         solve_reynolds(h, dx, dy, solver="fast", **kw)
 
 

@@ -15,7 +15,9 @@ from .discretisation import node_terms_ti as _node_terms
 
 import taichi as ti  # noqa: E402
 
+F64_1D = ti.types.ndarray(dtype=ti.f64, ndim=1)
 F64_2D = ti.types.ndarray(dtype=ti.f64, ndim=2)
+I32_1D = ti.types.ndarray(dtype=ti.i32, ndim=1)
 I32_2D = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
 
@@ -324,21 +326,84 @@ def fas_restrict(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i32, p_ca
         s0c[I, J] = v
 
 
+@ti.func
+def _share(a, b):
+    """a/(a + b), or 1/2 where both vanish."""
+    out = 0.5
+    if a + b > 0.0:
+        out = a / (a + b)
+    return out
+
+
+@ti.func
+def _along_x(q: ti.template(), q0: ti.template(), kx: ti.template(), i, j, J, px, cx):
+    """The change q - q0 at fine (i, j) on the coarse row J: between two coarse columns, weighted
+    by the fine node's x-face conductances (flux continuity: operator-dependent interpolation)."""
+    I0, I1 = _coarse_pair(i, q.shape[0], px, cx)
+    a = _share(kx[i, j], kx[i + 1, j])
+    if I0 == I1:
+        a = 1.0
+    return a * (q[I0, J] - q0[I0, J]) + (1.0 - a) * (q[I1, J] - q0[I1, J])
+
+
+@ti.func
+def _along_y(q: ti.template(), q0: ti.template(), ky: ti.template(), i, j, I, py, cy):
+    J0, J1 = _coarse_pair(j, q.shape[1], py, cy)
+    a = _share(ky[i, j], ky[i, j + 1])
+    if J0 == J1:
+        a = 1.0
+    return a * (q[I, J0] - q0[I, J0]) + (1.0 - a) * (q[I, J1] - q0[I, J1])
+
+
+@ti.func
+def _od_change(q: ti.template(), q0: ti.template(), kx: ti.template(), ky: ti.template(), i, j, px, py,
+               cx, cy):
+    """The coarse change q - q0 interpolated to fine node (i, j) by the fine operator's face
+    conductances (Alcouffe-Brandt-Dendy-Painter): exact for a node between two coarse ones in
+    a 1-D flux balance, so coefficients that jump across a face do not spoil the correction;
+    a node between four coarse ones takes its four neighbours' values weighted the same way."""
+    nx, ny = kx.shape[0] - 1, ky.shape[1] - 1
+    on_x = cx == 0 or i % 2 == 0
+    on_y = cy == 0 or j % 2 == 0
+    v = 0.0
+    if on_y:
+        v = _along_x(q, q0, kx, i, j, j // (1 + cy), px, cx)
+    elif on_x:
+        v = _along_y(q, q0, ky, i, j, i // (1 + cx), py, cy)
+    else:
+        I0, I1 = _coarse_pair(i, q.shape[0], px, cx)
+        J0, J1 = _coarse_pair(j, q.shape[1], py, cy)
+        iw, ie = (i - 1 + nx) % nx, (i + 1) % nx
+        js, jn = (j - 1 + ny) % ny, (j + 1) % ny
+        kw, ke, ks, kn = kx[i, j], kx[i + 1, j], ky[i, j], ky[i, j + 1]
+        s = kw + ke + ks + kn
+        v = 0.25 * (_along_y(q, q0, ky, iw, j, I0, py, cy) + _along_y(q, q0, ky, ie, j, I1, py, cy)
+                    + _along_x(q, q0, kx, i, js, J0, px, cx) + _along_x(q, q0, kx, i, jn, J1, px, cx))
+        if s > 0.0:
+            v = (kw * _along_y(q, q0, ky, iw, j, I0, py, cy) + ke * _along_y(q, q0, ky, ie, j, I1, py, cy)
+                 + ks * _along_x(q, q0, kx, i, js, J0, px, cx) + kn * _along_x(q, q0, kx, i, jn, J1, px, cx)) / s
+    return v
+
+
 @ti.kernel
 def fas_correct(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D,
                 fm: I32_2D, px: ti.i32, py: ti.i32, cx: ti.i32, cy: ti.i32, mode: ti.i32,
-                p_cav: ti.f64, coarse_mode: ti.i32):
-    """Add the coarse correction (pc - pc0, gc - gc0), bilinearly interpolated, to the fine
-    nodes that are not blocked (``_blocked``, under ``mode``): p where the film is full; g
-    where it is cavitated, when the coarse problem is JFO itself (``coarse_mode``); projected
-    on p >= p_cav, 0 <= g <= 1."""
+                p_cav: ti.f64, coarse_mode: ti.i32, kx: F64_2D, ky: F64_2D, od: ti.i32):
+    """Add the coarse correction to the fine nodes that are not blocked (``_blocked``, under
+    ``mode``): p where the film is full, interpolated by the fine operator (``_od_change``,
+    ``kx``, ``ky`` the fine level's conductances) where ``od``, else bilinearly; g where it is cavitated, when the coarse
+    problem is JFO itself (``coarse_mode``), bilinearly; projected on p >= p_cav, 0 <= g <= 1."""
     ncx, ncy = pc.shape[0], pc.shape[1]
     for i, j in ti.ndrange(p.shape[0], p.shape[1]):
         I0, I1 = _coarse_pair(i, ncx, px, cx)
         J0, J1 = _coarse_pair(j, ncy, py, cy)
         if not _blocked(p, g, fm, i, j, mode, p_cav):
-            ep = 0.25 * (pc[I0, J0] - pc0[I0, J0] + pc[I1, J0] - pc0[I1, J0]
-                         + pc[I0, J1] - pc0[I0, J1] + pc[I1, J1] - pc0[I1, J1])
+            ep = 0.0
+            if od == 1:
+                ep = _od_change(pc, pc0, kx, ky, i, j, px, py, cx, cy)
+            else:
+                ep = 0.25 * (pc[I0, J0] - pc0[I0, J0] + pc[I1, J0] - pc0[I1, J0]
+                             + pc[I0, J1] - pc0[I0, J1] + pc[I1, J1] - pc0[I1, J1])
             v = p[i, j] + ep
             if mode != MODE_LINEAR:
                 v = ti.max(v, p_cav)
@@ -361,6 +426,91 @@ def fmg_interpolate(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: I32_2D,
             J0, J1 = _coarse_pair(j, ncy, py, cy)
             v = 0.25 * (pc[I0, J0] + pc[I1, J0] + pc[I0, J1] + pc[I1, J1])
             w = 0.25 * (gc[I0, J0] + gc[I1, J0] + gc[I0, J1] + gc[I1, J1])
+            if mode != MODE_LINEAR:
+                v = ti.max(v, p_cav)
+            if mode != MODE_JFO or v > p_cav:
+                w = 1.0
+            p[i, j] = v
+            g[i, j] = ti.min(ti.max(w, 0.0), 1.0)
+
+
+# Transfers between levels that do not nest (an axis whose node count does not halve): per axis,
+# the fine node each coarse node is injected from (jx), each fine node's coarse neighbours and
+# interpolation weight (lo, hi, w), and up to four restriction weights per coarse node
+# (multigrid.AxisMap); a tensor product of the two axes' maps.
+
+
+@ti.kernel
+def fas_restrict_mapped(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i32, p_cav: ti.f64,
+                        pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
+                        hy: F64_2D, sq: F64_2D, zero: F64_2D, fixed: I32_2D, mask: I32_2D, s0c: F64_2D,
+                        inv_dx: ti.f64, inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64,
+                        jx: I32_1D, jy: I32_1D, rxi: I32_2D, rxw: F64_2D, ryi: I32_2D, ryw: F64_2D):
+    """``fas_restrict`` through the axes' maps: injection from the nodes (jx, jy), the residual
+    restricted by the maps' weights."""
+    for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
+        i0 = jx[I]
+        j0 = jy[J]
+        pc[I, J] = p[i0, j0]
+        pc0[I, J] = p[i0, j0]
+        gc[I, J] = g[i0, j0]
+        gc0[I, J] = g[i0, j0]
+        held = fixed[I, J]
+        if _blocked(p, g, fm, i0, j0, mode, p_cav):
+            held = 1
+        mask[I, J] = held
+    for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
+        v = 0.0
+        if mask[I, J] == 0:
+            R0, aP, bP = _node_terms(I, J, pc, gc, kx, ky, hx, hy, sq, zero, inv_dx, inv_dy, px,
+                                     py, g_in)
+            s = 0.0
+            for a in ti.static(range(4)):
+                for b in ti.static(range(4)):
+                    w = rxw[I, a] * ryw[J, b]
+                    if w > 0.0:
+                        s += w * r[rxi[I, a], ryi[J, b]]
+            v = s - (R0 - aP * pc[I, J] - bP * gc[I, J])
+        s0c[I, J] = v
+
+
+@ti.func
+def _bilinear(q: ti.template(), q0: ti.template(), I0, I1, J0, J1, wx, wy):
+    """The change q - q0 of a coarse field, interpolated at the fine node."""
+    return ((1.0 - wx) * (1.0 - wy) * (q[I0, J0] - q0[I0, J0]) + wx * (1.0 - wy) * (q[I1, J0] - q0[I1, J0])
+            + (1.0 - wx) * wy * (q[I0, J1] - q0[I0, J1]) + wx * wy * (q[I1, J1] - q0[I1, J1]))
+
+
+@ti.kernel
+def fas_correct_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D,
+                       fm: I32_2D, mode: ti.i32, p_cav: ti.f64, coarse_mode: ti.i32, xlo: I32_1D, xhi: I32_1D,
+                       xw: F64_1D, ylo: I32_1D, yhi: I32_1D, yw: F64_1D):
+    """``fas_correct`` through the axes' maps (linear interpolation of the correction)."""
+    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
+        I0, I1, wx = xlo[i], xhi[i], xw[i]
+        J0, J1, wy = ylo[j], yhi[j], yw[j]
+        if not _blocked(p, g, fm, i, j, mode, p_cav):
+            v = p[i, j] + _bilinear(pc, pc0, I0, I1, J0, J1, wx, wy)
+            if mode != MODE_LINEAR:
+                v = ti.max(v, p_cav)
+            p[i, j] = v
+        elif coarse_mode == MODE_JFO and fm[i, j] == 0 and g[i, j] < 1.0:
+            g[i, j] = ti.min(ti.max(g[i, j] + _bilinear(gc, gc0, I0, I1, J0, J1, wx, wy), 0.0), 1.0)
+
+
+@ti.kernel
+def fmg_interpolate_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: I32_2D, mode: ti.i32,
+                           p_cav: ti.f64, xlo: I32_1D, xhi: I32_1D, xw: F64_1D, ylo: I32_1D, yhi: I32_1D,
+                           yw: F64_1D):
+    """``fmg_interpolate`` through the axes' maps."""
+    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
+        if fixed[i, j] == 0:
+            I0, I1, wx = xlo[i], xhi[i], xw[i]
+            J0, J1, wy = ylo[j], yhi[j], yw[j]
+            v = ((1.0 - wx) * (1.0 - wy) * pc[I0, J0] + wx * (1.0 - wy) * pc[I1, J0]
+                 + (1.0 - wx) * wy * pc[I0, J1] + wx * wy * pc[I1, J1])
+            w = ((1.0 - wx) * (1.0 - wy) * gc[I0, J0] + wx * (1.0 - wy) * gc[I1, J0]
+                 + (1.0 - wx) * wy * gc[I0, J1] + wx * wy * gc[I1, J1])
             if mode != MODE_LINEAR:
                 v = ti.max(v, p_cav)
             if mode != MODE_JFO or v > p_cav:

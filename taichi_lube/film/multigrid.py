@@ -68,12 +68,111 @@ class Level:
     y: Axis
     cx: int = 0             # 1 if the next coarser level halves this axis
     cy: int = 0
+    maps: tuple | None = None   # (AxisMap x, AxisMap y) to the next level where one is not nested
+    od: int = 0             # 1: interpolate corrections by the operator (rough coefficients)
+
+
+@dataclass(frozen=True)
+class AxisMap:
+    """Transfers between a fine axis of n nodes and its coarse axis of nc (uniform both): the
+    fine node each coarse node is injected from; each fine node's coarse neighbours (lo, hi)
+    and the weight w of hi in the linear interpolation; the restriction's fine nodes and
+    weights (4 at most per coarse node, weight 0 where unused), P^T scaled by the control
+    volumes and normalised, so a constant restricts to itself."""
+
+    inject: np.ndarray      # (nc,) int32
+    lo: np.ndarray          # (n,) int32
+    hi: np.ndarray          # (n,) int32
+    w: np.ndarray           # (n,) float64
+    r_idx: np.ndarray       # (nc, 4) int32
+    r_w: np.ndarray         # (nc, 4) float64
+
+
+def _axis_map(a: Axis, c: Axis, coarsened: bool) -> AxisMap:
+    n, nc = a.n, c.n
+    if not coarsened:
+        i = np.arange(n, dtype=np.int32)
+        r_idx = np.zeros((n, 4), np.int32)
+        r_idx[:, 0] = i
+        r_w = np.zeros((n, 4))
+        r_w[:, 0] = 1.0
+        return AxisMap(i, i, i, np.zeros(n), r_idx, r_w)
+    x = np.arange(n) * a.d
+    X = np.arange(nc) * c.d
+    t = x / c.d
+    t = np.where(np.abs(t - np.rint(t)) < 1e-9, np.rint(t), t)     # nodes that coincide, exactly
+    if a.periodic:
+        lo = np.floor(t).astype(np.int64) % nc
+        w = t - np.floor(t)
+        hi = (lo + 1) % nc
+        inject = np.rint(X / a.d).astype(np.int64) % n
+        vol = np.full(n, a.d)
+    else:
+        t = np.minimum(t, nc - 1)
+        lo = np.minimum(np.floor(t).astype(np.int64), nc - 2)
+        w = t - lo
+        hi = lo + 1
+        inject = np.rint(X / a.d).astype(np.int64)
+        vol = np.full(n, a.d)
+        vol[[0, -1]] *= 0.5
+    # restriction: R[I, i] = P[i, I] vol_i / sum_j P[j, I] vol_j
+    P = np.zeros((n, nc))
+    np.add.at(P, (np.arange(n), lo), 1.0 - w)
+    np.add.at(P, (np.arange(n), hi), w)
+    R = (P * vol[:, None]).T
+    R /= R.sum(axis=1, keepdims=True)
+    r_idx = np.zeros((nc, 4), np.int32)
+    r_w = np.zeros((nc, 4))
+    for I in range(nc):
+        nz = np.flatnonzero(R[I] > 1e-12)
+        assert nz.size <= 4, (n, nc, I, nz)
+        r_idx[I, : nz.size] = nz
+        r_w[I, : nz.size] = R[I, nz]
+    return AxisMap(inject.astype(np.int32), lo.astype(np.int32), hi.astype(np.int32), w, r_idx, r_w)
+
+
+def _overlaps(a: Axis, c: Axis):
+    """(nc+1, n+1) lengths [m] of fine face intervals within coarse face intervals (face f of an
+    axis spans its nodes f-1 and f; a periodic axis's face 0 is its face n)."""
+    f = np.arange(a.n + 1)
+    F = np.arange(c.n + 1)
+    a0, a1 = (f - 1) * a.d, f * a.d
+    b0, b1 = (F - 1) * c.d, F * c.d
+    O = np.zeros((c.n + 1, a.n + 1))
+    shifts = (-a.n * a.d, 0.0, a.n * a.d) if a.periodic else (0.0,)
+    for sh in shifts:
+        O += np.clip(np.minimum(b1[:, None], a1[None, :] + sh) - np.maximum(b0[:, None], a0[None, :] + sh), 0.0, None)
+    if a.periodic:
+        O[:, -1] = 0.0                      # fine face n is face 0, counted there
+    else:
+        O[:, [0, -1]] = 0.0                 # the edge faces of a bounded axis map to themselves
+        O[0, 0] = O[-1, -1] = a.d
+    return O
+
+
+def _coarsen_faces_general(k, axis, a: Axis, c: Axis, harmonic):
+    """Faces along ``axis`` of a coarse axis that is not nested: conductances in series
+    (D / sum(overlap / k)), Couette coefficients overlap-weighted."""
+    O = _overlaps(a, c)
+    k = np.moveaxis(k, axis, 0)
+    if harmonic:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = np.where(k > 0.0, 1.0 / k, np.inf)
+            res = np.tensordot(O, np.where(np.isfinite(inv), inv, 0.0), axes=(1, 0))
+            blocked = np.tensordot(O, (~np.isfinite(inv)).astype(float), axes=(1, 0)) > 0.0
+            out = np.where(blocked | (res <= 0.0), 0.0, O.sum(axis=1).reshape((-1,) + (1,) * (k.ndim - 1)) / res)
+    else:
+        out = np.tensordot(O, k, axes=(1, 0)) / O.sum(axis=1).reshape((-1,) + (1,) * (k.ndim - 1))
+    return np.moveaxis(out, 0, axis)
 
 
 def _coarsenable(a) -> bool:
-    if a.periodic:
-        return a.n % 2 == 0 and a.n >= 8
-    return a.n % 2 == 1 and a.n >= 5
+    return a.n >= (8 if a.periodic else 5)
+
+
+def _nested(a) -> bool:
+    """Whether halving the axis keeps every other fine node (the original transfers apply)."""
+    return a.n % 2 == 0 if a.periodic else a.n % 2 == 1
 
 
 def _choose(ax, ay):
@@ -94,45 +193,23 @@ def _choose(ax, ay):
 
 
 def _coarse_axis(a):
-    n = a.n // 2 if a.periodic else (a.n + 1) // 2
-    return Axis(n, 2.0 * a.d, a.periodic, a.lo, a.hi)
-
-
-def _coarsen_faces(k, axis, a, harmonic):
-    """Faces along ``axis`` of a halved axis: the two fine faces between coarse neighbours."""
-    k = np.moveaxis(k, axis, 0)
-    n = a.n
+    """The coarse axis: every other node where that nests; otherwise a uniform axis over the same
+    period or between the same edges, of a count that nests from there on."""
+    if _nested(a):
+        n = a.n // 2 if a.periodic else (a.n + 1) // 2
+        return Axis(n, 2.0 * a.d, a.periodic, a.lo, a.hi)
+    # the next count from which every coarser level nests: 2^k round a periodic axis, 2^k + 1
+    # along a bounded one, the first not below half the nodes (so a coarse cell spans less
+    # than two fine ones, and the transfers reach at most four fine nodes)
+    k = 1
     if a.periodic:
-        nc = n // 2
-        F = np.arange(nc + 1)
-        lo, hi = k[(2 * F - 1) % n], k[(2 * F) % n]
-    else:
-        nc = (n + 1) // 2
-        F = np.arange(nc + 1)
-        lo, hi = k[np.clip(2 * F - 1, 0, n)], k[np.clip(2 * F, 0, n)]
-    if harmonic:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            out = np.where(lo + hi > 0.0, 2.0 * lo * hi / (lo + hi), 0.0)
-    else:
-        out = 0.5 * (lo + hi)
-    return np.moveaxis(out, 0, axis)
-
-
-def _coarsen(L: Level, cx, cy) -> tuple:
-    sx = slice(None, None, 2) if cx else slice(None)
-    sy = slice(None, None, 2) if cy else slice(None)
-    kx, hx, ky, hy = L.kx, L.hx, L.ky, L.hy
-    if cx:
-        kx = _coarsen_faces(kx, 0, L.x, True)
-        hx = _coarsen_faces(hx, 0, L.x, False)
-    if cy:
-        ky = _coarsen_faces(ky, 1, L.y, True)
-        hy = _coarsen_faces(hy, 1, L.y, False)
-    kx, hx = kx[:, sy], hx[:, sy]
-    ky, hy = ky[sx, :], hy[sx, :]
-    return (np.ascontiguousarray(kx), np.ascontiguousarray(ky), np.ascontiguousarray(hx),
-            np.ascontiguousarray(hy), np.ascontiguousarray(L.sq[sx, sy]),
-            np.ascontiguousarray(L.fixed[sx, sy]))
+        while 2 ** k < (a.n + 1) // 2:
+            k += 1
+        return Axis(2 ** k, a.n * a.d / 2 ** k, True, a.lo, a.hi)
+    while 2 ** k + 1 < a.n // 2 + 1:
+        k += 1
+    n = 2 ** k + 1
+    return Axis(n, (a.n - 1) * a.d / (n - 1), False, a.lo, a.hi)
 
 
 def _level(kx, ky, hx, hy, sq, src, fixed, p, g, ax, ay):
@@ -152,15 +229,57 @@ def _plan(ax, ay, coarsest=T.COARSEST_NODES):
         yield cx, cy, ax, ay
 
 
+def _across(a, axis, m: AxisMap):
+    """Average ``a`` across ``axis`` onto the coarse nodes with the restriction's weights
+    (conductances side by side add: an arithmetic mean across, as the series mean along)."""
+    a = np.moveaxis(a, axis, 0)
+    out = sum(m.r_w[:, b].reshape((-1,) + (1,) * (a.ndim - 1)) * a[m.r_idx[:, b]] for b in range(4))
+    return np.ascontiguousarray(np.moveaxis(out, 0, axis))
+
+
+def _coarsen_general(L: Level, C_x: Axis, C_y: Axis, mx: AxisMap, my: AxisMap, cx, cy):
+    """The coarse coefficients: face conductances in series along their direction and side by
+    side across it, Couette coefficients and node terms averaged (``_across``)."""
+    kx, hx, ky, hy = L.kx, L.hx, L.ky, L.hy
+    if cx:
+        kx = _coarsen_faces_general(kx, 0, L.x, C_x, True)
+        hx = _coarsen_faces_general(hx, 0, L.x, C_x, False)
+    if cy:
+        ky = _coarsen_faces_general(ky, 1, L.y, C_y, True)
+        hy = _coarsen_faces_general(hy, 1, L.y, C_y, False)
+    kx, hx = _across(kx, 1, my), _across(hx, 1, my)
+    ky, hy = _across(ky, 0, mx), _across(hy, 0, mx)
+    sq = _across(_across(L.sq, 0, mx), 1, my)
+    src = _across(_across(L.src, 0, mx), 1, my)
+    fixed = np.ascontiguousarray(L.fixed[np.ix_(mx.inject, my.inject)])
+    return kx, ky, hx, hy, sq, fixed, src, np.ix_(mx.inject, my.inject)
+
+
+def _roughness(L: Level) -> float:
+    """The largest ratio of neighbouring face conductances along either axis."""
+    out = 1.0
+    for k, axis in ((L.kx, 0), (L.ky, 1)):
+        a = np.moveaxis(k, axis, 0)[1:-1]
+        if a.shape[0] > 1:
+            lo, hi = np.minimum(a[1:], a[:-1]), np.maximum(a[1:], a[:-1])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                r = np.where(lo > 0.0, hi / lo, np.where(hi > 0.0, np.inf, 1.0))
+            out = max(out, float(r.max()))
+    return out
+
+
 def hierarchy(d, p, g, coarsest=T.COARSEST_NODES):
     """The levels, finest first, for the Discretisation ``d`` and the state arrays p, g."""
     levels = [_level(d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, p, g, d.x, d.y)]
     for cx, cy, ax, ay in _plan(d.x, d.y, coarsest):
         L = levels[-1]
-        levels[-1] = Level(**{**L.__dict__, "cx": cx, "cy": cy})
-        kx, ky, hx, hy, sq, fixed = _coarsen(L, cx, cy)
-        s = np.s_[:: 1 + cx, :: 1 + cy]
-        levels.append(_level(kx, ky, hx, hy, sq, L.src[s], fixed, np.ascontiguousarray(L.p[s]),
+        maps = (_axis_map(L.x, ax, cx), _axis_map(L.y, ay, cy))
+        nested = (not cx or _nested(L.x)) and (not cy or _nested(L.y))
+        # nested levels keep the original (index-arithmetic) transfer kernels
+        levels[-1] = Level(**{**L.__dict__, "cx": cx, "cy": cy, "maps": None if nested else maps,
+                              "od": int(_roughness(L) > T.OD_ROUGHNESS)})
+        kx, ky, hx, hy, sq, fixed, src, s = _coarsen_general(L, ax, ay, *maps, cx, cy)
+        levels.append(_level(kx, ky, hx, hy, sq, src, fixed, np.ascontiguousarray(L.p[s]),
                              np.ascontiguousarray(L.g[s]), ax, ay))
     return levels
 
@@ -230,12 +349,21 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow):
     # the nodes the coarse problem holds: the fixed ones, and under a linear coarse problem
     # those whose fine node is not in full film
     block_mode = 0 if _keeps_model(d) else mode
-    kernels.fas_restrict(L.r, L.p, L.g, fm, block_mode, d.p_cav, C.p, C.g, C.p0, C.g0, C.kx, C.ky,
-                         C.hx, C.hy, C.sq, C.zero, C.fixed, C.mask, C.s0, 1.0 / C.x.d, 1.0 / C.y.d,
-                         int(C.x.periodic), int(C.y.periodic), L.cx, L.cy, d.g_in)
+    coarse = (C.p, C.g, C.p0, C.g0, C.kx, C.ky, C.hx, C.hy, C.sq, C.zero, C.fixed, C.mask, C.s0,
+              1.0 / C.x.d, 1.0 / C.y.d, int(C.x.periodic), int(C.y.periodic))
+    if L.maps is None:
+        kernels.fas_restrict(L.r, L.p, L.g, fm, block_mode, d.p_cav, *coarse, L.cx, L.cy, d.g_in)
+    else:
+        mx, my = L.maps
+        kernels.fas_restrict_mapped(L.r, L.p, L.g, fm, block_mode, d.p_cav, *coarse, d.g_in, mx.inject, my.inject,
+                                    mx.r_idx, mx.r_w, my.r_idx, my.r_w)
     _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts, flow)
-    kernels.fas_correct(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, int(L.x.periodic), int(L.y.periodic),
-                        L.cx, L.cy, mode, d.p_cav, _held(C, d, False)[1])
+    if L.maps is None:
+        kernels.fas_correct(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, int(L.x.periodic), int(L.y.periodic),
+                            L.cx, L.cy, mode, d.p_cav, _held(C, d, False)[1], L.kx, L.ky, L.od)
+    else:
+        kernels.fas_correct_mapped(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, mode, d.p_cav, _held(C, d, False)[1],
+                                   mx.lo, mx.hi, mx.w, my.lo, my.hi, my.w)
     _smooth(L, s0, d, T.NU_POST, omega, is_top)
     counts[k] += T.NU_PRE + T.NU_POST
     if is_top and d.mode == 2:
@@ -257,8 +385,13 @@ def _fmg(levels, d, omega, counts, flow, cycles=T.FMG_CYCLES):
     _coarsest(C, C.src, d, 0.0, counts, K)
     for k in range(K - 1, -1, -1):
         L, C = levels[k], levels[k + 1]
-        kernels.fmg_interpolate(L.p, L.g, C.p, C.g, L.fixed, int(L.x.periodic), int(L.y.periodic),
-                                L.cx, L.cy, d.mode, d.p_cav)
+        if L.maps is None:
+            kernels.fmg_interpolate(L.p, L.g, C.p, C.g, L.fixed, int(L.x.periodic), int(L.y.periodic),
+                                    L.cx, L.cy, d.mode, d.p_cav)
+        else:
+            mx, my = L.maps
+            kernels.fmg_interpolate_mapped(L.p, L.g, C.p, C.g, L.fixed, d.mode, d.p_cav, mx.lo, mx.hi, mx.w,
+                                           my.lo, my.hi, my.w)
         for _ in range(cycles if k > 0 else 0):
             _vcycle(levels, k, k, d, omega, 0.0, counts, flow)
 
@@ -286,7 +419,10 @@ def _to_device(L: Level) -> Level:
         out.from_numpy(np.ascontiguousarray(a))
         return out
 
-    return Level(**{k: (dev(v) if isinstance(v, np.ndarray) else v) for k, v in L.__dict__.items()})
+    out = {k: (dev(v) if isinstance(v, np.ndarray) else v) for k, v in L.__dict__.items()}
+    if L.maps is not None:
+        out["maps"] = tuple(AxisMap(**{k: dev(v) for k, v in m.__dict__.items()}) for m in L.maps)
+    return Level(**out)
 
 
 def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True, stall=False):

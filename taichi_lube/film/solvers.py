@@ -104,12 +104,19 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
         if kind == "newton":
             p, g, it, res, work, kind = *_solve_direct(d, st, p, g, tol, cold=p0 is None), "newton"
         else:
-            p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=p0 is None,
-                                                stall=solver == "auto")
+            start, diverged = (p.copy(), g.copy()), False
+            try:
+                p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=p0 is None,
+                                                    stall=solver == "auto")
+            except ConvergenceError:
+                if solver != "auto":
+                    raise
+                # the iteration diverged: the host path from where the solve started
+                (p, g), it, res, work, diverged = start, 0, np.inf, float("nan"), True
             if res > tol and solver == "auto":
                 # the point-wise iteration stagnates (films with steps and pockets): finish by
                 # the smoothing Newton, from where it got to
-                p, g, it2, res, _ = _solve_direct(d, st, p, g, tol, cold=False)
+                p, g, it2, res, _ = _solve_direct(d, st, p, g, tol, cold=diverged and p0 is None)
                 it, kind = it + it2, f"{kind}+newton"
     else:
         w, kind = float("nan"), "direct"
@@ -182,9 +189,10 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
         SOR, 1 (Gauss-Seidel smoothing) for multigrid.
     solver : {"auto", "sor", "multigrid"}
         Taichi backend: single-grid red-black SOR, or FAS multigrid with the same update as
-        smoother (``multigrid.py``); "auto" takes multigrid from ``MULTIGRID_MIN_NODES``
-        nodes and three levels up (a periodic axis needs an even node count, a bounded one an
-        odd one to coarsen).
+        smoother (``multigrid.py``), on any node count; "auto" takes multigrid from
+        ``MULTIGRID_MIN_NODES`` nodes and three levels up, solves strips on the host, and
+        finishes by the smoothing Newton where the iteration stagnates. "newton": the host
+        path (``newton.py``) directly.
     raise_on_failure : bool
         If False, a solve that misses ``tol`` returns ``converged=False`` instead of
         raising :class:`~taichi_lube.errors.ConvergenceError`.
@@ -224,9 +232,8 @@ def _choose_solver(d: Discretisation, solver: str) -> str:
     if solver == "multigrid":
         if levels < 2:
             raise ValueError(
-                f"solver='multigrid': the grid {d.x.n}x{d.y.n} cannot be coarsened (a periodic "
-                "axis needs an even node count >= 8, a bounded one an odd count >= 5); use "
-                "solver='sor'")
+                f"solver='multigrid': the grid {d.x.n}x{d.y.n} cannot be coarsened (an axis needs "
+                "at least 5 nodes, a periodic one 8); use solver='sor'")
         return "multigrid"
     if solver == "auto" and d.x.n * d.y.n >= T.MULTIGRID_MIN_NODES and levels >= T.MIN_LEVELS:
         return "multigrid"

@@ -37,6 +37,11 @@ ANISOTROPY = 1.5
 NU_PRE = 2
 NU_POST = 2
 """Smoothing sweeps before and after each coarse-grid correction: V(2,2)."""
+OD_ROUGHNESS = 4.0
+"""Where neighbouring face conductances differ more than this factor on a level (a step or a
+pocket in the film), its corrections are interpolated by the fine operator
+(operator-dependent, after Alcouffe, Brandt, Dendy and Painter): bilinear interpolation across
+a 1000-fold jump stalled or diverged; on smooth films bilinear is as good and cheaper."""
 FMG_CYCLES = 1
 """V-cycles on each coarser level of the full-multigrid start."""
 
