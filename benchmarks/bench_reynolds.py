@@ -18,7 +18,16 @@ sweep is bound by memory traffic, not arithmetic, so the bandwidth fraction is t
 sweeps on every level (weighted by node count) and leaves out the grid transfers and
 residuals, so its fraction is a lower bound.
 
+Two more families, each against the host (scipy) path in the same run:
+- ``--square``: n x n grids, every edge at ambient pressure (the journal's gap and groove), on
+  sizes that do not halve (100, 200, 384, 512): the default solve (``solver="auto"``), its
+  V-cycles or sweeps and work, the growth exponent of its time from 128x128 to 512x512;
+- ``--pockets``: films with steps and pockets (1-D strips of 400 to 2000 nodes and a 400x33
+  slider), at depth ratios 2 to 10: the default solve against the host path.
+
     python benchmarks/bench_reynolds.py [--grids 64,128,256,512] [--scipy-max 512] [--sor-max 512]
+                                        [--square 64,100,128,200,256,384,512] [--pockets]
+                                        [--skip-journal]
 """
 
 from __future__ import annotations
@@ -72,6 +81,9 @@ def main(argv=None):
     ap.add_argument("--scipy-max", type=int, default=512)
     ap.add_argument("--sor-max", type=int, default=512)
     ap.add_argument("--tol", type=float, default=1e-8)
+    ap.add_argument("--square", default="64,100,128,200,256,384,512")
+    ap.add_argument("--pockets", action="store_true", default=True)
+    ap.add_argument("--skip-journal", action="store_true")
     args = ap.parse_args(argv)
     grids = [int(g) for g in args.grids.split(",")]
     cfg = runtime.ensure_init()
@@ -81,6 +93,15 @@ def main(argv=None):
     print(f"model of a sweep: {BYTES_PER_NODE_SWEEP} bytes and {FLOPS_PER_NODE_UPDATE} flops per node "
           f"({FLOPS_PER_NODE_UPDATE / BYTES_PER_NODE_SWEEP:.2f} flop/byte)")
     print()
+    if not args.skip_journal:
+        journal(args, grids, bw)
+    if args.square:
+        square(args, [int(g) for g in args.square.split(",")], bw)
+    if args.pockets:
+        pockets(args)
+
+
+def journal(args, grids, bw):
     print("| grid | solver | time [s] | V-cycles / sweeps / passes | fine-sweep equivalents | "
           "node updates/s | bandwidth fraction | scipy / this | SOR / this | max abs(dp)/p_max vs SOR | vs scipy |")
     print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
@@ -127,6 +148,66 @@ def main(argv=None):
           f"scipy {exponent(ns, [r[3] for r in rows]):.2f}")
     for n, text in levels.items():
         print(f"levels of {n}x{n + 1}: {text}")
+
+
+def square(args, sizes, bw):
+    """The journal's gap on n x n grids with every edge at ambient pressure."""
+    print("\n**n x n, every edge fixed** (default solve against the host path)\n")
+    print("| grid | default solver | time [s] | V-cycles / sweeps | fine-sweep equivalents | bandwidth fraction "
+          "| host path [s] | host / default | max abs(dp)/p_max |")
+    print("|---|---|---|---|---|---|---|---|---|", flush=True)
+    fixed = {"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0}
+    ns, ts = [], []
+    for n in sizes:
+        _, h, dx, dy, kw, _ = setup(n, n)
+        kw = {**kw, "bc": fixed}
+
+        def run(backend="taichi"):
+            return solve_reynolds(h, dx, dy, tol=args.tol, backend=backend, **kw)
+
+        run()
+        sec, s = timed(run, 3 if n <= 256 else 1)
+        host, ref = timed(lambda: run("scipy"), 1) if n <= args.scipy_max else (float("nan"), None)
+        work = s.sweep_equivalents
+        frac = n * n * work / sec * BYTES_PER_NODE_SWEEP / 1e9 / bw if np.isfinite(work) else float("nan")
+        dp = np.abs(s.p - ref.p).max() / ref.p.max() if ref is not None else float("nan")
+        fmt = lambda v, f: "-" if not np.isfinite(v) else format(v, f)  # noqa: E731
+        print(f"| {n}x{n} | {s.solver} | {sec:.3f} | {s.iterations} | {fmt(work, '.1f')} | {fmt(frac, '.3f')} | "
+              f"{fmt(host, '.3f')} | {fmt(host / sec, '.1f')} | {fmt(dp, '.1e')} |", flush=True)
+        ns.append(n * n)
+        ts.append(sec)
+    big = [(a, b) for a, b in zip(ns, ts) if a >= 128 * 128]
+    print(f"\ngrowth exponent of the default solve's time vs node count, 128x128 to {sizes[-1]}x{sizes[-1]}: "
+          f"{exponent([a for a, _ in big], [b for _, b in big]):.2f}")
+
+
+def pockets(args):
+    """Films with steps and pockets: the default solve against the host path."""
+    import sys
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+    from test_discontinuous_films import MU, U, film
+
+    print("\n**Steps and pockets** (JFO, tol 1e-8; default solve against the host path)\n")
+    print("| film | nodes | depth ratio | default solver | time [s] | host path [s] | host / default |")
+    print("|---|---|---|---|---|---|---|", flush=True)
+    cases = [(n, 1, r, k) for n in (400, 2000) for r in (2, 3, 10) for k in ("pocket", "texture", "parallel", "step")]
+    cases += [(400, 33, r, k) for r in (3, 10) for k in ("pocket", "texture")]
+    worst = np.inf
+    for n, ny, ratio, kind in cases:
+        h = film(n, ratio, kind, ny=ny)
+        dx, dy = 0.02 / (n - 1), (0.01 / (ny - 1) if ny > 1 else 1e-3)
+        bc = {"x-": 0.0, "x+": 0.0, "y-": 0.0 if ny > 1 else "symmetry", "y+": 0.0 if ny > 1 else "symmetry"}
+
+        def run(backend="taichi"):
+            return solve_reynolds(h, dx, dy, mu=MU, U=(U, 0.0), bc=bc, tol=1e-8, backend=backend)
+
+        run()
+        sec, s = timed(run, 3)
+        host, _ = timed(lambda: run("scipy"), 3)
+        worst = min(worst, host / sec)
+        print(f"| {kind} | {n}x{ny} | {ratio} | {s.solver} | {sec:.4f} | {host:.4f} | {host / sec:.2f} |", flush=True)
+    print(f"\nslowest default solve against the host path: {worst:.2f} times its speed")
 
 
 if __name__ == "__main__":

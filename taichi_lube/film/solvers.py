@@ -94,7 +94,7 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
     g[fx] = d.g_in
 
     if backend == "taichi":
-        kind = _choose_solver(d, solver)
+        kind = _choose_solver(d, solver, h)
         if kind == "multigrid":
             w = 1.0 if omega is None else float(omega)
             n_it = min(int(max_iter), T.MULTIGRID_MAX_CYCLES)
@@ -224,9 +224,26 @@ def _solve_direct(d: Discretisation, st: Stencil, p, g, tol, cold):
     return p, g, it, res, float("nan")
 
 
-def _choose_solver(d: Discretisation, solver: str) -> str:
-    if solver == "newton" or (solver == "auto" and min(d.x.n, d.y.n) <= T.STRIP_MAX_WIDTH):
+def _step_ratio(h) -> float:
+    """The largest ratio of neighbouring film thicknesses along either axis (1 where smooth)."""
+    out = 1.0
+    for axis in (0, 1):
+        if h.shape[axis] > 1:
+            a, b = np.take(h, range(1, h.shape[axis]), axis), np.take(h, range(h.shape[axis] - 1), axis)
+            out = max(out, float(np.max(np.maximum(a, b) / np.minimum(a, b))))
+    return out
+
+
+def _choose_solver(d: Discretisation, solver: str, h=None) -> str:
+    if solver == "newton":
+        return "newton"
+    if solver == "auto" and min(d.x.n, d.y.n) <= T.STRIP_MAX_WIDTH:
         # a strip is a 1-D problem: a direct solve costs O(n), SOR O(n^2) sweeps
+        return "newton"
+    if (solver == "auto" and d.mode != MODE_LINEAR and h is not None and d.x.n * d.y.n <= T.DIRECT_MAX_NODES
+            and _step_ratio(h) > T.STEP_RATIO):
+        # a film with steps or pockets: the point-wise iterations stall there (SOR took 10^4 to
+        # 10^5 sweeps or stopped short); the smoothing Newton settles in a few direct solves
         return "newton"
     levels = len(level_shapes(d.x, d.y))
     if solver == "multigrid":

@@ -54,6 +54,15 @@ STALL_CYCLES = 10
 STALL_RATIO = 0.1
 """The iteration stagnates where the residual falls by less than this factor between checks;
 ``auto`` then finishes by the smoothing Newton (``newton.py``) from where it got to."""
+STEP_RATIO = 1.5
+"""A film whose thickness changes by more than this factor between neighbouring nodes has a step
+or a pocket: ``auto`` solves it by the smoothing Newton where the grid allows a direct solve.
+The engine cycle's converged skirt films stay below 1.15 between nodes on the default grid and
+1.32 on the coarse 19x11 one; a few trial films inside the elastic coupling (14 of 17142
+solves of the coarse elastic cycle) exceed it and are solved so."""
+DIRECT_MAX_NODES = 100_000
+"""The largest grid ``auto`` gives to the direct (host) path for a film with steps: its sparse
+factorisation grows as N^1.5 and takes about 0.5 s a step at 10^5 nodes."""
 STRIP_MAX_WIDTH = 3
 """A grid this narrow in one direction is a strip (a 1-D problem): ``auto`` solves it on the host
 (the direct solve costs O(n); SOR needs O(n^2) sweeps)."""
