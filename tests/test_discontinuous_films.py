@@ -111,8 +111,12 @@ def test_the_projected_model_converges_on_pockets():
     assert sol.p.min() >= 0.0
 
 
-def test_a_stalled_iteration_is_finished_by_the_newton():
-    # SOR alone stalls on this pocket; "auto" detects it and finishes by the smoothing Newton
+def test_a_stalled_iteration_is_finished_by_the_newton(monkeypatch):
+    # SOR alone stalls on this pocket; with the rule that sends stepped films to the Newton
+    # switched off, "auto" runs SOR, detects the stall and finishes by the smoothing Newton
+    from taichi_lube.film import tolerances
+
+    monkeypatch.setattr(tolerances, "STEP_RATIO", np.inf)
     h = film(400, 10, "pocket", ny=33)
     dx, dy = 0.02 / 399, 0.01 / 32
     bc = {"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0}
@@ -121,3 +125,5 @@ def test_a_stalled_iteration_is_finished_by_the_newton():
     assert not stalled.converged
     sol = solve_reynolds(h, dx, dy, **kw)
     assert sol.converged and sol.solver == "sor+newton"
+    monkeypatch.undo()
+    assert solve_reynolds(h, dx, dy, **kw).solver == "newton"           # the default route
