@@ -14,10 +14,12 @@ at its bound; or p >= p_cav, R <= 0, one of them zero) holds by construction, an
 problem is the piecewise-linear equation E(u) = R(p(u), g(u)) + slack = 0. It is solved by
 Newton's method on its smoothed form (max(u, 0) -> (u + sqrt(u^2 + mu^2))/2), with mu driven
 to 0 (continuation, as in Chen-Harker-Kanzow-Smale smoothing methods) and a backtracking line
-search on |E/aP|^2; the last steps, at mu = 0, are exact active-set Newton steps. Exact
-steps are tried first, from the start given: from the full film or a warm start they settle
-in a few, and they find the solution closest to the start where the discrete problem has more
-than one. Nodes that
+search on |E/aP|^2; the last steps, at mu = 0, are exact Newton steps. Exact steps without
+a line search (a primal-dual active-set method) are tried first, from the start given: from
+the full film or a warm start they settle in a few (a cavity boundary moving by about a node a
+step on the largest grids), and they find the solution nearest the start where the discrete
+problem has more than one; where an active set comes back (the method cycles) the
+continuation takes over. Nodes that
 run dry (g would fall below 0) are held at g = 0 with R <= 0, and the solve repeats.
 """
 
@@ -135,6 +137,28 @@ def _newton(sysm: _System, u, mu, target, max_iter, counts):
     return u, bool(np.all(np.abs(E) <= target))
 
 
+def _active_set(sysm: _System, u, target, max_steps, counts):
+    """Exact Newton steps without a line search (a primal-dual active-set method): each solves
+    the linear problem of the current active set; stops where E is below target, or where an
+    active set comes back (the method cycles)."""
+    seen = set()
+    E, J = sysm.equations(u, 0.0, jacobian=True)
+    for _ in range(max_steps):
+        if np.all(np.abs(E) <= target):
+            return u, True
+        key = np.packbits(u > 0.0).tobytes()
+        if key in seen:
+            return u, False
+        seen.add(key)
+        counts[0] += 1
+        try:
+            u = u + spla.splu(J).solve(-E)
+        except RuntimeError:
+            return u, False
+        E, J = sysm.equations(u, 0.0, jacobian=True)
+    return u, bool(np.all(np.abs(E) <= target))
+
+
 def solve_newton(d: Discretisation, st: Stencil, p, g, tol, cold=True):
     """Solve the discretised problem (``d.mode`` 1 or 2) from ``p``, ``g`` (``cold``: from the
     full film instead): return (p, g, Newton steps, relative residual). Raises ConvergenceError
@@ -150,7 +174,7 @@ def solve_newton(d: Discretisation, st: Stencil, p, g, tol, cold=True):
         # exact active-set steps first: from a good start (the full film, or the last
         # solution) they settle in a few; where they stall, follow the smoothed path instead
         exact = T.NEWTON_TOL_FACTOR * tol * d.scale / sysm.aP      # |R| <= this share of tol
-        u, ok = _newton(sysm, u0, 0.0, exact, T.NEWTON_ACTIVE_SET_STEPS, counts)
+        u, ok = _active_set(sysm, u0, exact, T.NEWTON_ACTIVE_SET_STEPS, counts)
         if not ok:
             scale = max(float(np.abs(u0).max()), 1.0)
             u, mu = u0, T.NEWTON_MU0 * scale

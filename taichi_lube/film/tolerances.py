@@ -68,9 +68,10 @@ STRIP_MAX_WIDTH = 3
 (the direct solve costs O(n); SOR needs O(n^2) sweeps)."""
 
 # --------------------------------------------------------------------------- smoothing Newton
-NEWTON_ACTIVE_SET_STEPS = 20
-"""Exact (unsmoothed) Newton steps tried before the continuation: a primal-dual active-set
-method, which settles in a few steps from a good start and can cycle from a poor one."""
+NEWTON_ACTIVE_SET_STEPS = 300
+"""Exact Newton steps without a line search tried before the continuation (a primal-dual
+active-set method): a few from a good start, about 80 for the 512x513 journal from the full
+film, whose cavity boundary moves about a node a step; it stops earlier where it cycles."""
 NEWTON_TOL_FACTOR = 0.1
 """The Newton solve stops where every node's balance is below this share of the solve's
 tolerance (the kernels' residual, measured after, then meets it with room to spare)."""
@@ -81,7 +82,7 @@ NEWTON_MU_FACTOR = 0.1
 """The smoothing shrinks by this factor after each continuation stage."""
 NEWTON_MU_END = 1e-10
 """Below this (relative) smoothing the continuation ends with exact active-set steps."""
-NEWTON_STEPS_PER_MU = 4
+NEWTON_STEPS_PER_MU = 8
 """Newton steps at most per continuation stage (the path is followed loosely)."""
 NEWTON_MAX_ITER = 50
 """Most exact (mu = 0) Newton steps at the end."""
