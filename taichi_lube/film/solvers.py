@@ -227,10 +227,9 @@ def _solve_direct(d: Discretisation, st: Stencil, p, g, tol, cold):
 def _step_ratio(h) -> float:
     """The largest ratio of neighbouring film thicknesses along either axis (1 where smooth)."""
     out = 1.0
-    for axis in (0, 1):
-        if h.shape[axis] > 1:
-            a, b = np.take(h, range(1, h.shape[axis]), axis), np.take(h, range(h.shape[axis] - 1), axis)
-            out = max(out, float(np.max(np.maximum(a, b) / np.minimum(a, b))))
+    for r in ((h[1:] / h[:-1]) if h.shape[0] > 1 else None, (h[:, 1:] / h[:, :-1]) if h.shape[1] > 1 else None):
+        if r is not None:
+            out = max(out, float(r.max()), 1.0 / float(r.min()))
     return out
 
 
