@@ -104,13 +104,16 @@ def test_multigrid_refuses_a_grid_it_cannot_coarsen():
 
 
 
-def test_the_device_path_of_the_hierarchy_gives_the_host_path_answer():
+@pytest.mark.parametrize("shape, all_fixed", [((64, 65), False), ((100, 100), True)])
+def test_the_device_path_of_the_hierarchy_gives_the_host_path_answer(shape, all_fixed):
     # on a GPU arch the levels live in Taichi ndarrays (multigrid._to_device); the CPU runs the
-    # same code path here, and it must give the host arrays' answer bit for bit
+    # same code path here, and it must give the host arrays' answer bit for bit; 100x100 with
+    # every edge fixed does not halve, so its levels carry AxisMaps to the device too
     from taichi_lube.film import FilmProblem, multigrid
 
-    _, h, dx, dy, kw, _ = setup(64, 65)
-    problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation="jfo", fixed=kw["fixed"],
+    _, h, dx, dy, kw, _ = setup(*shape)
+    bc = {"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0} if all_fixed else kw["bc"]
+    problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=bc, cavitation="jfo", fixed=kw["fixed"],
                                 p_fixed=kw["p_fixed"])
     d = problem.discretise(h, kw["U"])[0]
     out = []

@@ -73,23 +73,6 @@ def test_coefficients_jumping_a_thousandfold(nx, ny):
     assert a.converged and _agree(a, b, scale=6 * 0.01 * 5.0 * nx * 1e-4 / 1e-10) and (b.g < 1).any()
 
 
-def test_the_mapped_hierarchy_on_the_device_path_gives_the_host_answer():
-    from taichi_lube.film import FilmProblem
-
-    _, h, dx, dy, kw, _ = setup(100, 100)
-    problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=FIXED, cavitation="jfo", fixed=kw["fixed"],
-                                p_fixed=kw["p_fixed"])
-    d = problem.discretise(h, kw["U"])[0]
-    out = []
-    for device in (False, True):
-        p = np.where(d.fixed == 1, d.p_fixed, 0.0)
-        g = np.where(d.fixed == 1, d.g_in, 1.0)
-        out.append(multigrid.solve_multigrid(d, p, g, 1e-9, 100, device=device))
-    (p0, g0, c0, r0, _, _), (p1, g1, c1, r1, _, _) = out
-    assert c0 == c1 and r0 == r1 and r0 <= 1e-9
-    assert np.array_equal(p0, p1) and np.array_equal(g0, g1)
-
-
 def test_work_hardly_grows_on_grids_that_do_not_halve():
     # the journal with every edge fixed on n x n grids: V-cycle work per solve at the fitted
     # exponent of node count, where SOR's grows above 0.5 (tests/test_multigrid.py)

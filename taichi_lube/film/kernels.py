@@ -278,6 +278,22 @@ def _blocked(p: ti.template(), g: ti.template(), fm: ti.template(), i, j, mode, 
     return out
 
 
+@ti.func
+def _inject(p: ti.template(), g: ti.template(), fm: ti.template(), fixed: ti.template(), pc: ti.template(),
+            gc: ti.template(), pc0: ti.template(), gc0: ti.template(), mask: ti.template(), I, J, i0, j0, mode,
+            p_cav):
+    """Coarse node (I, J) from fine node (i0, j0): p and g (and their copies), and whether the
+    coarse problem holds it (fixed there, or its fine node blocked)."""
+    pc[I, J] = p[i0, j0]
+    pc0[I, J] = p[i0, j0]
+    gc[I, J] = g[i0, j0]
+    gc0[I, J] = g[i0, j0]
+    held = fixed[I, J]
+    if _blocked(p, g, fm, i0, j0, mode, p_cav):
+        held = 1
+    mask[I, J] = held
+
+
 @ti.kernel
 def fas_restrict(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i32, p_cav: ti.f64,
                  pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
@@ -294,16 +310,7 @@ def fas_restrict(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i32, p_ca
     """
     nxf, nyf = p.shape[0], p.shape[1]
     for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
-        i0 = I * (1 + cx)
-        j0 = J * (1 + cy)
-        pc[I, J] = p[i0, j0]
-        pc0[I, J] = p[i0, j0]
-        gc[I, J] = g[i0, j0]
-        gc0[I, J] = g[i0, j0]
-        held = fixed[I, J]
-        if _blocked(p, g, fm, i0, j0, mode, p_cav):
-            held = 1
-        mask[I, J] = held
+        _inject(p, g, fm, fixed, pc, gc, pc0, gc0, mask, I, J, I * (1 + cx), J * (1 + cy), mode, p_cav)
     for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
         v = 0.0
         if mask[I, J] == 0:
@@ -424,14 +431,20 @@ def fmg_interpolate(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: I32_2D,
         if fixed[i, j] == 0:
             I0, I1 = _coarse_pair(i, ncx, px, cx)
             J0, J1 = _coarse_pair(j, ncy, py, cy)
-            v = 0.25 * (pc[I0, J0] + pc[I1, J0] + pc[I0, J1] + pc[I1, J1])
-            w = 0.25 * (gc[I0, J0] + gc[I1, J0] + gc[I0, J1] + gc[I1, J1])
-            if mode != MODE_LINEAR:
-                v = ti.max(v, p_cav)
-            if mode != MODE_JFO or v > p_cav:
-                w = 1.0
-            p[i, j] = v
-            g[i, j] = ti.min(ti.max(w, 0.0), 1.0)
+            _fmg_set(p, g, i, j, 0.25 * (pc[I0, J0] + pc[I1, J0] + pc[I0, J1] + pc[I1, J1]),
+                     0.25 * (gc[I0, J0] + gc[I1, J0] + gc[I0, J1] + gc[I1, J1]), mode, p_cav)
+
+
+@ti.func
+def _fmg_set(p: ti.template(), g: ti.template(), i, j, v, w, mode, p_cav):
+    """Set a fine node from the interpolated coarse solution (v, w), projected: p >= p_cav,
+    0 <= g <= 1, g = 1 where the film is full."""
+    if mode != MODE_LINEAR:
+        v = ti.max(v, p_cav)
+    if mode != MODE_JFO or v > p_cav:
+        w = 1.0
+    p[i, j] = v
+    g[i, j] = ti.min(ti.max(w, 0.0), 1.0)
 
 
 # Transfers between levels that do not nest (an axis whose node count does not halve): per axis,
@@ -449,16 +462,7 @@ def fas_restrict_mapped(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i3
     """``fas_restrict`` through the axes' maps: injection from the nodes (jx, jy), the residual
     restricted by the maps' weights."""
     for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
-        i0 = jx[I]
-        j0 = jy[J]
-        pc[I, J] = p[i0, j0]
-        pc0[I, J] = p[i0, j0]
-        gc[I, J] = g[i0, j0]
-        gc0[I, J] = g[i0, j0]
-        held = fixed[I, J]
-        if _blocked(p, g, fm, i0, j0, mode, p_cav):
-            held = 1
-        mask[I, J] = held
+        _inject(p, g, fm, fixed, pc, gc, pc0, gc0, mask, I, J, jx[I], jy[J], mode, p_cav)
     for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
         v = 0.0
         if mask[I, J] == 0:
@@ -511,12 +515,7 @@ def fmg_interpolate_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: 
                  + (1.0 - wx) * wy * pc[I0, J1] + wx * wy * pc[I1, J1])
             w = ((1.0 - wx) * (1.0 - wy) * gc[I0, J0] + wx * (1.0 - wy) * gc[I1, J0]
                  + (1.0 - wx) * wy * gc[I0, J1] + wx * wy * gc[I1, J1])
-            if mode != MODE_LINEAR:
-                v = ti.max(v, p_cav)
-            if mode != MODE_JFO or v > p_cav:
-                w = 1.0
-            p[i, j] = v
-            g[i, j] = ti.min(ti.max(w, 0.0), 1.0)
+            _fmg_set(p, g, i, j, v, w, mode, p_cav)
 
 
 @ti.kernel
