@@ -14,13 +14,12 @@ from __future__ import annotations
 
 import csv
 import difflib
-import math
 import os
 from importlib import resources
 
 import numpy as np
 
-from .case import CAVITATION, REQUIRED, SCHEMA, SECTIONS, Case, Spec, profile  # noqa: F401
+from .case import REQUIRED, SCHEMA, SECTIONS, Case, Spec, profile
 from .units import to_si
 
 try:

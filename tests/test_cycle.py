@@ -11,7 +11,6 @@ from conftest import COARSE
 from taichi_lube import load_config, simulate
 from taichi_lube.engine.cycle import Simulation
 from taichi_lube.engine.state import StepState
-from taichi_lube.engine.results import energy_loss
 
 
 def test_default_cycle_converges_and_is_periodic(coarse_run):

@@ -289,7 +289,7 @@ def sparse_operators(d: Discretisation, st: Stencil):
     nx, ny = d.fixed.shape
     n = nx * ny
     k = np.arange(n).reshape(nx, ny)
-    rows, cols_p, vals_p, cols_g, vals_g = [], [], [], [], []
+    rows, cols_p, vals_p, vals_g = [], [], [], []
     for nb, a, c in ((k[st.ie, :], st.aE, st.cE), (k[st.iw, :], st.aW, st.cW),
                      (k[:, st.jn], st.aN, st.cN), (k[:, st.js], st.aS, st.cS),
                      (k, -st.aP, st.bP)):

@@ -9,7 +9,7 @@ are those of ``discretisation.py``; ``p`` and ``g`` are updated in place.
 
 
 from .. import runtime  # noqa: F401  (sets Taichi's environment before the import below)
-from .discretisation import MODE_JFO, MODE_LINEAR, MODE_PROJECTED  # noqa: F401
+from .discretisation import MODE_JFO, MODE_LINEAR
 from .discretisation import local_solution_ti as _local_solution
 from .discretisation import node_terms_ti as _node_terms
 

@@ -31,7 +31,7 @@ from .discretisation import MODE_JFO, MODE_LINEAR, Discretisation, Stencil, omeg
 from .multigrid import level_shapes, solve_multigrid
 from .newton import solve_newton
 from .inputs import as_float_array, film_thickness, positive_scalar
-from .problem import CAVITATION_MODELS, FilmProblem, Transient  # noqa: F401
+from .problem import FilmProblem, Transient
 
 BACKENDS = ("taichi", "scipy")
 SOLVERS = ("auto", "sor", "multigrid", "newton")

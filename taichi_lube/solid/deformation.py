@@ -110,7 +110,7 @@ class Elasticity:
     def from_case(cls, case, grid, progress=True) -> "Elasticity":
         from . import compliance as cp
 
-        co, m, sk = case.compliance, case.materials, case.skirt
+        co, m = case.compliance, case.materials
         loaded = ~grid.relief
         info = {}
         mats = {}
