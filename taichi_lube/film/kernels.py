@@ -55,7 +55,7 @@ def _red_black(mx, my, p: ti.template(), g: ti.template(), kx: ti.template(), ky
 @ti.kernel
 def reynolds_sweep(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
                    sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                   px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32, omega: ti.f64,
+                   px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(), omega: ti.f64,
                    p_cav: ti.f64):
     """One parallel red-black sweep.
 
@@ -73,8 +73,8 @@ def reynolds_sweep(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy:
 @ti.kernel
 def reynolds_sweep_leftover(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
                             hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
-                            inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64,
-                            mode: ti.i32, omega: ti.f64, p_cav: ti.f64):
+                            inv_dy: ti.f64, px: ti.template(), py: ti.template(), g_in: ti.f64,
+                            mode: ti.template(), omega: ti.f64, p_cav: ti.f64):
     """Serial update of the last column/row that ``reynolds_sweep`` leaves out."""
     nx = p.shape[0]
     ny = p.shape[1]
@@ -97,8 +97,8 @@ def reynolds_sweep_leftover(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F6
 @ti.kernel
 def reynolds_sweep_downstream(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
                               hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
-                              inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64,
-                              mode: ti.i32, omega: ti.f64, p_cav: ti.f64, axis: ti.i32,
+                              inv_dy: ti.f64, px: ti.template(), py: ti.template(), g_in: ti.f64,
+                              mode: ti.template(), omega: ti.f64, p_cav: ti.f64, axis: ti.i32,
                               forward: ti.i32):
     """One Gauss-Seidel sweep in the order of the Couette flow: lines across the flow in
     parallel, each marched downstream along ``axis`` (0: x, 1: y; ``forward``: toward +).
@@ -150,7 +150,7 @@ def _residual_max(p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.
 @ti.kernel
 def reynolds_residual(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
                       sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                      px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32,
+                      px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(),
                       p_cav: ti.f64) -> ti.types.vector(2, ti.f64):
     """Parallel residual: (max |residual| [m/s], count of non-finite nodes)."""
     rmax, nbad = _residual_max(p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
@@ -161,11 +161,14 @@ def reynolds_residual(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, 
 @ti.kernel
 def reynolds_solve_serial(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
                           hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
-                          inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32,
-                          omega: ti.f64, p_cav: ti.f64, tol_abs: ti.f64, max_sweeps: ti.i32,
-                          check_every: ti.i32) -> ti.types.vector(3, ti.f64):
+                          inv_dy: ti.f64, px: ti.template(), py: ti.template(), g_in: ti.f64,
+                          mode: ti.template(), omega: ti.f64, p_cav: ti.f64, tol_abs: ti.f64,
+                          max_sweeps: ti.i32, check_every: ti.i32) -> ti.types.vector(3, ti.f64):
     """A whole solve in one launch, single-threaded: for small grids, where launch costs
     dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``.
+    The edges (``px``, ``py``) and the cavitation model (``mode``) are compiled in (one kernel
+    per combination), which takes their branches out of the node update: 13 to 60% more node
+    updates per second on this CPU.
 
     Returns (sweeps done, max |residual| [m/s], non-finite count).
     """
@@ -228,7 +231,7 @@ def _coarse_pair(i, nc, periodic, c):
 @ti.kernel
 def reynolds_residual_field(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
                             sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                            px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32, p_cav: ti.f64,
+                            px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(), p_cav: ti.f64,
                             r: F64_2D):
     """Signed residual [m/s] at each free node (0 on fixed ones): aP (p_loc - p) + bP (g_loc - g),
     the balance R(p, g) wherever the node's local complementarity solution is interior."""
@@ -252,7 +255,7 @@ def _signed_residual(i, j, p: ti.template(), g: ti.template(), kx: ti.template()
 @ti.kernel
 def reynolds_smooth(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
                     sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                    px: ti.i32, py: ti.i32, g_in: ti.f64, mode: ti.i32, omega: ti.f64,
+                    px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(), omega: ti.f64,
                     p_cav: ti.f64, r: F64_2D, n: ti.template(), residual: ti.template()):
     """``n`` red-black sweeps in one launch (launches cost more than a coarse level's sweep),
     then, if ``residual``, the signed residual field into r. For grids whose periodic axes have
