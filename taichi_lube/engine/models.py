@@ -102,16 +102,16 @@ class RigidSkirt:
         return None
 
     def restore(self, saved):
-        pass
+        """Go back to a ``snapshot`` (a rigid skirt keeps no state between evaluations)."""
 
     def probe_start(self):
         return None
 
     def probe_column(self, base, k, du):
-        pass
+        """After the Jacobian's k-th perturbed evaluation (the elastic skirt measures d(d_s)/de)."""
 
     def probe_end(self, base):
-        pass
+        """After the Jacobian's last perturbed evaluation."""
 
     def end_step(self, state: StepState):
         """(d_s, d_c) [m] to carry into the next step's state."""

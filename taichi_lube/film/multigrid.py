@@ -115,19 +115,24 @@ def _axis_map(a: Axis, c: Axis, coarsened: bool) -> AxisMap:
         inject = np.rint(X / a.d).astype(np.int64)
         vol = np.full(n, a.d)
         vol[[0, -1]] *= 0.5
-    # restriction: R[I, i] = P[i, I] vol_i / sum_j P[j, I] vol_j
-    P = np.zeros((n, nc))
-    np.add.at(P, (np.arange(n), lo), 1.0 - w)
-    np.add.at(P, (np.arange(n), hi), w)
-    R = (P * vol[:, None]).T
-    R /= R.sum(axis=1, keepdims=True)
+    # restriction: R[I, i] = P[i, I] vol_i / sum_j P[j, I] vol_j, from P's 2n entries (no dense
+    # matrix, no loop over coarse nodes: the hierarchy is built at every solve)
+    I = np.concatenate([lo, hi])
+    i = np.concatenate([np.arange(n), np.arange(n)])
+    v = np.concatenate([(1.0 - w) * vol, w * vol])
+    keep = v > 0.0
+    I, i, v = I[keep], i[keep], v[keep]
+    v = v / np.bincount(I, weights=v, minlength=nc)[I]
+    keep = v > 1e-12
+    I, i, v = I[keep], i[keep], v[keep]
+    order = np.lexsort((i, I))
+    I, i, v = I[order], i[order], v[order]
+    rank = np.arange(I.size) - np.searchsorted(I, I, side="left")
+    assert rank.max() < 4, (n, nc)
     r_idx = np.zeros((nc, 4), np.int32)
     r_w = np.zeros((nc, 4))
-    for I in range(nc):
-        nz = np.flatnonzero(R[I] > 1e-12)
-        assert nz.size <= 4, (n, nc, I, nz)
-        r_idx[I, : nz.size] = nz
-        r_w[I, : nz.size] = R[I, nz]
+    r_idx[I, rank] = i
+    r_w[I, rank] = v
     return AxisMap(inject.astype(np.int32), lo.astype(np.int32), hi.astype(np.int32), w, r_idx, r_w)
 
 
