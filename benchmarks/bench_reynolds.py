@@ -9,12 +9,14 @@ time ratios, the fitted growth exponent of time against node count, the fraction
 machine's memory bandwidth (a large numpy copy, measured in the same run) the sweeps reach,
 and the largest pressure difference from the single-grid and the direct solutions.
 
-Traffic model of one red-black sweep: each colour pass streams the 8 float64 arrays and
-the int32 mask once (cache lines hold both colours) and writes p and g back:
-2 * (8*8 + 4) + 2*8 = 152 bytes per node per sweep. Floating-point work of one node update
+Traffic model of one red-black sweep: the streamed sweep (kernels._streamed: red row i, then
+black row i - 1 while its data is in cache) reads the 8 float64 arrays and the int32 mask once
+and writes p and g back: 8*8 + 4 + 2*8 = 84 bytes per node per sweep, the least any sweep can
+move. (The two-pass sweep before it read everything once per colour, 152 bytes; its fractions
+in older tables were computed with 152.) Floating-point work of one node update
 (kernels._update, counted by hand: control-volume weights 2, aP 5, R0 10, the two Couette
-axes 14, the local JFO solution 7, the relaxed update 4): 42 flops. At 0.28 flop/byte the
-sweep is bound by memory traffic, not arithmetic, so the bandwidth fraction is the measure. For multigrid the model counts its
+axes 14, the local JFO solution 7, the relaxed update 4): 42 flops. At 0.5 flop/byte the
+sweep would be bound by memory traffic, not arithmetic, so the bandwidth fraction is the measure. For multigrid the model counts its
 sweeps on every level (weighted by node count) and leaves out the grid transfers and
 residuals, so its fraction is a lower bound.
 
@@ -22,11 +24,11 @@ Two more families, each against the host (scipy) path in the same run:
 - ``--square``: n x n grids, every edge at ambient pressure (the journal's gap and groove), on
   sizes that do not halve (100, 200, 384, 512): the default solve (``solver="auto"``), its
   V-cycles or sweeps and work, the growth exponent of its time from 128x128 to 512x512;
-- ``--pockets``: films with steps and pockets (1-D strips of 400 to 2000 nodes and a 400x33
+- the pockets family (``--no-pockets`` leaves it out): films with steps and pockets (1-D strips of 400 to 2000 nodes and a 400x33
   slider), at depth ratios 2 to 10: the default solve against the host path.
 
     python benchmarks/bench_reynolds.py [--grids 64,128,256,512] [--scipy-max 512] [--sor-max 512]
-                                        [--square 64,100,128,200,256,384,512] [--pockets]
+                                        [--square 64,100,128,200,256,384,512] [--no-pockets]
                                         [--skip-journal]
 """
 
@@ -44,7 +46,7 @@ from taichi_lube.film import multigrid
 from taichi_lube.demo import setup
 from taichi_lube.film.problem import parse_bc
 
-BYTES_PER_NODE_SWEEP = 2 * (8 * 8 + 4) + 2 * 8
+BYTES_PER_NODE_SWEEP = 8 * 8 + 4 + 2 * 8
 FLOPS_PER_NODE_UPDATE = 42
 
 
@@ -82,7 +84,8 @@ def main(argv=None):
     ap.add_argument("--sor-max", type=int, default=512)
     ap.add_argument("--tol", type=float, default=1e-8)
     ap.add_argument("--square", default="64,100,128,200,256,384,512")
-    ap.add_argument("--pockets", action="store_true", default=True)
+    ap.add_argument("--no-pockets", dest="pockets", action="store_false",
+                    help="leave out the steps-and-pockets family")
     ap.add_argument("--skip-journal", action="store_true")
     args = ap.parse_args(argv)
     grids = [int(g) for g in args.grids.split(",")]
@@ -93,12 +96,44 @@ def main(argv=None):
     print(f"model of a sweep: {BYTES_PER_NODE_SWEEP} bytes and {FLOPS_PER_NODE_UPDATE} flops per node "
           f"({FLOPS_PER_NODE_UPDATE / BYTES_PER_NODE_SWEEP:.2f} flop/byte)")
     print()
+    smoother(grids, bw)
     if not args.skip_journal:
         journal(args, grids, bw)
     if args.square:
         square(args, [int(g) for g in args.square.split(",")], bw)
     if args.pockets:
         pockets(args)
+
+
+def smoother(grids, bw):
+    """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
+    per colour) against the streamed sweep in one block of rows and in one block per thread."""
+    from taichi_lube.film import kernels
+    from taichi_lube.film.problem import FilmProblem
+
+    threads = runtime.cpu_threads()
+    print(f"**The smoother alone** (2 sweeps a launch; bandwidth fraction at {BYTES_PER_NODE_SWEEP} B/node)\n")
+    print(f"| grid | two-pass [ms/sweep] | streamed, 1 block | streamed, {threads} blocks | "
+          f"speed-up 1 -> {threads} blocks | node updates/s | bandwidth fraction |")
+    print("|---|---|---|---|---|---|---|", flush=True)
+    for n in grids:
+        _, h, dx, dy, kw, _ = setup(n, n + 1)
+        problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation=kw.get("cavitation", "jfo"))
+        d, _ = problem.discretise(h, kw["U"], None)
+        s = solve_reynolds(h, dx, dy, tol=1e-6, **kw)       # a realistic state: film and cavity
+        p, g, r = s.p.copy(), s.g.copy(), np.zeros_like(s.p)
+        a = (p, g, d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, 1 / d.x.d, 1 / d.y.d, int(d.x.periodic),
+             int(d.y.periodic), d.g_in, d.mode, 1.0, d.p_cav, r, 2, False)
+        nodes = n * (n + 1)
+        reps = max(5, int(4e7 / nodes))
+        t = []
+        for blocks, stream in ((1, False), (1, True), (threads, True)):
+            kernels.reynolds_smooth(*a, blocks, stream)
+            t.append(timed(lambda: kernels.reynolds_smooth(*a, blocks, stream), reps)[0] / 2)
+        ups = nodes / t[2]
+        print(f"| {n}x{n + 1} | {1e3 * t[0]:.3f} | {1e3 * t[1]:.3f} | {1e3 * t[2]:.3f} | {t[1] / t[2]:.2f} | "
+              f"{ups:.3g} | {ups * BYTES_PER_NODE_SWEEP / 1e9 / bw:.3f} |", flush=True)
+    print()
 
 
 def journal(args, grids, bw):

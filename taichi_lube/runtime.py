@@ -130,6 +130,18 @@ def _start(cfg: RuntimeConfig) -> None:
     _started = cfg
 
 
+def cpu_threads() -> int:
+    """The CPU threads the parallel loops can use: ``threads`` if set, else the cores this
+    process may run on."""
+    cfg = ensure_init()
+    if cfg.threads:
+        return cfg.threads
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:      # not on Linux
+        return os.cpu_count() or 1
+
+
 def ensure_init() -> RuntimeConfig:
     """Start Taichi if it has not been started; return the configuration in force."""
     if _started is None:

@@ -52,6 +52,77 @@ def _red_black(mx, my, p: ti.template(), g: ti.template(), kx: ti.template(), ky
                         mode, omega, p_cav)
 
 
+@ti.func
+def _row(i, colour, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
+         hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
+         fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, omega, p_cav):
+    """The nodes of one colour ((i + j) % 2 == colour) of row i, in order along j (serial)."""
+    ny = p.shape[1]
+    j0 = (i + colour) % 2
+    for jj in range((ny - j0 + 1) // 2):
+        j = j0 + 2 * jj
+        if fixed[i, j] == 0:
+            _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
+                    mode, omega, p_cav)
+
+
+_TASK = 512
+"""Iterations of a Taichi CPU parallel range-for that one thread takes at a time."""
+
+
+@ti.func
+def _rows_of(c, n_chunk, nx):
+    return c * nx // n_chunk, (c + 1) * nx // n_chunk
+
+
+@ti.func
+def _streamed(n_chunk, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
+              hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
+              fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, omega, p_cav):
+    """One red-black sweep streamed through memory once, the rows cut into ``n_chunk`` blocks
+    run in parallel (inlined at a kernel's top level).
+
+    A block of rows [a, b) marches: red row i, then black row i - 1, while row i - 1's data is
+    still in cache, so each array is read from memory once per sweep instead of once per
+    colour. The black rows at a block's ends need the red rows of the blocks beside it, so
+    they wait for a second pass. Every red node still sees only old black values and every
+    black node only new red ones: the iterates of the two-pass sweep, bit for bit. Needs a
+    consistent colouring (no periodic axis with an odd node count).
+    """
+    nx = p.shape[0]
+    # Taichi's CPU range-for hands each thread at least 512 iterations (block_dim is for
+    # GPUs), so a loop over a few blocks would run on one thread: one block per 512 iterations.
+    for q in range(n_chunk * _TASK):
+        if q % _TASK != 0:
+            continue
+        a, b = _rows_of(q // _TASK, n_chunk, nx)
+        for i in range(a, b):
+            _row(i, 0, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
+                 mode, omega, p_cav)
+            if i - 1 > a:
+                _row(i - 1, 1, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
+                     g_in, mode, omega, p_cav)
+    for q in range(2 * n_chunk * _TASK):
+        if q % _TASK != 0:
+            continue
+        k = q // _TASK
+        a, b = _rows_of(k // 2, n_chunk, nx)
+        i = a if k % 2 == 0 else b - 1
+        if k % 2 == 0 or b - 1 > a:
+            _row(i, 1, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
+                 mode, omega, p_cav)
+
+
+@ti.kernel
+def reynolds_streamed(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
+                      sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
+                      px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(),
+                      omega: ti.f64, p_cav: ti.f64, n_chunk: ti.i32):
+    """One streamed red-black sweep (``_streamed``)."""
+    _streamed(n_chunk, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
+              mode, omega, p_cav)
+
+
 @ti.kernel
 def reynolds_sweep(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
                    sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
@@ -163,7 +234,8 @@ def reynolds_solve_serial(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_
                           hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
                           inv_dy: ti.f64, px: ti.template(), py: ti.template(), g_in: ti.f64,
                           mode: ti.template(), omega: ti.f64, p_cav: ti.f64, tol_abs: ti.f64,
-                          max_sweeps: ti.i32, check_every: ti.i32) -> ti.types.vector(3, ti.f64):
+                          max_sweeps: ti.i32, check_every: ti.i32,
+                          streamed: ti.template()) -> ti.types.vector(3, ti.f64):
     """A whole solve in one launch, single-threaded: for small grids, where launch costs
     dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``.
     The edges (``px``, ``py``) and the cavitation model (``mode``) are compiled in (one kernel
@@ -181,13 +253,17 @@ def reynolds_solve_serial(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_
     while first == 1 or (rmax > tol_abs and nbad == 0.0 and it < max_sweeps):
         if first == 0:
             for _s in range(check_every):
-                for colour in range(2):
-                    for i in range(nx):
-                        for jj in range((ny + 1) // 2):
-                            j = 2 * jj + (i + colour) % 2
-                            if j < ny and fixed[i, j] == 0:
-                                _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy,
-                                        px, py, g_in, mode, omega, p_cav)
+                if ti.static(streamed):
+                    _streamed(1, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
+                              g_in, mode, omega, p_cav)
+                else:
+                    for colour in range(2):
+                        for i in range(nx):
+                            for jj in range((ny + 1) // 2):
+                                j = 2 * jj + (i + colour) % 2
+                                if j < ny and fixed[i, j] == 0:
+                                    _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy,
+                                            px, py, g_in, mode, omega, p_cav)
             it += check_every
         first = 0
         rmax, nbad = _residual_max(p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px,
@@ -256,15 +332,21 @@ def _signed_residual(i, j, p: ti.template(), g: ti.template(), kx: ti.template()
 def reynolds_smooth(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
                     sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
                     px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(), omega: ti.f64,
-                    p_cav: ti.f64, r: F64_2D, n: ti.template(), residual: ti.template()):
+                    p_cav: ti.f64, r: F64_2D, n: ti.template(), residual: ti.template(),
+                    n_chunk: ti.i32, stream: ti.template()):
     """``n`` red-black sweeps in one launch (launches cost more than a coarse level's sweep),
     then, if ``residual``, the signed residual field into r. For grids whose periodic axes have
-    even node counts (every multigrid level that is smoothed this way)."""
+    even node counts (every multigrid level that is smoothed this way). ``stream``: the
+    streamed sweep in ``n_chunk`` blocks of rows (CPU); else a parallel loop per colour (GPU)."""
     nx = p.shape[0]
     ny = p.shape[1]
     for _s in ti.static(range(n)):
-        _red_black(nx, ny, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
-                   mode, omega, p_cav)
+        if ti.static(stream):
+            _streamed(n_chunk, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
+                      mode, omega, p_cav)
+        else:
+            _red_black(nx, ny, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
+                       g_in, mode, omega, p_cav)
     if ti.static(residual):
         for i, j in ti.ndrange(nx, ny):
             r[i, j] = _signed_residual(i, j, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy,

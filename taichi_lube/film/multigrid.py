@@ -315,13 +315,22 @@ def _common(L: Level, s0, d, top=True):
             int(L.x.periodic), int(L.y.periodic), d.g_in, mode)
 
 
+def _blocks(nodes, rows):
+    """(row blocks, streamed?) of a red-black sweep: on the CPU one block per thread, or one
+    below ``PARALLEL_MIN_NODES`` (waking the threads costs more than such a sweep)."""
+    if runtime.ensure_init().arch != "cpu":
+        return 1, False
+    return (min(runtime.cpu_threads(), rows) if nodes >= T.PARALLEL_MIN_NODES else 1), True
+
+
 def _smooth(L: Level, s0, d, n, omega, top=True, residual=False):
     """n sweeps, then (``residual``) the signed residual into L.r: one launch where the
     periodic axes have even node counts."""
     c = _common(L, s0, d, top)
     leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
     if not leftover:
-        kernels.reynolds_smooth(*c, omega, d.p_cav, L.r, n, residual)
+        chunks, stream = _blocks(L.x.n * L.y.n, L.x.n)
+        kernels.reynolds_smooth(*c, omega, d.p_cav, L.r, n, residual, chunks, stream)
         return
     for _ in range(n):
         kernels.reynolds_sweep(*c, omega, d.p_cav)
@@ -333,7 +342,7 @@ def _smooth(L: Level, s0, d, n, omega, top=True, residual=False):
 def _coarsest(L: Level, s0, d, tol_abs, counts, k, top=True):
     w = omega_for(L.x, L.y, _held(L, d, top)[1])
     it, _, _ = kernels.reynolds_solve_serial(*_common(L, s0, d, top), w, d.p_cav, tol_abs,
-                                             4 * max(L.x.n, L.y.n) + 40, T.CHECK_EVERY)
+                                             4 * max(L.x.n, L.y.n) + 40, T.CHECK_EVERY, False)
     counts[k] += int(it)
 
 

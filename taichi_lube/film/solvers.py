@@ -308,6 +308,7 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
               ws["fixed"], 1.0 / d.x.d, 1.0 / d.y.d, int(d.x.periodic), int(d.y.periodic), d.g_in,
               d.mode)
 
+    leftover = (d.x.periodic and nx % 2 == 1) or (d.y.periodic and ny % 2 == 1)
     serial = cfg.arch == "cpu" and nx * ny <= T.SERIAL_MAX_NODES
     if serial:
         it, prev = 0, np.inf
@@ -315,14 +316,15 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
         while True:
             # a relaunch continues the same red-black sequence (chunks are whole checks)
             n, r, nbad = kernels.reynolds_solve_serial(*common, omega, d.p_cav, tol * d.scale,
-                                                       min(chunk, int(max_iter) - it), T.CHECK_EVERY)
+                                                       min(chunk, int(max_iter) - it), T.CHECK_EVERY,
+                                                       not leftover)
             it, res, nbad = it + int(n), r / d.scale, int(nbad)
             if res <= tol or nbad or it >= max_iter or res > T.STALL_RATIO * prev:
                 break
             prev = res
         work = float(it)
     else:
-        leftover = (d.x.periodic and nx % 2 == 1) or (d.y.periodic and ny % 2 == 1)
+        chunks = min(runtime.cpu_threads(), nx)
 
         def residual():
             r, nbad = kernels.reynolds_residual(*common, d.p_cav)
@@ -332,10 +334,13 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
         res, nbad = residual()
         mark = res
         while res > tol and nbad == 0 and it < max_iter:
-            for _ in range(T.CHECK_EVERY):
-                kernels.reynolds_sweep(*common, omega, d.p_cav)
-                if leftover:
+            if leftover:
+                for _ in range(T.CHECK_EVERY):
+                    kernels.reynolds_sweep(*common, omega, d.p_cav)
                     kernels.reynolds_sweep_leftover(*common, omega, d.p_cav)
+            else:
+                kernels.reynolds_smooth(*common, omega, d.p_cav, ws["p"], T.CHECK_EVERY, False, chunks,
+                                        cfg.arch == "cpu")
             it += T.CHECK_EVERY
             res, nbad = residual()
             if stall and it % T.STALL_SWEEPS == 0:

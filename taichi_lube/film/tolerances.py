@@ -18,6 +18,9 @@ SERIAL_MAX_NODES = 70000
 """Grids up to this many nodes are solved in one single-threaded launch: a launch costs about
 0.1 ms, more than a sweep of a small grid, and on 2 cores the parallel red-black sweep was no
 faster (4.2e7 node updates/s either way; README, performance)."""
+PARALLEL_MIN_NODES = 16384
+"""Smallest grid whose red-black sweeps are split over the threads (a multigrid level or a
+parallel SOR solve): below it, waking the threads costs more than the sweep."""
 CHECK_EVERY = 8
 """Sweeps between convergence checks (a check costs about one sweep)."""
 

@@ -1,0 +1,74 @@
+"""The streamed red-black sweep (kernels._streamed: rows in blocks, one per thread, each block
+marching red row i then black row i - 1) gives the iterates of the two-pass sweep (a parallel
+loop per colour) bit for bit, for any number of blocks: both orders update every red node from
+old black values and every black node from new red ones, with the same arithmetic."""
+
+import numpy as np
+import pytest
+
+from taichi_lube import runtime
+from taichi_lube.film import FilmProblem, kernels
+
+BCS = {
+    "bounded": {"x-": 1e5, "x+": 0.0, "y-": "symmetry", "y+": 2e4},
+    "periodic-x": {"x-": "periodic", "x+": "periodic", "y-": 0.0, "y+": 0.0},
+    "periodic-both": {"x-": "periodic", "x+": "periodic", "y-": "periodic", "y+": "periodic"},
+}
+
+
+def _case(bc, cavitation, nx, ny, seed=3):
+    rng = np.random.default_rng(seed)
+    h = 1e-5 * (1 + 0.8 * rng.random((nx, ny)))
+    fixed = np.zeros((nx, ny), bool)
+    fixed[nx // 3, ny // 2] = True
+    problem = FilmProblem.build((nx, ny), 1e-3, 0.6e-3, mu=0.01, bc=BCS[bc], cavitation=cavitation,
+                                fixed=fixed, p_fixed=5e4)
+    d, _ = problem.discretise(h, (3.0, -1.5), None)
+    p = 1e5 * rng.random((nx, ny))
+    p[rng.random((nx, ny)) < 0.3] = 0.0          # a cavitated scatter, so the switch is exercised
+    g = np.where(p == 0.0, rng.random((nx, ny)), 1.0)
+    return d, p, g
+
+
+def _args(d, p, g):
+    return (p, g, d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, 1.0 / d.x.d, 1.0 / d.y.d,
+            int(d.x.periodic), int(d.y.periodic), d.g_in, d.mode)
+
+
+@pytest.fixture(autouse=True)
+def _taichi():
+    if runtime.ensure_init().arch != "cpu":
+        pytest.skip("the streamed sweep is the CPU smoother")
+
+
+@pytest.mark.parametrize("cavitation", ["jfo", "reynolds"])
+@pytest.mark.parametrize("bc", list(BCS))
+@pytest.mark.parametrize("nx, ny", [(18, 12), (7, 9), (40, 5)])
+def test_streamed_sweep_gives_the_two_pass_iterates(bc, cavitation, nx, ny):
+    if bc == "periodic-both" and ny % 2:
+        ny += 1
+    if bc != "bounded" and nx % 2:
+        nx += 1
+    d, p0, g0 = _case(bc, cavitation, nx, ny)
+    ref_p, ref_g = p0.copy(), g0.copy()
+    for _ in range(5):
+        kernels.reynolds_sweep(*_args(d, ref_p, ref_g), 1.7, d.p_cav)
+    assert not np.array_equal(ref_p, p0)
+    for chunks in sorted({1, 2, 3, nx // 2, nx}):
+        p, g = p0.copy(), g0.copy()
+        for _ in range(5):
+            kernels.reynolds_streamed(*_args(d, p, g), 1.7, d.p_cav, chunks)
+        np.testing.assert_array_equal(p, ref_p, err_msg=f"{chunks} blocks")
+        np.testing.assert_array_equal(g, ref_g, err_msg=f"{chunks} blocks")
+
+
+@pytest.mark.parametrize("chunks", [1, 2, 5])
+def test_smoother_streamed_and_two_pass_agree(chunks):
+    d, p0, g0 = _case("periodic-x", "jfo", 24, 17)
+    out = []
+    for stream in (False, True):
+        p, g, r = p0.copy(), g0.copy(), np.zeros_like(p0)
+        kernels.reynolds_smooth(*_args(d, p, g), 1.6, d.p_cav, r, 2, True, chunks, stream)
+        out.append((p, g, r))
+    for a, b in zip(*out):
+        np.testing.assert_array_equal(a, b)
