@@ -86,3 +86,31 @@ def test_barrel_contact_meets_its_complementarity_conditions():
     assert np.all(h[mask & ~on] >= 12e-6 * (1 - 1e-8))
     # the barrel yields: less pressure than the rigid barrel would carry at the same h1
     assert P.max() < law.pressure(np.where(mask, h1, np.inf)).max()
+
+
+def test_contact_response_is_the_derivative_of_the_barrel_contact():
+    """The preconditioner's dh/dx (coupling.contact_response, from the linearised contact
+    conditions) against central finite differences of the barrel-contact solve itself."""
+    from taichi_lube.solid.coupling import contact_response
+
+    sim = Simulation(load_config(**{**ELASTIC, "surface.waviness_amplitude": "12 um"}), build_progress=False)
+    law = Johnson(12e-6, 250e-6, sim.E)
+    h1 = sim.grid.thickness(sim.c, -20e-6, -30e-6)
+    mask = ~sim.grid.relief
+    P, d_c = barrel_contact(h1, np.zeros_like(h1), law, sim.elastic, 1e-13, mask)
+    a, Q = contact_response(P, law, sim.elastic)
+    assert a.size >= 3
+    rng = np.random.default_rng(0)
+    dx = 1e-8 * rng.standard_normal(h1.size)
+    dx[~mask.ravel()] = 0.0
+    dh = []
+    for sgn in (1, -1):
+        x = h1 + sgn * dx.reshape(h1.shape)
+        Ps, dcs = barrel_contact(x, P, law, sim.elastic, 1e-13, mask)
+        assert np.array_equal(Ps > 0, P > 0)          # the same contact set: the response is linear there
+        dh.append((x + dcs).ravel())
+    fd = (dh[0] - dh[1]) / 2
+    lin = dx - Q @ dx[a]
+    assert np.max(np.abs(fd - lin)) <= 1e-3 * np.max(np.abs(dx))
+    # the contact takes up most of the opening's change on its own nodes: it is stiffer than the barrel
+    assert np.max(np.abs(lin[a])) < 0.5 * np.max(np.abs(dx[a]))

@@ -17,9 +17,9 @@ Two nested solvers, because the two couplings differ by orders of magnitude in s
   from the last. Its residual is preconditioned by ``M = I - C_s A J`` with ``J = dp/dh`` the
   film's linearised response (``Preconditioner``: a Newton step of the fixed point; or, without
   a linearisation, its local estimate ``-3 p/h``), and accelerated by Anderson mixing (step
-  ``relax``, secant pairs kept across solves in an ``AndersonHistory``); a mixing that goes
-  astray restarts from the best iterate with half the step, and a trial that would close the
-  gap is backtracked.
+  ``relax``, secant pairs kept across solves in an ``AndersonHistory``); a trial that would
+  close the gap is backtracked. Where the mixing goes astray or stagnates (at a kink of the
+  map: a node at the contact onset), a monotone descent from the best iterate takes over.
 
 Converged when ``max |G(d_s) - d_s| <= tol`` [m] and the contact residual is below it too.
 """
@@ -118,21 +118,46 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
 
 
 
+def contact_response(P_c, law, elasticity):
+    """The barrel contact's linear response to the skirt opening: where the contact carries the
+    load, a change dx of the opening before contact is taken up by the contact and the barrel,
+    and the film sees dh = dx - Q dx[a] (``a``: the nodes in contact, strictly inside
+    0 < P < P_max). From the linearised contact conditions on ``a``,
+    dx_a + (C_aa A_a + Omega d delta/dP) dP_a = 0 and dh = dx + C[:, a] A_a dP_a:
+    Q = C[:, a] A_a (C_aa A_a + Omega d delta/dP)^-1. Returns (a, Q), or None without contact
+    or with a rigid barrel (then dh = dx)."""
+    if elasticity.barrel is None or P_c is None:
+        return None
+    Pf = np.ravel(P_c)
+    a = np.flatnonzero((Pf > 0.0) & (Pf < law.P_max))
+    if a.size == 0:
+        return None
+    A = elasticity.area[a]
+    K = elasticity.barrel_block(a) * A + np.diag(law.amplitude * law.approach(Pf[a])[1])
+    Q = np.linalg.solve(K.T, (elasticity.barrel.C[:, a] * A).T).T
+    return a, Q
+
+
 class Preconditioner:
-    """Applies M^-1, M = I - C_s A J minus the Jacobian of G(d) - d, J = dp/dh [Pa/m] the film's
-    response at the film ``h``, solution ``sol``.
+    """Applies M^-1, M = I - C_s A J S minus the Jacobian of G(d) - d, J = dp/dh [Pa/m] the film's
+    response at the film ``h``, solution ``sol``, and S = dh/dx the contact's
+    (``contact_response``: the identity away from contact).
 
     With the film's linearisation ``lin`` (``reynolds.film_linearisation``: M_f z = -B dh, p = E z)
-    M = I + U M_f^-1 B with U = C_s A E, inverted by Woodbury: M^-1 = I - U (M_f + B U)^-1 B,
+    M = I + U M_f^-1 B S with U = C_s A E, inverted by Woodbury: M^-1 = I - U (M_f + B S U)^-1 B S,
     one dense LU of the active set's size. Without it, J is taken as local, -diag(3 p/h), and
     M factorised directly (the long-range part then left to the Anderson mixing).
     """
 
-    def __init__(self, elasticity, h, sol, lin=None):
+    def __init__(self, elasticity, h, sol, lin=None, contact=None):
         C, A = elasticity.skirt.C, elasticity.area
-        self.U = self.B = None
+        self.U = self.B = self.BQ = None
+        self.contact = contact
         if lin is None:
             M = C * (A * T.STIFFNESS_EXPONENT * np.maximum(sol.p.ravel(), 0.0) / h.ravel())
+            if contact is not None:
+                a, Q = contact
+                M[:, a] -= M @ Q
             M[np.diag_indices_from(M)] += 1.0
             self.lu = lu_factor(M, check_finite=False)
             return
@@ -141,13 +166,20 @@ class Preconditioner:
         k = np.flatnonzero(lin.resp >= 0)
         U[:, k] = C[:, lin.resp[k]] * A[lin.resp[k]]
         W = lin.M.toarray() + lin.B @ U
+        if contact is not None:
+            a, Q = contact
+            self.BQ = np.asarray(lin.B @ Q)
+            W -= self.BQ @ U[a]
         self.U, self.B = U, lin.B
         self.lu = lu_factor(W, check_finite=False)
 
     def __call__(self, f):
         if self.U is None:
             return _getrs(self.lu, f)
-        return f - self.U @ _getrs(self.lu, self.B @ f)
+        Bf = self.B @ f
+        if self.BQ is not None:
+            Bf = Bf - self.BQ @ f[self.contact[0]]
+        return f - self.U @ _getrs(self.lu, Bf)
 
 
 def _getrs(lu, b):
@@ -189,63 +221,117 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
     (None: its local estimate). The preconditioner is kept in ``history`` and built afresh once a
     solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises ConvergenceError naming ``where``.
+
+    Two phases. First the preconditioned Anderson mixing, fast where the map is smooth. Where it
+    goes astray (a residual ``RESTART_GROWTH`` times the best), or makes no new best in
+    ``STAGNATION`` solves, the solve turns to a monotone descent from the best iterate: each
+    iteration tries the preconditioned step and then the plain fixed-point step ``G(d) - d``,
+    each halved until the residual falls. This is for the map's kinks, where the mixing cycles:
+    a node at the contact onset h = Omega, where the waviness flow factors stop changing and
+    the contact takes over.
     """
     shape = h0.shape
-    x = d_s0.ravel().copy()
-    P_c = P0
     hist = history if history is not None else AndersonHistory()
-    x_prev = f_prev = x_best = None
-    best = np.inf
-    beta = relax
-    for k in range(1, max_iter + 1):
+    count = [0]
+
+    def trial(x):
+        """(res, f, state) at the iterate x, or None where its film would close."""
         h1 = h0 + x.reshape(shape)
-        P_try, d_c = barrel_contact(h1, P_c, law, elasticity, T.CONTACT_TOL_FACTOR * tol, mask)
+        P_try, d_c = barrel_contact(h1, trial.P_c, law, elasticity, T.CONTACT_TOL_FACTOR * tol, mask)
         h = h1 + d_c
         if h.min() <= 0.0:
-            if x_prev is None:
-                raise ConvergenceError(f"elastic coupling{where}: the warm-start deformation closes the gap",
-                                       iterations=k, residual=np.inf, tol=tol)
-            x = 0.5 * (x + x_prev)          # backtrack toward the last admissible iterate
-            hist.clear()
-            continue
-        P_c = P_try
+            return None
+        count[0] += 1
         sol = film(h)
         f = elasticity.skirt(sol.p.ravel() * elasticity.area) - x
         res = float(np.max(np.abs(f)))
         if not np.isfinite(res):
-            raise ConvergenceError(f"elastic coupling{where}: non-finite deformation at iteration {k}",
-                                   iterations=k, residual=res, tol=tol)
-        if res <= tol:
-            if k > T.REBUILD_AFTER:
-                hist.clear()        # the film has moved on from the preconditioner's
-            return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, k, res)
-        if res > T.RESTART_GROWTH * best:
-            # the mixing went astray (stale pairs, or a step beyond the map's stable range):
-            # restart it from the best iterate, more strongly relaxed, with the preconditioner
-            # of the best iterate's film
-            hist.clear()
-            beta = max(0.5 * beta, relax / 64)
-            x, f, res, x_prev = x_best.copy(), f_best.copy(), best, None
-            film_pre = best_film
-        else:
-            film_pre = (h, sol)
-            if res < best:
-                best, x_best, f_best, best_film = res, x.copy(), f.copy(), film_pre
+            raise ConvergenceError(f"elastic coupling{where}: non-finite deformation after {count[0]} film solves",
+                                   iterations=count[0], residual=res, tol=tol)
+        trial.P_c = P_try
+        return res, f, (h, sol, P_try, d_c)
+
+    trial.P_c = P0
+
+    def done(x, res, state):
+        h, sol, P_c, d_c = state
+        if count[0] > T.REBUILD_AFTER:
+            hist.clear()        # the film has moved on from the preconditioner's
+        return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, count[0], res)
+
+    x = d_s0.ravel().copy()
+    out = trial(x)
+    if out is None:
+        raise ConvergenceError(f"elastic coupling{where}: the warm-start deformation closes the gap",
+                               iterations=1, residual=np.inf, tol=tol)
+    res, f, state = out
+    best = (res, x.copy(), f.copy(), state)
+    since_best = 0
+    x_prev = f_prev = None
+    beta = relax
+    # ---- phase 1: preconditioned Anderson mixing
+    while res > tol and count[0] < max_iter:
+        if res > T.RESTART_GROWTH * best[0] or since_best >= T.STAGNATION:
+            break
         if hist.pre is None:
-            h_pre, sol_pre = film_pre
+            h_pre, sol_pre = state[0], state[1]
             lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
-            hist.pre = Preconditioner(elasticity, h_pre, sol_pre, lin)
-        f = hist.pre(f)                     # preconditioned: a Newton step of the film's response
+            hist.pre = Preconditioner(elasticity, h_pre, sol_pre, lin, contact_response(state[2], law, elasticity))
+        fp = hist.pre(f)                     # preconditioned: a Newton step of the film's response
         if x_prev is not None:
-            hist.push(x - x_prev, f - f_prev)
-        x_prev, f_prev = x.copy(), f.copy()
-        step = beta * f
+            hist.push(x - x_prev, fp - f_prev)
+        x_prev, f_prev = x.copy(), fp.copy()
+        step = beta * fp
         if hist.dF:
             Fm = np.column_stack(hist.dF)
-            gamma = np.linalg.lstsq(Fm, f, rcond=None)[0]
+            gamma = np.linalg.lstsq(Fm, fp, rcond=None)[0]
             step = step - (np.column_stack(hist.dX) + beta * Fm) @ gamma
+        out = trial(x + step)
+        while out is None and count[0] < max_iter:
+            step = 0.5 * step                # backtrack toward the last admissible iterate
+            hist.clear()
+            x_prev = f_prev = None
+            out = trial(x + step)
+        if out is None:
+            break
         x = x + step
+        res, f, state = out
+        if res < best[0]:
+            best, since_best = (res, x.copy(), f.copy(), state), 0
+        else:
+            since_best += 1
+    if res <= tol:
+        return done(x, res, state)
+    # ---- phase 2: monotone descent from the best iterate
+    hist.clear()
+    res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
+    trial.P_c = state[2]
+    while res > tol and count[0] < max_iter:
+        h_pre, sol_pre = state[0], state[1]
+        pre = Preconditioner(elasticity, h_pre, sol_pre, None if sensitivity is None else sensitivity(h_pre, sol_pre),
+                             contact_response(state[2], law, elasticity))
+        moved = False
+        for direction in (pre(f), f):
+            t = 1.0
+            while t >= T.DESCENT_MIN_STEP and count[0] < max_iter:
+                out = trial(x + t * direction)
+                if out is not None and out[0] < (1.0 - T.ARMIJO * t) * res:
+                    x = x + t * direction
+                    res, f, state = out
+                    moved = True
+                    break
+                t *= 0.5
+            if moved:
+                break
+            trial.P_c = state[2]
+        if not moved:
+            break
+    if res <= tol:
+        return done(x, res, state)
+    h, sol, P_c, _ = state
+    node = np.unravel_index(int(np.argmax(np.abs(f))), shape)
     raise ConvergenceError(
         f"elastic coupling{where} did not converge: max |G(d) - d| = {res:.3g} m > numerics.elastic_tol "
-        f"({tol:.3g} m) after {k} film solves; try a smaller numerics.elastic_relax or a larger "
-        "numerics.max_elastic", iterations=k, residual=res, tol=tol)
+        f"({tol:.3g} m) after {count[0]} film solves, worst at film node {tuple(int(i) for i in node)} "
+        f"(h - Omega = {1e9 * (h[node] - law.amplitude):.3g} nm, {int((P_c > 0).sum())} nodes in contact); "
+        "try a larger numerics.max_elastic or numerics.elastic_tol", iterations=count[0], residual=res, tol=tol)

@@ -28,3 +28,8 @@ ANDERSON_MEMORY = 5
 """Secant pairs kept by the Anderson mixing."""
 RESTART_GROWTH = 10.0
 """A residual this many times the best so far restarts the mixing from the best iterate."""
+STAGNATION = 12
+"""Film solves of the Anderson mixing without a new best residual before the coupled solve turns
+to its monotone descent (the mixing cycles at a kink of the map)."""
+DESCENT_MIN_STEP = 1.0 / 1024
+"""Shortest step of the monotone descent's halving before it tries the next direction."""
