@@ -147,6 +147,10 @@ class Numerics:
     elastic_relax: float = key("ratio", 1.0, "step of the deformation fixed point, in (0, 1]: 1 is the Newton "
                                "step of the film-response preconditioner; restarts halve it")
     max_elastic: int = key("int", 200, "film solves per deformation fixed point")
+    deformation_load: str = key("choice", "total", "what deforms the bodies: total (film and contact "
+                                "pressure act on both skirt and barrel, action and reaction) or paper "
+                                "(the split of the paper's eqs. 5a-5b: the skirt under the film "
+                                "pressure, the barrel under the contact pressure)", ("total", "paper"))
     reynolds_tol: float = key("ratio", 1e-7, "relative residual of each film solve")
     newton_tol: float = key("ratio", 1e-6, "normalised residual of the equations of motion (above the "
                             "film forces' noise, about reynolds_tol)")

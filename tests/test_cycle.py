@@ -67,6 +67,14 @@ def test_energy_loss_is_the_integral_of_friction_power(coarse_run):
     assert s["E_h_J"] == pytest.approx(E, rel=1e-3) and E > 0
     # independent bound: |F_f| <= max|F_f| over a sliding distance of 4 strokes
     assert E <= s["F_fh_max_N"] * 4 * sim.kin.r * 2 * 1.0001
+    # the paper's eq. 17 as printed: each step's displacement is s(d beta), from the closed-form
+    # crank slider (r, l of the case), not the stroke the step covers
+    r, l = sim.case.engine.stroke / 2, sim.case.engine.rod_length
+    s_db = r + l - r * np.cos(db) - l * np.sqrt(1 - (r / l * np.sin(db)) ** 2)
+    assert s["E_h_paper_J"] == pytest.approx(np.sum(np.abs(res.array("F_f"))) * s_db, rel=1e-12)
+    # it is far below the energy: s(d beta) ~ r (1 + r/l) d beta^2 / 2, against 4 strokes a cycle
+    assert s["E_h_paper_J"] < 0.2 * s["E_h_J"]
+    assert s["E_f_paper_J"] == pytest.approx(s["E_h_paper_J"] + s["E_c_paper_J"])
 
 
 def test_result_files_read_back(coarse_run, tmp_path):

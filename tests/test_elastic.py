@@ -35,8 +35,9 @@ def test_elastic_cycle_converges_and_reports_its_compliance(runs):
 
 @pytest.mark.slow
 def test_reported_deformation_is_the_influence_sum_of_the_reported_pressure(runs):
-    """Recompute d = C_s (p A) + C_c (P_c A) from the cached matrices, read independently, at
-    every step of the last cycle, and the film h = h_rigid(e) + d."""
+    """Recompute d = (C_s + C_c) ((p + P_c) A) (numerics.deformation_load = "total": both bodies
+    under both pressures) from the cached matrices, read independently, at every fifth step of
+    the last cycle, and the film h = h_rigid(e) + d."""
     sim, r, _ = runs
     info = r.summary()["compliance"]
     with np.load(info["skirt"]["cache"]) as f:
@@ -48,7 +49,7 @@ def test_reported_deformation_is_the_influence_sum_of_the_reported_pressure(runs
     e_t, e_b = r.array("e_t"), r.array("e_b")
     for k in range(0, len(r.crank), 5):
         p, Pc, d, h = (r.fields[n][k] for n in ("p", "P_c", "d", "h"))
-        d_ref = (Cs @ (p.ravel() * A) + Cc @ (Pc.ravel() * A)).reshape(p.shape)
+        d_ref = ((Cs + Cc) @ ((p + Pc).ravel() * A)).reshape(p.shape)
         # d_s is the fixed point to tol; the film solve at the last iterate adds its own noise
         assert np.abs(d - d_ref).max() <= 10 * tol, r.crank[k]
         h_ref = sim.grid.thickness(sim.c, e_t[k], e_b[k]) + d_ref

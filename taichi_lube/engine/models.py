@@ -27,7 +27,7 @@ import numpy as np
 from ..film import Transient, linearise, solve
 from ..film.skirt import film_loads
 from ..solid.contact import contact_loads
-from ..solid.coupling import AndersonHistory, solve_elastic
+from ..solid.coupling import AndersonHistory, Loading, solve_elastic
 from . import tolerances as T
 from .state import Anchor, CoupledState, Crank, Evaluation, Loads, StepState
 
@@ -126,6 +126,7 @@ class ElasticSkirt(RigidSkirt):
     def __init__(self, *args, elasticity, **kw):
         super().__init__(*args, **kw)
         self.elasticity = elasticity
+        self.loading = Loading(elasticity, self.numerics.deformation_load)
         self.history = AndersonHistory()
         self._warm: CoupledState | None = None      # the last evaluation's solution
         self._sens = None       # d(d_s)/de (n, 2): finite differences, then secant updates
@@ -206,7 +207,7 @@ class ElasticSkirt(RigidSkirt):
             last = sol
             return sol
 
-        es = solve_elastic(h0, film, self.law, self.elasticity, d_s0, warm.P_c, ~self.grid.relief,
+        es = solve_elastic(h0, film, self.law, self.loading, d_s0, warm.P_c, ~self.grid.relief,
                            tol=nu.elastic_tol * self.c, relax=nu.elastic_relax, max_iter=nu.max_elastic,
                            history=self.history, where=f" at {crank.deg:g} deg",
                            sensitivity=(lambda h, sol: linearise(self.problem, sol)) if nu.preconditioner == "film"

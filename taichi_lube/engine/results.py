@@ -73,6 +73,7 @@ class RunInfo:
     rpm: float
     dt: float                   # crank step [s]
     mu_p: float                 # contact friction coefficient
+    step_stroke: float          # s(crank step) [m]: the stroke from TDC over one step (paper's eq. 17)
     compliance: dict | None     # where the compliance came from (None: rigid skirt)
     case: dict                  # the case in SI (Case.as_dict)
     keep_fields: bool           # record the fields of the last cycle
@@ -94,8 +95,16 @@ def contact_ranges(crank, on, step):
 
 
 def energy_loss(force, velocity, dt):
-    """Energy dissipated over a periodic series [J]: sum |F| |v| dt (periodic rectangle rule)."""
+    """Energy dissipated over a periodic series [J]: sum |F| |v| dt (periodic rectangle rule),
+    the integral of eq. 15, int |F| |ds|."""
     return float(np.sum(np.abs(force) * np.abs(velocity)) * dt)
+
+
+def energy_loss_paper(force, step_stroke):
+    """The paper's eq. 17 read as printed [J]: sum |F| s(delta beta), every step's displacement
+    taken as the stroke from TDC over one crank step (a constant, MODEL.md section 5). Only to
+    compare with the paper's Table 3; ``energy_loss`` is the energy."""
+    return float(np.sum(np.abs(force)) * step_stroke)
 
 
 class CycleResult:
@@ -200,6 +209,10 @@ class CycleResult:
         if "E_h_J" in out:
             out["E_f_J"] = out["E_h_J"] + out["E_c_J"]
             out["E_c_over_E_f"] = out["E_c_J"] / out["E_f_J"] if out["E_f_J"] > 0 else float("nan")
+            ok = self.converged
+            out["E_h_paper_J"] = energy_loss_paper(s["F_f"], self.info.step_stroke) if ok else float("nan")
+            out["E_c_paper_J"] = energy_loss_paper(s["F_fc"], self.info.step_stroke) if ok else float("nan")
+            out["E_f_paper_J"] = out["E_h_paper_J"] + out["E_c_paper_J"]
         out["case"] = self.info.case
         return out
 

@@ -1,21 +1,30 @@
 """The elastic film: film pressure, asperity contact and deformation solved together.
 
-For the rigid film thickness ``h0`` [m] of one trial piston position, find the skirt and
-barrel deformations ``d_s``, ``d_c`` [m] (film-grid fields, positive where they open the gap)
-with
+For the rigid film thickness ``h0`` [m] of one trial piston position, find the openings
+``d_s``, ``d_c`` [m] (film-grid fields, positive where they open the gap) under the film and
+the contact pressure with
 
-    h = h0 + d_s + d_c,   d_s = C_s (p(h) A),   d_c = C_c (P_c(h) A)
+    h = h0 + d_s + d_c,   d_s = C_f (p(h) A),   d_c = C_k (P_c(h) A)
 
-where ``p(h)`` is the film solve (Reynolds/JFO, transient) and ``P_c(h)`` Johnson's contact.
+where ``p(h)`` is the film solve (Reynolds/JFO, transient), ``P_c(h)`` Johnson's contact and
+the compliances [m/N] are those of ``numerics.deformation_load`` (``Loading``):
+
+- ``total`` (default): action and reaction, both pressures act on both bodies, so
+  C_f = C_k = C_s + C_c (skirt plus barrel);
+- ``paper``: the split of the paper's eqs. 5a-5b, C_f = C_s (the skirt under the film
+  pressure) and C_k = C_c (the barrel under the contact pressure).
+
+So ``d_s`` and ``d_c`` are split by load, not by body; under ``paper`` the two coincide.
 
 Two nested solvers, because the two couplings differ by orders of magnitude in stiffness:
 
-- the barrel-contact part is local and extremely stiff (``dP_c/dh`` about 1e15 Pa/m): for a
+- the contact part is local and extremely stiff (``dP_c/dh`` about 1e15 Pa/m): for a
   given ``d_s`` it is solved exactly in the contact pressure, as the minimum of a convex
   potential by projected Newton (``barrel_contact``);
-- the skirt-film part is a fixed point ``d_s = G(d_s)``, each ``G`` one film solve warm-started
-  from the last. Its residual is preconditioned by ``M = I - C_s A J`` with ``J = dp/dh`` the
-  film's linearised response (``Preconditioner``: a Newton step of the fixed point; or, without
+- the film part is a fixed point ``d_s = G(d_s)``, each ``G`` one film solve warm-started
+  from the last. Its residual is preconditioned by ``M = I - C_f A J S`` with ``J = dp/dh`` the
+  film's linearised response and ``S = dh/dd_s`` the contact's (``contact_response``)
+  (``Preconditioner``: a Newton step of the fixed point; or, without
   a linearisation, its local estimate ``-3 p/h``), and accelerated by Anderson mixing (step
   ``relax``, secant pairs kept across solves in an ``AndersonHistory``); a trial that would
   close the gap is backtracked. Where the mixing goes astray or stagnates (at a kink of the
@@ -48,30 +57,97 @@ class ElasticSolution:
     residual: float        # max |G(d_s) - d_s| [m]
 
 
+class Loading:
+    """Which body deforms under which pressure (``numerics.deformation_load``), as two
+    compliances [m/N] over the film nodes:
+
+    - ``film``: the opening under the film pressure's nodal forces, C_s (paper) or C_s + C_c
+      (total);
+    - ``contact``: the opening under the contact pressure's, C_c (paper) or C_s + C_c (total);
+      None where nothing yields to the contact (paper, rigid barrel).
+
+    Built once per analysis; the dense sums are formed on first use and kept.
+    """
+
+    def __init__(self, elasticity, load="total"):
+        if load not in ("total", "paper"):
+            raise ValueError(f"deformation_load={load!r}: expected 'total' or 'paper'")
+        self.elasticity = elasticity
+        self.load = load
+        self._film_C = self._contact_C = None
+        self._blocks: dict = {}
+
+    @property
+    def both(self):
+        return self.load == "total" and self.elasticity.barrel is not None
+
+    def film(self, forces):
+        el = self.elasticity
+        return el.skirt(forces) + el.barrel(forces) if self.both else el.skirt(forces)
+
+    @property
+    def film_C(self):
+        if self._film_C is None:
+            el = self.elasticity
+            self._film_C = el.skirt.C + el.barrel.C if self.both else el.skirt.C
+        return self._film_C
+
+    @property
+    def has_contact(self):
+        return self.load == "total" or self.elasticity.barrel is not None
+
+    @property
+    def contact_C(self):
+        if self._contact_C is None:
+            el = self.elasticity
+            self._contact_C = self.film_C if self.load == "total" else el.barrel.C
+        return self._contact_C
+
+    def contact(self, forces):
+        return self.contact_C @ forces
+
+    def contact_block(self, nodes):
+        """The contact compliance restricted to ``nodes`` (flat indices), kept: the contact
+        solve asks for it at every fixed-point iteration, mostly for the same nodes."""
+        key = nodes.tobytes()
+        if key not in self._blocks:
+            if len(self._blocks) > 64:
+                self._blocks.clear()
+            self._blocks[key] = np.ascontiguousarray(self.contact_C[np.ix_(nodes, nodes)])
+        return self._blocks[key]
+
+
+def _loading(elasticity):
+    return elasticity if isinstance(elasticity, Loading) else Loading(elasticity, "paper")
+
+
 def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
-    """Contact pressure ``P`` [Pa] and barrel opening ``d_c = C_c (P A)`` [m] for the film
+    """Contact pressure ``P`` [Pa] and its opening ``d_c = C_k (P A)`` [m] for the film
     ``h1 + d_c`` (module docstring), with ``law`` a :class:`~taichi_lube.contact.Johnson`.
 
     In the pressure, where eq. 10 is explicit, the conditions are: on contact nodes
-    ``R(P) = h1 + C_c A P - Omega (1 - delta(P)) = 0``, elsewhere ``P = 0`` and ``R >= 0``.
+    ``R(P) = h1 + C_k A P - Omega (1 - delta(P)) = 0``, elsewhere ``P = 0`` and ``R >= 0``.
     ``A R`` is the gradient of the convex potential
 
-        Phi(P) = 1/2 (A P) . C_c (A P) + sum_i A_i [(h1_i - Omega) P_i + Omega int_0^P_i delta]
+        Phi(P) = 1/2 (A P) . C_k (A P) + sum_i A_i [(h1_i - Omega) P_i + Omega int_0^P_i delta]
 
-    (``C_c`` symmetric positive definite, ``delta`` increasing), so the conditions are its
+    (``C_k``, the contact compliance of ``elasticity``, a :class:`Loading` or, read as the
+    paper's split, an Elasticity: symmetric positive definite, ``delta`` increasing), so the conditions are its
     minimum over ``0 <= P <= P_max``: found by projected Newton (Bertsekas) with an Armijo
     search, which cannot cycle between active sets. ``P0``: warm start; ``mask``: where a
-    surface can touch. A rigid barrel takes ``P_c(h1)`` directly.
+    surface can touch. Where nothing yields (the paper's split, rigid barrel) it is ``P_c(h1)``.
     """
     max_iter = T.CONTACT_MAX_ITER if max_iter is None else max_iter
-    if elasticity.barrel is None or law.amplitude <= 0.0:
+    loading = _loading(elasticity)
+    elasticity = loading.elasticity
+    if not loading.has_contact or law.amplitude <= 0.0:
         return law.pressure(np.where(mask, h1, np.inf)), np.zeros_like(h1)
     shape = h1.shape
     m = np.flatnonzero(np.ravel(mask))
     om, E = law.amplitude, law.E
     if np.all(h1.ravel()[m] >= om) and not np.any(np.ravel(P0)[m] > 0):
         return np.zeros(shape), np.zeros(shape)
-    C = elasticity.barrel_block(m)
+    C = loading.contact_block(m)
     A = elasticity.area[m]
     g0 = h1.ravel()[m] - om
     Pmax = law.P_max
@@ -113,7 +189,7 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
                                iterations=max_iter, residual=res, tol=tol)
     Pf = np.zeros(h1.size)
     Pf[m] = P
-    return Pf.reshape(shape), elasticity.barrel(Pf * elasticity.area).reshape(shape)
+    return Pf.reshape(shape), loading.contact(Pf * elasticity.area).reshape(shape)
 
 
 
@@ -126,15 +202,16 @@ def contact_response(P_c, law, elasticity):
     dx_a + (C_aa A_a + Omega d delta/dP) dP_a = 0 and dh = dx + C[:, a] A_a dP_a:
     Q = C[:, a] A_a (C_aa A_a + Omega d delta/dP)^-1. Returns (a, Q), or None without contact
     or with a rigid barrel (then dh = dx)."""
-    if elasticity.barrel is None or P_c is None:
+    loading = _loading(elasticity)
+    if not loading.has_contact or P_c is None:
         return None
     Pf = np.ravel(P_c)
     a = np.flatnonzero((Pf > 0.0) & (Pf < law.P_max))
     if a.size == 0:
         return None
-    A = elasticity.area[a]
-    K = elasticity.barrel_block(a) * A + np.diag(law.amplitude * law.approach(Pf[a])[1])
-    Q = np.linalg.solve(K.T, (elasticity.barrel.C[:, a] * A).T).T
+    A = loading.elasticity.area[a]
+    K = loading.contact_block(a) * A + np.diag(law.amplitude * law.approach(Pf[a])[1])
+    Q = np.linalg.solve(K.T, (loading.contact_C[:, a] * A).T).T
     return a, Q
 
 
@@ -150,7 +227,8 @@ class Preconditioner:
     """
 
     def __init__(self, elasticity, h, sol, lin=None, contact=None):
-        C, A = elasticity.skirt.C, elasticity.area
+        loading = _loading(elasticity)
+        C, A = loading.film_C, loading.elasticity.area
         self.U = self.B = self.BQ = None
         self.contact = contact
         if lin is None:
@@ -233,17 +311,19 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     shape = h0.shape
     hist = history if history is not None else AndersonHistory()
     count = [0]
+    loading = _loading(elasticity)
+    area = loading.elasticity.area
 
     def trial(x):
         """(res, f, state) at the iterate x, or None where its film would close."""
         h1 = h0 + x.reshape(shape)
-        P_try, d_c = barrel_contact(h1, trial.P_c, law, elasticity, T.CONTACT_TOL_FACTOR * tol, mask)
+        P_try, d_c = barrel_contact(h1, trial.P_c, law, loading, T.CONTACT_TOL_FACTOR * tol, mask)
         h = h1 + d_c
         if h.min() <= 0.0:
             return None
         count[0] += 1
         sol = film(h)
-        f = elasticity.skirt(sol.p.ravel() * elasticity.area) - x
+        f = loading.film(sol.p.ravel() * area) - x
         res = float(np.max(np.abs(f)))
         if not np.isfinite(res):
             raise ConvergenceError(f"elastic coupling{where}: non-finite deformation after {count[0]} film solves",
@@ -276,7 +356,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         if hist.pre is None:
             h_pre, sol_pre = state[0], state[1]
             lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
-            hist.pre = Preconditioner(elasticity, h_pre, sol_pre, lin, contact_response(state[2], law, elasticity))
+            hist.pre = Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading))
         fp = hist.pre(f)                     # preconditioned: a Newton step of the film's response
         if x_prev is not None:
             hist.push(x - x_prev, fp - f_prev)
@@ -308,8 +388,8 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     trial.P_c = state[2]
     while res > tol and count[0] < max_iter:
         h_pre, sol_pre = state[0], state[1]
-        pre = Preconditioner(elasticity, h_pre, sol_pre, None if sensitivity is None else sensitivity(h_pre, sol_pre),
-                             contact_response(state[2], law, elasticity))
+        pre = Preconditioner(loading, h_pre, sol_pre, None if sensitivity is None else sensitivity(h_pre, sol_pre),
+                             contact_response(state[2], law, loading))
         moved = False
         for direction in (pre(f), f):
             t = 1.0

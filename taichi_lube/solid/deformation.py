@@ -17,7 +17,7 @@ holds both operators of a case and builds or imports the matrices.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -96,15 +96,6 @@ class Elasticity:
     barrel: InfluenceSum | None         # None: rigid barrel (case keys: compliance.liner...)
     area: np.ndarray                    # (n,) [m^2], the half-domain area weights
     info: dict                          # where the matrices came from, build times, ranks
-    _blocks: dict = field(default_factory=dict, repr=False, compare=False)
-
-    def barrel_block(self, nodes):
-        """C_c restricted to ``nodes`` (flat indices), kept: the contact solve asks for it
-        at every fixed-point iteration, always for the same film nodes."""
-        key = nodes.tobytes()
-        if key not in self._blocks:
-            self._blocks[key] = np.ascontiguousarray(self.barrel.C[np.ix_(nodes, nodes)])
-        return self._blocks[key]
 
     @classmethod
     def from_case(cls, case, grid, progress=True) -> "Elasticity":
