@@ -349,65 +349,73 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     since_best = 0
     x_prev = f_prev = None
     beta = relax
-    # ---- phase 1: preconditioned Anderson mixing
-    while res > tol and count[0] < max_iter:
-        if res > T.RESTART_GROWTH * best[0] or since_best >= T.STAGNATION:
-            break
-        if hist.pre is None:
-            h_pre, sol_pre = state[0], state[1]
-            lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
-            hist.pre = Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading))
-        fp = hist.pre(f)                     # preconditioned: a Newton step of the film's response
-        if x_prev is not None:
-            hist.push(x - x_prev, fp - f_prev)
-        x_prev, f_prev = x.copy(), fp.copy()
-        step = beta * fp
-        if hist.dF:
-            Fm = np.column_stack(hist.dF)
-            gamma = np.linalg.lstsq(Fm, fp, rcond=None)[0]
-            step = step - (np.column_stack(hist.dX) + beta * Fm) @ gamma
-        out = trial(x + step)
-        while out is None and count[0] < max_iter:
-            step = 0.5 * step                # backtrack toward the last admissible iterate
-            hist.clear()
-            x_prev = f_prev = None
-            out = trial(x + step)
-        if out is None:
-            break
-        x = x + step
-        res, f, state = out
-        if res < best[0]:
-            best, since_best = (res, x.copy(), f.copy(), state), 0
-        else:
-            since_best += 1
-    if res <= tol:
-        return done(x, res, state)
-    # ---- phase 2: monotone descent from the best iterate
-    hist.clear()
-    res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
-    trial.P_c = state[2]
-    while res > tol and count[0] < max_iter:
-        h_pre, sol_pre = state[0], state[1]
-        pre = Preconditioner(loading, h_pre, sol_pre, None if sensitivity is None else sensitivity(h_pre, sol_pre),
-                             contact_response(state[2], law, loading))
-        moved = False
-        for direction in (pre(f), f):
-            t = 1.0
-            while t >= T.DESCENT_MIN_STEP and count[0] < max_iter:
-                out = trial(x + t * direction)
-                if out is not None and out[0] < (1.0 - T.ARMIJO * t) * res:
-                    x = x + t * direction
-                    res, f, state = out
-                    moved = True
-                    break
-                t *= 0.5
-            if moved:
-                break
+    # Rounds of the two phases: where the descent finds no decrease (the film solves' noise, or
+    # a kink), the mixing starts again from the best iterate with a fresh preconditioner.
+    for _round in range(T.ROUNDS):
+        if _round:
+            res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
             trial.P_c = state[2]
-        if not moved:
-            break
-    if res <= tol:
-        return done(x, res, state)
+            since_best, x_prev, f_prev = 0, None, None
+        # ---- phase 1: preconditioned Anderson mixing
+        while res > tol and count[0] < max_iter:
+            if res > T.RESTART_GROWTH * best[0] or since_best >= T.STAGNATION:
+                break
+            if hist.pre is None:
+                h_pre, sol_pre = state[0], state[1]
+                lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
+                hist.pre = Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading))
+            fp = hist.pre(f)                     # preconditioned: a Newton step of the film's response
+            if x_prev is not None:
+                hist.push(x - x_prev, fp - f_prev)
+            x_prev, f_prev = x.copy(), fp.copy()
+            step = beta * fp
+            if hist.dF:
+                Fm = np.column_stack(hist.dF)
+                gamma = np.linalg.lstsq(Fm, fp, rcond=None)[0]
+                step = step - (np.column_stack(hist.dX) + beta * Fm) @ gamma
+            out = trial(x + step)
+            while out is None and count[0] < max_iter:
+                step = 0.5 * step                # backtrack toward the last admissible iterate
+                hist.clear()
+                x_prev = f_prev = None
+                out = trial(x + step)
+            if out is None:
+                break
+            x = x + step
+            res, f, state = out
+            if res < best[0]:
+                best, since_best = (res, x.copy(), f.copy(), state), 0
+            else:
+                since_best += 1
+        if res <= tol:
+            return done(x, res, state)
+        hist.clear()
+        # ---- phase 2: monotone descent from the best iterate
+        res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
+        trial.P_c = state[2]
+        while res > tol and count[0] < max_iter:
+            h_pre, sol_pre = state[0], state[1]
+            pre = Preconditioner(loading, h_pre, sol_pre, None if sensitivity is None else sensitivity(h_pre, sol_pre),
+                                 contact_response(state[2], law, loading))
+            moved = False
+            for direction in (pre(f), f):
+                t = 1.0
+                while t >= T.DESCENT_MIN_STEP and count[0] < max_iter:
+                    out = trial(x + t * direction)
+                    if out is not None and out[0] < (1.0 - T.ARMIJO * t) * res:
+                        x = x + t * direction
+                        res, f, state = out
+                        best = (res, x.copy(), f.copy(), state)
+                        moved = True
+                        break
+                    t *= 0.5
+                if moved:
+                    break
+                trial.P_c = state[2]
+            if not moved:
+                break
+        if res <= tol:
+            return done(x, res, state)
     h, sol, P_c, _ = state
     node = np.unravel_index(int(np.argmax(np.abs(f))), shape)
     raise ConvergenceError(

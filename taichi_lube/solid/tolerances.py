@@ -33,3 +33,5 @@ STAGNATION = 12
 to its monotone descent (the mixing cycles at a kink of the map)."""
 DESCENT_MIN_STEP = 1.0 / 1024
 """Shortest step of the monotone descent's halving before it tries the next direction."""
+ROUNDS = 4
+"""Rounds of mixing then descent a coupled solve may take, each from the best iterate so far."""
