@@ -57,7 +57,7 @@ def test_streamed_sweep_gives_the_two_pass_iterates(bc, cavitation, nx, ny):
     for chunks in sorted({1, 2, 3, nx // 2, nx}):
         p, g = p0.copy(), g0.copy()
         for _ in range(5):
-            kernels.reynolds_streamed(*_args(d, p, g), 1.7, d.p_cav, chunks)
+            kernels.reynolds_smooth(*_args(d, p, g), 1.7, d.p_cav, p, 1, False, chunks, True)
         np.testing.assert_array_equal(p, ref_p, err_msg=f"{chunks} blocks")
         np.testing.assert_array_equal(g, ref_g, err_msg=f"{chunks} blocks")
 

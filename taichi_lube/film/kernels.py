@@ -114,16 +114,6 @@ def _streamed(n_chunk, p: ti.template(), g: ti.template(), kx: ti.template(), ky
 
 
 @ti.kernel
-def reynolds_streamed(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
-                      sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                      px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(),
-                      omega: ti.f64, p_cav: ti.f64, n_chunk: ti.i32):
-    """One streamed red-black sweep (``_streamed``)."""
-    _streamed(n_chunk, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
-              mode, omega, p_cav)
-
-
-@ti.kernel
 def reynolds_sweep(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
                    sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
                    px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(), omega: ti.f64,

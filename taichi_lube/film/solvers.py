@@ -339,6 +339,7 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
                     kernels.reynolds_sweep(*common, omega, d.p_cav)
                     kernels.reynolds_sweep_leftover(*common, omega, d.p_cav)
             else:
+                # residual=False: the residual field argument (here p) is not written
                 kernels.reynolds_smooth(*common, omega, d.p_cav, ws["p"], T.CHECK_EVERY, False, chunks,
                                         cfg.arch == "cpu")
             it += T.CHECK_EVERY
