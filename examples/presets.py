@@ -3,11 +3,12 @@
 - ``COARSE``: a 19x11 film grid and 4 deg steps, for quick runs (tests, ``--coarse``).
 - ``RIGID``: the rigid-skirt calibration of the speed and amplitude studies (the README's
   Tables 1-3): no elasticity, and the 5 um barrel drop that brought the rigid no-contact film
-  near the paper's 9.7 um. The default case is elastic, with a 10 um drop.
+  near the paper's 9.7 um, on a smooth skirt. The default case is elastic, with a 15 um drop and
+  Omega = 12 um.
 """
 
 COARSE = {"numerics.crank_step": 4, "numerics.grid_theta": 19, "numerics.grid_axial": 11}
-RIGID = {"numerics.elastic": False, "skirt.profile": ["0 um", "0 um", "20 um"]}
+RIGID = {"numerics.elastic": False, "skirt.profile": ["0 um", "0 um", "20 um"], "surface.waviness_amplitude": "0 um"}
 
 
 def from_argv(argv):

@@ -166,6 +166,9 @@ class Numerics:
                               "the reference path of benchmarks/bench_elastic.py)", ("film", "local"))
     max_cycles: int = key("int", 20, "cycles before giving up on periodicity")
     periodic_tol: float = key("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance")
+    contact_threshold: float = key("ratio", 0.01, "contact ranges: the crank steps where the contact load "
+                                   "|F_c| exceeds this fraction of the cycle's largest, in [0, 1); 0 counts "
+                                   "any node with P_c > 0")
 
 
 @dataclass(frozen=True)

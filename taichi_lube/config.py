@@ -218,6 +218,8 @@ def _check_physics(out, raw):
     for k in ("reynolds_tol", "newton_tol", "periodic_tol", "elastic_tol"):
         if not 0 < nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]!r}: expected a number in (0, 1)")
+    if not 0 <= nu["contact_threshold"] < 1:
+        raise ConfigError(f"numerics.contact_threshold={nu['contact_threshold']!r}: expected a fraction in [0, 1)")
     if not 0 < nu["elastic_relax"] <= 1:
         raise ConfigError(f"numerics.elastic_relax={nu['elastic_relax']!r}: expected a number in (0, 1]")
     co = out["compliance"]

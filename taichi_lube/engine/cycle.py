@@ -246,6 +246,7 @@ class Simulation:
         return RunInfo(theta=self.grid.theta, y=self.grid.y, relief=self.grid.relief, crank_step_deg=self.step_deg,
                        rpm=self.rpm, dt=self.dt, mu_p=self.mu_p,
                        step_stroke=float(self.kin.s(np.radians(self.step_deg))),
+                       contact_threshold=self.case.numerics.contact_threshold,
                        compliance=None if self.elastic is None else self.elastic.info,
                        case=self.case.as_dict(), keep_fields=self.case.output.fields)
 

@@ -75,7 +75,9 @@ class RigidSkirt:
 
     def loads(self, ev: Evaluation, crank: Crank) -> Loads:
         pis = self.piston
-        film = film_loads(self.grid, ev.sol.p, ev.sol.g, ev.h, self.viscosity, crank.v, pis.a, pis.C_p)
+        shear = getattr(self.problem.flow_factors, "shear", None)   # a user's model may have none: smooth
+        film = film_loads(self.grid, ev.sol.p, ev.sol.g, ev.h, self.viscosity, crank.v, pis.a, pis.C_p,
+                          None if shear is None else shear(ev.h))
         con = contact_loads(self.grid, ev.P_c, crank.v, self.mu_p, pis.a, pis.C_p)
         return Loads(film, con)
 

@@ -74,13 +74,25 @@ class RunInfo:
     dt: float                   # crank step [s]
     mu_p: float                 # contact friction coefficient
     step_stroke: float          # s(crank step) [m]: the stroke from TDC over one step (paper's eq. 17)
+    contact_threshold: float    # contact ranges: |F_c| above this fraction of the cycle's largest
     compliance: dict | None     # where the compliance came from (None: rigid skirt)
     case: dict                  # the case in SI (Case.as_dict)
     keep_fields: bool           # record the fields of the last cycle
 
 
+def in_contact(F_c, nodes, threshold):
+    """The steps counted in contact: |F_c| above ``threshold`` x its largest over the cycle, or,
+    with ``threshold`` = 0, any node in contact (``nodes`` > 0). A load threshold keeps a
+    node grazing Omega, whose share of the load is nil and depends on the grid, out of the
+    ranges; the load is an integral, so the ranges it gives converge with the grid."""
+    F = np.abs(np.asarray(F_c, float))
+    if threshold == 0.0 or F.size == 0:
+        return np.asarray(nodes) > 0
+    return F > threshold * F.max() if F.max() > 0 else np.zeros(F.shape, bool)
+
+
 def contact_ranges(crank, on, step):
-    """[[start, end], ...] crank-angle intervals [deg] in which any node is in contact."""
+    """[[start, end], ...] crank-angle intervals [deg] of the steps where ``on`` holds."""
     out = []
     start = None
     for d, c in zip(crank, on):
@@ -200,7 +212,10 @@ class CycleResult:
                 F_fc_max_N=float(np.max(np.abs(s["F_fc"]))),
                 mu_p=float(self.info.mu_p),
                 E_c_J=energy_loss(s["F_fc"], s["v"], self.info.dt) if self.converged else float("nan"),
-                contact_ranges_deg=contact_ranges(crank, s["contact_nodes"] > 0, self.info.crank_step_deg),
+                contact_ranges_deg=contact_ranges(
+                    crank, in_contact(s["F_c"], s["contact_nodes"], self.info.contact_threshold),
+                    self.info.crank_step_deg),
+                contact_threshold=float(self.info.contact_threshold),
                 solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])),
                 d_max_um=float(s["d_max"].max() * 1e6))
         out["elastic"] = self.info.compliance is not None

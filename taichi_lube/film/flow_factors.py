@@ -32,6 +32,24 @@ stationary surface; MODEL.md's printed term ``-(U/2) Omega d(phi_s)/dy`` with th
 Near contact (a -> 1) ``phi_y -> 0`` closes the axial channels and ``hc_y -> 0``; beyond it
 (h <= Omega, a node in asperity contact) ``a`` is held at 1, so the factors stay bounded
 and finite: the film there carries no axial flow, and the contact model carries the load.
+
+Shear-stress factors (``model.shear(h) -> ShearFactors``), in the paper's eq. 14 form for the
+shear on the smooth liner, ``tau_l = (mu U/h)(phi_f + phi_fs) + (h/2) phi_fp dp/dy`` (U the
+liner's speed along +y). For any waviness across the sliding direction the 1-D flux fixes
+them from the same averages as the flow factors (docs/derivations.md section 4b):
+
+    phi_f = h <h^-1>,  phi_f + phi_fs = 4 h <h^-1> - 3 (hc_y/h)^2 / phi_y,  phi_fp = hc_y / h
+
+``SinusoidalWaviness``: phi_f = (1 - a^2)^(-1/2), phi_fs = 3 a^2 / ((2 + a^2) sqrt(1 - a^2)),
+phi_fp = 2 (1 - a^2)/(2 + a^2) (exact). The liner passes within h - Omega of the crests, so
+phi_f grows without bound as a -> 1; the shear factors take ``a <= SHEAR_A_MAX`` (the gap
+under a crest held at 1% of h, 0.12 um at h = 12 um, about a finished skirt's roughness),
+which bounds phi_f at 7.1 and phi_f + phi_fs at 14.1.
+``PaperWaviness``: eq. 6 gives (hc_y/h)^2/phi_y = 1 exactly; with the sinusoid's
+second-order phi_f = 1 + a^2/2: phi_f + phi_fs = 1 + 2 a^2 (the sinusoid's to second order),
+phi_fp = 1 - a^2. Bounded at contact.
+The force on the piston follows by the momentum balance of the film column,
+``tau_piston = -tau_l - h dp/dy``: see :func:`taichi_lube.film.skirt.film_loads`.
 """
 
 from __future__ import annotations
@@ -50,12 +68,28 @@ class FlowFactors:
 
 
 @dataclass(frozen=True)
+class ShearFactors:
+    """Shear-stress factors of eq. 14 [-], arrays of the shape of ``h`` (module docstring)."""
+
+    phi_f: np.ndarray
+    phi_fs: np.ndarray
+    phi_fp: np.ndarray
+
+
+SHEAR_A_MAX = 0.99
+"""Largest Omega/h the sinusoidal shear factors take (module docstring)."""
+
+
+@dataclass(frozen=True)
 class Smooth:
     """Smooth surfaces: phi = 1, hc = h."""
 
     def __call__(self, h: np.ndarray) -> FlowFactors:
         one = np.ones_like(h)
         return FlowFactors(one, one, h, h)
+
+    def shear(self, h: np.ndarray) -> ShearFactors:
+        return ShearFactors(np.ones_like(h), np.zeros_like(h), np.ones_like(h))
 
 
 @dataclass(frozen=True)
@@ -74,23 +108,40 @@ class _Waviness:
         phi_x, phi_y, hc_over_h = self._factors(a * a)
         return FlowFactors(phi_x, phi_y, h, h * hc_over_h)
 
+    def shear(self, h: np.ndarray) -> ShearFactors:
+        a = np.minimum(self.amplitude / h, self._a_max)
+        return ShearFactors(*self._shear(a * a))
+
 
 @dataclass(frozen=True)
 class PaperWaviness(_Waviness):
     """Waviness factors of the paper's eq. 6."""
 
+    _a_max = 1.0
+
     @staticmethod
     def _factors(a2):
         return 1.0 + a2, (1.0 - a2) ** 2, 1.0 - a2
+
+    @staticmethod
+    def _shear(a2):
+        return 1.0 + 0.5 * a2, 1.5 * a2, 1.0 - a2
 
 
 @dataclass(frozen=True)
 class SinusoidalWaviness(_Waviness):
     """Exact sinusoidal-waviness averages."""
 
+    _a_max = SHEAR_A_MAX
+
     @staticmethod
     def _factors(a2):
         return 1.0 + 1.5 * a2, 2.0 * (1.0 - a2) ** 2.5 / (2.0 + a2), 2.0 * (1.0 - a2) / (2.0 + a2)
+
+    @staticmethod
+    def _shear(a2):
+        root = np.sqrt(1.0 - a2)
+        return 1.0 / root, 3.0 * a2 / ((2.0 + a2) * root), 2.0 * (1.0 - a2) / (2.0 + a2)
 
 
 MODELS = {"smooth": Smooth, "paper": PaperWaviness, "sinusoidal": SinusoidalWaviness}

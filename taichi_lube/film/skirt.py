@@ -71,12 +71,18 @@ class FilmLoads:
     M_f: float      # moment of the friction force about the pin axis
 
 
-def film_loads(grid: SkirtGrid, p, g, h, viscosity, v, a, pin_offset) -> FilmLoads:
+def film_loads(grid: SkirtGrid, p, g, h, viscosity, v, a, pin_offset, shear=None) -> FilmLoads:
     """Pressure and shear loads of one film state.
 
     ``v`` [m/s]: the barrel's velocity along +y in the piston frame (the piston's upward
-    speed). Shear on the skirt along +y: ``tau = g mu v/h - (h/2) dp/dy`` (smooth shear
-    factors; a cavity shears only its fraction g of the gap).
+    speed). ``shear``: the waviness model's :class:`~taichi_lube.film.flow_factors.ShearFactors`
+    at ``h`` (None: smooth). The axial traction on the piston along +y is the momentum balance
+    of the film column, minus the liner's shear (eq. 14) minus ``h dp/dy``:
+
+        tau = g (mu v/h)(phi_f + phi_fs) - (h/2)(2 - phi_fp) dp/dy
+
+    which is the wall shear ``g mu v/h - (h/2) dp/dy`` of a smooth skirt, and on a wavy skirt
+    includes the pressure on the ridges' flanks. A cavity shears only its fraction g of the gap.
     """
     wet = ~grid.relief
     A = 2.0 * grid.area * wet
@@ -85,7 +91,11 @@ def film_loads(grid: SkirtGrid, p, g, h, viscosity, v, a, pin_offset) -> FilmLoa
     F = float(np.sum(A * p * cos))
     M = float(np.sum(A * p * cos * lever))
     dpdy = np.gradient(p, grid.dy, axis=1)
-    tau = g * viscosity * v / h - 0.5 * h * dpdy
+    if shear is None:
+        couette, poiseuille = 1.0, 1.0
+    else:
+        couette, poiseuille = shear.phi_f + shear.phi_fs, 2.0 - shear.phi_fp
+    tau = g * viscosity * v / h * couette - 0.5 * h * poiseuille * dpdy
     Fz = -A * tau                                   # on the piston, axial, + up
     F_f = float(np.sum(Fz))
     M_f = float(np.sum(Fz * (-grid.R * cos - pin_offset)))
