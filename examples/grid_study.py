@@ -1,0 +1,139 @@
+"""Grid and time-step independence of the mixed elastic cycle (issue 15, point 8).
+
+The default case (elastic, 1000 rpm) at Omega = 12, 14 and 16 um on three grids, each with
+twice the cells of the last in both directions (19x11, 37x21, 73x41, 1 deg), and at three
+crank steps on the middle grid (2, 1 and 0.5 deg). Every run is one ``taichi-lube run`` in a
+folder of its own under ``--out``; a folder that already holds a summary is not run again, so
+the study can be stopped and resumed. The tables give each quantity per grid, the change
+between the two finest, and Richardson's estimate where the three values give a clean order.
+
+    python examples/grid_study.py [--out DIR] [--jobs 2] [--amplitudes 12,14,16] [--quick]
+
+``--quick``: the two coarse grids and the 2 and 1 deg steps only (the test's size).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+GRIDS = ((19, 11), (37, 21), (73, 41))
+STEPS = (2.0, 1.0, 0.5)
+MIDDLE = GRIDS[1]
+QUANTITIES = (("h_min_um", "h_min [um]"), ("p_c_max_MPa", "P_c,max [MPa]"), ("F_c_max_N", "F_c,max [N]"),
+              ("E_c_J", "E_c [J]"), ("E_h_J", "E_h [J]"), ("E_f_J", "E_f [J]"), ("E_c_over_E_f", "E_c/E_f"))
+
+
+def run_name(grid, step, amplitude):
+    return f"g{grid[0]}x{grid[1]}_s{step:g}_o{amplitude:g}"
+
+
+def plan(amplitudes=(12, 14, 16), quick=False):
+    """[(name, grid, step, amplitude)]: the grid series at 1 deg and the step series on the
+    middle grid, without repeats."""
+    grids = GRIDS[:2] if quick else GRIDS
+    steps = STEPS[:2] if quick else STEPS
+    out = {}
+    for om in amplitudes:
+        for g in grids:
+            out[run_name(g, 1.0, om)] = (g, 1.0, om)
+        for st in steps:
+            out[run_name(MIDDLE, st, om)] = (MIDDLE, st, om)
+    return [(k, *v) for k, v in out.items()]
+
+
+def run_one(out_dir, name, grid, step, amplitude, case=None):
+    """One ``taichi-lube run`` into ``out_dir/name``; returns its summary (None if it wrote none)."""
+    folder = os.path.join(out_dir, name)
+    summary = os.path.join(folder, "summary.json")
+    if not os.path.exists(summary):
+        cmd = [sys.executable, "-m", "taichi_lube.cli", "run", *([case] if case else []), "--quiet",
+               "--amplitude", f"{amplitude:g}um", "--out", folder,
+               "--set", f"numerics.grid_theta={grid[0]}", "--set", f"numerics.grid_axial={grid[1]}",
+               "--set", f"numerics.crank_step={step:g}", "--set", "output.fields=false"]
+        with open(os.path.join(out_dir, name + ".log"), "w") as log:
+            subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, check=False)
+    return load(summary)
+
+
+def load(path):
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
+def richardson(coarse, middle, fine, ratio=2.0):
+    """(observed order, extrapolated value) from three values on grids refined by ``ratio``;
+    None where the order is not clean (changes not of one sign and shrinking)."""
+    d1, d2 = middle - coarse, fine - middle
+    if d1 == 0 or d2 == 0 or d1 * d2 < 0 or abs(d2) >= abs(d1):
+        return None
+    p = math.log(abs(d1 / d2)) / math.log(ratio)
+    return p, fine + d2 / (ratio ** p - 1.0)
+
+
+def _fmt(v):
+    return "-" if v is None else f"{v:.4g}"
+
+
+def table(series, label):
+    """A markdown table of one series [(label, summary)] (coarse to fine)."""
+    rows = [f"| {label} | " + " | ".join(h for _, h in QUANTITIES) + " | contact [deg] | cycles |",
+            "|---" * (len(QUANTITIES) + 3) + "|"]
+    for lab, s in series:
+        if s is None or not s.get("converged"):
+            rows.append(f"| {lab} | " + " | ".join("-" for _ in QUANTITIES)
+                        + f" | did not converge | {'-' if s is None else s['cycles']} |")
+            continue
+        rows.append(f"| {lab} | " + " | ".join(_fmt(s[k]) for k, _ in QUANTITIES)
+                    + f" | {s['contact_ranges_deg'] or 'none'} | {s['cycles']} |")
+    ok = [s for _, s in series if s is not None and s.get("converged")]
+    if len(ok) == len(series) and len(ok) >= 2:
+        rows.append("| change, two finest | " + " | ".join(
+            _fmt(100 * (ok[-1][k] - ok[-2][k]) / ok[-1][k]) + "%" if ok[-1][k] else "-" for k, _ in QUANTITIES)
+            + " | | |")
+    if len(ok) == len(series) == 3:
+        rich = [richardson(*(s[k] for s in ok)) for k, _ in QUANTITIES]
+        rows.append("| Richardson (order) | " + " | ".join(
+            "-" if r is None else f"{r[1]:.4g} ({r[0]:.1f})" for r in rich) + " | | |")
+    return "\n".join(rows)
+
+
+def tables(out_dir, amplitudes=(12, 14, 16), quick=False):
+    grids = GRIDS[:2] if quick else GRIDS
+    steps = STEPS[:2] if quick else STEPS
+    out = []
+    for om in amplitudes:
+        g = [(f"{a}x{b}", load(os.path.join(out_dir, run_name((a, b), 1.0, om), "summary.json"))) for a, b in grids]
+        s = [(f"{st:g} deg", load(os.path.join(out_dir, run_name(MIDDLE, st, om), "summary.json"))) for st in steps]
+        out += [f"Omega = {om:g} um, grids at 1 deg", table(g, "grid"), "",
+                f"Omega = {om:g} um, crank steps on {MIDDLE[0]}x{MIDDLE[1]}", table(s, "step"), ""]
+    return "\n".join(out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="grid-study")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--amplitudes", default="12,14,16")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--case", default=None)
+    a = ap.parse_args(argv)
+    amps = tuple(float(x) for x in a.amplitudes.split(","))
+    os.makedirs(a.out, exist_ok=True)
+    todo = plan(amps, a.quick)
+    # the finest runs first, so the two workers end together
+    todo.sort(key=lambda r: -(r[1][0] * r[1][1] / r[2]))
+    with ThreadPoolExecutor(max_workers=a.jobs) as pool:
+        list(pool.map(lambda r: run_one(a.out, *r, case=a.case), todo))
+    print(tables(a.out, amps, a.quick))
+
+
+if __name__ == "__main__":
+    main()
