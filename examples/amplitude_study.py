@@ -2,10 +2,10 @@
 12, 14, 16 um, printed side by side with the paper's numbers; and the minimum-contact
 amplitude of section 4.1 (contact occurs once Omega exceeds the no-contact minimum film).
 
-    python examples/amplitude_study.py [--coarse] [--elastic]
+    python examples/amplitude_study.py [--coarse] [--rigid] [--amplitudes 8,12,14,16,20]
 
-Rigid skirt by default (``presets.RIGID``, the README's Tables 2 and 3); ``--elastic`` runs the
-default elastic case.
+The default elastic case by default (the README's Tables 2 and 3); ``--rigid`` runs the rigid
+calibration (``presets.RIGID``).
 """
 
 from __future__ import annotations
@@ -68,7 +68,10 @@ def tables(rows):
 
 if __name__ == "__main__":
     over = presets.from_argv(sys.argv)
+    amps = (12, 14, 16)
+    if "--amplitudes" in sys.argv:
+        amps = tuple(float(a) for a in sys.argv[sys.argv.index("--amplitudes") + 1].split(","))
     h, deg = minimum_contact_amplitude(**over)
     print(f"minimum contact amplitude at 1000 rpm: Omega > {h:.3f} um (no-contact h_min at {deg:g} deg; "
           "paper 9.736 um)\n")
-    print(tables(run(**over)))
+    print(tables(run(amps, **over)))

@@ -41,12 +41,16 @@ def run(amplitude="12 um", **overrides):
 
 
 def table(rows):
-    out = [f"{'skirt':>8s} {'cavitation':>15s} {'h_min [um]':>11s} {'at [deg]':>9s} {'contact [deg]':>34s} {'converged':>9s}"
+    out = [f"{'skirt':>8s} {'cavitation':>15s} {'h_min [um]':>11s} {'at [deg]':>9s} {'p_h,max':>8s} {'P_c,max':>8s} "
+           f"{'F_c,max':>8s} {'E_h [J]':>8s} {'E_c [J]':>8s} {'contact [deg]':>34s} {'converged':>9s}"
            f"   | paper: h_min, at, contact"]
+    nan = float("nan")
     for (elastic, cav), s in rows:
         p = PAPER[(elastic, cav)]
-        out.append(f"{'elastic' if elastic else 'rigid':>8s} {cav:>15s} {s.get('h_min_um', float('nan')):11.3f} "
-                   f"{s.get('h_min_crank_deg', float('nan')):9g} {str(s.get('contact_ranges_deg')):>34s} "
+        out.append(f"{'elastic' if elastic else 'rigid':>8s} {cav:>15s} {s.get('h_min_um', nan):11.3f} "
+                   f"{s.get('h_min_crank_deg', nan):9g} {s.get('p_h_max_MPa', nan):8.2f} {s.get('p_c_max_MPa', nan):8.2f} "
+                   f"{s.get('F_c_max_N', nan):8.0f} {s.get('E_h_J', nan):8.2f} {s.get('E_c_J', nan):8.2f} "
+                   f"{str(s.get('contact_ranges_deg')):>34s} "
                    f"{str(s['converged']):>9s}   | {p[0] if p[0] else '-'}, {p[1]}, {p[2]}")
     return "\n".join(out)
 

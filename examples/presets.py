@@ -12,8 +12,8 @@ RIGID = {"numerics.elastic": False, "skirt.profile": ["0 um", "0 um", "20 um"], 
 
 
 def from_argv(argv):
-    """Overrides from the flags ``--coarse`` and ``--elastic`` (default: the rigid calibration)."""
+    """Overrides from the flags ``--coarse`` and ``--rigid`` (default: the default elastic case)."""
     over = dict(COARSE) if "--coarse" in argv else {}
-    if "--elastic" not in argv:
+    if "--rigid" in argv:
         over.update(RIGID)
     return over
