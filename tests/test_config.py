@@ -51,7 +51,7 @@ CASES = [
     (dict(edit={'clearance = "35 um"': 'clearance = "35 furlong"'}), "skirt.clearance='35 furlong': unknown unit 'furlong'"),
     (dict(edit={'clearance = "35 um"': 'clearance = "-5 um"'}), "skirt.clearance='-5 um': expected a value > 0"),
     (dict(edit={'a = "30 mm"': 'a = "80 mm"'}), "piston.a='80 mm': the pin axis must lie on the skirt, 0 < a < skirt.length=70 mm"),
-    (dict(edit={'"0 um", "40 um"]': '"0 um", "-500 um"]'}), "skirt.profile=['0 um', '0 um', '-500 um']: closes the gap"),
+    (dict(edit={'"0 um", "60 um"]': '"0 um", "-500 um"]'}), "skirt.profile=['0 um', '0 um', '-500 um']: closes the gap"),
     (dict(edit={'cavitation = "jfo"': 'cavitation = "elrod"'}), "numerics.cavitation='elrod': expected one of jfo, reynolds, half-sommerfeld, none"),
     (dict(edit={'crank_step = "1 deg"': 'crank_step = "7 deg"'}), "numerics.crank_step='7 deg': expected a step in (0, 10] deg that divides 720"),
     (dict(edit={'skirt = "builtin"': 'skirt = "rigid"'}), "compliance.skirt='rigid': expected 'builtin' or a matrix path"),
@@ -59,6 +59,8 @@ CASES = [
     (dict(edit={'skirt_thickness = "6 mm"': 'skirt_thickness = "0 mm"'}), "compliance.skirt_thickness='0 mm': expected a value > 0"),
     (dict(edit={"elastic_tol = 1e-6": "elastic_tol = 2.0"}), "numerics.elastic_tol=2.0: expected a number in (0, 1)"),
     (dict(edit={"rpm = 1000": 'rpm = "fast"'}), "operating.rpm='fast': expected '<number> <unit>'"),
+    (dict(edit={"periodic_tol = 0.01": "contact_threshold = 1.5\nperiodic_tol = 0.01"}),
+     "numerics.contact_threshold=1.5: expected a fraction in [0, 1)"),
 ]
 
 

@@ -66,3 +66,49 @@ def test_contact_friction_opposes_sliding_on_every_stroke():
     total = float(np.sum(np.abs(F_f + F_fc) * np.abs(v)) * dt)
     assert s["E_f_J"] == pytest.approx(total, rel=1e-12)
     assert s["E_c_over_E_f"] == pytest.approx(float(np.sum(np.abs(F_fc) * np.abs(v)) * dt) / total, rel=1e-12)
+
+
+def test_grid_study_richardson_recovers_a_known_order():
+    from examples import grid_study
+
+    for p in (1.0, 2.0):
+        f = [3.0 + 0.7 * h ** p for h in (0.4, 0.2, 0.1)]
+        order, limit = grid_study.richardson(*f)
+        assert order == pytest.approx(p, rel=1e-12) and limit == pytest.approx(3.0, rel=1e-12)
+    assert grid_study.richardson(1.0, 2.0, 1.5) is None        # oscillating: no clean order
+    assert grid_study.richardson(1.0, 1.1, 1.3) is None        # diverging
+
+
+@pytest.fixture(scope="module")
+def default_mixed():
+    """The default case itself (elastic, Omega = 12 um, 37x21 grid) at 2 deg steps."""
+    return simulate(load_config(**{"numerics.crank_step": 2}), build_progress=False)
+
+
+@pytest.mark.slow
+def test_default_case_touches_after_firing_tdc_on_the_default_grid(default_mixed):
+    s = default_mixed.summary()
+    assert s["converged"], s["message"]
+    ranges = s["contact_ranges_deg"]
+    assert ranges and all(360 <= a <= b <= 480 for a, b in ranges), ranges
+    assert s["h_min_um"] == pytest.approx(12.0, rel=0.03)        # the contact holds h near Omega
+    assert 0 < s["E_c_over_E_f"] < 0.5
+    # the contact load is spread, not a corner point load: P_c,max is below the load over
+    # one node's area
+    P = default_mixed.to_dataset()["P_c"].values
+    k = int(np.argmax(P.max(axis=(1, 2))))
+    assert (P[k] > 0).sum() >= 4
+
+
+def test_contact_ranges_follow_the_load_threshold():
+    from taichi_lube.engine.results import contact_ranges, in_contact
+
+    crank = np.arange(0.0, 20.0)
+    F = np.zeros(20)
+    F[3] = 0.5                          # one node grazing Omega: nil load
+    F[8:14] = [5, 100, 400, 300, 60, 2]
+    nodes = (F > 0).astype(int)
+    assert contact_ranges(crank, in_contact(F, nodes, 0.0), 1.0) == [[3.0, 3.0], [8.0, 13.0]]
+    assert contact_ranges(crank, in_contact(F, nodes, 0.01), 1.0) == [[8.0, 12.0]]
+    assert contact_ranges(crank, in_contact(-F, nodes, 0.2), 1.0) == [[9.0, 11.0]]   # |F_c|
+    assert contact_ranges(crank, in_contact(np.zeros(20), np.zeros(20), 0.01), 1.0) == []
