@@ -8,8 +8,11 @@ the study can be stopped and resumed. The tables give each quantity per grid, th
 between the two finest, and Richardson's estimate where the three values give a clean order.
 
     python examples/grid_study.py [--out DIR] [--jobs 2] [--amplitudes 12,14,16] [--quick]
+                                  [--grids 19x11,37x21]
 
-``--quick``: the two coarse grids and the 2 and 1 deg steps only (the test's size).
+``--quick``: the two coarse grids and the 2 and 1 deg steps only. ``--grids``: run only these
+grids of the series (the tables still show every run found under ``--out``). The first run on
+73x41 builds its compliance matrices (about an hour on 2 cores, then cached: issue 16).
 """
 
 from __future__ import annotations
@@ -33,11 +36,12 @@ def run_name(grid, step, amplitude):
     return f"g{grid[0]}x{grid[1]}_s{step:g}_o{amplitude:g}"
 
 
-def plan(amplitudes=(12, 14, 16), quick=False):
+def plan(amplitudes=(12, 14, 16), quick=False, grids=None):
     """[(name, grid, step, amplitude)]: the grid series at 1 deg and the step series on the
-    middle grid, without repeats."""
-    grids = GRIDS[:2] if quick else GRIDS
-    steps = STEPS[:2] if quick else STEPS
+    middle grid, without repeats; ``grids`` restricts the grid series (the step series runs
+    only if it includes the middle grid)."""
+    grids = grids or (GRIDS[:2] if quick else GRIDS)
+    steps = (STEPS[:2] if quick else STEPS) if MIDDLE in grids else ()
     out = {}
     for om in amplitudes:
         for g in grids:
@@ -124,10 +128,17 @@ def main(argv=None):
     ap.add_argument("--amplitudes", default="12,14,16")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--case", default=None)
+    ap.add_argument("--grids", default=None)
     a = ap.parse_args(argv)
     amps = tuple(float(x) for x in a.amplitudes.split(","))
+    grids = None
+    if a.grids:
+        grids = tuple(tuple(int(n) for n in g.split("x")) for g in a.grids.split(","))
+        bad = [g for g in grids if g not in GRIDS]
+        if bad:
+            ap.error(f"--grids={a.grids!r}: expected some of {', '.join(f'{m}x{n}' for m, n in GRIDS)}")
     os.makedirs(a.out, exist_ok=True)
-    todo = plan(amps, a.quick)
+    todo = plan(amps, a.quick, grids)
     # the finest runs first, so the two workers end together
     todo.sort(key=lambda r: -(r[1][0] * r[1][1] / r[2]))
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
