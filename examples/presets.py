@@ -3,7 +3,7 @@
 - ``COARSE``: a 19x11 film grid and 4 deg steps, for quick runs (tests, ``--coarse``).
 - ``RIGID``: the rigid-skirt calibration of the speed and amplitude studies (the README's
   Tables 1-3): no elasticity, and the 5 um barrel drop that brought the rigid no-contact film
-  near the paper's 9.7 um, on a smooth skirt. The default case is elastic, with a 15 um drop and
+  near the paper's 9.7 um, on a smooth skirt. The default case is elastic, with a 10 um drop and
   Omega = 12 um.
 """
 
