@@ -2,6 +2,8 @@
 with the pressures it reports, the barrel contact meets its complementarity conditions, and the
 elastic and rigid skirts differ as the paper reports."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -115,3 +117,40 @@ def test_contact_response_is_the_derivative_of_the_barrel_contact():
     assert np.max(np.abs(fd - lin)) <= 1e-3 * np.max(np.abs(dx))
     # the contact takes up most of the opening's change on its own nodes: it is stiffer than the barrel
     assert np.max(np.abs(lin[a])) < 0.5 * np.max(np.abs(dx[a]))
+
+
+def test_coupled_solve_below_the_film_noise_floor_takes_precise_film_solves():
+    """A film whose pressures carry an error proportional to its tolerance (random, fresh at
+    every solve) puts a floor under the fixed point's residual, 5 x tol here. The coupled solve
+    then reruns its rounds with precise film solves (a tenth of the error) and converges; a film
+    that ignores ``precise`` keeps the floor, and the solve fails, naming its worst node."""
+    from taichi_lube.film import solve
+    from taichi_lube.solid import tolerances as ST
+    from taichi_lube.solid.coupling import Loading, solve_elastic
+    from taichi_lube.errors import ConvergenceError
+
+    sim = Simulation(load_config(**{**ELASTIC, "surface.waviness_amplitude": "12 um"}), build_progress=False)
+    loading = Loading(sim.elastic, "total")
+    g = sim.grid
+    h0 = g.thickness(sim.c, -5e-6, -10e-6)
+    mask = ~g.relief
+    A = sim.elastic.area
+    rng = np.random.default_rng(1)
+    p_ref = solve(sim.model.problem, h0, (0.0, 5.0), tol=1e-10).p
+    unit = np.abs(loading.film((p_ref.max() * rng.uniform(-1, 1, h0.size)) * A)).max()
+    tol = 1e-9
+    eps = 5 * tol / unit
+
+    def noisy(honours_precise):
+        def film(h, precise=False):
+            sol = solve(sim.model.problem, h, (0.0, 5.0), tol=1e-10)
+            scale = eps * (ST.PRECISE_FILM_FACTOR if precise and honours_precise else 1.0)
+            noise = scale * p_ref.max() * rng.uniform(-1, 1, h.shape) * (sol.p > 0)
+            return dataclasses.replace(sol, p=sol.p + noise)
+        return film
+
+    law = Johnson(12e-6, 250e-6, sim.E)
+    es = solve_elastic(h0, noisy(True), law, loading, np.zeros_like(h0), np.zeros_like(h0), mask, tol=tol)
+    assert es.residual <= tol
+    with pytest.raises(ConvergenceError, match=r"worst at film node \(\d+, \d+\)"):
+        solve_elastic(h0, noisy(False), law, loading, np.zeros_like(h0), np.zeros_like(h0), mask, tol=tol)

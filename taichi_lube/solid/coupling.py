@@ -293,7 +293,8 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
                   where="", sensitivity=None):
     """Solve the coupled film-contact-deformation problem (module docstring).
 
-    ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
+    ``film(h, precise) -> ReynoldsSolution`` (warm-started by the caller; ``precise``: to
+    ``tolerances.PRECISE_FILM_FACTOR`` of its usual tolerance); ``law``: the contact law
     (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
     ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None);
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
@@ -307,6 +308,10 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     each halved until the residual falls. This is for the map's kinks, where the mixing cycles:
     a node at the contact onset h = Omega, where the waviness flow factors stop changing and
     the contact takes over.
+
+    Where the rounds stall within ``PRECISE_WITHIN`` x ``tol``, the film solves' own error is the
+    floor (the free bottom edge of the skirt magnifies it most): the rounds run again from the
+    best iterate with precise film solves.
     """
     shape = h0.shape
     hist = history if history is not None else AndersonHistory()
@@ -322,7 +327,13 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         if h.min() <= 0.0:
             return None
         count[0] += 1
-        sol = film(h)
+        try:
+            sol = film(h, trial.precise)
+        except ConvergenceError:
+            if not trial.precise:
+                raise
+            trial.precise_failed = True     # the film cannot go below its floor: report the stall
+            return None
         f = loading.film(sol.p.ravel() * area) - x
         res = float(np.max(np.abs(f)))
         if not np.isfinite(res):
@@ -332,6 +343,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         return res, f, (h, sol, P_try, d_c)
 
     trial.P_c = P0
+    trial.precise = trial.precise_failed = False
 
     def done(x, res, state):
         h, sol, P_c, d_c = state
@@ -351,7 +363,20 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     beta = relax
     # Rounds of the two phases: where the descent finds no decrease (the film solves' noise, or
     # a kink), the mixing starts again from the best iterate with a fresh preconditioner.
-    for _round in range(T.ROUNDS):
+    for _round in range(2 * T.ROUNDS):
+        if _round == T.ROUNDS:
+            if trial.precise or best[0] > T.PRECISE_WITHIN * tol:
+                break
+            # the floor of the film solves: the best iterate again, with precise film solves
+            trial.precise = True
+            trial.P_c = best[3][2]
+            hist.clear()
+            out = trial(best[1])
+            if out is None:
+                break
+            best = (out[0], best[1].copy(), out[1], out[2])
+        if trial.precise_failed:
+            break
         if _round:
             res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
             trial.P_c = state[2]
@@ -374,7 +399,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
                 gamma = np.linalg.lstsq(Fm, fp, rcond=None)[0]
                 step = step - (np.column_stack(hist.dX) + beta * Fm) @ gamma
             out = trial(x + step)
-            while out is None and count[0] < max_iter:
+            while out is None and count[0] < max_iter and not trial.precise_failed:
                 step = 0.5 * step                # backtrack toward the last admissible iterate
                 hist.clear()
                 x_prev = f_prev = None
@@ -400,7 +425,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
             moved = False
             for direction in (pre(f), f):
                 t = 1.0
-                while t >= T.DESCENT_MIN_STEP and count[0] < max_iter:
+                while t >= T.DESCENT_MIN_STEP and count[0] < max_iter and not trial.precise_failed:
                     out = trial(x + t * direction)
                     if out is not None and out[0] < (1.0 - T.ARMIJO * t) * res:
                         x = x + t * direction
@@ -420,6 +445,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     node = np.unravel_index(int(np.argmax(np.abs(f))), shape)
     raise ConvergenceError(
         f"elastic coupling{where} did not converge: max |G(d) - d| = {res:.3g} m > numerics.elastic_tol "
-        f"({tol:.3g} m) after {count[0]} film solves, worst at film node {tuple(int(i) for i in node)} "
+        f"({tol:.3g} m) after {count[0]} film solves{', the last precise' if trial.precise else ''}, "
+        f"worst at film node {tuple(int(i) for i in node)} "
         f"(h - Omega = {1e9 * (h[node] - law.amplitude):.3g} nm, {int((P_c > 0).sum())} nodes in contact); "
         "try a larger numerics.max_elastic or numerics.elastic_tol", iterations=count[0], residual=res, tol=tol)

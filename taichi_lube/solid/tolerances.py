@@ -35,3 +35,9 @@ DESCENT_MIN_STEP = 1.0 / 1024
 """Shortest step of the monotone descent's halving before it tries the next direction."""
 ROUNDS = 4
 """Rounds of mixing then descent a coupled solve may take, each from the best iterate so far."""
+PRECISE_WITHIN = 100.0
+"""A coupled solve that stalls within this factor of its tolerance takes ROUNDS more rounds with
+precise film solves (PRECISE_FILM_FACTOR): the stall is then the film solves' error."""
+PRECISE_FILM_FACTOR = 0.1
+"""Precise film solves run to this fraction of their usual tolerance (1e-11 by default; the
+smoothing Newton reaches about 5e-12)."""
