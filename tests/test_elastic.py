@@ -2,8 +2,6 @@
 with the pressures it reports, the barrel contact meets its complementarity conditions, and the
 elastic and rigid skirts differ as the paper reports."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -119,38 +117,33 @@ def test_contact_response_is_the_derivative_of_the_barrel_contact():
     assert np.max(np.abs(lin[a])) < 0.5 * np.max(np.abs(dx[a]))
 
 
-def test_coupled_solve_below_the_film_noise_floor_takes_precise_film_solves():
-    """A film whose pressures carry an error proportional to its tolerance (random, fresh at
-    every solve) puts a floor under the fixed point's residual, 5 x tol here. The coupled solve
-    then reruns its rounds with precise film solves (a tenth of the error) and converges; a film
-    that ignores ``precise`` keeps the floor, and the solve fails, naming its worst node."""
-    from taichi_lube.film import solve
-    from taichi_lube.solid import tolerances as ST
-    from taichi_lube.solid.coupling import Loading, solve_elastic
-    from taichi_lube.errors import ConvergenceError
+def test_coupled_solve_converges_where_the_contact_ends():
+    """A coupled solve captured where the old monotone descent stalled: the default case at
+    Omega = 16 um, 409 deg, the contact ending (15 nodes), stalled at max |G(d) - d| = 4.4e-11 m
+    against 3.5e-11 m after 200 film solves. The film solves are not the floor there (two warm
+    starts give G within 2e-15 m); the Newton step makes the residual rise before it falls. The
+    descent's uphill Newton steps converge it."""
+    import os
 
-    sim = Simulation(load_config(**{**ELASTIC, "surface.waviness_amplitude": "12 um"}), build_progress=False)
-    loading = Loading(sim.elastic, "total")
-    g = sim.grid
-    h0 = g.thickness(sim.c, -5e-6, -10e-6)
-    mask = ~g.relief
-    A = sim.elastic.area
-    rng = np.random.default_rng(1)
-    p_ref = solve(sim.model.problem, h0, (0.0, 5.0), tol=1e-10).p
-    unit = np.abs(loading.film((p_ref.max() * rng.uniform(-1, 1, h0.size)) * A)).max()
-    tol = 1e-9
-    eps = 5 * tol / unit
+    from taichi_lube.film import Transient, linearise, solve
+    from taichi_lube.solid.coupling import solve_elastic
 
-    def noisy(honours_precise):
-        def film(h, precise=False):
-            sol = solve(sim.model.problem, h, (0.0, 5.0), tol=1e-10)
-            scale = eps * (ST.PRECISE_FILM_FACTOR if precise and honours_precise else 1.0)
-            noise = scale * p_ref.max() * rng.uniform(-1, 1, h.shape) * (sol.p > 0)
-            return dataclasses.replace(sol, p=sol.p + noise)
-        return film
+    D = np.load(os.path.join(os.path.dirname(__file__), "data", "stall_omega16_409deg.npz"))
+    sim = Simulation(load_config(**{"surface.waviness_amplitude": "16 um"}), build_progress=False)
+    m = sim.model
+    tr = Transient(sim.dt, D["h_old"], D["g_old"])
+    last = [D["p_last"], D["g_last"]]
 
-    law = Johnson(12e-6, 250e-6, sim.E)
-    es = solve_elastic(h0, noisy(True), law, loading, np.zeros_like(h0), np.zeros_like(h0), mask, tol=tol)
-    assert es.residual <= tol
-    with pytest.raises(ConvergenceError, match=r"worst at film node \(\d+, \d+\)"):
-        solve_elastic(h0, noisy(False), law, loading, np.zeros_like(h0), np.zeros_like(h0), mask, tol=tol)
+    def film(h):
+        sol = solve(m.problem, h, (0.0, float(D["v"])), transient=tr, p0=last[0], g0=last[1], tol=1e-10)
+        last[:] = [sol.p, sol.g]
+        return sol
+
+    tol = float(D["tol"])
+    es = solve_elastic(D["h0"], film, m.law, m.loading, D["d_s0"], D["P0"], ~sim.grid.relief, tol=tol,
+                       sensitivity=lambda h, sol: linearise(m.problem, sol))
+    assert es.residual <= tol and es.iterations < 100
+    assert (es.P_c > 0).sum() >= 10
+    # the fixed point it reports: G(d) = d to tol, recomputed from its own film pressure
+    G = m.loading.film(es.sol.p.ravel() * sim.elastic.area).reshape(es.d_s.shape)
+    assert np.abs(G - es.d_s).max() <= tol

@@ -27,7 +27,6 @@ import numpy as np
 from ..film import Transient, linearise, solve
 from ..film.skirt import film_loads
 from ..solid.contact import contact_loads
-from ..solid import tolerances as ST
 from ..solid.coupling import AndersonHistory, Loading, solve_elastic
 from . import tolerances as T
 from .state import Anchor, CoupledState, Crank, Evaluation, Loads, StepState
@@ -204,10 +203,9 @@ class ElasticSkirt(RigidSkirt):
         d_s0 = self._predicted_deformation(e, state, warm.d_s)
         last = warm             # each film solve starts from the one before
 
-        def film(h, precise=False):
+        def film(h):
             nonlocal last
-            tol = T.ELASTIC_REYNOLDS_FACTOR * nu.reynolds_tol * (ST.PRECISE_FILM_FACTOR if precise else 1.0)
-            sol = self.solve_film(h, state, crank.v, last.p, last.g, tol)
+            sol = self.solve_film(h, state, crank.v, last.p, last.g, T.ELASTIC_REYNOLDS_FACTOR * nu.reynolds_tol)
             last = sol
             return sol
 

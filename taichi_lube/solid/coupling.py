@@ -194,19 +194,20 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
 
 
 
-def contact_response(P_c, law, elasticity):
+def contact_response(P_c, law, elasticity, floor=0.0):
     """The barrel contact's linear response to the skirt opening: where the contact carries the
     load, a change dx of the opening before contact is taken up by the contact and the barrel,
     and the film sees dh = dx - Q dx[a] (``a``: the nodes in contact, strictly inside
     0 < P < P_max). From the linearised contact conditions on ``a``,
     dx_a + (C_aa A_a + Omega d delta/dP) dP_a = 0 and dh = dx + C[:, a] A_a dP_a:
     Q = C[:, a] A_a (C_aa A_a + Omega d delta/dP)^-1. Returns (a, Q), or None without contact
-    or with a rigid barrel (then dh = dx)."""
+    or with a rigid barrel (then dh = dx). ``floor``: count only the nodes above this share of
+    the largest P (the response of the piece where the nodes near the onset have left)."""
     loading = _loading(elasticity)
     if not loading.has_contact or P_c is None:
         return None
     Pf = np.ravel(P_c)
-    a = np.flatnonzero((Pf > 0.0) & (Pf < law.P_max))
+    a = np.flatnonzero((Pf > floor * Pf.max()) & (Pf > 0.0) & (Pf < law.P_max))
     if a.size == 0:
         return None
     A = loading.elasticity.area[a]
@@ -293,8 +294,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
                   where="", sensitivity=None):
     """Solve the coupled film-contact-deformation problem (module docstring).
 
-    ``film(h, precise) -> ReynoldsSolution`` (warm-started by the caller; ``precise``: to
-    ``tolerances.PRECISE_FILM_FACTOR`` of its usual tolerance); ``law``: the contact law
+    ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
     (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
     ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None);
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
@@ -303,15 +303,15 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
 
     Two phases. First the preconditioned Anderson mixing, fast where the map is smooth. Where it
     goes astray (a residual ``RESTART_GROWTH`` times the best), or makes no new best in
-    ``STAGNATION`` solves, the solve turns to a monotone descent from the best iterate: each
-    iteration tries the preconditioned step and then the plain fixed-point step ``G(d) - d``,
-    each halved until the residual falls. This is for the map's kinks, where the mixing cycles:
-    a node at the contact onset h = Omega, where the waviness flow factors stop changing and
-    the contact takes over.
+    ``STAGNATION`` solves, the solve turns to a descent from the best iterate: each iteration
+    tries the preconditioned (Newton) step, then the Newton step of the piece of the map where
+    the nodes at the contact onset have left the contact (``ONSET_SHARE``), each halved until the
+    residual falls. This is for the map's kinks, where the mixing cycles: a node at the contact
+    onset h = Omega, where the waviness flow factors stop changing and the contact takes over.
 
-    Where the rounds stall within ``PRECISE_WITHIN`` x ``tol``, the film solves' own error is the
-    floor (the free bottom edge of the skirt magnifies it most): the rounds run again from the
-    best iterate with precise film solves.
+    The descent takes up to ``NONMONOTONE`` Newton steps in a row that do not decrease the
+    residual (near the solution the film's stiff response at the contact nodes makes it rise
+    before it falls), and the plain step only after them.
     """
     shape = h0.shape
     hist = history if history is not None else AndersonHistory()
@@ -327,13 +327,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         if h.min() <= 0.0:
             return None
         count[0] += 1
-        try:
-            sol = film(h, trial.precise)
-        except ConvergenceError:
-            if not trial.precise:
-                raise
-            trial.precise_failed = True     # the film cannot go below its floor: report the stall
-            return None
+        sol = film(h)
         f = loading.film(sol.p.ravel() * area) - x
         res = float(np.max(np.abs(f)))
         if not np.isfinite(res):
@@ -343,7 +337,6 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         return res, f, (h, sol, P_try, d_c)
 
     trial.P_c = P0
-    trial.precise = trial.precise_failed = False
 
     def done(x, res, state):
         h, sol, P_c, d_c = state
@@ -363,20 +356,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     beta = relax
     # Rounds of the two phases: where the descent finds no decrease (the film solves' noise, or
     # a kink), the mixing starts again from the best iterate with a fresh preconditioner.
-    for _round in range(2 * T.ROUNDS):
-        if _round == T.ROUNDS:
-            if trial.precise or best[0] > T.PRECISE_WITHIN * tol:
-                break
-            # the floor of the film solves: the best iterate again, with precise film solves
-            trial.precise = True
-            trial.P_c = best[3][2]
-            hist.clear()
-            out = trial(best[1])
-            if out is None:
-                break
-            best = (out[0], best[1].copy(), out[1], out[2])
-        if trial.precise_failed:
-            break
+    for _round in range(T.ROUNDS):
         if _round:
             res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
             trial.P_c = state[2]
@@ -399,7 +379,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
                 gamma = np.linalg.lstsq(Fm, fp, rcond=None)[0]
                 step = step - (np.column_stack(hist.dX) + beta * Fm) @ gamma
             out = trial(x + step)
-            while out is None and count[0] < max_iter and not trial.precise_failed:
+            while out is None and count[0] < max_iter:
                 step = 0.5 * step                # backtrack toward the last admissible iterate
                 hist.clear()
                 x_prev = f_prev = None
@@ -415,37 +395,63 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         if res <= tol:
             return done(x, res, state)
         hist.clear()
-        # ---- phase 2: monotone descent from the best iterate
+        # ---- phase 2: descent from the best iterate
         res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
         trial.P_c = state[2]
+        uphill = 0
         while res > tol and count[0] < max_iter:
             h_pre, sol_pre = state[0], state[1]
-            pre = Preconditioner(loading, h_pre, sol_pre, None if sensitivity is None else sensitivity(h_pre, sol_pre),
-                                 contact_response(state[2], law, loading))
+            lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
+
+            def newton(floor):
+                return Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading, floor))(f)
+
             moved = False
-            for direction in (pre(f), f):
+            tried = []          # the Newton trials: (res, t, out)
+            # the Newton step of this piece of the map, then of the pieces where the nodes at the
+            # contact onset have left it (where the contact ends the map has a kink), then the
+            # plain fixed-point step
+            directions = [(newton(0.0), T.NEWTON_MIN_STEP)]
+            P_now = np.ravel(state[2])
+            if np.any((P_now > 0) & (P_now <= T.ONSET_SHARE * P_now.max())):
+                directions.append((newton(T.ONSET_SHARE), T.NEWTON_MIN_STEP))
+            if uphill >= T.NONMONOTONE:
+                directions.append((f, T.DESCENT_MIN_STEP))
+            for k, (direction, t_min) in enumerate(directions):
                 t = 1.0
-                while t >= T.DESCENT_MIN_STEP and count[0] < max_iter and not trial.precise_failed:
+                while t >= t_min and count[0] < max_iter:
                     out = trial(x + t * direction)
+                    if out is not None and k == 0:
+                        tried.append((out[0], t, out))
                     if out is not None and out[0] < (1.0 - T.ARMIJO * t) * res:
                         x = x + t * direction
                         res, f, state = out
                         best = (res, x.copy(), f.copy(), state)
-                        moved = True
+                        moved, uphill = True, 0
                         break
                     t *= 0.5
                 if moved:
                     break
+                if k == 0:
+                    first = direction
                 trial.P_c = state[2]
             if not moved:
-                break
+                # no decrease: near the solution the map's stiff response to the contact nodes
+                # (the film holds them near Omega) makes the residual rise before it falls, so a
+                # few Newton steps are taken uphill; ``best`` keeps the lowest
+                if uphill >= T.NONMONOTONE or not tried or count[0] >= max_iter:
+                    break
+                r_t, t, out = min(tried, key=lambda z: z[0])
+                x = x + t * first
+                res, f, state = out
+                trial.P_c = state[2]
+                uphill += 1
         if res <= tol:
             return done(x, res, state)
     h, sol, P_c, _ = state
     node = np.unravel_index(int(np.argmax(np.abs(f))), shape)
     raise ConvergenceError(
         f"elastic coupling{where} did not converge: max |G(d) - d| = {res:.3g} m > numerics.elastic_tol "
-        f"({tol:.3g} m) after {count[0]} film solves{', the last precise' if trial.precise else ''}, "
-        f"worst at film node {tuple(int(i) for i in node)} "
+        f"({tol:.3g} m) after {count[0]} film solves, worst at film node {tuple(int(i) for i in node)} "
         f"(h - Omega = {1e9 * (h[node] - law.amplitude):.3g} nm, {int((P_c > 0).sum())} nodes in contact); "
         "try a larger numerics.max_elastic or numerics.elastic_tol", iterations=count[0], residual=res, tol=tol)

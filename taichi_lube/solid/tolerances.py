@@ -33,11 +33,15 @@ STAGNATION = 12
 to its monotone descent (the mixing cycles at a kink of the map)."""
 DESCENT_MIN_STEP = 1.0 / 1024
 """Shortest step of the monotone descent's halving before it tries the next direction."""
+NEWTON_MIN_STEP = 1.0 / 8
+"""Shortest step of the descent's Newton directions (a Newton step that fails at 1/8 points the
+wrong way: the next direction is tried)."""
+NONMONOTONE = 3
+"""Newton steps the descent may take in a row without a decrease (the best of its trials) before
+the round ends."""
 ROUNDS = 4
 """Rounds of mixing then descent a coupled solve may take, each from the best iterate so far."""
-PRECISE_WITHIN = 100.0
-"""A coupled solve that stalls within this factor of its tolerance takes ROUNDS more rounds with
-precise film solves (PRECISE_FILM_FACTOR): the stall is then the film solves' error."""
-PRECISE_FILM_FACTOR = 0.1
-"""Precise film solves run to this fraction of their usual tolerance (1e-11 by default; the
-smoothing Newton reaches about 5e-12)."""
+ONSET_SHARE = 0.05
+"""The monotone descent's second Newton direction leaves out of the contact response the nodes
+below this share of the largest contact pressure (the piece of the map where they have left)."""
+
