@@ -14,7 +14,7 @@ from taichi_lube import load_config
 from taichi_lube.engine.cycle import Simulation
 from taichi_lube.engine.results import energy_loss
 from taichi_lube.engine.state import StepState
-from taichi_lube.film.skirt import SkirtGrid, film_loads, wet_weights
+from taichi_lube.film.skirt import SkirtGrid, film_loads
 from taichi_lube.solid.contact import contact_loads
 
 
@@ -43,9 +43,7 @@ def _grid(nt, ny, relief=True):
     g = SkirtGrid.from_case(load_config(**{"numerics.grid_theta": nt, "numerics.grid_axial": ny}))
     if relief:
         return g
-    wy = np.full(ny, g.dy)
-    wy[[0, -1]] *= 0.5
-    return SkirtGrid(g.theta, g.y, g.R, g.L, g.f, np.zeros_like(g.relief), g.R * np.outer(wet_weights(g.theta, 0, 0), wy))
+    return SkirtGrid(g.theta, g.y, g.R, g.L, g.f, np.zeros_like(g.relief), g.area)
 
 
 def _film_closed_forms(R, L, a, C_p, P0, h0, eps, mu, v):
@@ -95,8 +93,8 @@ def test_film_loads_cavity_shears_its_fraction_and_relief_carries_nothing():
     g = np.where(grid.y[None, :] > 0.5 * grid.L, 0.4, 1.0) * np.ones_like(h)
     mu, v = 0.01, -5.0
     fl = film_loads(grid, np.zeros_like(h), g, h, mu, v, 0.03, 0.0)
-    # relief 60-120 deg: wet arc 2 pi/3 of the half circumference; half the skirt at g = 0.4
-    wet = 2 * grid.R * (2 * np.pi / 3)
+    # relief 60-120 deg: the film nodes' cells cover [0, 62.5] and [117.5, 180] deg at 37 nodes
+    wet = 2 * grid.R * (2 * np.pi / 3 + np.radians(5.0))
     # the node at y = L/2 has g = 1, so g = 1 holds over [0, L/2 + dy/2]
     expected = -mu * v / 30e-6 * wet * ((0.5 * grid.L + 0.5 * grid.dy) + 0.4 * (0.5 * grid.L - 0.5 * grid.dy))
     assert fl.F_f == pytest.approx(expected, rel=1e-12)
@@ -124,8 +122,9 @@ def test_contact_loads_closed_forms():
 def test_concentric_skirt_friction_energy_is_the_couette_closed_form():
     """A centred skirt with a straight profile: h = c everywhere, so the film carries no
     pressure and the friction is Couette, F_f = -mu v A_wet/c. Over the cycle
-    E = mu (A_wet/c) int v^2 dt, with A_wet = 2 R L (pi - relief) and int v^2 dt from the
-    crank-slider's exact velocity by quadrature."""
+    E = mu (A_wet/c) int v^2 dt, with A_wet = 2 R L (pi - relief + dtheta) (the film nodes'
+    cells reach half a cell into the relief at each edge) and int v^2 dt from the crank-slider's
+    exact velocity by quadrature."""
     case = load_config(**{**COARSE, "skirt.profile": ["0 um"], "numerics.crank_step": 2})
     sim = Simulation(case, build_progress=False)
     c, mu = case.skirt.clearance, case.lubricant.viscosity
@@ -137,7 +136,8 @@ def test_concentric_skirt_friction_energy_is_the_couette_closed_form():
         F.append(sim.model.loads(ev, cr).film.F_f)
         v.append(cr.v)
     F, v = np.array(F), np.array(v)
-    A_wet = 2 * case.R * case.skirt.length * (np.pi - np.radians(case.skirt.relief_end - case.skirt.relief_start))
+    dtheta = sim.grid.theta[1] - sim.grid.theta[0]
+    A_wet = 2 * case.R * case.skirt.length * (np.pi - np.radians(case.skirt.relief_end - case.skirt.relief_start) + dtheta)
     np.testing.assert_allclose(F, -mu * v * A_wet / c, rtol=1e-6, atol=1e-9)
     r, l, om = case.engine.stroke / 2, case.engine.rod_length, case.operating.omega
 

@@ -3,8 +3,10 @@
 Grid: ``theta`` over the half circumference [0, pi] (rad; 0 = major-thrust side), ``y`` [m]
 along the skirt from its top edge (0) to its bottom edge (L); arrays are (n_theta, n_y) with
 x = R theta as the solver's first axis. Loads are twice the half-domain integrals (symmetry
-about the thrust plane), with trapezoid weights; around the pin-boss relief each node's
-weight is the wet part of its cell (``wet_weights``).
+about the thrust plane), with trapezoid weights. The film covers the cells of the nodes outside
+the pin-boss relief: its edge nodes keep their whole cell, as the film solve's control volumes
+do (the fixed p = 0 sits on the first relief node), so the wetted arc exceeds the relief's
+complement by up to one cell (5 deg at 37 nodes), an error of first order in the grid.
 
 Frames (docs/cycle.md): lateral X + toward the anti-thrust side, axial Z + up, moments
 counter-clockwise in the X-Z plane about the pin axis (+ raises the tilt (e_b - e_t)/L).
@@ -49,7 +51,8 @@ class SkirtGrid:
         relief = np.zeros((nt, ny), bool)
         # nodes strictly inside the relief carry no film; its edges stay film nodes
         relief[(deg > sk.relief_start + 1e-9) & (deg < sk.relief_end - 1e-9), :] = True
-        wt = wet_weights(theta, np.radians(sk.relief_start), np.radians(sk.relief_end))
+        wt = np.full(nt, theta[1] - theta[0])
+        wt[[0, -1]] *= 0.5
         wy = np.full(ny, y[1] - y[0])
         wy[[0, -1]] *= 0.5
         area = case.R * np.outer(wt, wy)
@@ -59,23 +62,6 @@ class SkirtGrid:
         """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(y) (MODEL.md eq. 4)."""
         e = e_t + (e_b - e_t) * self.y / self.L
         return c + np.outer(np.cos(self.theta), e) + self.f[None, :]
-
-
-def wet_weights(theta, start, end):
-    """Circumferential weights [rad] of the nodes ``theta`` over [0, pi] with the relief (start,
-    end) dry. Each wet arc, [0, start] and [end, pi], is shared among the film nodes on it (the
-    nodes outside the relief) at the midpoints between them, so the wetted area is exact on any
-    grid, 2 R L (pi - (end - start)); without a relief these are the trapezoid weights. Relief
-    nodes weigh 0."""
-    w = np.zeros_like(theta)
-    arcs = [(theta[0], start), (end, theta[-1])] if end > start else [(theta[0], theta[-1])]
-    for a, b in arcs:
-        on = np.flatnonzero((theta >= a - 1e-9) & (theta <= b + 1e-9))
-        if on.size:
-            t = theta[on]
-            edges = np.concatenate(([a], 0.5 * (t[1:] + t[:-1]), [b]))
-            w[on] = np.diff(edges)
-    return w
 
 
 @dataclass(frozen=True)
