@@ -12,7 +12,7 @@ between the two finest, and Richardson's estimate where the three values give a 
 
 ``--quick``: the two coarse grids and the 2 and 1 deg steps only. ``--grids``: run only these
 grids of the series (the tables still show every run found under ``--out``). The first run on
-73x41 builds its compliance matrices (about an hour on 2 cores, then cached: issue 16).
+73x41 builds its compliance matrices (about 40 minutes here, then cached: issue 16).
 """
 
 from __future__ import annotations
