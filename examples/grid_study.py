@@ -83,7 +83,7 @@ def richardson(coarse, middle, fine, ratio=2.0):
 
 
 def _fmt(v):
-    return "-" if v is None else f"{v:.4g}"
+    return "-" if v is None else f"{v:.5g}"
 
 
 def table(series, label):
@@ -93,7 +93,7 @@ def table(series, label):
     for lab, s in series:
         if s is None or not s.get("converged"):
             rows.append(f"| {lab} | " + " | ".join("-" for _ in QUANTITIES)
-                        + f" | did not converge | {'-' if s is None else s['cycles']} |")
+                        + (" | not run | - |" if s is None else f" | did not converge | {s['cycles']} |"))
             continue
         rows.append(f"| {lab} | " + " | ".join(_fmt(s[k]) for k, _ in QUANTITIES)
                     + f" | {s['contact_ranges_deg'] or 'none'} | {s['cycles']} |")
