@@ -100,7 +100,7 @@ def table(series, label):
     ok = [s for _, s in series if s is not None and s.get("converged")]
     if len(ok) == len(series) and len(ok) >= 2:
         rows.append("| change, two finest | " + " | ".join(
-            _fmt(100 * (ok[-1][k] - ok[-2][k]) / ok[-1][k]) + "%" if ok[-1][k] else "-" for k, _ in QUANTITIES)
+            f"{100 * (ok[-1][k] - ok[-2][k]) / ok[-1][k]:.2g}%" if ok[-1][k] else "-" for k, _ in QUANTITIES)
             + " | | |")
     if len(ok) == len(series) == 3:
         rich = [richardson(*(s[k] for s in ok)) for k, _ in QUANTITIES]
