@@ -27,6 +27,9 @@ from taichi_lube.engine.cycle import Simulation
 def single_solve_time(sim, res, every=12):
     """Median wall time [s] of one transient film solve of the cycle's own films (module docstring)."""
     f = res.fields
+    if not f["h"]:
+        raise SystemExit("bench_cycle: the solve equivalents re-solve the last cycle's films; "
+                         "output.fields=false keeps none (leave it true)")
     v = res.array("v")
     tol = sim.case.numerics.reynolds_tol
     times = []

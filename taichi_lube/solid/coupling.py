@@ -28,7 +28,8 @@ Two nested solvers, because the two couplings differ by orders of magnitude in s
   a linearisation, its local estimate ``-3 p/h``), and accelerated by Anderson mixing (step
   ``relax``, secant pairs kept across solves in an ``AndersonHistory``); a trial that would
   close the gap is backtracked. Where the mixing goes astray or stagnates (at a kink of the
-  map: a node at the contact onset), a monotone descent from the best iterate takes over.
+  map: a node at the contact onset), a Newton descent from the best iterate takes over
+  (``solve_elastic``).
 
 Converged when ``max |G(d_s) - d_s| <= tol`` [m] and the contact residual is below it too.
 """
@@ -406,18 +407,23 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
             def newton(floor):
                 return Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading, floor))(f)
 
-            moved = False
-            tried = []          # the Newton trials: (res, t, out)
-            # the Newton step of this piece of the map, then of the pieces where the nodes at the
-            # contact onset have left it (where the contact ends the map has a kink), then the
-            # plain fixed-point step
-            directions = [(newton(0.0), T.NEWTON_MIN_STEP)]
+            # the Newton step of this piece of the map; then, only if it fails, that of the piece
+            # where the nodes at the contact onset have left it (where the contact ends the map
+            # has a kink); after NONMONOTONE uphill steps, the plain fixed-point step. Each is
+            # built when its turn comes: a preconditioner is a dense factorisation.
             P_now = np.ravel(state[2])
+            directions = [(lambda: newton(0.0), T.NEWTON_MIN_STEP)]
             if np.any((P_now > 0) & (P_now <= T.ONSET_SHARE * P_now.max())):
-                directions.append((newton(T.ONSET_SHARE), T.NEWTON_MIN_STEP))
+                directions.append((lambda: newton(T.ONSET_SHARE), T.NEWTON_MIN_STEP))
             if uphill >= T.NONMONOTONE:
-                directions.append((f, T.DESCENT_MIN_STEP))
-            for k, (direction, t_min) in enumerate(directions):
+                directions.append((lambda: f, T.DESCENT_MIN_STEP))
+            moved = False
+            tried = []          # the first Newton direction's trials: (res, t, out)
+            newton_step = None
+            for k, (make, t_min) in enumerate(directions):
+                direction = make()
+                if k == 0:
+                    newton_step = direction
                 t = 1.0
                 while t >= t_min and count[0] < max_iter:
                     out = trial(x + t * direction)
@@ -432,8 +438,6 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
                     t *= 0.5
                 if moved:
                     break
-                if k == 0:
-                    first = direction
                 trial.P_c = state[2]
             if not moved:
                 # no decrease: near the solution the map's stiff response to the contact nodes
@@ -441,14 +445,14 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
                 # few Newton steps are taken uphill; ``best`` keeps the lowest
                 if uphill >= T.NONMONOTONE or not tried or count[0] >= max_iter:
                     break
-                r_t, t, out = min(tried, key=lambda z: z[0])
-                x = x + t * first
+                _, t, out = min(tried, key=lambda z: z[0])
+                x = x + t * newton_step
                 res, f, state = out
                 trial.P_c = state[2]
                 uphill += 1
         if res <= tol:
             return done(x, res, state)
-    h, sol, P_c, _ = state
+    res, _, f, (h, sol, P_c, _) = best          # report the best iterate, not the last
     node = np.unravel_index(int(np.argmax(np.abs(f))), shape)
     raise ConvergenceError(
         f"elastic coupling{where} did not converge: max |G(d) - d| = {res:.3g} m > numerics.elastic_tol "

@@ -42,6 +42,6 @@ the round ends."""
 ROUNDS = 4
 """Rounds of mixing then descent a coupled solve may take, each from the best iterate so far."""
 ONSET_SHARE = 0.05
-"""The monotone descent's second Newton direction leaves out of the contact response the nodes
+"""The descent's second Newton direction leaves out of the contact response the nodes
 below this share of the largest contact pressure (the piece of the map where they have left)."""
 
