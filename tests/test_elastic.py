@@ -89,6 +89,28 @@ def test_barrel_contact_meets_its_complementarity_conditions():
     assert P.max() < law.pressure(np.where(mask, h1, np.inf)).max()
 
 
+def test_barrel_contact_closes_a_node_its_candidates_left_out():
+    """The contact solve works on the nodes within the onset; a node outside them that the
+    opening under the load would still close (a compliance with negative coupling: a shell
+    bulging beside a load) must join, so that the complementarity conditions hold at every node."""
+    from types import SimpleNamespace
+
+    E = 2.0e11
+    law = Johnson(12e-6, 250e-6, E)
+    C = np.array([[2.0e-8, -1.5e-8, 0.0], [-1.5e-8, 2.0e-8, 0.0], [0.0, 0.0, 2.0e-8]])   # [m/N], SPD
+    area = np.full(3, 1e-5)
+    sums = SimpleNamespace(C=C)
+    el = SimpleNamespace(skirt=sums, barrel=sums, area=area)
+    h1 = 12e-6 + np.array([[-1.0e-6, 0.2e-6, 5.0e-6]])       # node 1 above the onset, unloaded
+    tol = 1e-13
+    P, d_c = barrel_contact(h1, np.zeros_like(h1), law, el, tol, np.ones_like(h1, bool))
+    P = P.ravel()
+    assert P[0] > 0 and P[1] > 0 and P[2] == 0            # node 1 was closed by node 0's load
+    R = h1.ravel() - 12e-6 + C @ (area * P) + 12e-6 * law.approach(P)[0]
+    assert np.all(np.abs(R[P > 0]) <= tol) and np.all(R[P == 0] >= -tol)
+    assert np.allclose(d_c.ravel(), C @ (area * P), rtol=1e-12, atol=0)
+
+
 def test_contact_response_is_the_derivative_of_the_barrel_contact():
     """The preconditioner's dh/dx (coupling.contact_response, from the linearised contact
     conditions) against central finite differences of the barrel-contact solve itself."""

@@ -45,6 +45,7 @@ from scipy.linalg.lapack import dgetrs
 from .contact import K1, K2
 from ..errors import ConvergenceError
 from . import tolerances as T
+from .deformation import InfluenceSum
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ class Loading:
             raise ValueError(f"deformation_load={load!r}: expected 'total' or 'paper'")
         self.elasticity = elasticity
         self.load = load
-        self._film_C = self._contact_C = None
+        self._film_C = self._contact_C = self._film_sum = None
         self._blocks: dict = {}
 
     @property
@@ -84,7 +85,15 @@ class Loading:
 
     def film(self, forces):
         el = self.elasticity
-        return el.skirt(forces) + el.barrel(forces) if self.both else el.skirt(forces)
+        if not self.both:
+            return el.skirt(forces)
+        if getattr(el.skirt, "method", None) != "numpy" or getattr(el.barrel, "method", None) != "numpy":
+            return el.skirt(forces) + el.barrel(forces)
+        # one sum over C_s + C_c: the matvec is bound by memory bandwidth, so summing the
+        # matrices once halves its cost (the sum is kept anyway, as the preconditioner's C)
+        if self._film_sum is None:
+            self._film_sum = InfluenceSum(self.film_C, "numpy")
+        return self._film_sum(forces)
 
     @property
     def film_C(self):
@@ -105,7 +114,12 @@ class Loading:
         return self._contact_C
 
     def contact(self, forces):
-        return self.contact_C @ forces
+        """The opening [m] under nodal contact forces [N]: a sum over the loaded columns only
+        (the contact loads a few nodes)."""
+        nz = np.flatnonzero(forces)
+        if nz.size > forces.size // 4:
+            return self.contact_C @ forces
+        return self.contact_C[:, nz] @ forces[nz]
 
     def contact_block(self, nodes):
         """The contact compliance restricted to ``nodes`` (flat indices), kept: the contact
@@ -145,13 +159,42 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
         return law.pressure(np.where(mask, h1, np.inf)), np.zeros_like(h1)
     shape = h1.shape
     m = np.flatnonzero(np.ravel(mask))
-    om, E = law.amplitude, law.E
-    if np.all(h1.ravel()[m] >= om) and not np.any(np.ravel(P0)[m] > 0):
+    om = law.amplitude
+    g0 = h1.ravel()[m] - om                     # gap beyond the contact onset, unloaded [m]
+    if np.all(g0 >= 0.0) and not np.any(np.ravel(P0)[m] > 0):
         return np.zeros(shape), np.zeros(shape)
-    C = loading.contact_block(m)
+    P = np.clip(np.ravel(P0)[m], 0.0, law.P_max)
+    # The minimum is found on the candidates (nodes within the onset, or loaded in the warm
+    # start); a node outside them that the solution's opening would still close joins them and
+    # the solve repeats, so the answer is the full problem's
+    cand = (g0 < 0.0) | (P > 0.0)
     A = elasticity.area[m]
-    g0 = h1.ravel()[m] - om
-    Pmax = law.P_max
+    for _ in range(m.size):
+        c = np.flatnonzero(cand)
+        P_c, res = _contact_newton(loading.contact_block(m[c]), A[c], g0[c], P[c], law, tol, max_iter)
+        P[:] = 0.0
+        P[c] = P_c
+        rest = np.flatnonzero(~cand)
+        if res > tol or rest.size == 0:
+            break
+        R_rest = g0[rest] + loading.contact_C[np.ix_(m[rest], m[c])] @ (A[c] * P_c)
+        closed = rest[R_rest < -tol]
+        if closed.size == 0:
+            break
+        cand[closed] = True
+    if res > tol:
+        raise ConvergenceError(f"barrel-contact deformation did not converge: residual {res:.3g} m > {tol:.3g} m "
+                               f"after {max_iter} projected Newton iterations; try a larger numerics.elastic_tol",
+                               iterations=max_iter, residual=res, tol=tol)
+    Pf = np.zeros(h1.size)
+    Pf[m] = P
+    return Pf.reshape(shape), loading.contact(Pf * elasticity.area).reshape(shape)
+
+
+def _contact_newton(C, A, g0, P, law, tol, max_iter):
+    """Projected Newton with an Armijo search on the contact potential (``barrel_contact``) over
+    the nodes of ``C`` (their contact compliance [m/N]), from ``P`` [Pa]; returns (P, residual [m])."""
+    om, E, Pmax = law.amplitude, law.E, law.P_max
     cw = law.wavelength / (4.0 * om)
 
     def energy(P):
@@ -161,7 +204,7 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
         AP = A * P
         return 0.5 * AP @ (C @ AP) + A @ (g0 * P + om * E * w)
 
-    P = np.clip(np.ravel(P0)[m], 0.0, Pmax)
+    P = P.copy()
     res = np.inf
     for _ in range(max_iter):
         delta, ddelta = law.approach(P)
@@ -184,15 +227,7 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
         if np.array_equal(Pt, P):
             break
         P = Pt
-    if res > tol:
-        raise ConvergenceError(f"barrel-contact deformation did not converge: residual {res:.3g} m > {tol:.3g} m "
-                               f"after {max_iter} projected Newton iterations; try a larger numerics.elastic_tol",
-                               iterations=max_iter, residual=res, tol=tol)
-    Pf = np.zeros(h1.size)
-    Pf[m] = P
-    return Pf.reshape(shape), loading.contact(Pf * elasticity.area).reshape(shape)
-
-
+    return P, res
 
 
 def contact_response(P_c, law, elasticity, floor=0.0):
