@@ -33,6 +33,47 @@ def _parse_value(value: str):
         return value
 
 
+def _positive_int(flag):
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected a whole number >= 1") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected a whole number >= 1")
+        return v
+    return parse
+
+
+def _finite(flag, lo=None, hi=None, positive=False):
+    def parse(text):
+        import math
+
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected a number") from None
+        ok = math.isfinite(v) and (not positive or v > 0) and (lo is None or v >= lo) and (hi is None or v < hi)
+        if not ok:
+            rng = "> 0" if positive else f"in [{lo:g}, {hi:g})"
+            raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected a finite number {rng}")
+        return v
+    return parse
+
+
+def _case_args(p):
+    """The options that change a case (run and check take the same)."""
+    p.add_argument("case", nargs="?", default=None, help="case TOML (default: the embedded F8L413 case)")
+    p.add_argument("--rpm", type=float, default=None, help="engine speed [rpm] (operating.rpm)")
+    p.add_argument("--amplitude", default=None, help="waviness amplitude with its unit, e.g. 12um "
+                   "(surface.waviness_amplitude)")
+    p.add_argument("--grid", type=_grid, default=None, metavar="NTxNY",
+                   help="film grid, e.g. 73x41 (numerics.grid_theta x grid_axial)")
+    p.add_argument("--set", dest="settings", type=_setting, action="append", default=[],
+                   metavar="KEY=VALUE", help="override any case key, e.g. --set skirt.clearance=30um (repeatable); "
+                   "a relative path is read from the current folder")
+
+
 def _runtime_args(p):
     p.add_argument("--arch", default=None, help="Taichi backend: cpu (default), cuda, vulkan, metal, gpu")
     p.add_argument("--threads", type=int, default=None, help="CPU threads for the kernels")
@@ -42,11 +83,7 @@ def _parser():
     p = argparse.ArgumentParser(prog="taichi-lube", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate the engine cycle until periodic and write the results")
-    run.add_argument("case", nargs="?", default=None, help="case TOML (default: the embedded F8L413 case)")
-    run.add_argument("--rpm", type=float, default=None, help="engine speed [rpm] (operating.rpm)")
-    run.add_argument("--amplitude", default=None, help="waviness amplitude, e.g. 12um (surface.waviness_amplitude)")
-    run.add_argument("--set", dest="settings", type=_setting, action="append", default=[],
-                     metavar="KEY=VALUE", help="override any dotted key, e.g. --set numerics.crank_step=2")
+    _case_args(run)
     run.add_argument("--out", default=None, help="output folder (default: output.dir, ./taichi-lube-out)")
     run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     run.add_argument("--rrd", default=None, metavar="FILE.rrd", help="also write a Rerun recording of the last cycle")
@@ -55,20 +92,26 @@ def _parser():
     rec = sub.add_parser("record", help="a Rerun recording (.rrd) of a saved result")
     rec.add_argument("results", help="results.nc of a run")
     rec.add_argument("rrd", help="recording to write (.rrd)")
-    rec.add_argument("--exaggeration", type=float, default=200.0, help="scale of the drawn piston motion (200)")
+    rec.add_argument("--exaggeration", type=_finite("--exaggeration", positive=True), default=200.0,
+                     help="scale of the drawn piston motion (200)")
     rec.add_argument("--spawn", action="store_true", help="open it in the Rerun viewer, if installed")
     view = sub.add_parser("view", help="the cycle in a browser (Meshcat): serve it, or write a static page")
     view.add_argument("results", help="results.nc of a run")
     view.add_argument("--html", default=None, metavar="FILE.html", help="write a self-contained page and exit")
-    view.add_argument("--exaggeration", type=float, default=200.0, help="scale of the drawn piston motion (200)")
-    view.add_argument("--frames", type=int, default=72, help="animation frames over the cycle (72)")
+    view.add_argument("--exaggeration", type=_finite("--exaggeration", positive=True), default=200.0,
+                      help="scale of the drawn piston motion (200)")
+    view.add_argument("--frames", type=_positive_int("--frames"), default=72, help="animation frames over the cycle (72)")
+    view.add_argument("--host", default="127.0.0.1",
+                      help="address to serve on (default 127.0.0.1, this machine only; 0.0.0.0 exposes the "
+                           "results to the network)")
+    view.add_argument("--port", type=_positive_int("--port"), default=None, help="web port (default: 7000 or the next free)")
     rep = sub.add_parser("report", help="PNG figures of a saved result")
     rep.add_argument("results", help="results.nc of a run")
     rep.add_argument("--out", required=True, help="folder for the figures")
-    rep.add_argument("--angles", type=float, nargs="+", default=[360.0, 395.0, 450.0],
+    rep.add_argument("--angles", type=_finite("--angles", 0.0, 720.0), nargs="+", default=[360.0, 395.0, 450.0],
                      help="crank angles [deg] of the pressure maps (360 395 450)")
     chk = sub.add_parser("check", help="validate a case file and exit")
-    chk.add_argument("case", help="case TOML")
+    _case_args(chk)
     tri = sub.add_parser("tribometer", help="friction coefficients from a variable-incidence tribometer run")
     tri.add_argument("data", help="CSV with columns t,x [s, m] or dx,dt [m, s]")
     tri.add_argument("--angle", type=float, required=True, help="breakaway angle of the plate [deg]")
@@ -82,7 +125,8 @@ def _parser():
     sw.add_argument("sweep", help="sweep TOML (base case, [sweep] lists, [design] ranges)")
     sw.add_argument("--out", required=True, help="study folder: cases/, summary.csv, summary.nc, failed.json")
     sw.add_argument("--dask", default="local", help="'local' (a LocalCluster on this machine) or a scheduler address")
-    sw.add_argument("--workers", type=int, default=None, help="local workers (default: one per core)")
+    sw.add_argument("--workers", type=_positive_int("--workers"), default=None,
+                    help="local workers (default: one per core)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     swr = sub.add_parser("sweep-report", help="PNG figures of chosen metrics against the swept parameters")
     swr.add_argument("dir", help="study folder of `taichi-lube sweep`")
@@ -96,6 +140,8 @@ def _overrides(args):
         out["operating.rpm"] = args.rpm
     if args.amplitude is not None:
         out["surface.waviness_amplitude"] = args.amplitude
+    if args.grid is not None:
+        out["numerics.grid_theta"], out["numerics.grid_axial"] = args.grid
     for key, value in args.settings:
         out[key] = value
     return out
@@ -140,16 +186,67 @@ def _table(summary):
     return "\n".join(f"  {k:22s} {v}" for k, v in rows)
 
 
-def _run(args):
-    from . import load_config, simulate
+def _writable_folder(out_dir, flag="--out"):
+    """Make sure ``out_dir`` is (or can be made) a folder this process can write into, before any
+    computing: an existing file or a read-only folder is refused now, not after the run."""
+    import os
+    import tempfile
+
+    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+        raise OSError(f"{flag} {out_dir!r}: exists and is not a folder")
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-test.", dir=out_dir)
+        os.close(fd)
+        os.remove(probe)
+    except OSError as exc:
+        raise OSError(f"{flag} {out_dir!r}: cannot write there ({exc.strerror or exc})") from None
+
+
+def _check_case(args):
+    """The case of ``run``/``check``, validated as ``run`` does before its first step: the keys,
+    the memory estimate and the imported compliance matrices. Returns (case, estimate)."""
+    from . import load_config, preflight
 
     case = load_config(args.case, **_overrides(args))
+    est = preflight.check(case)
+    return case, est
+
+
+def _check(args):
+    case, est = _check_case(args)
+    if case.numerics.elastic:
+        from .film.skirt import SkirtGrid
+        from .solid import compliance as cp
+
+        grid = SkirtGrid.from_case(case)
+        co = case.compliance
+        for part in ("skirt", "liner"):
+            src = getattr(co, part)
+            if src not in ("builtin", "rigid"):
+                cp.import_compliance(src, grid.theta, grid.y, grid.R, grid.L, nodes=getattr(co, f"{part}_nodes"),
+                                     key=f"compliance.{part}")
+    print(f"{args.case or case.source}: ok ({case.operating.rpm:g} rpm, clearance {case.skirt.clearance * 1e6:g} um, "
+          f"{case.numerics.cavitation} cavitation, grid {case.numerics.grid_theta}x{case.numerics.grid_axial}; "
+          f"needs {est.describe()})")
+    return 0
+
+
+def _run(args):
+    from . import simulate
+
+    case, _ = _check_case(args)
     out_dir = args.out or case.output.dir
+    _writable_folder(out_dir)
     update, close = _progress(args.quiet)
     t0 = time.perf_counter()
     result = simulate(case, progress=update, build_progress=not args.quiet and sys.stderr.isatty())
     close()
     paths = result.write(out_dir)
+    if paths["kept"]:
+        print(f"taichi-lube: this run did not converge; the converged result in {paths['kept']}/ is kept, this "
+              f"run's is in {paths['dir']}/", file=sys.stderr)
+    out_dir = paths["dir"]
     summary = result.summary()
     if args.rrd:
         from viz.rerun_rec import record
@@ -176,8 +273,12 @@ def _view(args):
     import contextlib
     import io
 
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"taichi-lube: warning: serving on {args.host}: anyone who can reach this machine there can read "
+              "these results", file=sys.stderr)
     with contextlib.redirect_stdout(io.StringIO()):
-        vis, url = meshcat_view.serve(args.results, exaggeration=args.exaggeration, max_frames=args.frames)
+        vis, url = meshcat_view.serve(args.results, host=args.host, port=args.port, exaggeration=args.exaggeration,
+                                      max_frames=args.frames)
     print(f"taichi-lube: serving the cycle at {url} (Ctrl-C to stop)", flush=True)
     import signal
 
@@ -197,8 +298,16 @@ def _view(args):
     return 0
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"taichi-lube: warning: {message}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
+    import warnings
+
     args = _parser().parse_args(argv)
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
         from . import runtime
 
@@ -207,12 +316,7 @@ def main(argv=None) -> int:
         if args.command == "run":
             return _run(args)
         if args.command == "check":
-            from . import load_config
-
-            case = load_config(args.case)
-            print(f"{args.case}: ok ({case.operating.rpm:g} rpm, clearance "
-                  f"{case.skirt.clearance * 1e6:g} um, {case.numerics.cavitation} cavitation)")
-            return 0
+            return _check(args)
         if args.command == "tribometer":
             import json
 
@@ -242,7 +346,7 @@ def main(argv=None) -> int:
         if args.command == "sweep":
             from .sweep import load_sweep, run_sweep
 
-            sweep = load_sweep(args.sweep)
+            sweep = load_sweep(args.sweep, progress=not args.quiet)
             r = run_sweep(sweep, args.out, dask=args.dask, workers=args.workers, progress=not args.quiet)
             print(f"taichi-lube: {r['cases']} cases: {r['ran']} run, {r['skipped']} already done, "
                   f"{r['failed']} failed; table in {args.out}/summary.csv")
@@ -265,6 +369,15 @@ def main(argv=None) -> int:
     except (ValueError, RuntimeError, OSError) as exc:
         print(f"taichi-lube: error: {exc}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print("taichi-lube: error: out of memory; use a coarser grid (numerics.grid_theta, grid_axial) or "
+              "output.fields = false", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - the command line prints one line, never a traceback
+        print(f"taichi-lube: internal error: {type(exc).__name__}: {exc} (please report it)", file=sys.stderr)
+        return 3
+    finally:
+        warnings.showwarning = shown
     return 0
 
 

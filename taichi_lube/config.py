@@ -32,6 +32,30 @@ class ConfigError(ValueError):
     """A case that failed validation; the message names the key."""
 
 
+class CaseWarning(UserWarning):
+    """A legal value outside the range the model was built and checked for."""
+
+
+def _warn(msg):
+    import warnings
+
+    warnings.warn(msg, CaseWarning, stacklevel=3)
+
+
+RPM_RANGE = (10.0, 30000.0)
+"""Engine speeds the model accepts [rpm]; outside USUAL_RPM it warns."""
+USUAL_RPM = (300.0, 10000.0)
+GAMMA_RANGE = (1.0, 5.0 / 3.0)
+"""Ratio of specific heats: above 1 (a gas that heats when compressed), at most a monatomic gas's."""
+MIN_CRANK_STEP = 0.01
+"""Smallest crank step [deg]: 72,000 steps a cycle."""
+MAX_SLOPE = 1.0
+"""Largest waviness slope 2 pi Omega / lambda: Johnson's contact and the flow factors assume a
+gently wavy surface."""
+MAX_GRID = 4097
+"""Most film nodes along one axis (the memory estimate of ``preflight`` bounds the product)."""
+
+
 def _suggest(name, options):
     m = difflib.get_close_matches(name, list(options), n=1, cutoff=0.5)
     return f" (did you mean {m[0]!r}?)" if m else ""
@@ -82,6 +106,10 @@ def _read_toml(path):
         raise ConfigError(f"case file {path!r}: no such file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"case file {path!r}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"case file {path!r}: not UTF-8 text (a binary file?); expected a TOML case file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"case file {path!r}: is a folder; expected a TOML case file") from None
 
 
 def default_case_path() -> str:
@@ -102,9 +130,21 @@ def _apply_overrides(raw, overrides):
     return raw
 
 
+PATH_KEYS = ("operating.gas_pressure", "compliance.skirt", "compliance.liner", "compliance.skirt_nodes",
+             "compliance.liner_nodes")
+"""Keys that may name a file: relative paths in a case file are read from the file's folder;
+given as overrides (the command line's ``--set``, Python keywords), from the current folder."""
+_KEYWORDS = ("wiebe", "builtin", "rigid")
+
+
 def load_config(path: str | os.PathLike | None = None, **overrides) -> Case:
     """Load, override and validate a case. See the module docstring."""
     source = default_case_path() if path is None else os.fspath(path)
+    overrides = {k.replace("__", "."): v for k, v in overrides.items()}
+    for k in PATH_KEYS:
+        v = overrides.get(k)
+        if isinstance(v, str) and v and v not in _KEYWORDS and not os.path.isabs(v):
+            overrides[k] = os.path.abspath(v)
     raw = _apply_overrides(_read_toml(source), overrides)
     return validate(raw, source=source)
 
@@ -209,12 +249,29 @@ def _check_physics(out, raw):
         raise ConfigError(f"skirt.relief_start/relief_end=({sk['relief_start']:g}, {sk['relief_end']:g}) deg: "
                           "expected 0 <= start < end <= 180")
     for k in ("grid_theta", "grid_axial"):
-        if nu[k] < 5:
-            raise ConfigError(f"numerics.{k}={nu[k]}: expected at least 5 nodes")
+        if not 5 <= nu[k] <= MAX_GRID:
+            raise ConfigError(f"numerics.{k}={nu[k]}: expected 5 to {MAX_GRID} nodes")
     step = nu["crank_step"]
     n = 720.0 / step if step > 0 else 0
-    if step <= 0 or step > 10 or abs(n - round(n)) > 1e-9:
-        raise ConfigError(f"numerics.crank_step={_shown(raw, 'numerics.crank_step', step)}: expected a step in (0, 10] deg that divides 720")
+    if step < MIN_CRANK_STEP or step > 10 or abs(n - round(n)) > 1e-9:
+        raise ConfigError(f"numerics.crank_step={_shown(raw, 'numerics.crank_step', step)}: expected a step in "
+                          f"[{MIN_CRANK_STEP:g}, 10] deg that divides 720")
+    rpm = out["operating"]["rpm"]
+    if not RPM_RANGE[0] <= rpm <= RPM_RANGE[1]:
+        raise ConfigError(f"operating.rpm={_shown(raw, 'operating.rpm', rpm)}: expected {RPM_RANGE[0]:g} to "
+                          f"{RPM_RANGE[1]:g} rpm")
+    if not USUAL_RPM[0] <= rpm <= USUAL_RPM[1]:
+        _warn(f"operating.rpm={rpm:g}: outside {USUAL_RPM[0]:g} to {USUAL_RPM[1]:g} rpm, where the model was checked")
+    su = out["surface"]
+    slope = 2.0 * np.pi * su["waviness_amplitude"] / su["waviness_wavelength"]
+    if slope > MAX_SLOPE:
+        raise ConfigError(f"surface.waviness_amplitude={_shown(raw, 'surface.waviness_amplitude', su['waviness_amplitude'])}: "
+                          f"slope 2 pi Omega/lambda = {slope:.3g} against wavelength {su['waviness_wavelength'] * 1e6:g} um; "
+                          f"the contact model needs at most {MAX_SLOPE:g} (Omega <= "
+                          f"{MAX_SLOPE * su['waviness_wavelength'] / (2 * np.pi) * 1e6:.3g} um)")
+    if su["waviness_amplitude"] > sk["clearance"]:
+        _warn(f"surface.waviness_amplitude={su['waviness_amplitude'] * 1e6:g} um exceeds the clearance "
+              f"{sk['clearance'] * 1e6:g} um: the skirt is in contact all round")
     for k in ("reynolds_tol", "newton_tol", "periodic_tol", "elastic_tol"):
         if not 0 < nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]!r}: expected a number in (0, 1)")
@@ -240,6 +297,9 @@ def _check_physics(out, raw):
         if nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]}: expected at least 1")
     c = out["combustion"]
+    if not GAMMA_RANGE[0] < c["gamma"] <= GAMMA_RANGE[1]:
+        raise ConfigError(f"combustion.gamma={c['gamma']:g}: expected a ratio of specific heats in "
+                          f"({GAMMA_RANGE[0]:g}, {GAMMA_RANGE[1]:.4g}]")
     if not 180.0 < c["ivc"] < 360.0 < c["evo"] < 540.0:
         raise ConfigError(f"combustion.ivc/evo=({c['ivc']:g}, {c['evo']:g}) deg: expected 180 < ivc < 360 < evo < 540")
     if not 0 <= c["premixed_fraction"] <= 1:
@@ -253,10 +313,15 @@ def read_pressure_csv(path, key="operating.gas_pressure"):
     """A measured cylinder-pressure trace: header ``crank_deg, pressure_<unit>`` (unit Pa, kPa,
     MPa or bar), angles increasing, covering the 720 deg cycle with no gap over 10 deg."""
     try:
-        with open(path, newline="") as f:
+        with open(path, newline="", encoding="utf-8") as f:
             rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
     except FileNotFoundError:
         raise ConfigError(f"{key}={path!r}: no such file (expected 'wiebe' or a CSV path)") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{key}={path!r}: not UTF-8 text (a binary file?); expected a CSV "
+                          "with header 'crank_deg, pressure_<unit>'") from None
+    except (IsADirectoryError, csv.Error) as exc:
+        raise ConfigError(f"{key}={path!r}: cannot be read as a CSV ({exc})") from None
     if len(rows) < 3:
         raise ConfigError(f"{key}={path!r}: expected a header and at least 2 rows")
     header = [h.strip().lower() for h in rows[0]]
@@ -279,9 +344,12 @@ def read_pressure_csv(path, key="operating.gas_pressure"):
         i = int(np.argmax(steps <= 0))
         raise ConfigError(f"{key}={path!r}: crank angles must increase; row {i + 3} ({deg[i + 1]:g} deg) "
                           f"follows {deg[i]:g} deg")
+    if deg[-1] - deg[0] > 720.0:
+        raise ConfigError(f"{key}={path!r}: spans {deg[-1] - deg[0]:g} deg ({deg[0]:g} to {deg[-1]:g}); expected "
+                          "one 720 deg cycle (the last sample before the first plus 720)")
     wrap = 720.0 - (deg[-1] - deg[0])
     gaps = np.append(steps, wrap)
-    if deg[-1] - deg[0] > 720.0 or np.max(gaps) > 10.0 + 1e-9:
+    if np.max(gaps) > 10.0 + 1e-9:
         i = int(np.argmax(gaps > 10.0 + 1e-9))    # the first one
         raise ConfigError(f"{key}={path!r}: gap of {gaps[i]:g} deg after {deg[i]:g} deg; the trace must "
                           "cover the 720 deg cycle with samples at most 10 deg apart")

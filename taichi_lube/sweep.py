@@ -41,6 +41,13 @@ class SweepError(ValueError):
     """A sweep file that cannot run; the message names the key."""
 
 
+MAX_CASES = 100_000
+"""Most cases a sweep may hold: each is validated before any runs (about a millisecond each),
+and a study beyond this is a job for several sweeps."""
+PROGRESS_FROM = 200
+"""Validation shows a progress bar from this many cases."""
+
+
 @dataclass(frozen=True)
 class Sweep:
     base: str                          # the base case file
@@ -48,12 +55,53 @@ class Sweep:
     cases: tuple                       # tuple of dicts {dotted key: value as written}
     source: str = ""
     settings: dict = field(default_factory=dict)
+    names: tuple = ()                  # case_key of each case, in order
 
 
-def case_key(base_text: str, overrides: dict) -> str:
-    """Stable name of a case: a hash of the base case's text and the overrides."""
-    payload = json.dumps({"base": hashlib.sha256(base_text.encode()).hexdigest(),
-                          "over": {k: overrides[k] for k in sorted(overrides)}}, sort_keys=True, default=repr)
+def _file_digest(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+_CODE = None
+
+
+def code_fingerprint() -> str:
+    """The project's version and a hash of its source: a result computed by other code is stale."""
+    global _CODE
+    if _CODE is None:
+        from . import __version__
+
+        root = os.path.dirname(os.path.abspath(__file__))
+        h = hashlib.sha256(__version__.encode())
+        for folder, _, files in sorted(os.walk(root)):
+            for name in sorted(files):
+                if name.endswith((".py", ".toml")):
+                    p = os.path.join(folder, name)
+                    h.update(os.path.relpath(p, root).encode())
+                    h.update(_file_digest(p).encode())
+        _CODE = f"{__version__}+{h.hexdigest()[:12]}"
+    return _CODE
+
+
+def case_key(case) -> str:
+    """Stable name of a case: a hash of everything it computes from, the validated case (SI), the
+    content of every file it reads (gas-pressure CSV, compliance matrices and their nodes) and
+    ``code_fingerprint()``. Change any of them and the case runs again."""
+    files = {}
+    if case.gas_table is not None:
+        files["operating.gas_pressure"] = hashlib.sha256(np.ascontiguousarray(case.gas_table).tobytes()).hexdigest()
+    co = case.compliance
+    for k in ("skirt", "liner", "skirt_nodes", "liner_nodes"):
+        v = getattr(co, k)
+        if v is not None and v not in ("builtin", "rigid"):
+            files[f"compliance.{k}"] = _file_digest(v)
+    d = case.as_dict()
+    d.pop("source", None)
+    payload = json.dumps({"case": d, "files": files, "code": code_fingerprint()}, sort_keys=True, default=repr)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
@@ -89,8 +137,9 @@ def _split_value(key, v):
     raise SweepError(f"[design] {key}: {v!r} is not a number or '<number> <unit>'")
 
 
-def load_sweep(path) -> Sweep:
-    """Read and validate a sweep file: every case is checked by load_config before any runs."""
+def load_sweep(path, progress=False) -> Sweep:
+    """Read and validate a sweep file: every case is checked by load_config before any runs
+    (with ``progress``, a bar from ``PROGRESS_FROM`` cases)."""
     raw = _read_toml(path)
     unknown = set(raw) - {"base", "sweep", "design"}
     if unknown:
@@ -130,15 +179,33 @@ def load_sweep(path) -> Sweep:
     keys = tuple(grid) + tuple(ranges)
     if not keys:
         raise SweepError(f"sweep file {str(path)!r}: nothing to vary; add a [sweep] or [design] table")
+    count = int(np.prod([len(v) for v in grid.values()], dtype=float)) * (n if ranges else 1)
+    if count > MAX_CASES:
+        raise SweepError(f"sweep file {str(path)!r}: {count:,} cases ({' x '.join(str(len(v)) for v in grid.values()) or '1'}"
+                         f"{f' x {n} samples' if ranges else ''}); at most {MAX_CASES:,}: split the study")
     combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())] if grid else [{}]
     samples = _latin_hypercube(ranges, n, seed) if ranges else [{}]
     cases = tuple({**a, **b} for a in combos for b in samples)
-    for over in cases:
-        try:
-            load_config(base, **over)
-        except ConfigError as exc:
-            raise SweepError(f"case {over}: {exc}") from None
-    return Sweep(base, keys, cases, source=str(path), settings={"samples": n, "seed": seed})
+    bar = None
+    if progress and len(cases) >= PROGRESS_FROM:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(cases), desc="validating", unit="case", leave=False)
+    names = []
+    try:
+        for over in cases:
+            try:
+                names.append(case_key(load_config(base, **over)))
+            except ConfigError as exc:
+                raise SweepError(f"case {over}: {exc}") from None
+            except OSError as exc:
+                raise SweepError(f"case {over}: cannot read an input ({exc})") from None
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return Sweep(base, keys, cases, source=str(path), settings={"samples": n, "seed": seed}, names=tuple(names))
 
 
 # --------------------------------------------------------------------------- one case (on a worker)
@@ -197,10 +264,9 @@ def run_sweep(sweep: Sweep, out_dir, dask=None, workers=None, progress=True):
     from dask.distributed import as_completed
 
     os.makedirs(os.path.join(out_dir, "cases"), exist_ok=True)
-    with open(sweep.base) as f:
-        base_text = f.read()
-    keyed = [(case_key(base_text, over), over) for over in sweep.cases]
-    todo = [(k, o) for k, o in keyed if not os.path.exists(os.path.join(out_dir, "cases", k, "summary.json"))]
+    _clean_cases(os.path.join(out_dir, "cases"))
+    keyed = _keyed(sweep)
+    todo = [(k, o) for k, o in keyed if not _done(os.path.join(out_dir, "cases", k))]
     failed = {}
     if todo:
         client, cluster = _client(dask, workers)
@@ -231,6 +297,29 @@ def run_sweep(sweep: Sweep, out_dir, dask=None, workers=None, progress=True):
                 failures={k: failed[k] for k in failed}, table=table)
 
 
+def _keyed(sweep):
+    names = sweep.names or tuple(case_key(load_config(sweep.base, **o)) for o in sweep.cases)
+    return list(zip(names, sweep.cases))
+
+
+def _done(case_dir):
+    """A case folder holds a whole, converged result set (its manifest complete)."""
+    from .engine.results import read_manifest
+
+    try:
+        m = read_manifest(case_dir)
+    except ValueError:
+        return False
+    return m is not None and bool(m.get("complete")) and os.path.exists(os.path.join(case_dir, "summary.json"))
+
+
+def _clean_cases(cases_dir):
+    """Remove the temporary case folders (``.<key>.*``) a killed sweep left behind."""
+    for name in os.listdir(cases_dir):
+        if name.startswith("."):
+            shutil.rmtree(os.path.join(cases_dir, name), ignore_errors=True)
+
+
 def _write_json(path, obj):
     fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".tmp")
     with os.fdopen(fd, "w") as f:
@@ -243,13 +332,11 @@ def gather(sweep: Sweep, out_dir, keyed=None):
     import csv
 
     if keyed is None:
-        with open(sweep.base) as f:
-            text = f.read()
-        keyed = [(case_key(text, o), o) for o in sweep.cases]
+        keyed = _keyed(sweep)
     rows = []
     for k, over in keyed:
         p = os.path.join(out_dir, "cases", k, "summary.json")
-        if os.path.exists(p):
+        if _done(os.path.dirname(p)):
             with open(p) as f:
                 s = json.load(f)
             rows.append({"case": k, **{key: over.get(key, "") for key in sweep.keys}, **_metrics(s)})

@@ -47,9 +47,22 @@ def _angle(alpha_deg):
     return math.radians(alpha_deg)
 
 
+MAX_MAGNITUDE = 1e6
+"""Largest |t| [s] and |x| [m] read: a bench run lasts seconds over centimetres; beyond this the
+column is in the wrong unit (and the fit's squares would overflow)."""
+
+
+def _angle_std(std_deg):
+    if isinstance(std_deg, bool) or not isinstance(std_deg, (int, float)) or not math.isfinite(std_deg) \
+            or not 0.0 <= std_deg < 90.0:
+        raise ValueError(f"angle-std={std_deg!r}: expected the angle reading's uncertainty in [0, 90) deg")
+    return math.radians(std_deg)
+
+
 def reduce_run(t, x, alpha_deg, alpha_std_deg=0.5) -> TribometerResult:
     """Static and dynamic friction coefficients from positions ``x`` [m] at times ``t`` [s]."""
     a_s = _angle(alpha_deg)
+    sal = _angle_std(alpha_std_deg)
     t = np.asarray(t, float)
     x = np.asarray(x, float)
     if t.shape != x.shape or t.ndim != 1:
@@ -58,29 +71,39 @@ def reduce_run(t, x, alpha_deg, alpha_std_deg=0.5) -> TribometerResult:
         raise ValueError(f"too few points: {t.size}; the acceleration fit needs at least 4 samples")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
         raise ValueError(f"non-finite value in row {int(np.argmax(~(np.isfinite(t) & np.isfinite(x))))}")
+    big = max(float(np.abs(t).max()), float(np.abs(x).max()))
+    if big > MAX_MAGNITUDE:
+        raise ValueError(f"|t| or |x| reaches {big:.3g}: expected seconds and metres of a bench run "
+                         f"(at most {MAX_MAGNITUDE:g}); check the columns' units")
     if np.any(np.diff(t) <= 0):
         i = int(np.argmax(np.diff(t) <= 0))
         raise ValueError(f"time must increase: t[{i + 1}]={t[i + 1]:g} s follows t[{i}]={t[i]:g} s")
     if np.ptp(x) <= 1e-9 * max(1.0, np.abs(x).max()):
         raise ValueError("the body did not move: all positions are equal")
-    tt = t - t[0]
-    A = np.c_[np.ones_like(tt), tt, 0.5 * tt ** 2]
-    coef, *_ = np.linalg.lstsq(A, x, rcond=None)
-    resid = x - A @ coef
+    # the fit in scaled time (tau in [0, 1]) and position: well conditioned whatever the units
+    T_, X_ = float(t[-1] - t[0]), float(np.ptp(x))
+    tau, xi = (t - t[0]) / T_, (x - x[0]) / X_
+    A = np.c_[np.ones_like(tau), tau, 0.5 * tau ** 2]
+    coef, *_ = np.linalg.lstsq(A, xi, rcond=None)
+    resid = xi - A @ coef
     dof = t.size - 3
     s2 = float(resid @ resid) / dof
     cov = s2 * np.linalg.inv(A.T @ A)
-    a, sa = float(coef[2]), float(math.sqrt(max(cov[2, 2], 0.0)))
+    a, sa = float(coef[2]) * X_ / T_ ** 2, float(math.sqrt(max(cov[2, 2], 0.0))) * X_ / T_ ** 2
+    v0 = float(coef[1]) * X_ / T_
     if a <= 0:
         raise ValueError(f"the body did not accelerate down the plate (fitted a = {a:.3g} m/s^2): "
                          "check the sign of x and that the plate was held at the breakaway angle")
-    sal = math.radians(alpha_std_deg)
+    if a >= G * math.sin(a_s):
+        raise ValueError(f"the fitted acceleration {a:.3g} m/s^2 reaches g sin(angle) = {G * math.sin(a_s):.3g} m/s^2, "
+                         f"faster than a frictionless slide at {alpha_deg:g} deg (mu_d would be < 0): check the "
+                         "angle and the units of t and x")
     mu_s = math.tan(a_s)
     mu_s_std = sal / math.cos(a_s) ** 2
     mu_d = mu_s - a / (G * math.cos(a_s))
     dmu_dalpha = 1.0 / math.cos(a_s) ** 2 - a * math.sin(a_s) / (G * math.cos(a_s) ** 2)
     mu_d_std = math.hypot(sa / (G * math.cos(a_s)), dmu_dalpha * sal)
-    return TribometerResult(mu_s, mu_s_std, mu_d, mu_d_std, a, sa, float(coef[1]), int(t.size))
+    return TribometerResult(mu_s, mu_s_std, mu_d, mu_d_std, a, sa, v0, int(t.size))
 
 
 def reduce_gates(dx, dt, alpha_deg, alpha_std_deg=0.5) -> TribometerResult:
@@ -99,10 +122,14 @@ def reduce_gates(dx, dt, alpha_deg, alpha_std_deg=0.5) -> TribometerResult:
 def read_csv(path, alpha_deg, alpha_std_deg=0.5) -> TribometerResult:
     """Reduce a CSV with columns ``t, x`` or ``dx, dt`` (header row, SI units)."""
     try:
-        with open(path, newline="") as f:
+        with open(path, newline="", encoding="utf-8") as f:
             rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
     except FileNotFoundError:
         raise ValueError(f"{path}: no such file") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text (a binary file?); expected a CSV with columns t,x or dx,dt") from None
+    except (IsADirectoryError, csv.Error) as exc:
+        raise ValueError(f"{path}: cannot be read as a CSV ({exc})") from None
     if not rows:
         raise ValueError(f"{path}: empty file")
     header = [h.strip().lower() for h in rows[0]]

@@ -57,6 +57,9 @@ def to_si(key: str, value, dimension: str) -> float:
         if not m:
             raise ValueError(f"{key}={value!r}: expected '<number> <unit>', e.g. {example(dimension)!r}")
         unit = m.group(2)
+        if unit == "" and dimension != "ratio":
+            raise ValueError(f"{key}={value!r}: no unit; a {dimension} needs one, e.g. {example(dimension)!r} "
+                             f"({', '.join(units_of(dimension))})")
         if unit not in UNITS:
             raise ValueError(f"{key}={value!r}: unknown unit {unit!r}; {dimension} units: {', '.join(units_of(dimension))}")
         dim, factor = UNITS[unit]

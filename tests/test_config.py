@@ -53,7 +53,7 @@ CASES = [
     (dict(edit={'a = "30 mm"': 'a = "80 mm"'}), "piston.a='80 mm': the pin axis must lie on the skirt, 0 < a < skirt.length=70 mm"),
     (dict(edit={'"0 um", "40 um"]': '"0 um", "-500 um"]'}), "skirt.profile=['0 um', '0 um', '-500 um']: closes the gap"),
     (dict(edit={'cavitation = "jfo"': 'cavitation = "elrod"'}), "numerics.cavitation='elrod': expected one of jfo, reynolds, half-sommerfeld, none"),
-    (dict(edit={'crank_step = "1 deg"': 'crank_step = "7 deg"'}), "numerics.crank_step='7 deg': expected a step in (0, 10] deg that divides 720"),
+    (dict(edit={'crank_step = "1 deg"': 'crank_step = "7 deg"'}), "numerics.crank_step='7 deg': expected a step in [0.01, 10] deg that divides 720"),
     (dict(edit={'skirt = "builtin"': 'skirt = "rigid"'}), "compliance.skirt='rigid': expected 'builtin' or a matrix path"),
     (dict(edit={'liner = "builtin"': 'liner = "fe/none.mtx"'}), "compliance.liner='fe/none.mtx': no such file"),
     (dict(edit={'skirt_thickness = "6 mm"': 'skirt_thickness = "0 mm"'}), "compliance.skirt_thickness='0 mm': expected a value > 0"),

@@ -88,7 +88,7 @@ def test_a_killed_sweep_resumes_without_recomputing_and_reports_a_failing_case(t
 @pytest.mark.parametrize("body, message", [
     ('[sweep]\n"operating.rmp" = [800]\n', "unknown key operating.rmp (did you mean 'rpm'?)"),
     ('[sweep]\n"operating.rpm" = []\n', "[sweep] operating.rpm: empty list"),
-    ('[sweep]\n"numerics.crank_step" = [2, 7]\n', "numerics.crank_step=7: expected a step in (0, 10] deg that divides 720"),
+    ('[sweep]\n"numerics.crank_step" = [2, 7]\n', "numerics.crank_step=7: expected a step in [0.01, 10] deg that divides 720"),
     ('[sweep]\n"skirt.clearance" = ["30 um", "3 kg"]\n', "'3 kg': 'kg' is a mass unit"),
     ('[design]\nsamples = 4\n"skirt.clearance" = ["40 um", "30 um"]\n', "empty range; expected low < high"),
     ('[design]\n"skirt.clearance" = ["30 um", "40 um"]\n', "samples = None: expected a whole number"),

@@ -5,7 +5,8 @@ Meshcat animates transforms and properties, not vertex colours, so each frame is
 coloured mesh (on a skirt coarsened to at most ``max_theta`` x ``max_y`` nodes, and at most
 ``max_frames`` frames of the last cycle), and the animation keys each frame's ``visible``.
 
-- ``serve(result)``: a live viewer on localhost (meshcat's own server); returns it and its URL.
+- ``serve(result, host)``: a live viewer (``viz.meshcat_server``, bound to ``host``, by default
+  127.0.0.1 only); returns it and its URL.
 - ``write_html(result, path)``: a self-contained page (three.js and the scene inlined as data
   URLs): it works offline.
 """
@@ -64,13 +65,51 @@ def build_scene(vis, result, exaggeration=EXAGGERATION, max_frames=72, max_theta
     return frames
 
 
-def serve(result, **kw):
-    """Start meshcat's server (localhost), build the scene; return (visualizer, url)."""
+def start_server(host="127.0.0.1", port=None, timeout=30.0):
+    """Start ``viz.meshcat_server`` bound to ``host``; return (process, zmq_url, web_url)."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([root, os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep))
+    cmd = [sys.executable, "-u", "-m", "viz.meshcat_server", "--host", host] + ([] if port is None else ["--port", str(port)])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
+    urls, t0 = {}, time.monotonic()
+    while len(urls) < 2:
+        line = proc.stdout.readline().decode("utf-8", "replace").strip()
+        if not line and proc.poll() is not None:
+            err = proc.stderr.read().decode("utf-8", "replace").strip().splitlines()
+            raise RuntimeError(f"the meshcat server on {host} did not start: {err[-1] if err else 'exited'}")
+        if "=" in line:
+            k, v = line.split("=", 1)
+            urls[k] = v
+        if time.monotonic() - t0 > timeout:
+            proc.kill()
+            raise RuntimeError(f"the meshcat server on {host} did not start within {timeout:g} s")
+    return proc, urls["zmq_url"], urls["web_url"]
+
+
+def serve(result, host="127.0.0.1", port=None, **kw):
+    """Start a meshcat server bound to ``host`` (default: this machine only), build the scene;
+    return (visualizer, url). The result is read and checked before the server starts."""
+    import contextlib
+    import io
+
     import meshcat
 
-    vis = meshcat.Visualizer()
-    build_scene(vis, result, **kw)
-    return vis, vis.url()
+    res = load_result(result) if not hasattr(result, "ds") else result
+    proc, zmq_url, web_url = start_server(host, port)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            vis = meshcat.Visualizer(zmq_url=zmq_url)
+        vis.window.server_proc = proc
+        build_scene(vis, res, **kw)
+    except BaseException:
+        proc.kill()
+        raise
+    return vis, web_url
 
 
 def write_html(result, path, **kw):
@@ -83,10 +122,17 @@ def write_html(result, path, **kw):
 
     import meshcat
 
-    with contextlib.redirect_stdout(io.StringIO()):      # meshcat prints its URL
-        vis = meshcat.Visualizer()
+    res = load_result(result) if not hasattr(result, "ds") else result     # checked before anything is written
+    proc, zmq_url, _ = start_server("127.0.0.1")         # a page needs the server; this machine only
     try:
-        frames = build_scene(vis, result, **kw)
+        with contextlib.redirect_stdout(io.StringIO()):      # meshcat prints its URL
+            vis = meshcat.Visualizer(zmq_url=zmq_url)
+    except BaseException:
+        proc.kill()
+        raise
+    vis.window.server_proc = proc
+    try:
+        frames = build_scene(vis, res, **kw)
         html = vis.static_html()
     finally:
         _stop(vis)

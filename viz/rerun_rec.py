@@ -41,9 +41,28 @@ def _timelines(crank):
 
 def record(result, path, exaggeration=EXAGGERATION, spawn=False):
     """Write ``result`` (a path to results.nc, or a ``viz.scene.Result``) to the .rrd ``path``."""
-    import rerun as rr
 
     res = load_result(result) if isinstance(result, (str, bytes)) or hasattr(result, "__fspath__") else result
+    import os
+    import tempfile
+
+    folder = os.path.dirname(os.path.abspath(str(path)))
+    fd, tmp = tempfile.mkstemp(prefix=".rrd.", suffix=".tmp", dir=folder)
+    os.close(fd)
+    try:
+        _write(res, tmp, exaggeration)
+        os.replace(tmp, str(path))
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    if spawn:
+        spawn_viewer(path)
+    return str(path)
+
+
+def _write(res, path, exaggeration):
+    import rerun as rr
+
     rec = rr.RecordingStream("taichi-lube")
     rec.save(str(path))
     crank = res.crank
@@ -79,9 +98,6 @@ def record(result, path, exaggeration=EXAGGERATION, spawn=False):
             rec.log("maps/fill", rr.Image((np.clip(g[i], 0, 1) * 255).astype(np.uint8), color_model="L"))
     rec.flush()
     rec.disconnect()
-    if spawn:
-        spawn_viewer(path)
-    return str(path)
 
 
 def spawn_viewer(path):

@@ -11,6 +11,7 @@ by ``exaggeration`` (default 200: 10 um show as 2 mm).
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,18 +44,48 @@ class Result:
         return self.ds["p"].values + self.ds["P_c"].values
 
 
-def load_result(path) -> Result:
-    import xarray as xr
+SERIES_USED = ("e_t", "e_b", "h_min", "F_h", "F_c", "F_side", "F_f", "F_fc", "p_max", "p_c_max")
+"""The series the views read; a results.nc without one of them is refused before any output."""
+FIELDS = ("p", "g", "h", "P_c", "d")
 
+
+def load_result(path) -> Result:
+    """Read and check a results.nc: the manifest beside it (where there is one), the file's
+    checksums (fletcher32, verified as the data are read) and every variable the views use.
+    Errors are one-line ValueErrors naming the file and what is wrong."""
+    import xarray as xr
+    from taichi_lube.engine.results import verify_set
+
+    path = str(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"results file {path!r}: no such file")
+    verify_set(path)
     try:
-        ds = xr.open_dataset(path, engine="h5netcdf").load()
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"results file {str(path)!r}: cannot be read as a taichi-lube results.nc ({exc})") from None
+        with xr.open_dataset(path, engine="h5netcdf") as f:
+            ds = f.load()
+    except Exception as exc:  # noqa: BLE001 - h5py raises OSError, KeyError or RuntimeError on damage
+        raise ValueError(f"results file {path!r}: cannot be read as a taichi-lube results.nc "
+                         f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'damaged'})") from None
     if "summary" not in ds.attrs or "crank" not in ds.coords:
-        raise ValueError(f"results file {str(path)!r}: not a taichi-lube result (no summary, no crank axis)")
-    s = json.loads(ds.attrs["summary"])
-    case = s["case"]
-    return Result(ds, s, case["engine"]["bore"] / 2.0, case["skirt"]["length"], case["skirt"]["clearance"])
+        raise ValueError(f"results file {path!r}: not a taichi-lube result (no summary, no crank axis)")
+    try:
+        s = json.loads(ds.attrs["summary"])
+        case = s["case"]
+        R, L, c = case["engine"]["bore"] / 2.0, case["skirt"]["length"], case["skirt"]["clearance"]
+        case["surface"]["waviness_amplitude"]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"results file {path!r}: its summary lacks {exc} (not written by taichi-lube run?)") from None
+    missing = [k for k in SERIES_USED if k not in ds]
+    missing += [k for k in ("theta", "y") if k not in ds.coords]
+    if any(k in ds for k in FIELDS):
+        missing += [k for k in FIELDS if k not in ds]
+    if missing:
+        raise ValueError(f"results file {path!r}: lacks the variable(s) {', '.join(missing)} "
+                         "(damaged, or not written by taichi-lube run)")
+    n = ds["crank"].size
+    if n == 0:
+        raise ValueError(f"results file {path!r}: holds no crank steps")
+    return Result(ds, s, R, L, c)
 
 
 def mirror(theta, field=None):

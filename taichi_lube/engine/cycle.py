@@ -182,6 +182,9 @@ class Simulation:
     elastic case too, cached on disk; ``build_progress`` shows a bar), then ``run``."""
 
     def __init__(self, case, build_progress=True):
+        from ..preflight import check
+
+        check(case)                     # refuse what cannot fit before allocating any of it
         self.case = case
         nu = case.numerics
         self.grid = SkirtGrid.from_case(case)

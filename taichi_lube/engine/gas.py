@@ -89,4 +89,10 @@ def wiebe_trace(case, step_deg=0.1):
     after = np.mod(deg - c.evo, 720.0)
     open_ = ~closed
     out[open_] = p_in + (pc[-1] - p_in) * np.exp(-after[open_] / BLOWDOWN_DEG)
+    if not np.all(np.isfinite(out)) or out.min() <= 0.0:
+        from ..config import ConfigError
+
+        i = int(np.argmin(np.where(np.isfinite(out), out, -np.inf)))
+        raise ConfigError(f"combustion: the Wiebe model gives an absolute gas pressure of {out[i] / 1e6:.3g} MPa at "
+                          f"{deg[i]:g} deg; check combustion.heat_release, gamma and the engine geometry")
     return deg, out

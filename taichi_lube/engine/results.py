@@ -2,8 +2,9 @@
 
 ``CycleResult.to_dataset()`` gives an xarray Dataset (SI units in each variable's ``units``
 attribute; coordinates ``crank`` [deg], ``theta`` [rad], ``y`` [m]). ``write(dir)`` writes
-``results.nc`` (netCDF4 via h5netcdf), ``series.csv`` and ``summary.json``, each atomically
-(temporary file, then rename), so a folder never holds half a result.
+``results.nc`` (netCDF4 via h5netcdf, every variable with HDF5's fletcher32 checksum),
+``series.csv`` and ``summary.json``, each atomically (temporary file, then rename), and last
+``manifest.json`` with their SHA-256: a set cut short or changed is refused when read.
 """
 
 from __future__ import annotations
@@ -244,15 +245,32 @@ class CycleResult:
         if self.keep_fields and self.fields["p"]:
             for name in ("p", "g", "h", "P_c", "d"):
                 data[name] = (("crank", "theta", "y"), np.stack(self.fields[name]), _attrs(name))
-        attrs = {"summary": json.dumps(self.summary()), "converged": int(self.converged)}
+        attrs = {"summary": json.dumps(json_safe(self.summary()), allow_nan=False), "converged": int(self.converged)}
         return xr.Dataset(data, coords=coords, attrs=attrs)
 
     def write(self, out_dir) -> dict:
-        """Write results.nc, series.csv and summary.json into ``out_dir``; return their paths."""
+        """Write the result set (results.nc, series.csv, summary.json, then manifest.json) into
+        ``out_dir``; return their paths, with ``"dir"`` the folder they went to.
+
+        The set is one unit: manifest.json, written last, holds each file's SHA-256; while the
+        files are replaced it says ``complete: false``, so a set cut short (a kill -9) is known as
+        such by ``read_manifest``. A run that did not converge never replaces a converged set:
+        it goes to ``out_dir/unconverged/`` instead (``"kept"`` then names the folder kept).
+        Stale temporary files of an interrupted write are removed first.
+        """
         os.makedirs(out_dir, exist_ok=True)
+        kept = None
+        if not (self.converged and not self.failed) and _holds_converged(out_dir):
+            kept = out_dir
+            out_dir = os.path.join(out_dir, UNCONVERGED_DIR)
+            os.makedirs(out_dir, exist_ok=True)
+        clean_stale(out_dir)
+        _atomic(out_dir, MANIFEST, lambda p: _dump_json(p, dict(complete=False, files={})))
         paths = {}
         ds = self.to_dataset()
-        paths["results.nc"] = _atomic(out_dir, "results.nc", lambda p: ds.to_netcdf(p, engine="h5netcdf"))
+        encoding = {k: {"fletcher32": True} for k in ds.data_vars}
+        paths["results.nc"] = _atomic(out_dir, "results.nc",
+                                      lambda p: ds.to_netcdf(p, engine="h5netcdf", encoding=encoding))
 
         def write_csv(p):
             with open(p, "w", newline="") as f:
@@ -262,14 +280,104 @@ class CycleResult:
                     w.writerow([f"{d:.6g}"] + [f"{self.series[k][i]:.10g}" for k in self.names])
 
         paths["series.csv"] = _atomic(out_dir, "series.csv", write_csv)
-        summary = self.summary()
-
-        def write_json(p):
-            with open(p, "w") as f:
-                json.dump(summary, f, indent=2, allow_nan=True)
-
-        paths["summary.json"] = _atomic(out_dir, "summary.json", write_json)
+        summary = json_safe(self.summary())
+        paths["summary.json"] = _atomic(out_dir, "summary.json", lambda p: _dump_json(p, summary))
+        files = {name: _sha256(path) for name, path in paths.items()}
+        paths["manifest.json"] = _atomic(out_dir, MANIFEST, lambda p: _dump_json(p, dict(complete=True, files=files)))
+        paths["dir"] = out_dir
+        paths["kept"] = kept
         return paths
+
+
+MANIFEST = "manifest.json"
+UNCONVERGED_DIR = "unconverged"
+STALE_PATTERNS = (".results.nc.*", ".series.csv.*", ".summary.json.*", f".{MANIFEST}.*", "*.html.tmp")
+"""Temporary files an interrupted write leaves (``_atomic``'s names; ``viz`` pages)."""
+
+
+def json_safe(obj):
+    """``obj`` with every non-finite float replaced by None: JSON has no NaN (summary.json's
+    quantities that a run did not reach are null)."""
+    if isinstance(obj, float):
+        return obj if np.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return json_safe(obj.item())
+    return obj
+
+
+def _dump_json(path, obj):
+    with open(path, "w") as f:
+        json.dump(obj, f, indent=2, allow_nan=False)
+
+
+def _sha256(path):
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _holds_converged(out_dir):
+    m = read_manifest(out_dir)
+    if m is None or not m.get("complete"):
+        return False
+    try:
+        with open(os.path.join(out_dir, "summary.json")) as f:
+            s = json.load(f)
+    except (OSError, ValueError):
+        return False
+    return bool(s.get("converged")) and not s.get("failed")
+
+
+def clean_stale(out_dir):
+    """Remove the temporary files an interrupted write left in ``out_dir``; return their names."""
+    import glob
+
+    gone = []
+    for pat in STALE_PATTERNS:
+        for p in glob.glob(os.path.join(glob.escape(out_dir), pat)):
+            try:
+                os.remove(p)
+                gone.append(os.path.basename(p))
+            except OSError:
+                pass
+    return gone
+
+
+def read_manifest(out_dir):
+    """The folder's manifest.json as a dict, or None where there is none."""
+    p = os.path.join(out_dir, MANIFEST)
+    if not os.path.exists(p):
+        return None
+    try:
+        with open(p) as f:
+            m = json.load(f)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{p}: unreadable manifest ({exc}); the result set is incomplete: run it again") from None
+    return m if isinstance(m, dict) else {}
+
+
+def verify_set(path):
+    """Check ``path`` (a results.nc) against the manifest beside it, where there is one: refuse a
+    set cut short or a file changed since it was written. A lone results.nc (no manifest) passes."""
+    folder, name = os.path.split(os.path.abspath(path))
+    m = read_manifest(folder)
+    if m is None:
+        return
+    if not m.get("complete"):
+        raise ValueError(f"{path}: its result set in {folder}/ was cut short while being written (manifest.json "
+                         "says incomplete); run the case again")
+    want = m.get("files", {}).get(name)
+    if want is not None and _sha256(path) != want:
+        raise ValueError(f"{path}: does not match its manifest.json (changed or damaged since it was written); "
+                         "run the case again")
 
 
 def _attrs(name):

@@ -276,17 +276,33 @@ def read_matrix(path, nodes=None, key="compliance"):
     if not os.path.exists(path):
         raise ValueError(f"{key}={str(path)!r}: no such file")
     if ext == ".npz":
-        with np.load(path) as f:
+        try:
+            f = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError) as exc:
+            raise ValueError(f"{key}={str(path)!r}: not a readable .npz of numeric arrays ({exc}); expected "
+                             "C, theta, y saved with numpy.savez") from None
+        if not hasattr(f, "files"):
+            raise ValueError(f"{key}={str(path)!r}: a single array, not an .npz archive; expected C, theta, y "
+                             "saved with numpy.savez")
+        with f:
             missing = [k for k in ("C", "theta", "y") if k not in f]
             if missing:
                 raise ValueError(f"{key}={str(path)!r}: the .npz lacks {', '.join(missing)} (needs C, theta, y)")
-            C, theta, y = f["C"], f["theta"], f["y"]
+            try:
+                C, theta, y = f["C"], f["theta"], f["y"]
+            except ValueError:
+                # object arrays need pickle, which can run code from the file: never loaded
+                raise ValueError(f"{key}={str(path)!r}: holds Python objects (pickled data), which are never "
+                                 "loaded; save C, theta, y as numeric arrays") from None
     else:
         if nodes is None:
             raise ValueError(f"{key}={str(path)!r}: a {ext} matrix carries no node coordinates; give "
                              f"{key}_nodes, a CSV with columns theta_rad, y_m")
         if ext == ".mtx":
-            C = scipy.io.mmread(path)
+            try:
+                C = scipy.io.mmread(path)
+            except (ValueError, OSError, UnicodeDecodeError) as exc:
+                raise ValueError(f"{key}={str(path)!r}: not a Matrix Market file ({exc})") from None
             C = C.toarray() if hasattr(C, "toarray") else np.asarray(C)
         else:
             try:
@@ -303,14 +319,53 @@ def read_matrix(path, nodes=None, key="compliance"):
                          "coordinates; one node per row is needed")
     if not (np.isfinite(C).all() and np.isfinite(theta).all() and np.isfinite(y).all()):
         raise ValueError(f"{key}={str(path)!r}: NaN or infinite entries")
+    check_compliance(C, f"{key}={str(path)!r}")
     return C, theta, y
+
+
+SYMMETRY_TOL = 1e-6
+"""Largest max |C - C^T| / max |C| of an imported compliance: Maxwell-Betti reciprocity makes a
+compliance symmetric; an export in single precision differs by about 1e-7."""
+
+
+def check_compliance(C, what="compliance"):
+    """Refuse a matrix that cannot be a compliance: on the nodes that take a load (its non-zero
+    columns; a column of zeros is a node that carries none, such as the pin-boss relief, whose
+    row still moves), not symmetric (to ``SYMMETRY_TOL``) or not positive definite (the work of
+    the loads on their own displacements must be positive)."""
+    scale = float(np.abs(C).max())
+    if scale == 0.0:
+        raise ValueError(f"{what}: all zero; a compliance matrix must be positive definite")
+    loaded = np.flatnonzero(np.any(C != 0.0, axis=0))
+    C = C[np.ix_(loaded, loaded)]
+    asym = float(np.abs(C - C.T).max()) / scale
+    if asym > SYMMETRY_TOL:
+        i, j = loaded[list(np.unravel_index(int(np.argmax(np.abs(C - C.T))), C.shape))]
+        raise ValueError(f"{what}: not symmetric (max |C - C^T|/max |C| = {asym:.3g} > {SYMMETRY_TOL:g}, at "
+                         f"row {i}, column {j}); a compliance is symmetric by reciprocity")
+    S = 0.5 * (C + C.T)
+    try:
+        np.linalg.cholesky(S)       # succeeds exactly when S is positive definite
+        return
+    except np.linalg.LinAlgError:
+        pass
+    w = np.linalg.eigvalsh(S)
+    if w[-1] <= 0.0:
+        raise ValueError(f"{what}: negative definite (largest eigenvalue {w[-1]:.3g} m/N); a compliance is "
+                         "positive definite: check the sign convention (positive opens the gap)")
+    if w[0] <= 0.0:
+        raise ValueError(f"{what}: indefinite (eigenvalues from {w[0]:.3g} to {w[-1]:.3g} m/N); a compliance "
+                         "is positive definite")
 
 
 def read_nodes(path, key="compliance_nodes"):
     if not os.path.exists(path):
         raise ValueError(f"{key}={str(path)!r}: no such file")
-    with open(path) as f:
-        header = [h.strip().lower() for h in f.readline().split(",")]
+    try:
+        with open(path, encoding="utf-8") as f:
+            header = [h.strip().lower() for h in f.readline().split(",")]
+    except UnicodeDecodeError:
+        raise ValueError(f"{key}={str(path)!r}: not UTF-8 text (a binary file?); expected a CSV 'theta_rad, y_m'") from None
     if header[:2] != ["theta_rad", "y_m"]:
         raise ValueError(f"{key}={str(path)!r}: header {header!r}: expected 'theta_rad, y_m'")
     try:

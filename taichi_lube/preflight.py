@@ -1,0 +1,101 @@
+"""What a case will cost, checked before anything is computed: memory [bytes] and time [s].
+
+``estimate(case)`` is a model fitted to this project's measurements (README, performance; 2
+cores): the stored fields of a cycle, the film solver's work arrays, the dense compliances and
+the coupling's factorisations, and the finite-element build of an uncached built-in compliance.
+``check(case)`` refuses a case whose estimate exceeds the memory this machine has free, with a
+message that gives the estimate. The numbers are estimates to the factor of two, meant to stop
+what cannot fit (a 10^6 x 10^3 grid), not to plan a cluster.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from .config import ConfigError
+
+FIELDS_PER_STEP = 5 * 3
+"""Stored fields a step (p, g, h, P_c, d), times 3: the lists, the stacked array, the file's copy."""
+FILM_WORK = 80
+"""The film solver's arrays per node (coefficients, multigrid levels, linearisation)."""
+DENSE_ELASTIC = 7
+"""Dense N x N float64 arrays of an elastic run: C_s, C_c, their sum, the preconditioner's U and LU, blocks."""
+FE_PEAK_BYTES = 5.3e9
+"""Peak memory of the built-in FE compliance build at FE_PEAK_NODES film nodes (73x41, measured)."""
+FE_PEAK_NODES = 2993
+FE_EXPONENT = 1.5
+"""Growth of the FE build's peak with the node count (a sparse direct factorisation of a shell)."""
+STEP_SECONDS = {"rigid": 3.7e-3, "elastic": 35e-3}
+"""Time per crank step at 777 nodes (README's cycle benchmarks), growing as N^STEP_EXPONENT."""
+STEP_EXPONENT = 1.2
+CYCLES = 4
+"""Cycles a run takes to become periodic (the default case's)."""
+BASE_BYTES = 400e6
+"""The interpreter, Taichi and the libraries."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    nodes: int
+    memory: float            # [bytes]
+    seconds: float           # [s], a run to the periodic cycle
+    fe_build: bool           # the estimate includes an FE compliance build
+
+    def describe(self) -> str:
+        return (f"about {self.memory / 1e9:.2g} GB and {_duration(self.seconds)} for {self.nodes} film nodes"
+                + (" (with the FE compliance build)" if self.fe_build else ""))
+
+
+def _duration(s):
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.0f} min"
+    return f"{s / 3600:.3g} h"
+
+
+def estimate(case) -> Estimate:
+    nu = case.numerics
+    n = int(nu.grid_theta) * int(nu.grid_axial)
+    steps = int(round(720.0 / nu.crank_step))
+    mem = BASE_BYTES + FILM_WORK * 8.0 * n
+    if case.output.fields:
+        mem += FIELDS_PER_STEP * 8.0 * n * steps
+    fe = False
+    if nu.elastic:
+        mem += DENSE_ELASTIC * 8.0 * n * n
+        co = case.compliance
+        if "builtin" in (co.skirt, co.liner):
+            fe = True
+            mem = max(mem, BASE_BYTES + FE_PEAK_BYTES * (n / FE_PEAK_NODES) ** FE_EXPONENT)
+    per_step = STEP_SECONDS["elastic" if nu.elastic else "rigid"] * (n / 777.0) ** STEP_EXPONENT
+    return Estimate(n, mem, per_step * steps * CYCLES, fe)
+
+
+def available_memory() -> float:
+    """Memory free for a new process [bytes]: MemAvailable, or the physical memory."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
+
+
+def check(case) -> Estimate:
+    """Refuse (ConfigError) a case whose memory estimate exceeds the free memory; return the estimate."""
+    est = estimate(case)
+    free = available_memory()
+    if est.memory > free:
+        nu = case.numerics
+        raise ConfigError(f"numerics.grid_theta x grid_axial = {nu.grid_theta}x{nu.grid_axial}: needs "
+                          f"{est.describe()}, more than the {free / 1e9:.3g} GB free here; use a coarser grid"
+                          + (", output.fields = false" if case.output.fields else "")
+                          + (" or an exported compliance" if est.fe_build else ""))
+    return est
