@@ -298,8 +298,16 @@ def _view(args):
     return 0
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None):
-    print(f"taichi-lube: warning: {message}", file=sys.stderr)
+def _warnings_shown_as(shown):
+    """The case's warnings as one line each; others as Python shows them."""
+    from .config import CaseWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, CaseWarning):
+            print(f"taichi-lube: warning: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+    return show
 
 
 def main(argv=None) -> int:
@@ -307,7 +315,7 @@ def main(argv=None) -> int:
 
     args = _parser().parse_args(argv)
     shown = warnings.showwarning
-    warnings.showwarning = _show_warning
+    warnings.showwarning = _warnings_shown_as(shown)
     try:
         from . import runtime
 

@@ -136,14 +136,23 @@ def write_html(result, path, **kw):
         html = vis.static_html()
     finally:
         _stop(vis)
+    import glob
+
     folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".html.tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(html)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
+    base = os.path.basename(path)
+    for stale in glob.glob(os.path.join(glob.escape(folder), f".{glob.escape(base)}.*.html.tmp")):
+        os.remove(stale)                # left by an interrupted write of the same page
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{base}.", suffix=".html.tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(html)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
     return len(frames)
 
 

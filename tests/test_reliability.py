@@ -1,0 +1,526 @@
+"""Reliability and security through the command line (issue 17): for each class of bad input or
+interrupted work, the exit code, the one-line message and the files left behind."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from taichi_lube.cli import main
+
+ENV = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON", "PYTHONPATH": ROOT}
+# the rigid calibration at coarse settings, as command-line settings
+QUICK = ["--grid", "19x11", "--set", "numerics.crank_step=4", "--set", "numerics.elastic=false",
+         "--set", 'skirt.profile=["0 um", "0 um", "20 um"]', "--set", 'surface.waviness_amplitude="0 um"']
+
+
+def cli(capsys, *argv):
+    """Run the CLI in this process: (exit code, stdout, stderr)."""
+    try:
+        rc = main([str(a) for a in argv])
+    except SystemExit as exc:           # argparse's refusals
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def one_line_error(err, *words):
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def converged(tmp_path_factory):
+    """A converged result set written by `taichi-lube run` (rigid, coarse)."""
+    out = tmp_path_factory.mktemp("converged")
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "run", *QUICK, "--out", str(out), "--quiet"],
+                       env=ENV, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    return out
+
+
+def _copy_set(src, dst):
+    shutil.copytree(src, dst)
+    return dst
+
+
+# ----------------------------------------------------------------------------- 1. view on loopback
+
+def _listening(pids):
+    """(address hex, port) of the TCP sockets in LISTEN held by ``pids``."""
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                link = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if link.startswith("socket:["):
+                    inodes.add(link[8:-1])
+        except OSError:
+            pass
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as f:
+            next(f)
+            for line in f:
+                cols = line.split()
+                addr, state, inode = cols[1], cols[3], cols[9]
+                if state == "0A" and inode in inodes:
+                    a, port = addr.split(":")
+                    out.append((a, int(port, 16)))
+    return out
+
+
+def _descendants(pid):
+    kids = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+                kids.setdefault(ppid, []).append(int(d))
+            except (OSError, ValueError, IndexError):
+                pass
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo += kids.get(p, [])
+    return out
+
+
+def test_view_listens_on_loopback_only(converged):
+    proc = subprocess.Popen([sys.executable, "-m", "taichi_lube.cli", "view", str(converged / "results.nc")],
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert "serving the cycle at http://127.0.0.1:" in line, (line, proc.stderr.read() if proc.poll() else "")
+        port = int(line.split("http://127.0.0.1:")[1].split("/")[0])
+        socks = _listening(_descendants(proc.pid))
+        assert (("0100007F", port)) in socks, socks           # the web port, on 127.0.0.1
+        assert socks and all(a == "0100007F" for a, _ in socks), socks   # nothing on 0.0.0.0 or [::]
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=20)
+
+
+# ----------------------------------------------------------------------------- 2. no stale sweep results
+
+def test_sweep_reruns_a_case_whose_input_file_changed(tmp_path):
+    from taichi_lube import load_config
+    from taichi_lube.engine.gas import wiebe_trace
+
+    deg, p = wiebe_trace(load_config())
+    gas = tmp_path / "gas.csv"
+    keep = slice(None, None, 50)                                  # every 5 deg
+
+    def write_gas(scale):
+        gas.write_text("crank_deg,pressure_Pa\n" + "".join(f"{d:g},{v * scale:.6g}\n" for d, v in zip(deg[keep], p[keep])))
+
+    write_gas(1.0)
+    case = tmp_path / "case.toml"
+    text = open(os.path.join(ROOT, "taichi_lube", "cases", "f8l413.toml")).read()
+    case.write_text(text.replace('gas_pressure = "wiebe"', 'gas_pressure = "gas.csv"', 1))
+    assert 'gas_pressure = "gas.csv"' in case.read_text()
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('base = "case.toml"\n[sweep]\n"operating.rpm" = [1000]\n"numerics.grid_theta" = [19]\n'
+                     '"numerics.grid_axial" = [11]\n"numerics.crank_step" = [4]\n"numerics.elastic" = [false]\n'
+                     '"surface.waviness_amplitude" = ["0 um"]\n')
+    cmd = [sys.executable, "-m", "taichi_lube.cli", "sweep", str(sweep), "--out", str(tmp_path / "study"),
+           "--workers", "1", "--quiet"]
+    runs = []
+    for scale in (1.0, 1.0, 1.3):
+        write_gas(scale)
+        r = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        runs.append(r.stdout)
+    assert "1 run, 0 already done" in runs[0]
+    assert "0 run, 1 already done" in runs[1]           # the same inputs: reused
+    assert "1 run, 0 already done" in runs[2], runs[2]   # the CSV changed: computed again
+    cases = [d for d in os.listdir(tmp_path / "study" / "cases") if not d.startswith(".")]
+    assert len(cases) == 2
+
+
+# ----------------------------------------------------------------------------- 3. --out checked first
+
+@pytest.mark.parametrize("where", ["file", "under-a-file", "proc"])
+def test_unwritable_out_is_refused_before_computing(capsys, tmp_path, where):
+    target = {"file": tmp_path / "f", "under-a-file": tmp_path / "f" / "sub", "proc": "/proc/taichi-lube-out"}[where]
+    (tmp_path / "f").write_text("x")
+    t0 = time.perf_counter()
+    rc, _, err = cli(capsys, "run", "--out", target, "--quiet")        # the default, elastic case: minutes
+    assert rc == 2 and time.perf_counter() - t0 < 20.0
+    one_line_error(err, "--out", str(target))
+    assert (tmp_path / "f").read_text() == "x"
+
+
+# ----------------------------------------------------------------------------- 4-6. the result set
+
+def test_unconverged_run_keeps_the_converged_set(capsys, converged, tmp_path):
+    out = _copy_set(converged, tmp_path / "out")
+    before = (out / "results.nc").read_bytes()
+    rc, _, err = cli(capsys, "run", *QUICK, "--set", "numerics.max_cycles=1", "--out", out, "--quiet")
+    assert rc == 1
+    assert "converged result in" in err and "is kept" in err
+    assert (out / "results.nc").read_bytes() == before
+    assert json.loads((out / "summary.json").read_text())["converged"] is True
+    s = json.loads((out / "unconverged" / "summary.json").read_text())
+    assert s["converged"] is False
+
+
+def _strict_json(text):
+    def refuse(c):
+        raise ValueError(f"not JSON: {c}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_unconverged_summary_is_strict_json_with_nulls(capsys, tmp_path):
+    rc, _, _ = cli(capsys, "run", *QUICK, "--set", "numerics.max_cycles=1", "--out", tmp_path, "--quiet")
+    assert rc == 1
+    s = _strict_json((tmp_path / "summary.json").read_text())        # no bare NaN
+    assert s["converged"] is False and s["E_h_J"] is None
+    m = _strict_json((tmp_path / "manifest.json").read_text())
+    assert m["complete"] is True and set(m["files"]) == {"results.nc", "series.csv", "summary.json"}
+
+
+KILL_BETWEEN_FILES = """
+import os, signal, sys
+from taichi_lube import load_config, simulate
+from taichi_lube.cli import _setting
+from taichi_lube.engine import results
+res = simulate(load_config(**dict(_setting(a) for a in sys.argv[2:])), build_progress=False)
+calls = [0]
+replace = os.replace
+def dying_replace(a, b):
+    calls[0] += 1
+    if calls[0] == 3:                  # the manifest marked incomplete, results.nc replaced, then killed
+        os.kill(os.getpid(), signal.SIGKILL)
+    replace(a, b)
+results.os.replace = dying_replace
+res.write(sys.argv[1])
+"""
+
+
+def test_kill_9_between_the_files_leaves_a_set_that_is_refused(capsys, converged, tmp_path):
+    out = _copy_set(converged, tmp_path / "out")
+    old_summary = (out / "summary.json").read_text()
+    (out / ".results.nc.stale1").write_text("half")               # left by an earlier kill
+    p = subprocess.run([sys.executable, "-c", KILL_BETWEEN_FILES, str(out), "numerics.grid_theta=19",
+                        "numerics.grid_axial=11", "numerics.crank_step=4", "numerics.elastic=false",
+                        "operating.rpm=1200", 'surface.waviness_amplitude="0 um"'], env=ENV, capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == -signal.SIGKILL
+    assert (out / "summary.json").read_text() == old_summary      # the old summary, beside a new results.nc
+    assert json.loads((out / "manifest.json").read_text())["complete"] is False
+    for argv in (["view", out / "results.nc", "--html", tmp_path / "v.html"],
+                 ["record", out / "results.nc", tmp_path / "r.rrd"],
+                 ["report", out / "results.nc", "--out", tmp_path / "figs"]):
+        rc, _, err = cli(capsys, *argv)
+        assert rc == 2
+        one_line_error(err, "cut short")
+    assert not any(os.path.exists(tmp_path / n) for n in ("v.html", "r.rrd", "figs"))
+    # the next run cleans up and writes a whole set
+    rc, _, _ = cli(capsys, "run", *QUICK, "--out", out, "--quiet")
+    assert rc == 0
+    assert not [n for n in os.listdir(out) if n.startswith(".")]
+    assert json.loads((out / "manifest.json").read_text())["complete"] is True
+
+
+# ----------------------------------------------------------------------------- 7. integrity
+
+@pytest.mark.parametrize("with_manifest", [True, False])
+def test_zeroed_bytes_in_results_nc_are_refused(capsys, converged, tmp_path, with_manifest):
+    out = tmp_path / "out"
+    out.mkdir()
+    shutil.copy(converged / "results.nc", out / "results.nc")
+    if with_manifest:
+        shutil.copy(converged / "manifest.json", out / "manifest.json")
+    data = bytearray((out / "results.nc").read_bytes())
+    mid = len(data) // 2
+    data[mid:mid + 4096] = bytes(4096)
+    (out / "results.nc").write_bytes(bytes(data))
+    rc, _, err = cli(capsys, "report", out / "results.nc", "--out", tmp_path / "figs")
+    assert rc == 2
+    one_line_error(err, "results.nc")
+    assert ("does not match its manifest" in err) if with_manifest else ("cannot be read" in err)
+    assert not os.path.exists(tmp_path / "figs")
+
+
+# ----------------------------------------------------------------------------- 8-9. compliance files
+
+def _coarse_nodes():
+    theta = np.linspace(0.0, np.pi, 19)
+    y = np.linspace(0.0, 0.07, 11)          # the default skirt length [m]
+    TH, Y = np.meshgrid(theta, y, indexing="ij")
+    return TH.ravel(), Y.ravel()
+
+
+def _spd(th, y):
+    """A smooth SPD compliance [m/N]: a Gaussian kernel over the skirt, plus a diagonal."""
+    R = 0.0625
+    X = np.column_stack([R * np.cos(th), R * np.sin(th), y])
+    d2 = ((X[:, None, :] - X[None, :, :]) ** 2).sum(-1)
+    return 1e-8 * np.exp(-d2 / 0.02 ** 2) + 1e-9 * np.eye(th.size)
+
+
+@pytest.mark.parametrize("kind, words", [
+    ("valid", None),
+    ("asymmetric", "not symmetric"),
+    ("indefinite", "indefinite"),
+    ("negative", "negative definite"),
+    ("pickled", "never loaded"),
+])
+def test_check_validates_compliance_files(capsys, tmp_path, kind, words):
+    from taichi_lube.solid.compliance import write_matrix
+
+    th, y = _coarse_nodes()
+    C = _spd(th, y)
+    path = tmp_path / "C.npz"
+    if kind == "asymmetric":
+        C = C + 0.05 * np.triu(C, 1)
+    elif kind == "indefinite":
+        C = C - 2e-9 * np.diag(np.r_[np.ones(5), np.zeros(th.size - 5)]) * 10
+    elif kind == "negative":
+        C = -C
+    if kind == "pickled":
+        np.savez(path, C=np.array([C], dtype=object), theta=th, y=y)
+    else:
+        write_matrix(path, C, th, y)
+    rc, out, err = cli(capsys, "check", "--grid", "19x11", "--set", "numerics.elastic=true",
+                       "--set", f"compliance.skirt={path}", "--set", "compliance.liner=rigid")
+    if words is None:
+        assert rc == 0 and "ok" in out, err
+    else:
+        assert rc == 2
+        one_line_error(err, "compliance.skirt", "C.npz", words)
+
+
+# ----------------------------------------------------------------------------- 10-11. sizes
+
+@pytest.mark.parametrize("argv, words", [
+    (["--set", f"numerics.grid_theta={2 ** 63 - 1}"], ["numerics.grid_theta", "5 to 4097"]),
+    (["--grid", "4097x4097"], ["4097x4097", "GB", "free here"]),
+    (["--grid", "301x201", "--set", "numerics.elastic=true"], ["301x201", "GB", "FE compliance"]),
+])
+def test_sizes_that_cannot_fit_are_refused_with_the_estimate(capsys, argv, words):
+    t0 = time.perf_counter()
+    rc, _, err = cli(capsys, "check", *argv)
+    assert rc == 2 and time.perf_counter() - t0 < 10.0
+    one_line_error(err, *words)
+
+
+@pytest.mark.parametrize("body, words", [
+    ('[design]\nsamples = 100000000\n"skirt.clearance" = ["20 um", "40 um"]\n', ["100,000,000 cases", "at most 100,000"]),
+    ("[sweep]\n" + "".join(f'"{k}" = [{", ".join(str(800 + i) for i in range(10))}]\n'
+                           for k in ("operating.rpm", "combustion.heat_release", "piston.mass", "skirt.length",
+                                     "lubricant.viscosity", "engine.bore")), ["1,000,000 cases"]),
+])
+def test_huge_sweeps_are_refused_at_once(capsys, tmp_path, body, words):
+    sw = tmp_path / "s.toml"
+    sw.write_text(body)
+    t0 = time.perf_counter()
+    rc, _, err = cli(capsys, "sweep", sw, "--out", tmp_path / "o", "--quiet")
+    assert rc == 2 and time.perf_counter() - t0 < 10.0
+    one_line_error(err, *words)
+    assert not os.path.exists(tmp_path / "o")
+
+
+@pytest.mark.parametrize("n", ["-1", "0", "two"])
+def test_sweep_workers_must_be_positive(capsys, tmp_path, n):
+    sw = tmp_path / "s.toml"
+    sw.write_text('[sweep]\n"operating.rpm" = [1000]\n')
+    rc, _, err = cli(capsys, "sweep", sw, "--out", tmp_path / "o", "--workers", n)
+    assert rc == 2 and "--workers" in err and ">= 1" in err
+    assert not os.path.exists(tmp_path / "o")
+
+
+# ----------------------------------------------------------------------------- 12. physics bounds
+
+@pytest.mark.parametrize("setting, words", [
+    ("combustion.gamma=0.5", ["combustion.gamma", "(1, 1.667]"]),
+    ("operating.rpm=1e12", ["operating.rpm", "10 to 30000"]),
+    ('surface.waviness_amplitude="1 m"', ["surface.waviness_amplitude", "slope"]),
+    ("numerics.crank_step=1e-6", ["numerics.crank_step", "[0.01, 10]"]),
+])
+def test_values_outside_the_model_are_refused(capsys, setting, words):
+    rc, _, err = cli(capsys, "check", "--set", setting)
+    assert rc == 2
+    one_line_error(err, *words)
+
+
+def test_unusual_values_warn(capsys):
+    rc, out, err = cli(capsys, "check", "--rpm", "200")
+    assert rc == 0 and "ok" in out
+    one_line_error(err, "warning", "operating.rpm=200")
+
+
+# ----------------------------------------------------------------------------- 13. tribometer
+
+@pytest.fixture
+def slide_csv(tmp_path):
+    t = np.linspace(0, 0.5, 40)
+    p = tmp_path / "run.csv"
+    p.write_text("t,x\n" + "".join(f"{a:.6g},{0.5 * 0.8 * a * a:.8g}\n" for a in t))     # a = 0.8 m/s^2
+    return p
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--angle", "20", "--angle-std", "-1"], ["angle-std"]),
+    (["--angle", "20", "--angle-std", "nan"], ["angle-std"]),
+    (["--angle", "2"], ["g sin(angle)", "mu_d would be < 0"]),
+])
+def test_tribometer_refuses_bad_angles(capsys, slide_csv, argv, words):
+    rc, out, err = cli(capsys, "tribometer", slide_csv, *argv)
+    assert rc == 2 and out == ""
+    one_line_error(err, *words)
+
+
+def test_tribometer_refuses_huge_values_without_lapack_noise(tmp_path):
+    p = tmp_path / "huge.csv"
+    p.write_text("t,x\n" + "".join(f"{i}e200,{i * i}e300\n" for i in range(1, 9)))
+    r = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "tribometer", str(p), "--angle", "20"],
+                       env=ENV, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    one_line_error(r.stderr, "check the columns' units")
+
+
+# ----------------------------------------------------------------------------- 14. messages
+
+def test_binary_inputs_name_the_file(capsys, tmp_path):
+    blob = bytes(range(256)) * 4
+    case = tmp_path / "case.toml"
+    case.write_bytes(blob)
+    rc, _, err = cli(capsys, "check", case)
+    assert rc == 2
+    one_line_error(err, "case.toml", "not UTF-8")
+    gas = tmp_path / "gas.csv"
+    gas.write_bytes(blob)
+    rc, _, err = cli(capsys, "check", "--set", f"operating.gas_pressure={gas}")
+    assert rc == 2
+    one_line_error(err, "gas.csv", "not UTF-8")
+    assert "codec" not in err
+
+
+def test_gas_csv_over_more_than_a_cycle_says_so(capsys, tmp_path):
+    gas = tmp_path / "gas.csv"
+    gas.write_text("crank_deg,pressure_bar\n" + "".join(f"{d},1\n" for d in range(0, 1000, 5)))
+    rc, _, err = cli(capsys, "check", "--set", f"operating.gas_pressure={gas}")
+    assert rc == 2
+    one_line_error(err, "spans 995 deg", "one 720 deg cycle")
+
+
+def test_amplitude_without_unit_asks_for_one(capsys):
+    rc, _, err = cli(capsys, "check", "--amplitude", "12")
+    assert rc == 2
+    one_line_error(err, "surface.waviness_amplitude='12'", "no unit", "a length needs one", "um")
+
+
+# ----------------------------------------------------------------------------- 15. relative paths
+
+def test_relative_paths_command_line_from_cwd_case_file_from_its_folder(capsys, tmp_path, monkeypatch):
+    gas = "crank_deg,pressure_bar\n" + "".join(f"{d},{1 + 50 * np.exp(-((d - 370) / 20) ** 2):.4g}\n"
+                                               for d in range(0, 720, 5))
+    (tmp_path / "here.csv").write_text(gas)
+    monkeypatch.chdir(tmp_path)
+    rc, out, err = cli(capsys, "check", "--set", "operating.gas_pressure=here.csv")
+    assert rc == 0, err
+    sub = tmp_path / "cases"
+    sub.mkdir()
+    (sub / "beside.csv").write_text(gas)
+    text = open(os.path.join(ROOT, "taichi_lube", "cases", "f8l413.toml")).read()
+    (sub / "c.toml").write_text(text.replace('gas_pressure = "wiebe"', 'gas_pressure = "beside.csv"', 1))
+    rc, out, err = cli(capsys, "check", sub / "c.toml")           # from tmp_path: beside.csv is in cases/
+    assert rc == 0, err
+    rc, _, err = cli(capsys, "check", "--set", "operating.gas_pressure=beside.csv")   # not in the cwd
+    assert rc == 2 and "beside.csv" in err
+
+
+# ----------------------------------------------------------------------------- 16. view/record/report inputs
+
+def test_results_missing_a_variable_are_refused_and_nothing_written(capsys, converged, tmp_path):
+    import xarray as xr
+
+    with xr.open_dataset(converged / "results.nc", engine="h5netcdf") as f:
+        ds = f.load()
+    lone = tmp_path / "lone.nc"
+    ds.drop_vars("e_b").to_netcdf(lone, engine="h5netcdf")
+    for argv, made in ((["view", lone, "--html", tmp_path / "v.html"], "v.html"),
+                       (["record", lone, tmp_path / "r.rrd"], "r.rrd"),
+                       (["report", lone, "--out", tmp_path / "figs"], "figs")):
+        rc, _, err = cli(capsys, *argv)
+        assert rc == 2
+        one_line_error(err, "lone.nc", "lacks", "e_b")
+        assert not os.path.exists(tmp_path / made)
+    assert sorted(os.listdir(tmp_path)) == ["lone.nc"]
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["report", "{nc}", "--out", "{tmp}/f", "--angles", "9999"], "--angles"),
+    (["report", "{nc}", "--out", "{tmp}/f", "--angles", "-5"], "--angles"),
+    (["report", "{nc}", "--out", "{tmp}/f", "--angles", "nan"], "--angles"),
+    (["view", "{nc}", "--html", "{tmp}/v.html", "--frames", "0"], "--frames"),
+    (["view", "{nc}", "--html", "{tmp}/v.html", "--exaggeration", "nan"], "--exaggeration"),
+    (["record", "{nc}", "{tmp}/r.rrd", "--exaggeration", "-1"], "--exaggeration"),
+])
+def test_view_options_are_checked(capsys, converged, tmp_path, argv, flag):
+    argv = [a.format(nc=converged / "results.nc", tmp=tmp_path) for a in argv]
+    rc, _, err = cli(capsys, *argv)
+    assert rc == 2 and flag in err
+    assert os.listdir(tmp_path) == []
+
+
+# ----------------------------------------------------------------------------- 17. the README's commands
+
+def _readme_commands():
+    """Every `taichi-lube ...` of the README: code-block lines and inline code spans."""
+    import re
+
+    text = open(os.path.join(ROOT, "README.md")).read()
+    cmds, block = [], False
+    for ln in text.splitlines():
+        if ln.strip().startswith("```"):
+            block = not block
+            continue
+        if block and ln.strip().startswith("taichi-lube "):
+            cmds.append(ln.strip().split(" #")[0].strip())
+        elif not block:
+            cmds += [m for m in re.findall(r"`(taichi-lube [^`]+)`", ln)]
+    return cmds
+
+
+def test_every_command_in_the_readme_exists():
+    """The documented interface exists: every option the README gives a subcommand is one of
+    its options, and every concrete command (no placeholders) parses as written."""
+    import re
+    import shlex
+
+    from taichi_lube.cli import _parser
+
+    parser = _parser()
+    subs = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction").choices
+    cmds = _readme_commands()
+    assert any(c.split()[1] == "run" and "--grid" in c for c in cmds)
+    assert any(c.split()[1] == "check" and "--set" in c for c in cmds)
+    concrete = 0
+    for c in cmds:
+        sub = c.split()[1]
+        assert sub in subs, f"README: {c!r}: no subcommand {sub!r}"
+        for flag in re.findall(r"(?<![\w-])--[a-z][a-z-]*", c):
+            assert flag in subs[sub]._option_string_actions, f"README: {c!r}: {sub} has no option {flag}"
+        if len(c.split()) >= 3 and not re.search(r"\[|\.\.\.|\||<|[A-Z]{2,}", c):    # not a mention
+            concrete += 1
+            try:
+                parser.parse_args(shlex.split(c)[1:])
+            except SystemExit as exc:
+                raise AssertionError(f"README: {c!r} is not accepted by the command line") from exc
+    assert concrete >= 5
