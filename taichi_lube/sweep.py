@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import ConfigError, _read_toml, default_case_path, load_config
+from .engine.results import file_sha256
 
 
 class SweepError(ValueError):
@@ -58,14 +59,6 @@ class Sweep:
     names: tuple = ()                  # case_key of each case, in order
 
 
-def _file_digest(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 _CODE = None
 
 
@@ -82,7 +75,7 @@ def code_fingerprint() -> str:
                 if name.endswith((".py", ".toml")):
                     p = os.path.join(folder, name)
                     h.update(os.path.relpath(p, root).encode())
-                    h.update(_file_digest(p).encode())
+                    h.update(file_sha256(p).encode())
         _CODE = f"{__version__}+{h.hexdigest()[:12]}"
     return _CODE
 
@@ -98,7 +91,7 @@ def case_key(case) -> str:
     for k in ("skirt", "liner", "skirt_nodes", "liner_nodes"):
         v = getattr(co, k)
         if v is not None and v not in ("builtin", "rigid"):
-            files[f"compliance.{k}"] = _file_digest(v)
+            files[f"compliance.{k}"] = file_sha256(v)
     d = case.as_dict()
     d.pop("source", None)
     payload = json.dumps({"case": d, "files": files, "code": code_fingerprint()}, sort_keys=True, default=repr)

@@ -282,7 +282,7 @@ class CycleResult:
         paths["series.csv"] = _atomic(out_dir, "series.csv", write_csv)
         summary = json_safe(self.summary())
         paths["summary.json"] = _atomic(out_dir, "summary.json", lambda p: _dump_json(p, summary))
-        files = {name: _sha256(path) for name, path in paths.items()}
+        files = {name: file_sha256(path) for name, path in paths.items()}
         paths["manifest.json"] = _atomic(out_dir, MANIFEST, lambda p: _dump_json(p, dict(complete=True, files=files)))
         paths["dir"] = out_dir
         paths["kept"] = kept
@@ -314,7 +314,8 @@ def _dump_json(path, obj):
         json.dump(obj, f, indent=2, allow_nan=False)
 
 
-def _sha256(path):
+def file_sha256(path):
+    """SHA-256 of a file's content (hex)."""
     import hashlib
 
     h = hashlib.sha256()
@@ -375,7 +376,7 @@ def verify_set(path):
         raise ValueError(f"{path}: its result set in {folder}/ was cut short while being written (manifest.json "
                          "says incomplete); run the case again")
     want = m.get("files", {}).get(name)
-    if want is not None and _sha256(path) != want:
+    if want is not None and file_sha256(path) != want:
         raise ValueError(f"{path}: does not match its manifest.json (changed or damaged since it was written); "
                          "run the case again")
 
