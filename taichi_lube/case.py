@@ -69,6 +69,13 @@ class Skirt:
     profile_center: float = key("ratio", 0.5, "where the barrel crown sits, as a fraction of L")
     relief_start: float = key("angle", 60.0, "theta_1: start of the pin-boss relief (no film)")
     relief_end: float = key("angle", 120.0, "theta_2: end of the pin-boss relief")
+    profile_table: str = key("str", None, "the drawn axial profile, a CSV 'height_<unit>, drop_<unit>' "
+                             "(height from the skirt top, radial drop from R); replaces profile")
+    ovality: float = key("length", 0.0, "diametral ovality D_thrust - D_pin: radial drop (ovality/4)(1 - cos 2 theta)")
+    ovality_table: str = key("str", None, "radial drop over (theta, height), a CSV 'theta_deg, height_<unit>, "
+                             "drop_<unit>' on a full grid; adds to ovality")
+    windows: tuple = key("windows", [], "regions without film (windows, cut-outs): "
+                         "[[theta_1, theta_2, y_1, y_2], ...] with units")
 
     def drop(self, y):
         """Axial profile f(y) [m] (the barrel), y [m] from the skirt top (MODEL.md eq. 4)."""
@@ -194,9 +201,27 @@ class Output:
     fields: bool = key("bool", True, "write p, g, h fields of the last cycle to results.nc")
 
 
+@dataclass(frozen=True)
+class Bore:
+    distortion: str = key("str", None, "the bore's radial deviation by Fourier order, a CSV 'height_<unit>, "
+                          "order, cos_<unit>' (orders 0 to 12; + opens the gap), from an FE bore-distortion analysis")
+
+
+@dataclass(frozen=True)
+class Thermal:
+    reference_temperature: float = key("temperature", 20.0, "temperature of the cold (drawn) dimensions")
+    skirt_temperature: float = key("temperature", None, "running skirt temperature (default: the reference)")
+    bore_temperature: float = key("temperature", None, "running bore temperature (default: the reference)")
+    skirt_temperature_table: str = key("str", None, "skirt temperature over height, a CSV 'height_<unit>, "
+                                       "temperature_degC'; replaces skirt_temperature")
+    bore_temperature_table: str = key("str", None, "bore temperature over height, as skirt_temperature_table")
+    skirt_expansion: float = key("expansion", 21e-6, "skirt's linear expansion coefficient (aluminium alloy)")
+    bore_expansion: float = key("expansion", 11e-6, "bore's linear expansion coefficient (grey cast iron)")
+
+
 SECTIONS = {"engine": Engine, "piston": Piston, "skirt": Skirt, "lubricant": Lubricant, "surface": Surface,
             "materials": Materials, "friction": Friction, "operating": Operating, "combustion": Combustion,
-            "numerics": Numerics, "compliance": Compliance, "output": Output}
+            "numerics": Numerics, "compliance": Compliance, "output": Output, "bore": Bore, "thermal": Thermal}
 
 SCHEMA: dict[str, dict[str, Spec]] = {
     name: {f.name: f.metadata["spec"] for f in fields(cls)} for name, cls in SECTIONS.items()}
@@ -219,6 +244,8 @@ class Case:
     numerics: Numerics
     compliance: Compliance
     output: Output
+    bore: Bore
+    thermal: Thermal
     raw: dict = field(repr=False)           # the case as written, overrides applied
     source: str = ""
     gas_table: tuple | None = field(default=None, repr=False)   # (deg, Pa) from a CSV

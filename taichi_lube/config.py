@@ -19,7 +19,7 @@ from importlib import resources
 
 import numpy as np
 
-from .case import REQUIRED, SCHEMA, SECTIONS, Case, Spec, profile
+from .case import REQUIRED, SCHEMA, SECTIONS, Case, Spec
 from .units import to_si
 
 try:
@@ -84,6 +84,19 @@ def _convert(key, spec: Spec, value):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value < 2.0:
             raise ConfigError(f"{key}={value!r}: expected 'ploughing' or a friction coefficient in [0, 2)")
         return float(value)
+    if spec.kind == "windows":
+        if not isinstance(value, list) or not all(isinstance(w, list) and len(w) == 4 for w in value):
+            raise ConfigError(f"{key}={value!r}: expected a list of [theta_1, theta_2, y_1, y_2], e.g. "
+                              "[[\"70 deg\", \"110 deg\", \"45 mm\", \"70 mm\"]]")
+        out = []
+        for i, (t1, t2, y1, y2) in enumerate(value):
+            w = (_si(f"{key}[{i}][0]", t1, "angle"), _si(f"{key}[{i}][1]", t2, "angle"),
+                 _si(f"{key}[{i}][2]", y1, "length"), _si(f"{key}[{i}][3]", y2, "length"))
+            if not (0.0 <= w[0] < w[1] <= 180.0 and 0.0 <= w[2] < w[3]):
+                raise ConfigError(f"{key}[{i}]={value[i]!r}: expected 0 <= theta_1 < theta_2 <= 180 deg and "
+                                  "0 <= y_1 < y_2")
+            out.append(w)
+        return out
     if spec.kind == "lengths":
         if not isinstance(value, list) or not 1 <= len(value) <= 5:
             raise ConfigError(f"{key}={value!r}: expected a list of 1 to 5 lengths, e.g. [\"0 um\", \"0 um\", \"40 um\"]")
@@ -131,7 +144,8 @@ def _apply_overrides(raw, overrides):
 
 
 PATH_KEYS = ("operating.gas_pressure", "compliance.skirt", "compliance.liner", "compliance.skirt_nodes",
-             "compliance.liner_nodes")
+             "compliance.liner_nodes", "skirt.profile_table", "skirt.ovality_table", "bore.distortion",
+             "thermal.skirt_temperature_table", "thermal.bore_temperature_table")
 """Keys that may name a file: relative paths in a case file are read from the file's folder;
 given as overrides (the command line's ``--set``, Python keywords), from the current folder."""
 _KEYWORDS = ("wiebe", "builtin", "rigid")
@@ -195,9 +209,56 @@ def validate(raw: dict, source: str = "") -> Case:
             raise ConfigError(f"compliance.{k}={co[k]!r}: no such file (expected 'builtin'"
                               f"{', ' + repr('rigid') if k == 'liner' else ''} or a matrix path)")
         co[k] = v
+    for dotted in PATH_KEYS[5:]:
+        sec, k = dotted.split(".")
+        v = out[sec][k]
+        if v is None:
+            continue
+        if not os.path.isabs(v) and source:
+            v = os.path.join(os.path.dirname(os.path.abspath(source)), v)
+        if not os.path.isfile(v):
+            raise ConfigError(f"{dotted}={out[sec][k]!r}: no such file")
+        out[sec][k] = v
     sections = {name: SECTIONS[name](**{k: tuple(v) if isinstance(v, list) else v for k, v in vals.items()})
                 for name, vals in out.items()}
-    return Case(**sections, raw=raw, source=source, gas_table=gas_table)
+    case = Case(**sections, raw=raw, source=source, gas_table=gas_table)
+    _check_geometry(case)
+    return case
+
+
+GEOMETRY_KEYS = ("skirt.profile", "skirt.profile_table", "skirt.ovality", "skirt.ovality_table", "bore.distortion",
+                 "thermal")
+
+
+def _check_geometry(case):
+    """Read the geometry tables and refuse a shape that closes the gap anywhere on the skirt
+    (checked on a 181 x 401 grid, finer than any film grid's node spacing matters)."""
+    from . import geometry
+
+    L = case.skirt.length
+    theta, y = np.linspace(0.0, np.pi, 181), np.linspace(0.0, L, 401)
+    try:
+        g = geometry.from_case(case, theta, y)
+    except geometry.GeometryError as exc:
+        raise ConfigError(str(exc)) from None
+    gap = case.skirt.clearance + g.gap
+    if gap.min() <= 0.0:
+        i, j = np.unravel_index(int(np.argmin(gap)), gap.shape)
+        given = [_written(case.raw, k) for k in GEOMETRY_KEYS if _given(case.raw, k)] or ["skirt.profile"]
+        raise ConfigError(f"{', '.join(given)}: closes the gap (c + drop + bore deviation + thermal growth "
+                          f"= {gap[i, j] * 1e6:.2f} um at theta = {np.degrees(theta[i]):.0f} deg, y = "
+                          f"{y[j] * 1e3:.1f} mm); the gap must stay > 0")
+
+
+def _written(raw, dotted):
+    sec, _, k = dotted.partition(".")
+    return f"[{sec}]" if not k else f"{dotted}={raw[sec][k]!r}"
+
+
+def _given(raw, dotted):
+    sec, _, k = dotted.partition(".")
+    body = raw.get(sec, {})
+    return bool(body) if not k else (k in body)
 
 
 def _shown(raw, dotted, v):
@@ -239,12 +300,6 @@ def _check_physics(out, raw):
                           f"0 < a < skirt.length={L * 1e3:g} mm")
     if sk["clearance"] >= e["bore"] / 20:
         raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m")
-    y = np.linspace(0.0, L, 401)
-    f = profile(sk["profile"], sk["profile_center"], L, y)
-    if np.min(sk["clearance"] + f) <= 0.0:
-        i = int(np.argmin(sk["clearance"] + f))
-        raise ConfigError(f"skirt.profile={_shown(raw, 'skirt.profile', 0)}: closes the gap (c + f(y) = "
-                          f"{(sk['clearance'] + f[i]) * 1e6:.2f} um at y = {y[i] * 1e3:.1f} mm); the gap must stay > 0")
     if not 0.0 <= sk["relief_start"] < sk["relief_end"] <= 180.0:
         raise ConfigError(f"skirt.relief_start/relief_end=({sk['relief_start']:g}, {sk['relief_end']:g}) deg: "
                           "expected 0 <= start < end <= 180")

@@ -37,11 +37,18 @@ UNITS = {
     "": ("ratio", 1.0), "%": ("ratio", 1e-2),
     # energy
     "J": ("energy", 1.0), "kJ": ("energy", 1e3),
+    # temperature (degrees Celsius inside; kelvin by an offset, see to_si)
+    "degC": ("temperature", 1.0), "°C": ("temperature", 1.0), "K": ("temperature", 1.0),
+    # thermal expansion coefficient
+    "1/K": ("expansion", 1.0), "1/degC": ("expansion", 1.0), "ppm/K": ("expansion", 1e-6),
 }
+KELVIN = 273.15
+"""0 degC in kelvin: a temperature in K is converted by this offset, not a factor."""
 
 # the unit a bare number is taken in, per dimension (speed stays in rpm, angles in degrees)
 BARE = {"length": "m", "mass": "kg", "inertia": "kg m2", "pressure": "Pa", "viscosity": "Pa s",
-        "speed": "rpm", "angle": "deg", "time": "s", "ratio": "", "energy": "J"}
+        "speed": "rpm", "angle": "deg", "time": "s", "ratio": "", "energy": "J", "temperature": "degC",
+        "expansion": "1/K"}
 
 _NUM = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 
@@ -67,6 +74,10 @@ def to_si(key: str, value, dimension: str) -> float:
             raise ValueError(f"{key}={value!r}: {unit!r} is a {dim} unit, expected a {dimension} "
                              f"unit ({', '.join(units_of(dimension))})")
         v = float(m.group(1)) * factor
+        if unit == "K":
+            if float(m.group(1)) < 0:
+                raise ValueError(f"{key}={value!r}: below absolute zero")
+            v -= KELVIN
     else:
         raise ValueError(f"{key}={value!r}: expected a number or a string with a {dimension} unit")
     if not math.isfinite(v):
@@ -81,4 +92,4 @@ def units_of(dimension: str):
 def example(dimension: str) -> str:
     return {"length": "35 um", "mass": "2.1 kg", "inertia": "0.012 kg m2", "pressure": "9 MPa",
             "viscosity": "10 mPa s", "speed": "1000 rpm", "angle": "30 deg", "time": "1 ms",
-            "ratio": "0.5", "energy": "1 J"}[dimension]
+            "ratio": "0.5", "energy": "1 J", "temperature": "150 degC", "expansion": "21e-6 1/K"}[dimension]

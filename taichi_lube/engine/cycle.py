@@ -251,7 +251,8 @@ class Simulation:
                        step_stroke=float(self.kin.s(np.radians(self.step_deg))),
                        contact_threshold=self.case.numerics.contact_threshold,
                        compliance=None if self.elastic is None else self.elastic.info,
-                       case=self.case.as_dict(), keep_fields=self.case.output.fields)
+                       case=self.case.as_dict(), keep_fields=self.case.output.fields,
+                       clearance=self.c, geometry=self.grid.geometry)
 
     # ---------------------------------------------------------------- the cycles
     def run(self, progress=None) -> CycleResult:

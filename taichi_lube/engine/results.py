@@ -79,6 +79,8 @@ class RunInfo:
     compliance: dict | None     # where the compliance came from (None: rigid skirt)
     case: dict                  # the case in SI (Case.as_dict)
     keep_fields: bool           # record the fields of the last cycle
+    clearance: float = float("nan")     # cold radial clearance c [m]
+    geometry: object = None     # geometry.Geometry on the grid (None: a plain cylinder)
 
 
 def in_contact(F_c, nodes, threshold):
@@ -219,6 +221,11 @@ class CycleResult:
                 contact_threshold=float(self.info.contact_threshold),
                 solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])),
                 d_max_um=float(s["d_max"].max() * 1e6))
+        geo = self.info.geometry
+        if geo is not None:
+            hot = geo.hot_clearance(self.info.clearance)
+            out.update(clearance_cold_um=float(self.info.clearance * 1e6), clearance_hot_um=float(hot.mean() * 1e6),
+                       clearance_hot_range_um=[float(hot.min() * 1e6), float(hot.max() * 1e6)])
         out["elastic"] = self.info.compliance is not None
         if self.info.compliance is not None:
             out["compliance"] = self.info.compliance
@@ -242,6 +249,12 @@ class CycleResult:
                   "theta": ("theta", self.info.theta, {"units": "rad", "long_name": "skirt angle from the "
                                                        "major-thrust side"}),
                   "y": ("y", self.info.y, {"units": "m", "long_name": "axial position below the skirt top"})}
+        geo = self.info.geometry
+        if geo is not None:
+            data["skirt_shape"] = (("theta", "y"), -(geo.skirt_drop + geo.skirt_growth[None, :]),
+                                   {"units": "m", "long_name": "change of the skirt's radius: -(drop + thermal growth)"})
+            data["bore_shape"] = (("theta", "y"), geo.bore_deviation + geo.bore_growth[None, :],
+                                  {"units": "m", "long_name": "change of the bore's radius: distortion + thermal growth"})
         if self.keep_fields and self.fields["p"]:
             for name in ("p", "g", "h", "P_c", "d"):
                 data[name] = (("crank", "theta", "y"), np.stack(self.fields[name]), _attrs(name))

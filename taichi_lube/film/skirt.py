@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import geometry
+
 
 @dataclass(frozen=True)
 class SkirtGrid:
@@ -29,9 +31,10 @@ class SkirtGrid:
     y: np.ndarray          # (ny,) m
     R: float
     L: float
-    f: np.ndarray          # (ny,) axial profile [m]
-    relief: np.ndarray     # (nt, ny) bool: pin-boss relief, no film
+    f: np.ndarray          # (nt, ny) shape terms [m]: skirt drop, bore deviation, thermal growth (geometry.py)
+    relief: np.ndarray     # (nt, ny) bool: pin-boss relief, windows: no film
     area: np.ndarray       # (nt, ny) trapezoid area weights of the half domain [m^2]
+    geometry: object = None  # the geometry.Geometry that f is made of
 
     @property
     def dx(self) -> float:
@@ -56,12 +59,14 @@ class SkirtGrid:
         wy = np.full(ny, y[1] - y[0])
         wy[[0, -1]] *= 0.5
         area = case.R * np.outer(wt, wy)
-        return cls(theta, y, case.R, sk.length, sk.drop(y), relief, area)
+        geo = geometry.from_case(case, theta, y)
+        return cls(theta, y, case.R, sk.length, geo.gap, relief | geo.windows, area, geo)
 
     def thickness(self, c, e_t, e_b):
-        """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(y) (MODEL.md eq. 4)."""
+        """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(theta, y) (MODEL.md eq. 4,
+        with the shape terms of ``taichi_lube.geometry``)."""
         e = e_t + (e_b - e_t) * self.y / self.L
-        return c + np.outer(np.cos(self.theta), e) + self.f[None, :]
+        return c + np.outer(np.cos(self.theta), e) + self.f
 
 
 @dataclass(frozen=True)

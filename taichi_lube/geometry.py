@@ -1,0 +1,213 @@
+"""The shapes of the skirt and the bore, hot or cold: what adds to the clearance in the film
+thickness (MODEL.md eq. 4, generalised)
+
+    h(theta, y) = c + e(y) cos(theta) + s(theta, y) + b(theta, y) + g_b(y) - g_s(y)
+
+with ``theta`` [rad] from the major-thrust side, ``y`` [m] from the skirt top, all terms [m],
+each + where it opens the gap:
+
+- ``s``: the skirt's radial drop from its nominal radius R: the axial profile (the paper's
+  polynomial ``skirt.profile``, or a drawn table ``skirt.profile_table`` interpolated by PCHIP,
+  which keeps the table's shape: no overshoot between points) plus the ovality, the usual
+  diametral coefficient ``skirt.ovality`` = D_thrust - D_pin as (ovality/4)(1 - cos 2 theta),
+  plus a table over (theta, y) (``skirt.ovality_table``, bilinear);
+- ``b``: the bore's outward radial deviation, ``sum_k a_k(y) cos(k theta)`` over Fourier orders
+  0 to 12 (``bore.distortion``, a table over height per order, PCHIP in height). The half domain
+  keeps the thrust-plane symmetry, so only cosine terms are allowed;
+- ``g_b - g_s``: thermal growth, bore minus skirt, ``g = alpha r (T(y) - T_ref)`` with the bore's
+  radius R + c and the skirt's R; temperatures uniform or tables over height (PCHIP).
+
+Windows and cut-outs (``skirt.windows``, rectangles in (theta, y)) carry no film, as the pin-boss
+relief does. Table files: a header row naming each column with its unit (``height_mm``,
+``drop_um``), one number per cell; errors name the key and the file.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+
+import numpy as np
+
+from .units import UNITS
+
+MAX_ORDER = 12
+"""Highest Fourier order of the bore distortion (what FE bore-distortion exports give)."""
+
+
+class GeometryError(ValueError):
+    """A geometry table or setting that cannot be used; the message names the key and the file."""
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The shape terms on a film grid ``theta`` (nt,) x ``y`` (ny,) (module docstring)."""
+
+    skirt_drop: np.ndarray       # s (nt, ny) [m]
+    bore_deviation: np.ndarray   # b (nt, ny) [m]
+    skirt_growth: np.ndarray     # g_s (ny,) [m]
+    bore_growth: np.ndarray      # g_b (ny,) [m]
+    windows: np.ndarray          # (nt, ny) bool: no film
+
+    @property
+    def gap(self) -> np.ndarray:
+        """s + b + g_b - g_s (nt, ny) [m]: all that adds to c + e cos(theta)."""
+        return self.skirt_drop + self.bore_deviation + (self.bore_growth - self.skirt_growth)[None, :]
+
+    def hot_clearance(self, c) -> np.ndarray:
+        """The running radial clearance over height [m]: c + g_b - g_s."""
+        return c + self.bore_growth - self.skirt_growth
+
+
+def from_case(case, theta, y) -> Geometry:
+    theta, y = np.asarray(theta, float), np.asarray(y, float)
+    sk, th = case.skirt, case.thermal
+    nt, ny = theta.size, y.size
+    if sk.profile_table is not None:
+        h, d = read_columns(sk.profile_table, "skirt.profile_table", [("height", "length"), ("drop", "length")])
+        axial = pchip(h, d, y, "skirt.profile_table", sk.profile_table, sk.length)
+    else:
+        axial = sk.drop(y)
+    drop = np.repeat(axial[None, :], nt, axis=0) + (sk.ovality / 4.0) * (1.0 - np.cos(2.0 * theta))[:, None]
+    if sk.ovality_table is not None:
+        drop = drop + ovality_table(sk.ovality_table, theta, y, sk.length)
+    bore = np.zeros((nt, ny))
+    if case.bore.distortion is not None:
+        bore = distortion(case.bore.distortion, theta, y, sk.length)
+    T_s = _temperature(th.skirt_temperature_table, th.skirt_temperature, th, y, "skirt", sk.length)
+    T_b = _temperature(th.bore_temperature_table, th.bore_temperature, th, y, "bore", sk.length)
+    R = case.R
+    g_s = th.skirt_expansion * R * (T_s - th.reference_temperature)
+    g_b = th.bore_expansion * (R + sk.clearance) * (T_b - th.reference_temperature)
+    return Geometry(drop, bore, g_s, g_b, window_mask(sk.windows, theta, y))
+
+
+def window_mask(windows, theta, y):
+    deg = np.degrees(theta)
+    mask = np.zeros((theta.size, y.size), bool)
+    for t1, t2, y1, y2 in windows:
+        # as the relief: nodes strictly inside carry no film, its edges stay film nodes
+        mask |= ((deg > t1 + 1e-9) & (deg < t2 - 1e-9))[:, None] & ((y > y1 + 1e-12) & (y < y2 - 1e-12))[None, :]
+    return mask
+
+
+# --------------------------------------------------------------------------- tables
+
+def read_columns(path, key, columns, optional=()):
+    """Read the CSV ``path`` whose header names ``columns`` [(name, dimension or None)] in that
+    order: ``name_<unit>`` for a dimension, ``name`` alone for None. ``optional``: further
+    (name, dimension) columns that may follow (None where absent). Returns SI arrays, one per
+    column. Errors are GeometryErrors naming ``key`` and the file."""
+    where = f"{key}={str(path)!r}"
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
+    except FileNotFoundError:
+        raise GeometryError(f"{where}: no such file") from None
+    except UnicodeDecodeError:
+        raise GeometryError(f"{where}: not UTF-8 text (a binary file?); expected a CSV table") from None
+    except (OSError, csv.Error) as exc:
+        raise GeometryError(f"{where}: cannot be read as a CSV ({exc})") from None
+    expected = ", ".join(n if d is None else f"{n}_<unit>" for n, d in columns)
+    if not rows:
+        raise GeometryError(f"{where}: empty; expected a header '{expected}' and rows")
+    header = [h.strip() for h in rows[0]]
+    spec = list(columns) + [c for k, c in enumerate(optional) if len(header) > len(columns) + k]
+    if len(header) < len(columns):
+        raise GeometryError(f"{where}: header {rows[0]!r}: expected '{expected}'")
+    scales = []
+    for i, (name, dim) in enumerate(spec):
+        h = header[i]
+        base, _, unit = h.partition("_")
+        if base.lower() != name or (dim is None) != (unit == ""):
+            want = name if dim is None else f"{name}_<unit>"
+            raise GeometryError(f"{where}: column {i + 1} is {h!r}: expected {want!r} ({expected})")
+        if dim is None:
+            scales.append((1.0, 0.0))
+            continue
+        if unit not in UNITS or UNITS[unit][0] != dim:
+            raise GeometryError(f"{where}: column {h!r}: {unit!r} is not a {dim} unit")
+        scales.append((UNITS[unit][1], -273.15 if unit == "K" else 0.0))
+    n = len(spec)
+    try:
+        data = np.array([[float(v) for v in r[:n]] for r in rows[1:]], float)
+    except ValueError:
+        raise GeometryError(f"{where}: every row needs {n} numbers ({expected})") from None
+    if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] < n:
+        raise GeometryError(f"{where}: {max(len(rows) - 1, 0)} row(s) of {n} numbers; at least 2 rows are needed")
+    bad = ~np.isfinite(data).all(axis=1)
+    if bad.any():
+        raise GeometryError(f"{where}: NaN or infinite value in row {int(np.argmax(bad)) + 2}")
+    out = [data[:, i] * f + off for i, (f, off) in enumerate(scales)]
+    return out + [None] * (len(columns) + len(optional) - n)
+
+
+def _heights(h, key, path, L):
+    where = f"{key}={str(path)!r}"
+    if np.any(np.diff(h) <= 0):
+        i = int(np.argmax(np.diff(h) <= 0))
+        raise GeometryError(f"{where}: heights must increase; {h[i + 1] * 1e3:g} mm follows {h[i] * 1e3:g} mm")
+    if h[0] > 1e-9 * L or h[-1] < L * (1 - 1e-9):
+        raise GeometryError(f"{where}: heights {h[0] * 1e3:g} to {h[-1] * 1e3:g} mm must cover the skirt, 0 to "
+                            f"{L * 1e3:g} mm")
+
+
+def pchip(h, v, y, key, path, L):
+    """``v(h)`` at ``y`` [m] by PCHIP (linear between two points): shape-preserving, and exact at
+    the table's points."""
+    from scipy.interpolate import PchipInterpolator
+
+    _heights(h, key, path, L)
+    if h.size == 2:
+        return np.interp(y, h, v)
+    return PchipInterpolator(h, v)(np.clip(y, h[0], h[-1]))
+
+
+def ovality_table(path, theta, y, L):
+    from scipy.interpolate import RegularGridInterpolator
+
+    key = "skirt.ovality_table"
+    t, h, d = read_columns(path, key, [("theta", "angle"), ("height", "length"), ("drop", "length")])
+    ts, hs = np.unique(t), np.unique(h)
+    where = f"{key}={str(path)!r}"
+    if ts.size < 2 or hs.size < 2 or ts.size * hs.size != t.size:
+        raise GeometryError(f"{where}: expected a full grid of theta x height ({ts.size} x {hs.size} values, "
+                            f"{t.size} rows)")
+    grid = np.full((ts.size, hs.size), np.nan)
+    grid[np.searchsorted(ts, t), np.searchsorted(hs, h)] = d
+    if np.isnan(grid).any():
+        raise GeometryError(f"{where}: a theta x height pair appears twice; expected each once")
+    if ts[0] > 1e-9 or ts[-1] < 180.0 - 1e-9:
+        raise GeometryError(f"{where}: theta {ts[0]:g} to {ts[-1]:g} deg must cover 0 to 180 deg")
+    _heights(hs, key, path, L)
+    f = RegularGridInterpolator((np.radians(ts), hs), grid)
+    TH, Y = np.meshgrid(np.clip(theta, np.radians(ts[0]), np.radians(ts[-1])), np.clip(y, hs[0], hs[-1]),
+                        indexing="ij")
+    return f(np.column_stack([TH.ravel(), Y.ravel()])).reshape(TH.shape)
+
+
+def distortion(path, theta, y, L):
+    """``sum_k a_k(y) cos(k theta)`` [m] from the bore-distortion table (module docstring)."""
+    key = "bore.distortion"
+    where = f"{key}={str(path)!r}"
+    h, order, a, b = read_columns(path, key, [("height", "length"), ("order", None), ("cos", "length")],
+                                  optional=[("sin", "length")])
+    if np.any(order != np.round(order)) or order.min() < 0 or order.max() > MAX_ORDER:
+        bad = order[(order != np.round(order)) | (order < 0) | (order > MAX_ORDER)][0]
+        raise GeometryError(f"{where}: order {bad:g}: expected whole orders 0 to {MAX_ORDER}")
+    if b is not None and np.any(b != 0):
+        raise GeometryError(f"{where}: sin terms are not zero: the half-domain film keeps the thrust-plane "
+                            "symmetry, so the bore's deviation must be even in theta (cos terms only)")
+    out = np.zeros((theta.size, y.size))
+    for k in np.unique(order).astype(int):
+        sel = order == k
+        out += np.cos(k * theta)[:, None] * pchip(h[sel], a[sel], y, key, path, L)[None, :]
+    return out
+
+
+def _temperature(table, value, th, y, part, L):
+    if table is not None:
+        key = f"thermal.{part}_temperature_table"
+        h, T = read_columns(table, key, [("height", "length"), ("temperature", "temperature")])
+        return pchip(h, T, y, key, table, L)
+    return np.full(y.size, th.reference_temperature if value is None else value)

@@ -1,0 +1,148 @@
+"""The drawn skirt, the distorted bore and the hot clearance enter the film thickness where they
+should (issue 18): h(theta, y) against closed forms, the tables' interpolation at their own
+points, and bad tables refused with one line naming the key and the file."""
+
+import numpy as np
+import pytest
+
+from taichi_lube import load_config
+from taichi_lube.cli import main
+from taichi_lube.film.skirt import SkirtGrid
+
+PLAIN = {"skirt.profile": ["0 um"], "numerics.grid_theta": 37, "numerics.grid_axial": 21}
+
+
+def grid_of(**over):
+    case = load_config(**{**PLAIN, **over})
+    return case, SkirtGrid.from_case(case)
+
+
+def test_ovality_is_the_ellipse_of_the_drawing():
+    """A concentric skirt whose section is an ellipse, semi-axes R (thrust) and R - ov/2 (pin):
+    r(theta) = ab / sqrt((b cos)^2 + (a sin)^2). The gap to a round bore R + c is c + R - r,
+    which the ovality's (ov/4)(1 - cos 2 theta) matches to O(ov^2 / R)."""
+    ov = 60e-6
+    case, g = grid_of(**{"skirt.ovality": f"{ov * 1e6:g} um"})
+    R, c = case.R, case.skirt.clearance
+    a, b = R, R - ov / 2
+    th = g.theta[:, None]
+    r = a * b / np.sqrt((b * np.cos(th)) ** 2 + (a * np.sin(th)) ** 2)
+    h = g.thickness(c, 0.0, 0.0)
+    assert np.max(np.abs(h - (c + R - r))) <= ov ** 2 / R
+    assert np.allclose(h[0], c) and np.allclose(h[g.theta.size // 2], c + ov / 2)   # thrust side, pin axis
+
+
+def _distortion_csv(path, rows, sin=False):
+    head = "height_mm,order,cos_um" + (",sin_um" if sin else "")
+    path.write_text(head + "\n" + "".join(",".join(f"{v:g}" for v in r) + "\n" for r in rows))
+    return path
+
+
+def test_bore_distortion_orders_2_and_4(tmp_path):
+    """Order 2 with a constant amplitude, order 4 varying linearly with height (PCHIP is exact on
+    a line): h = c + A2 cos 2 theta + (A4 + B4 y) cos 4 theta on the concentric plain skirt, and
+    the tilted piston's term on top, unchanged."""
+    L_mm = 70.0
+    p = _distortion_csv(tmp_path / "bore.csv", [(0, 2, 8), (L_mm, 2, 8), (0, 4, 2), (35, 4, 4), (L_mm, 4, 6)])
+    case, g = grid_of(**{"bore.distortion": str(p)})
+    assert abs(case.skirt.length * 1e3 - L_mm) < 1e-9
+    c = case.skirt.clearance
+    th, y = g.theta[:, None], g.y[None, :]
+    want = c + 8e-6 * np.cos(2 * th) + (2e-6 + 4e-6 * y / (L_mm * 1e-3)) * np.cos(4 * th)
+    assert np.allclose(g.thickness(c, 0.0, 0.0), want, rtol=0, atol=1e-15)
+    e_t, e_b = -10e-6, 6e-6
+    tilt = (e_t + (e_b - e_t) * y / g.L) * np.cos(th)
+    assert np.allclose(g.thickness(c, e_t, e_b), want + tilt, rtol=0, atol=1e-15)
+
+
+def test_uniform_thermal_growth_and_the_hot_clearance():
+    """Skirt at 120 degC, bore at 100 degC, from 20: h grows by a_b (R + c) 80 K - a_s R 100 K
+    everywhere (here negative: the aluminium skirt grows more)."""
+    over = {"thermal.skirt_temperature": "120 degC", "thermal.bore_temperature": "373.15 K",
+            "thermal.skirt_expansion": "21e-6 1/K", "thermal.bore_expansion": "11 ppm/K",
+            "skirt.clearance": "120 um"}
+    case, g = grid_of(**over)
+    R, c = case.R, case.skirt.clearance
+    growth = 11e-6 * (R + c) * 80.0 - 21e-6 * R * 100.0
+    assert growth < 0
+    assert np.allclose(g.thickness(c, 0.0, 0.0), c + growth, rtol=0, atol=1e-15)
+    assert np.allclose(g.geometry.hot_clearance(c), c + growth, rtol=0, atol=1e-15)
+
+
+def test_hot_clearance_in_the_summary():
+    from taichi_lube import simulate
+
+    from examples.presets import COARSE, RIGID
+
+    over = {**COARSE, **RIGID, "skirt.clearance": "120 um", "thermal.skirt_temperature": "120 degC",
+            "thermal.bore_temperature": "100 degC", "numerics.max_cycles": 1}
+    r = simulate(load_config(**over), build_progress=False)
+    s = r.summary()
+    R = load_config().R
+    hot = 120e-6 + 11e-6 * (R + 120e-6) * 80.0 - 21e-6 * R * 100.0
+    assert s["clearance_cold_um"] == pytest.approx(120.0)
+    assert s["clearance_hot_um"] == pytest.approx(hot * 1e6, rel=1e-12)
+    assert s["clearance_hot_range_um"] == pytest.approx([hot * 1e6] * 2, rel=1e-12)
+
+
+def test_profile_table_is_reproduced_at_its_points_and_does_not_overshoot(tmp_path):
+    """A drawn barrel profile on every fifth grid node: the film's f equals the table there, and
+    between the points PCHIP stays within the neighbouring values (no overshoot)."""
+    case0, g0 = grid_of()
+    y = g0.y[::5]
+    drop = np.array([30.0, 4.0, 0.0, 6.0, 45.0])[: y.size] * 1e-6
+    p = tmp_path / "profile.csv"
+    p.write_text("height_mm,drop_um\n" + "".join(f"{a * 1e3:.12g},{d * 1e6:.12g}\n" for a, d in zip(y, drop)))
+    case, g = grid_of(**{"skirt.profile_table": str(p)})
+    f = g.f[0]
+    assert np.allclose(f[::5], drop, rtol=0, atol=1e-15)
+    for k in range(drop.size - 1):
+        seg = f[5 * k: 5 * k + 6]
+        assert seg.min() >= min(drop[k], drop[k + 1]) - 1e-15 and seg.max() <= max(drop[k], drop[k + 1]) + 1e-15
+
+
+def test_windows_carry_no_film():
+    case, g = grid_of(**{"skirt.windows": [["20 deg", "40 deg", "30 mm", "60 mm"]]})
+    deg, y = np.degrees(g.theta), g.y
+    inside = ((deg > 20) & (deg < 40))[:, None] & ((y > 0.030) & (y < 0.060))[None, :]
+    assert inside.sum() > 0
+    assert np.all(g.relief[inside])
+    relief = ((deg > case.skirt.relief_start + 1e-9) & (deg < case.skirt.relief_end - 1e-9))[:, None] \
+        & np.ones(y.size, bool)
+    assert np.array_equal(g.relief, inside | relief)
+
+
+@pytest.mark.parametrize("name, text, words", [
+    ("non-monotonic", "height_mm,drop_um\n0,10\n40,0\n30,5\n70,20\n", ["heights must increase"]),
+    ("nan", "height_mm,drop_um\n0,10\n35,nan\n70,20\n", ["NaN", "row 3"]),
+    ("one-point", "height_mm,drop_um\n0,10\n", ["at least 2 rows"]),
+    ("short", "height_mm,drop_um\n0,10\n50,20\n", ["must cover the skirt"]),
+    ("closes", "height_mm,drop_um\n0,0\n70,-60\n", ["closes the gap"]),
+    ("no-unit", "height,drop_um\n0,0\n70,20\n", ["height_<unit>"]),
+    ("binary", None, ["not UTF-8"]),
+])
+def test_bad_profile_tables_are_refused(capsys, tmp_path, name, text, words):
+    p = tmp_path / f"{name}.csv"
+    if text is None:
+        p.write_bytes(bytes(range(256)))
+    else:
+        p.write_text(text)
+    rc = main(["check", "--set", f"skirt.profile_table={p}"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert "skirt.profile_table" in err and p.name in err
+    for w in words:
+        assert w in err
+
+
+@pytest.mark.parametrize("rows, sin, words", [
+    ([(0, 13, 5), (70, 13, 5)], False, ["order 13", "0 to 12"]),
+    ([(0, 2, 5), (70, 2, 5)], True, ["sin terms", "cos terms only"]),
+])
+def test_bad_distortion_tables_are_refused(capsys, tmp_path, rows, sin, words):
+    p = _distortion_csv(tmp_path / "bore.csv", [(*r, 1.0) if sin else r for r in rows], sin=sin)
+    rc = main(["check", "--set", f"bore.distortion={p}"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "bore.distortion" in err and "bore.csv" in err, err
+    for w in words:
+        assert w in err
