@@ -32,10 +32,11 @@ def build_scene(vis, result, exaggeration=EXAGGERATION, max_frames=72, max_theta
     theta, y = res.ds["theta"].values, res.ds["y"].values
     ti = np.unique(np.linspace(0, theta.size - 1, min(theta.size, max_theta)).round().astype(int))
     yi = np.unique(np.linspace(0, y.size - 1, min(y.size, max_y)).round().astype(int))
-    V, F = skirt_mesh(theta[ti], y[yi], res.R)
+    V, F = skirt_mesh(theta[ti], y[yi], res.R, res.shape("skirt_shape")[np.ix_(ti, yi)], exaggeration)
     V, F = V / 1e3, F.astype(np.uint32)          # meshcat works in metres
     vis.delete()
-    for k, strip in enumerate(bore_rings(res.R, res.L, res.c)):
+    for k, strip in enumerate(bore_rings(res.R, res.L, res.c, shape=(theta, y, res.shape("bore_shape")),
+                                         exaggeration=exaggeration)):
         vis["bore"][f"line{k}"].set_object(mg.Line(mg.PointsGeometry((strip / 1e3).T), mg.LineBasicMaterial(color=0x999999)))
     frames = _frames(res.crank.size, max_frames)
     ptot = res.total_pressure()[:, ti][:, :, yi] if res.has_fields() else None

@@ -71,14 +71,15 @@ def _write(res, path, exaggeration):
     rec.log("summary", rr.TextDocument(json.dumps({k: v for k, v in summary.items() if k != "case"}, indent=2)
                                        + f"\n\nexaggeration of the motion: {exaggeration:g}x",
                                        media_type=rr.MediaType.TEXT), static=True)
-    rec.log("world/bore", rr.LineStrips3D(bore_rings(res.R, res.L, res.c), colors=[[160, 160, 160]]), static=True)
+    theta, y = res.ds["theta"].values, res.ds["y"].values
+    rec.log("world/bore", rr.LineStrips3D(bore_rings(res.R, res.L, res.c, shape=(theta, y, res.shape("bore_shape")),
+                                                     exaggeration=exaggeration), colors=[[160, 160, 160]]), static=True)
     idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn(tl_name, sequence=tl_vals)]
     for name, (entity, k) in SERIES.items():
         rec.send_columns(entity, indexes=idx, columns=rr.Scalars.columns(scalars=res.series(name) * k))
     e_t, e_b = res.series("e_t"), res.series("e_b")
-    theta, y = res.ds["theta"].values, res.ds["y"].values
     if res.has_fields():
-        V, F = skirt_mesh(theta, y, res.R)
+        V, F = skirt_mesh(theta, y, res.R, res.shape("skirt_shape"), exaggeration)
         rec.log("world/piston/skirt", rr.Mesh3D(vertex_positions=V, triangle_indices=F), static=True)
         ptot = res.total_pressure()
         vmax = pressure_scale(res)

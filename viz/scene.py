@@ -39,6 +39,12 @@ class Result:
     def has_fields(self):
         return "p" in self.ds
 
+    def shape(self, name):
+        """``skirt_shape`` or ``bore_shape`` (theta, y) [m], zeros for a result without them."""
+        if name in self.ds:
+            return self.ds[name].values
+        return np.zeros((self.ds["theta"].size, self.ds["y"].size))
+
     def total_pressure(self):
         """Film plus contact pressure [Pa], (crank, theta, y)."""
         return self.ds["p"].values + self.ds["P_c"].values
@@ -96,12 +102,15 @@ def mirror(theta, field=None):
     return np.concatenate([field, field[..., -2:0:-1, :]], axis=-2)
 
 
-def skirt_mesh(theta, y, R):
-    """Vertices (n, 3) [mm] and triangles (m, 3) of the full skirt surface, rows of theta_full."""
+def skirt_mesh(theta, y, R, dr=None, exaggeration=EXAGGERATION):
+    """Vertices (n, 3) [mm] and triangles (m, 3) of the full skirt surface, rows of theta_full.
+    ``dr`` (nt, ny) [m]: the skirt's change of radius on the half domain (``skirt_shape``: its
+    drop, ovality and thermal growth), drawn ``exaggeration`` times, as the motion is."""
     th = mirror(theta)
     nt, ny = th.size, y.size
     T, Y = np.meshgrid(th, y, indexing="ij")
-    V = np.column_stack([-R * np.cos(T).ravel(), R * np.sin(T).ravel(), -Y.ravel()]) * 1e3
+    r = R if dr is None else R + exaggeration * mirror(theta, np.asarray(dr)[None])[0]
+    V = np.column_stack([(-r * np.cos(T)).ravel(), (r * np.sin(T)).ravel(), -Y.ravel()]) * 1e3
     idx = np.arange(nt * ny).reshape(nt, ny)
     a, b = idx, np.roll(idx, -1, axis=0)                  # close the ring
     quads = np.stack([a[:, :-1], b[:, :-1], b[:, 1:], a[:, 1:]], axis=-1).reshape(-1, 4)
@@ -109,13 +118,23 @@ def skirt_mesh(theta, y, R):
     return V, F
 
 
-def bore_rings(R, L, c, n=96):
-    """Line strips [mm] of the bore: rings at the skirt top and bottom, and a few generators."""
+def bore_rings(R, L, c, n=96, shape=None, exaggeration=EXAGGERATION):
+    """Line strips [mm] of the bore: rings 10 mm beyond the skirt's ends, and a few generators.
+    ``shape``: ``(theta, y, dr)``, the bore's change of radius [m] over the skirt's half domain
+    (``bore_shape``: distortion and thermal growth); it adds rings at the skirt's top, middle and
+    bottom drawn with it, ``exaggeration`` times, in the skirt's frame (X = -r cos theta)."""
     q = np.linspace(0, 2 * np.pi, n + 1)
     r = (R + c) * 1e3
     rings = [np.column_stack([r * np.cos(q), r * np.sin(q), np.full_like(q, z)]) for z in (10.0, -L * 1e3 - 10.0)]
     gens = [np.array([[r * np.cos(a), r * np.sin(a), 10.0], [r * np.cos(a), r * np.sin(a), -L * 1e3 - 10.0]])
             for a in np.linspace(0, 2 * np.pi, 8, endpoint=False)]
+    if shape is not None:
+        theta, y, dr = (np.asarray(v, float) for v in shape)
+        th = np.concatenate([theta, 2 * np.pi - theta[-2:0:-1], [2 * np.pi]])       # closed ring
+        for j in sorted({0, y.size // 2, y.size - 1}):
+            d = np.concatenate([dr[:, j], dr[-2:0:-1, j], [dr[0, j]]])
+            rr = (R + c + exaggeration * d) * 1e3
+            rings.append(np.column_stack([-rr * np.cos(th), rr * np.sin(th), np.full_like(th, -y[j] * 1e3)]))
     return rings + gens
 
 

@@ -146,3 +146,40 @@ def test_bad_distortion_tables_are_refused(capsys, tmp_path, rows, sin, words):
     assert rc == 2 and len(err.splitlines()) == 1 and "bore.distortion" in err and "bore.csv" in err, err
     for w in words:
         assert w in err
+
+
+def test_recording_draws_the_oval_skirt_and_the_distorted_bore(tmp_path):
+    """The Rerun recording, read back with rerun's reader: the skirt's vertices sit at
+    R - k (ov/4)(1 - cos 2 theta) and the bore's middle ring at R + c + k b(theta), with k the
+    exaggeration written in the summary."""
+    from rerun.chunk import RrdReader
+
+    from examples.presets import COARSE, RIGID
+    from taichi_lube import simulate
+    from viz.rerun_rec import record
+
+    p = _distortion_csv(tmp_path / "bore.csv", [(0, 2, 8), (70, 2, 8)])
+    case = load_config(**{**COARSE, **RIGID, "skirt.profile": ["0 um"], "skirt.ovality": "30 um", "bore.distortion": str(p),
+                          "numerics.max_cycles": 1})
+    r = simulate(case, build_progress=False)
+    nc = r.write(str(tmp_path / "out"))["results.nc"]
+    k = 200.0
+    store = RrdReader(record(nc, tmp_path / "c.rrd", exaggeration=k)).stream().collect()
+    got = {}
+    for ch in store.stream():
+        if ch.is_static and str(ch.entity_path) in ("/world/piston/skirt", "/world/bore"):
+            b = ch.to_record_batch()
+            for name in b.schema.names:
+                if name.endswith("vertex_positions") or name.endswith("strips"):
+                    got[str(ch.entity_path)] = b.column(name).to_pylist()[0]
+    R, c = case.R, case.skirt.clearance
+    V = np.array(got["/world/piston/skirt"], float) / 1e3
+    r_v, th_v = np.hypot(V[:, 0], V[:, 1]), np.arctan2(V[:, 1], -V[:, 0])
+    # rerun stores float32 positions [mm]: 60 mm to 4e-6 mm; the drawn ovality is 200 x 7.5 um = 1.5 mm
+    assert np.allclose(r_v, R - k * 30e-6 / 4 * (1 - np.cos(2 * th_v)), rtol=0, atol=1e-8)
+    rings = [np.array(s, float) / 1e3 for s in got["/world/bore"]]
+    mid = [s for s in rings if s.shape[0] > 2 and np.allclose(s[:, 2], -case.skirt.length / 2, atol=1e-6)]
+    assert len(mid) == 1
+    s = mid[0]
+    r_b, th_b = np.hypot(s[:, 0], s[:, 1]), np.arctan2(s[:, 1], -s[:, 0])
+    assert np.allclose(r_b, R + c + k * 8e-6 * np.cos(2 * th_b), rtol=0, atol=1e-8)
