@@ -183,3 +183,19 @@ def test_recording_draws_the_oval_skirt_and_the_distorted_bore(tmp_path):
     s = mid[0]
     r_b, th_b = np.hypot(s[:, 0], s[:, 1]), np.arctan2(s[:, 1], -s[:, 0])
     assert np.allclose(r_b, R + c + k * 8e-6 * np.cos(2 * th_b), rtol=0, atol=1e-8)
+
+
+@pytest.mark.slow
+def test_geometry_study_example_at_coarse_settings():
+    """examples/geometry_study.py on the coarse grid: every case converges, the ovality takes
+    film off the skirt (less hydrodynamic loss than the round skirt), and the distorted bore
+    lengthens the contact (README, geometry study)."""
+    from examples import geometry_study
+    from examples.presets import COARSE
+
+    rows = dict(geometry_study.run(**COARSE))
+    assert all(s["converged"] for s in rows.values()), {k: s["message"] for k, s in rows.items()}
+    plain, oval, hot = rows["plain"], rows["oval"], rows["oval + hot bore"]
+    assert oval["E_h_J"] < plain["E_h_J"]
+    span = lambda s: sum(b - a for a, b in s["contact_ranges_deg"])      # noqa: E731
+    assert span(hot) > span(plain)
