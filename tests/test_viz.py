@@ -175,3 +175,39 @@ def test_physics_never_imports_viz():
             "taichi_lube.cli; print(any(m.startswith('viz') for m in sys.modules))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
     assert p.stdout.strip() == "False", p.stderr
+
+
+def test_recording_holds_a_blueprint_whose_panels_all_have_data(result_nc, tmp_path):
+    """The blueprint read back from the .rrd's blueprint store: the crank angle is the timeline,
+    every view's origin is an entity (or a parent of entities) of the recording, the maps' titles
+    carry their scales and units, and the series sit in four panels, not one tab each."""
+    from rerun.chunk import RrdReader
+
+    from viz.rerun_rec import PANELS, record
+
+    r, nc = result_nc
+    reader = RrdReader(record(nc, tmp_path / "cycle.rrd"))
+    entities = {str(ch.entity_path) for ch in reader.stream().collect().stream()}
+    (bp,) = reader.blueprints()
+    views, timeline = [], None
+    for ch in reader.stream(store=bp).collect().stream():
+        b = ch.to_record_batch()
+        names = b.schema.names
+        if "ViewBlueprint:space_origin" in names:
+            origin = b.column("ViewBlueprint:space_origin").to_pylist()[0]
+            origin = origin[0] if isinstance(origin, list) else origin
+            title = b.column("ViewBlueprint:display_name").to_pylist()[0] if "ViewBlueprint:display_name" in names else ""
+            kind = b.column("ViewBlueprint:class_identifier").to_pylist()[0]
+            views.append((kind[0] if isinstance(kind, list) else kind, origin, title[0] if isinstance(title, list) else title))
+        if "TimePanelBlueprint:timeline" in names:
+            timeline = b.column("TimePanelBlueprint:timeline").to_pylist()[0]
+    assert timeline in ("crank_angle", ["crank_angle"])
+    for kind, origin, title in views:
+        o = "/" + origin.strip("/")
+        assert any(e == o or e.startswith(o + "/") for e in entities), (kind, origin)
+    kinds = [k for k, _, _ in views]
+    assert kinds.count("3D") == 1 and kinds.count("TimeSeries") == len(PANELS) and kinds.count("2D") == 3
+    titles = {o.strip("/"): t for _, o, t in views}
+    assert "MPa" in titles["maps/pressure"] and "MPa" in titles["maps/contact"]
+    assert "x200" in titles["world"]
+    assert {"/world/piston/contact", "/maps/contact"} <= entities

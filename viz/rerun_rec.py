@@ -6,10 +6,13 @@ Entities (lengths in mm, the motion exaggerated; see ``viz/scene.py``):
 - ``world/piston``: the piston's transform per step (lateral shift and tilt, exaggerated);
   ``world/piston/skirt``: the full skirt surface, vertex colours = total pressure (film +
   contact) on viridis from 0 to ``scale_MPa`` (the cycle's largest film pressure; white above);
-- ``maps/pressure`` and ``maps/fill``: the pressure and the fill fraction over (theta, y) as
-  images, theta down the rows (half domain), y across;
-- ``series/<name>``: e_t, e_b, h_min [um], F_h, F_c, F_fh, F_fc [N], p_max, p_c_max [MPa], one
-  row per step of the last cycle, sent as columns;
+  ``world/piston/contact``: the skirt nodes in contact, red points, per step;
+- ``maps/pressure``, ``maps/contact`` and ``maps/fill``: the film pressure, the contact
+  pressure and the fill fraction over (theta, y) as images, theta down the rows (half domain);
+- ``series/<panel>/<name>``: motion (e_t, e_b, h_min [um]), loads (F_h, F_c, F_side [N]),
+  friction (F_fh, F_fc [N]), pressure (p_max, p_c_max [MPa]), one row per step of the last
+  cycle, sent as columns;
+- a blueprint (``blueprint``): the layout the viewer opens with;
 - ``summary``: the run's summary.json as a text document (static).
 
 Timelines: ``step`` (0, 1, ...) and ``crank_angle`` (the crank angle in degrees, a sequence of
@@ -24,11 +27,37 @@ import numpy as np
 
 from .scene import EXAGGERATION, bore_rings, colour_scale, load_result, mirror, piston_pose, pressure_scale, skirt_mesh
 
-# series name in the result -> (entity, factor to the unit in the entity name)
-SERIES = {"e_t": ("series/e_t_um", 1e6), "e_b": ("series/e_b_um", 1e6), "h_min": ("series/h_min_um", 1e6),
-          "F_h": ("series/F_h_N", 1.0), "F_c": ("series/F_c_N", 1.0), "F_f": ("series/F_fh_N", 1.0),
-          "F_fc": ("series/F_fc_N", 1.0), "p_max": ("series/p_max_MPa", 1e-6),
-          "p_c_max": ("series/p_c_max_MPa", 1e-6)}
+# series name in the result -> (entity, factor to the unit in the entity name), by panel
+SERIES = {"e_t": ("series/motion/e_t_um", 1e6), "e_b": ("series/motion/e_b_um", 1e6),
+          "h_min": ("series/motion/h_min_um", 1e6),
+          "F_h": ("series/loads/F_h_N", 1.0), "F_c": ("series/loads/F_c_N", 1.0), "F_side": ("series/loads/F_side_N", 1.0),
+          "F_f": ("series/friction/F_fh_N", 1.0), "F_fc": ("series/friction/F_fc_N", 1.0),
+          "p_max": ("series/pressure/p_max_MPa", 1e-6), "p_c_max": ("series/pressure/p_c_max_MPa", 1e-6)}
+PANELS = {"motion": "motion [um]: e_t, e_b (negative: thrust side), h_min",
+          "loads": "lateral loads [N]: film F_h, contact F_c, side force",
+          "friction": "friction [N]: hydrodynamic F_fh, contact F_fc",
+          "pressure": "peak pressures [MPa]: film p_max, contact P_c,max"}
+
+
+def blueprint(timeline, exaggeration, p_scale, pc_scale, fields=True):
+    """The layout sent with every recording: the 3-D piston large, the unrolled skirt maps with
+    their scales in their titles, the series in four panels, the summary; the crank angle the
+    timeline. ``p_scale``, ``pc_scale`` [Pa]: the tops of the film and contact colour maps."""
+    import rerun.blueprint as rrb
+
+    left = [rrb.Spatial3DView(origin="world", name=f"piston and bore: motion and shapes x{exaggeration:g}, "
+                                                   "colour: film + contact pressure, red: contact")]
+    if fields:
+        left.append(rrb.Horizontal(
+            rrb.Spatial2DView(origin="maps/pressure", name=f"film pressure, viridis 0 to {p_scale / 1e6:.3g} MPa "
+                                                           "(rows: theta 0-180 deg, columns: y)"),
+            rrb.Spatial2DView(origin="maps/contact", name=f"contact pressure, magma 0 to {pc_scale / 1e6:.3g} MPa"),
+            rrb.Spatial2DView(origin="maps/fill", name="fill fraction, black 0 to white 1")))
+    right = [rrb.TimeSeriesView(origin=f"series/{k}", name=v) for k, v in PANELS.items()]
+    right.append(rrb.TextDocumentView(origin="summary", name="summary"))
+    return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*left, row_shares=[3, 1] if fields else None),
+                                        rrb.Vertical(*right), column_shares=[3, 2]),
+                         rrb.TimePanel(timeline=timeline, state="expanded"), collapse_panels=True)
 
 
 def _timelines(crank):
@@ -78,14 +107,20 @@ def _write(res, path, exaggeration):
     for name, (entity, k) in SERIES.items():
         rec.send_columns(entity, indexes=idx, columns=rr.Scalars.columns(scalars=res.series(name) * k))
     e_t, e_b = res.series("e_t"), res.series("e_b")
+    vmax = pressure_scale(res) if res.has_fields() else 1.0
+    pcmax = max(float(res.ds["P_c"].values.max()), 1.0) if res.has_fields() else 1.0
+    rec.send_blueprint(blueprint(tl_name, exaggeration, vmax, pcmax, res.has_fields()))
     if res.has_fields():
         V, F = skirt_mesh(theta, y, res.R, res.shape("skirt_shape"), exaggeration)
         rec.log("world/piston/skirt", rr.Mesh3D(vertex_positions=V, triangle_indices=F), static=True)
         ptot = res.total_pressure()
-        vmax = pressure_scale(res)
         rec.log("maps/scale", rr.TextDocument(f"colour: total pressure (film + contact), viridis from 0 to "
-                                              f"{vmax / 1e6:.3f} MPa; white above"), static=True)
-        p, g = res.ds["p"].values, res.ds["g"].values
+                                              f"{vmax / 1e6:.3f} MPa; white above; contact pressure: magma from 0 "
+                                              f"to {pcmax / 1e6:.3f} MPa"), static=True)
+        p, g, Pc = res.ds["p"].values, res.ds["g"].values, res.ds["P_c"].values
+        from matplotlib import colormaps
+
+        magma = colormaps["magma"]
     for i in range(crank.size):
         rec.set_time("step", sequence=int(steps[i]))
         rec.set_time(tl_name, sequence=int(tl_vals[i]))
@@ -96,7 +131,10 @@ def _write(res, path, exaggeration):
             cols = colour_scale(mirror(theta, ptot[i][None])[0], vmax).reshape(-1, 3)
             rec.log("world/piston/skirt", rr.Mesh3D.from_fields(vertex_colors=(cols * 255).astype(np.uint8)))
             rec.log("maps/pressure", rr.Image((colour_scale(p[i], vmax) * 255).astype(np.uint8)))
+            rec.log("maps/contact", rr.Image((magma(np.clip(Pc[i] / pcmax, 0, 1))[..., :3] * 255).astype(np.uint8)))
             rec.log("maps/fill", rr.Image((np.clip(g[i], 0, 1) * 255).astype(np.uint8), color_model="L"))
+            on = mirror(theta, Pc[i][None])[0].ravel() > 0
+            rec.log("world/piston/contact", rr.Points3D(V[on], colors=[[230, 30, 30]], radii=1.2))
     rec.flush()
     rec.disconnect()
 
