@@ -69,7 +69,7 @@ def test_run_records_while_it_runs(tmp_path):
     from rerun.chunk import RrdReader
 
     ents = {str(ch.entity_path) for ch in RrdReader(str(rrd)).stream().collect().stream()}
-    assert "/series/h_min_um" in ents and "/world/piston/skirt" in ents
+    assert "/series/motion/h_min_um" in ents and "/world/piston/skirt" in ents
 
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -105,7 +105,7 @@ def test_static_html_has_the_frames_and_no_external_request(result_nc, tmp_path)
     assert fetched and all(u.startswith("data:") for u in fetched)
     commands = [umsgpack.unpackb(base64.b64decode(u.split(",", 1)[1])) for u in fetched]
     meshes = {c["path"] for c in commands if c.get("type") == "set_object"}
-    assert {f"/meshcat/piston/frame{k:03d}" for k in range(24)} <= meshes
+    assert {f"/meshcat/cycle/piston/frame{k:03d}" for k in range(24)} <= meshes
     anim = [c for c in commands if c.get("type") == "set_animation"]
     assert anim and len(anim[0]["animations"]) >= 24
     # every script and resource is inline: no src/href to a network address
@@ -211,3 +211,72 @@ def test_recording_holds_a_blueprint_whose_panels_all_have_data(result_nc, tmp_p
     assert "MPa" in titles["maps/pressure"] and "MPa" in titles["maps/contact"]
     assert "x200" in titles["world"]
     assert {"/world/piston/contact", "/maps/contact"} <= entities
+
+
+def _dom(html, fragment="", budget=4000):
+    p = subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--use-angle=swiftshader",
+                        "--enable-unsafe-swiftshader", "--disable-background-networking", "--disable-component-update",
+                        "--no-first-run", f"--user-data-dir={tempfile.mkdtemp()}", "--window-size=800,600",
+                        f"--virtual-time-budget={budget}", "--dump-dom", f"file://{html}{fragment}"],
+                       capture_output=True, text=True, timeout=120, check=True)
+    return p.stdout
+
+
+def test_static_page_reads_at_a_glance(result_nc, tmp_path):
+    """The page in Chromium: it opens on the cycle's peak film pressure, its legend gives the
+    colour scale's top in MPa and the exaggeration, the readout follows the frame on screen
+    (the frame an address ``#frame=N`` asks for, with that step's crank angle, h_min and contact
+    state), and two frames render differently from each other and from an empty scene."""
+    import re
+
+    if CHROMIUM is None:
+        pytest.skip("Debian's chromium is not installed (.ci/run installs it)")
+    r, nc = result_nc
+    html = tmp_path / "cycle.html"
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "view", nc, "--html", str(html), "--frames", "24"],
+                       capture_output=True, text=True, env=ENV, timeout=300)
+    assert p.returncode == 0, p.stderr
+    n = len(r.crank)
+    steps = np.unique(np.linspace(0, n - 1, min(n, 24)).round().astype(int))
+    p_max = r.array("p_max")
+    start = int(np.argmax(p_max[steps]))
+    vmax = float(np.max(r.fields["p"])) / 1e6
+    for k in (0, 7):
+        dom = _dom(html, f"#frame={k}")
+        m = re.search(r'id="tl-readout" data-frame="(\d+)"[^>]*>(.*?)</div>', dom, re.S)
+        assert m and int(m.group(1)) == k, (m and m.group(0))
+        i = steps[(start + k) % steps.size]
+        text = re.sub("<[^>]+>", " ", m.group(2))
+        assert f"{r.crank[i]:.1f} deg" in text
+        assert f"h_min {r.array('h_min')[i] * 1e6:.2f} um" in text
+        nodes = int(r.array("contact_nodes")[i])
+        assert (f"contact: {nodes} nodes" in text) if nodes else ("no contact" in text)
+        if k == 0:
+            assert p_max[i] == p_max[steps].max()            # opens on the peak
+    legend = re.search(r'id="tl-legend".*?</div>\s*</div>', dom, re.S).group(0)
+    assert f"{vmax:.3g} MPa" in legend and "x200" in legend
+    shots = []
+    for k in (0, 12):
+        png = tmp_path / f"f{k}.png"
+        subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--use-angle=swiftshader",
+                        "--enable-unsafe-swiftshader", "--disable-background-networking", "--disable-component-update",
+                        "--no-first-run", f"--user-data-dir={tempfile.mkdtemp()}", "--window-size=800,600",
+                        "--virtual-time-budget=4000", f"--screenshot={png}", f"file://{html}#frame={k}"],
+                       capture_output=True, timeout=120, check=True)
+        import matplotlib.image as mpimg
+
+        shots.append(mpimg.imread(png)[..., :3])
+    import contextlib
+    import io
+
+    import meshcat
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        vis = meshcat.Visualizer()
+    empty = tmp_path / "empty.html"
+    empty.write_text(vis.static_html())
+    vis.window.server_proc.terminate()
+    base = _screenshot(empty, tmp_path / "empty.png")
+    differ = lambda a, b: (np.abs(a - b).max(axis=-1) > 0.1).mean()      # noqa: E731
+    assert differ(shots[0], shots[1]) > 0.005
+    assert differ(shots[0], base) > 0.05 and differ(shots[1], base) > 0.05

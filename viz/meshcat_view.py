@@ -18,8 +18,13 @@ import numpy as np
 from .scene import EXAGGERATION, bore_rings, colour_scale, load_result, mirror, piston_pose, pressure_scale, skirt_mesh
 
 
-def _frames(n, max_frames):
-    return np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
+def _frames(n, max_frames, p_max=None):
+    """The steps drawn as frames, evenly over the cycle; with ``p_max`` (per step), rotated to
+    open at the frame of the cycle's peak film pressure (at 0 deg the skirt is nearly unloaded)."""
+    frames = np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
+    if p_max is not None:
+        frames = np.roll(frames, -int(np.argmax(np.asarray(p_max)[frames])))
+    return frames
 
 
 def build_scene(vis, result, exaggeration=EXAGGERATION, max_frames=72, max_theta=19, max_y=11, fps=24):
@@ -35,10 +40,13 @@ def build_scene(vis, result, exaggeration=EXAGGERATION, max_frames=72, max_theta
     V, F = skirt_mesh(theta[ti], y[yi], res.R, res.shape("skirt_shape")[np.ix_(ti, yi)], exaggeration)
     V, F = V / 1e3, F.astype(np.uint32)          # meshcat works in metres
     vis.delete()
+    # the skirt's centre at the origin, where the camera's orbit turns
+    root = vis["cycle"]
+    root.set_transform(mt.translation_matrix([0.0, 0.0, res.L / 2]))
     for k, strip in enumerate(bore_rings(res.R, res.L, res.c, shape=(theta, y, res.shape("bore_shape")),
                                          exaggeration=exaggeration)):
-        vis["bore"][f"line{k}"].set_object(mg.Line(mg.PointsGeometry((strip / 1e3).T), mg.LineBasicMaterial(color=0x999999)))
-    frames = _frames(res.crank.size, max_frames)
+        root["bore"][f"line{k}"].set_object(mg.Line(mg.PointsGeometry((strip / 1e3).T), mg.LineBasicMaterial(color=0x666666)))
+    frames = _frames(res.crank.size, max_frames, res.series("p_max"))
     ptot = res.total_pressure()[:, ti][:, :, yi] if res.has_fields() else None
     vmax = pressure_scale(res) if res.has_fields() else 1.0
     for n, i in enumerate(frames):
@@ -46,24 +54,99 @@ def build_scene(vis, result, exaggeration=EXAGGERATION, max_frames=72, max_theta
             col = colour_scale(mirror(theta[ti], ptot[i][None])[0], vmax).reshape(-1, 3)
         else:
             col = np.full((V.shape[0], 3), 0.7)
-        vis["piston"][f"frame{n:03d}"].set_object(mg.TriangularMeshGeometry(V, F, color=col),
-                                                   mg.MeshLambertMaterial(vertexColors=True))
-        vis["piston"][f"frame{n:03d}"].set_property("visible", n == 0)
+        # unlit: the colours are the legend's, not shaded darker
+        root["piston"][f"frame{n:03d}"].set_object(mg.TriangularMeshGeometry(V, F, color=col),
+                                                    mg.MeshBasicMaterial(vertexColors=True))
+        root["piston"][f"frame{n:03d}"].set_property("visible", n == 0)
     anim = ma.Animation(default_framerate=fps)
     e_t, e_b = res.series("e_t"), res.series("e_b")
     for n, i in enumerate(frames):
         tr, tilt = piston_pose(e_t[i], e_b[i], res.L, exaggeration)
         with anim.at_frame(vis, n) as f:
-            f["piston"].set_transform(mt.translation_matrix(tr / 1e3) @ mt.rotation_matrix(tilt, [0, 1, 0]))
+            f["cycle"]["piston"].set_transform(mt.translation_matrix(tr / 1e3) @ mt.rotation_matrix(tilt, [0, 1, 0]))
             # a boolean track holds its value between keys: each frame's mesh is keyed
             # visible at its own frame and hidden at its neighbours'
             for m in range(max(0, n - 1), min(frames.size, n + 2)):
-                f["piston"][f"frame{m:03d}"].set_property("visible", "boolean", m == n)
+                f["cycle"]["piston"][f"frame{m:03d}"].set_property("visible", "boolean", m == n)
     vis.set_animation(anim, play=True, repetitions=0)
-    # the default camera frames a metre-sized scene; the piston is a tenth of that
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.2, 0.12, 0.22])
+    # the default camera frames a metre-sized scene: frame the skirt (R about 0.06 m), from the
+    # thrust side and above
+    r = 2.6 * res.R
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [-0.75 * r, 0.45 * r, 0.5 * r])
     vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
     return frames
+
+
+VIRIDIS_STOPS = 9
+
+
+def overlay(res, frames, exaggeration, fps=24):
+    """HTML of the static page's legend and readout: the colour scale with its units, the
+    exaggeration, and the crank angle, h_min and contact state of the frame on screen (a script
+    reads meshcat's animation clock). ``#frame=N`` in the page's address opens it paused at
+    frame N."""
+    import html as _html
+    import json as _json
+
+    from matplotlib import colormaps
+
+    vmax = pressure_scale(res) if res.has_fields() else 1.0
+    cm = colormaps["viridis"]
+    stops = ", ".join(f"rgb({int(255 * c[0])},{int(255 * c[1])},{int(255 * c[2])}) {100 * k / (VIRIDIS_STOPS - 1):.0f}%"
+                      for k, c in enumerate(cm(np.linspace(0, 1, VIRIDIS_STOPS))))
+    crank = res.crank[frames]
+    data = {"fps": fps, "crank": [round(float(v), 6) for v in crank],
+            "h_min_um": [round(float(v) * 1e6, 6) for v in res.series("h_min")[frames]],
+            "p_max_MPa": [round(float(v) / 1e6, 6) for v in res.series("p_max")[frames]],
+            "contact_nodes": [int(v) for v in res.series("contact_nodes")[frames]],
+            "p_c_max_MPa": [round(float(v) / 1e6, 6) for v in res.series("p_c_max")[frames]]}
+    style = ("position:absolute;left:12px;background:rgba(255,255,255,0.88);font:14px sans-serif;"
+             "padding:8px 10px;border-radius:4px;color:#111;z-index:10")
+    return f"""
+<div id="tl-legend" style="{style};bottom:12px;width:260px">
+  <div>skirt colour: film + contact pressure</div>
+  <div style="height:14px;margin:4px 0;background:linear-gradient(to right, {stops})"></div>
+  <div style="display:flex;justify-content:space-between"><span>0</span><span id="tl-vmax">{vmax / 1e6:.3g} MPa</span></div>
+  <div>white: above {vmax / 1e6:.3g} MPa (the contact)</div>
+  <div id="tl-exaggeration">motion and shapes drawn x{exaggeration:g}</div>
+</div>
+<div id="tl-readout" data-frame="0" style="{style};top:12px;font-size:16px"></div>
+<script>
+(function () {{
+  var D = {_json.dumps(data)};
+  var el = document.getElementById("tl-readout");
+  function show(n) {{
+    n = Math.max(0, Math.min(D.crank.length - 1, n));
+    el.dataset.frame = n;
+    var c = D.contact_nodes[n] > 0 ? "contact: " + D.contact_nodes[n] + " nodes, P_c,max " + D.p_c_max_MPa[n].toFixed(2) + " MPa"
+                                   : "no contact";
+    el.innerHTML = "crank angle <b>" + D.crank[n].toFixed(1) + " deg</b><br>h_min " + D.h_min_um[n].toFixed(2) +
+                   " um, film p_max " + D.p_max_MPa[n].toFixed(2) + " MPa<br>" + c;
+  }}
+  var m = /frame=(\d+)/.exec(location.hash);
+  var fixed = m ? parseInt(m[1], 10) : null;
+  function tick() {{
+    if (typeof viewer === "undefined" || !viewer.animator) {{ show(0); return; }}
+    if (fixed === -1) return;             // paused where the address asked
+    if (fixed !== null) {{
+      if (viewer.animator.duration > 0) {{
+        viewer.animator.pause();
+        viewer.animator.seek(fixed / D.fps);
+        viewer.animator.display_progress(fixed / D.fps);
+        show(fixed);
+        fixed = -1;
+      }}
+      return;
+    }}
+    show(Math.floor(viewer.animator.time * D.fps + 1e-6));
+  }}
+  show(0);
+  setInterval(tick, 40);
+}})();
+</script>
+<!-- {_html.escape(str(res.summary.get("case", {}).get("source", "")))} -->
+"""
 
 
 def start_server(host="127.0.0.1", port=None, timeout=30.0):
@@ -135,6 +218,9 @@ def write_html(result, path, **kw):
     try:
         frames = build_scene(vis, res, **kw)
         html = vis.static_html()
+        extra = overlay(res, frames, kw.get("exaggeration", EXAGGERATION))
+        i = html.rfind("</body>")
+        html = html[:i] + extra + html[i:]
     finally:
         _stop(vis)
     import glob
