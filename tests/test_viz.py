@@ -154,15 +154,17 @@ def test_live_viewer_serves_on_localhost_and_stops_cleanly(result_nc):
 def test_report_writes_every_figure_as_a_valid_png(result_nc, tmp_path):
     import matplotlib.image as mpimg
 
-    from viz.report import FIGURES
+    from viz.report import FIGURES, MIXED_FIGURES
 
-    _, nc = result_nc
+    r, nc = result_nc
     out = tmp_path / "fig"
     p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "report", nc, "--out", str(out), "--angles", "360", "400"],
                        capture_output=True, text=True, env=ENV, timeout=300)
     assert p.returncode == 0, p.stderr
     listed = [os.path.basename(x) for x in p.stdout.split()]
     assert set(FIGURES) <= set(listed) and sum(x.startswith("pressure_") for x in listed) == 2
+    # the run has contact (Omega = 12 um): the mixed-lubrication figures are drawn too
+    assert r.array("p_c_max").max() > 0 and set(MIXED_FIGURES) <= set(listed)
     for name in listed:
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000

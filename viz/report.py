@@ -3,7 +3,7 @@
 Figures (file names are the keys of ``FIGURES``, plus one pressure map per chosen angle):
 minimum film against crank angle (with the waviness amplitude), the eccentricities, the
 lateral loads (film and contact), the friction forces, and maps of the total pressure over
-(theta, y) at chosen crank angles. Other studies can draw their comparisons with
+(theta, y) at chosen crank angles; where the run has contact, ``MIXED_FIGURES`` too. Other studies can draw their comparisons with
 ``curves(...)``.
 """
 
@@ -16,6 +16,10 @@ import numpy as np
 from .scene import load_result
 
 FIGURES = ("h_min.png", "eccentricities.png", "loads.png", "friction.png")
+MIXED_FIGURES = ("contact.png", "energy.png")
+"""Added where the run has asperity contact: the paper's figures for mixed lubrication (its
+Figs. 11-14), the contact pressure and friction against crank angle with the contact ranges
+shaded, and the split of the friction loss."""
 
 
 def _pyplot():
@@ -75,6 +79,8 @@ def report(result, out_dir, angles=(360.0, 395.0, 450.0)):
     paths.append(curves(os.path.join(out_dir, "friction.png"), crank,
                         {"hydrodynamic F_fh": res.series("F_f"), "contact F_fc": res.series("F_fc")},
                         "crank angle [deg]", "friction force [N]", "Skirt friction"))
+    if float(np.max(res.series("p_c_max"))) > 0.0:
+        paths += mixed_figures(res, out_dir)
     if res.has_fields():
         plt = _pyplot()
         theta, y = np.degrees(res.ds["theta"].values), res.ds["y"].values * 1e3
@@ -89,4 +95,39 @@ def report(result, out_dir, angles=(360.0, 395.0, 450.0)):
             ax.invert_yaxis()
             ax.set_title(f"Skirt pressure at {crank[i]:g} deg")
             paths.append(save(fig, os.path.join(out_dir, f"pressure_{crank[i]:g}deg.png")))
+    return paths
+
+
+def mixed_figures(res, out_dir):
+    """``MIXED_FIGURES`` of a result with contact; return their paths."""
+    plt = _pyplot()
+    crank, s = res.crank, res.summary
+    ranges = s.get("contact_ranges_deg") or []
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), dpi=110, sharex=True)
+    a1.plot(crank, res.series("p_c_max") / 1e6, color="C3", label="contact P_c,max")
+    a1.plot(crank, res.series("p_max") / 1e6, color="C0", label="film p_max")
+    a1.set_ylabel("pressure [MPa]")
+    a2.plot(crank, res.series("F_fc"), color="C3", label="contact F_fc")
+    a2.plot(crank, res.series("F_f"), color="C0", label="hydrodynamic F_fh")
+    a2.set_ylabel("friction force [N]")
+    a2.set_xlabel("crank angle [deg]")
+    for ax in (a1, a2):
+        for lo, hi in ranges:
+            ax.axvspan(lo, hi, color="C3", alpha=0.12, lw=0)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right")
+    a1.set_title("Mixed lubrication: contact pressure and friction (shaded: contact ranges)")
+    paths = [save(fig, os.path.join(out_dir, "contact.png"))]
+    E = [s.get("E_h_J"), s.get("E_c_J")]
+    if all(v is not None and np.isfinite(v) for v in E):
+        fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
+        bars = ax.bar(["hydrodynamic E_h", "contact E_c"], E, color=["C0", "C3"])
+        total = E[0] + E[1]
+        for b, v in zip(bars, E):
+            ax.annotate(f"{v:.3g} J ({100 * v / total:.1f}%)", (b.get_x() + b.get_width() / 2, v),
+                        ha="center", va="bottom")
+        ax.set_ylabel("friction loss per cycle [J]")
+        ax.set_title(f"Energy split: E_f = {total:.3g} J")
+        ax.set_ylim(0, 1.15 * max(E))
+        paths.append(save(fig, os.path.join(out_dir, "energy.png")))
     return paths
