@@ -88,6 +88,9 @@ def _parser():
     run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     run.add_argument("--rrd", default=None, metavar="FILE.rrd", help="also write a Rerun recording of the last cycle")
     run.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer, if installed")
+    run.add_argument("--rerun", nargs="?", const="spawn", default=None, metavar="ADDRESS",
+                     help="stream every step to Rerun while computing: a viewer's gRPC address "
+                          "(rerun+http://127.0.0.1:9876/proxy), or none to spawn a viewer")
     _runtime_args(run)
     rec = sub.add_parser("record", help="a Rerun recording (.rrd) of a saved result")
     rec.add_argument("results", help="results.nc of a run")
@@ -240,7 +243,19 @@ def _run(args):
     _writable_folder(out_dir)
     update, close = _progress(args.quiet)
     t0 = time.perf_counter()
-    result = simulate(case, progress=update, build_progress=not args.quiet and sys.stderr.isatty())
+    if args.rerun:
+        from .engine.cycle import Simulation
+        from viz.rerun_live import LiveStream
+
+        sim = Simulation(case, build_progress=not args.quiet and sys.stderr.isatty())
+        live = LiveStream(sim, None if args.rerun == "spawn" else args.rerun)
+        result = None
+        try:
+            result = sim.run(progress=update, observer=live)
+        finally:
+            live.close(None if result is None else result.summary())
+    else:
+        result = simulate(case, progress=update, build_progress=not args.quiet and sys.stderr.isatty())
     close()
     paths = result.write(out_dir)
     if paths["kept"]:

@@ -282,3 +282,58 @@ def test_static_page_reads_at_a_glance(result_nc, tmp_path):
     differ = lambda a, b: (np.abs(a - b).max(axis=-1) > 0.1).mean()      # noqa: E731
     assert differ(shots[0], shots[1]) > 0.005
     assert differ(shots[0], base) > 0.05 and differ(shots[1], base) > 0.05
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_run_streams_every_step_live_to_a_rerun_server_on_loopback(tmp_path):
+    """`run --rerun ADDRESS` against Rerun's own gRPC server (the `rerun` executable, bound to
+    127.0.0.1, saving what it receives): one row per converged step of every cycle, the
+    periodicity error once per cycle, and the converged cycle marked in the log."""
+    from rerun.chunk import RrdReader
+
+    exe = shutil.which("rerun") or os.path.join(os.path.dirname(sys.executable), "rerun")
+    port, saved = _free_port(), tmp_path / "live.rrd"
+    server = subprocess.Popen([exe, "--bind", "127.0.0.1", "--port", str(port), "--save", str(saved)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    try:
+        t0 = time.time()
+        while time.time() - t0 < 30:
+            try:
+                import socket
+
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        out = tmp_path / "out"
+        args = ["run", "--set", "numerics.crank_step=4", "--grid", "19x11", "--set", "numerics.elastic=false",
+                "--out", str(out), "--quiet", "--rerun", f"rerun+http://127.0.0.1:{port}/proxy"]
+        p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", *args], capture_output=True, text=True, env=ENV,
+                           timeout=600)
+        assert p.returncode == 0, p.stderr
+        time.sleep(2.0)                         # let the server write what it received
+        server.send_signal(signal.SIGINT)       # its Ctrl-C: it closes the file and exits
+        server.wait(timeout=60)
+    finally:
+        if server.poll() is None:
+            server.kill()
+    import json
+
+    s = json.loads((out / "summary.json").read_text())
+    rows, logs = {}, []
+    for ch in RrdReader(str(saved)).stream().collect().stream():
+        e = str(ch.entity_path)
+        rows[e] = rows.get(e, 0) + ch.num_rows
+        if e == "/log":
+            logs += [v[0] if isinstance(v, list) else v for v in ch.to_record_batch().column("TextLog:text").to_pylist()]
+    assert rows["/series/motion/h_min_um"] == s["cycles"] * 180          # every step of every cycle
+    assert rows["/world/piston"] == s["cycles"] * 180
+    assert rows["/series/convergence/periodicity_error"] == s["cycles"]
+    assert any("converged cycle" in t for t in logs) and any(t.startswith("converged:") for t in logs), logs

@@ -39,7 +39,7 @@ PANELS = {"motion": "motion [um]: e_t, e_b (negative: thrust side), h_min",
           "pressure": "peak pressures [MPa]: film p_max, contact P_c,max"}
 
 
-def blueprint(timeline, exaggeration, p_scale, pc_scale, fields=True):
+def blueprint(timeline, exaggeration, p_scale, pc_scale, fields=True, live=False):
     """The layout sent with every recording: the 3-D piston large, the unrolled skirt maps with
     their scales in their titles, the series in four panels, the summary; the crank angle the
     timeline. ``p_scale``, ``pc_scale`` [Pa]: the tops of the film and contact colour maps."""
@@ -54,6 +54,9 @@ def blueprint(timeline, exaggeration, p_scale, pc_scale, fields=True):
             rrb.Spatial2DView(origin="maps/contact", name=f"contact pressure, magma 0 to {pc_scale / 1e6:.3g} MPa"),
             rrb.Spatial2DView(origin="maps/fill", name="fill fraction, black 0 to white 1")))
     right = [rrb.TimeSeriesView(origin=f"series/{k}", name=v) for k, v in PANELS.items()]
+    if live:            # the run as it goes: convergence per cycle, and its log
+        right.append(rrb.TimeSeriesView(origin="series/convergence", name="periodicity error per cycle [of c]"))
+        right.append(rrb.TextLogView(origin="log", name="run log"))
     right.append(rrb.TextDocumentView(origin="summary", name="summary"))
     return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*left, row_shares=[3, 1] if fields else None),
                                         rrb.Vertical(*right), column_shares=[3, 2]),
@@ -101,8 +104,6 @@ def _write(res, path, exaggeration):
                                        + f"\n\nexaggeration of the motion: {exaggeration:g}x",
                                        media_type=rr.MediaType.TEXT), static=True)
     theta, y = res.ds["theta"].values, res.ds["y"].values
-    rec.log("world/bore", rr.LineStrips3D(bore_rings(res.R, res.L, res.c, shape=(theta, y, res.shape("bore_shape")),
-                                                     exaggeration=exaggeration), colors=[[160, 160, 160]]), static=True)
     idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn(tl_name, sequence=tl_vals)]
     for name, (entity, k) in SERIES.items():
         rec.send_columns(entity, indexes=idx, columns=rr.Scalars.columns(scalars=res.series(name) * k))
@@ -110,33 +111,56 @@ def _write(res, path, exaggeration):
     vmax = pressure_scale(res) if res.has_fields() else 1.0
     pcmax = max(float(res.ds["P_c"].values.max()), 1.0) if res.has_fields() else 1.0
     rec.send_blueprint(blueprint(tl_name, exaggeration, vmax, pcmax, res.has_fields()))
-    if res.has_fields():
-        V, F = skirt_mesh(theta, y, res.R, res.shape("skirt_shape"), exaggeration)
-        rec.log("world/piston/skirt", rr.Mesh3D(vertex_positions=V, triangle_indices=F), static=True)
-        ptot = res.total_pressure()
-        rec.log("maps/scale", rr.TextDocument(f"colour: total pressure (film + contact), viridis from 0 to "
-                                              f"{vmax / 1e6:.3f} MPa; white above; contact pressure: magma from 0 "
-                                              f"to {pcmax / 1e6:.3f} MPa"), static=True)
-        p, g, Pc = res.ds["p"].values, res.ds["g"].values, res.ds["P_c"].values
-        from matplotlib import colormaps
-
-        magma = colormaps["magma"]
+    scene = Scene(rec, theta, y, res.R, res.L, res.c, res.shape("skirt_shape"), res.shape("bore_shape"),
+                  exaggeration, vmax, pcmax)
+    fields = (res.ds["p"].values, res.ds["g"].values, res.ds["P_c"].values) if res.has_fields() else None
     for i in range(crank.size):
         rec.set_time("step", sequence=int(steps[i]))
         rec.set_time(tl_name, sequence=int(tl_vals[i]))
-        tr, tilt = piston_pose(e_t[i], e_b[i], res.L, exaggeration)
-        rec.log("world/piston", rr.Transform3D(translation=tr, rotation_axis_angle=rr.RotationAxisAngle(
-            axis=[0.0, 1.0, 0.0], angle=rr.Angle(rad=float(tilt)))))
-        if res.has_fields():
-            cols = colour_scale(mirror(theta, ptot[i][None])[0], vmax).reshape(-1, 3)
-            rec.log("world/piston/skirt", rr.Mesh3D.from_fields(vertex_colors=(cols * 255).astype(np.uint8)))
-            rec.log("maps/pressure", rr.Image((colour_scale(p[i], vmax) * 255).astype(np.uint8)))
-            rec.log("maps/contact", rr.Image((magma(np.clip(Pc[i] / pcmax, 0, 1))[..., :3] * 255).astype(np.uint8)))
-            rec.log("maps/fill", rr.Image((np.clip(g[i], 0, 1) * 255).astype(np.uint8), color_model="L"))
-            on = mirror(theta, Pc[i][None])[0].ravel() > 0
-            rec.log("world/piston/contact", rr.Points3D(V[on], colors=[[230, 30, 30]], radii=1.2))
+        scene.frame(e_t[i], e_b[i], None if fields is None else tuple(f[i] for f in fields))
     rec.flush()
     rec.disconnect()
+
+
+class Scene:
+    """The 3-D scene and the maps of one recording stream: the bore and the skirt's mesh are
+    logged once (static), then ``frame`` logs one step at the stream's current time. Shared by
+    the saved recording (``record``) and the live stream (``viz.rerun_live``)."""
+
+    def __init__(self, rec, theta, y, R, L, c, skirt_shape, bore_shape, exaggeration, p_scale, pc_scale):
+        import rerun as rr
+        from matplotlib import colormaps
+
+        self.rec, self.theta, self.L, self.k = rec, theta, L, exaggeration
+        self.p_scale, self.pc_scale = p_scale, pc_scale
+        self.magma = colormaps["magma"]
+        rec.log("world/bore", rr.LineStrips3D(bore_rings(R, L, c, shape=(theta, y, bore_shape), exaggeration=exaggeration),
+                                              colors=[[160, 160, 160]]), static=True)
+        self.V, F = skirt_mesh(theta, y, R, skirt_shape, exaggeration)
+        rec.log("world/piston/skirt", rr.Mesh3D(vertex_positions=self.V, triangle_indices=F), static=True)
+        rec.log("maps/scale", rr.TextDocument(f"colour: total pressure (film + contact), viridis from 0 to "
+                                              f"{p_scale / 1e6:.3f} MPa; white above; contact pressure: magma from 0 "
+                                              f"to {pc_scale / 1e6:.3f} MPa"), static=True)
+
+    def frame(self, e_t, e_b, fields):
+        """One step: the piston's pose (eccentricities [m]) and, with ``fields`` = (p, g, P_c)
+        (theta, y) [Pa, 1, Pa], the skirt's colours, the maps and the contact nodes."""
+        import rerun as rr
+
+        rec = self.rec
+        tr, tilt = piston_pose(e_t, e_b, self.L, self.k)
+        rec.log("world/piston", rr.Transform3D(translation=tr, rotation_axis_angle=rr.RotationAxisAngle(
+            axis=[0.0, 1.0, 0.0], angle=rr.Angle(rad=float(tilt)))))
+        if fields is None:
+            return
+        p, g, Pc = fields
+        cols = colour_scale(mirror(self.theta, (p + Pc)[None])[0], self.p_scale).reshape(-1, 3)
+        rec.log("world/piston/skirt", rr.Mesh3D.from_fields(vertex_colors=(cols * 255).astype(np.uint8)))
+        rec.log("maps/pressure", rr.Image((colour_scale(p, self.p_scale) * 255).astype(np.uint8)))
+        rec.log("maps/contact", rr.Image((self.magma(np.clip(Pc / self.pc_scale, 0, 1))[..., :3] * 255).astype(np.uint8)))
+        rec.log("maps/fill", rr.Image((np.clip(g, 0, 1) * 255).astype(np.uint8), color_model="L"))
+        on = mirror(self.theta, Pc[None])[0].ravel() > 0
+        rec.log("world/piston/contact", rr.Points3D(self.V[on], colors=[[230, 30, 30]], radii=1.2))
 
 
 def spawn_viewer(path):

@@ -255,11 +255,18 @@ class Simulation:
                        clearance=self.c, geometry=self.grid.geometry)
 
     # ---------------------------------------------------------------- the cycles
-    def run(self, progress=None) -> CycleResult:
+    def run(self, progress=None, observer=None) -> CycleResult:
+        """Cycle until periodic. ``progress(cycle, n, steps)`` after each step; ``observer``: an
+        object told of the run as it goes (a live view), with ``on_step(cycle, n, values,
+        fields)`` after each converged step (``values``: the step's series, SI, and ``crank``
+        [deg]; ``fields``: its p, g, P_c [Pa, 1, Pa] on the grid) and ``on_cycle(cycle,
+        periodic_error, periodic)`` after each cycle; either may be absent."""
         with threadpool_limits(limits=T.BLAS_THREADS, user_api="blas"):
-            return self._run(progress)
+            return self._run(progress, observer)
 
-    def _run(self, progress) -> CycleResult:
+    def _run(self, progress, observer=None) -> CycleResult:
+        on_step = getattr(observer, "on_step", None)
+        on_cycle = getattr(observer, "on_cycle", None)
         nu = self.case.numerics
         state = StepState.at_rest(self.grid.thickness(self.c, 0.0, 0.0))
         self.model.reset()
@@ -276,11 +283,15 @@ class Simulation:
                     result.fail(str(exc))
                     return result
                 result.record(e, (e - state.e1) / self.dt, ev, loads, info, self.side_force(loads, info.crank))
+                if on_step is not None:
+                    on_step(cycle, n, result.last(), (ev.sol.p, ev.sol.g, ev.P_c))
                 state = state.advance(e, ev.h, ev.sol.g, ev.sol.p, *self.model.end_step(state), ev.P_c)
                 if progress is not None:
                     progress(cycle, n, self.n_steps)
             periodic_err = float(np.max(np.abs(state.e1 - e_start)) / self.c)
             result.end_cycle(periodic_err)
+            if on_cycle is not None:
+                on_cycle(cycle, periodic_err, periodic_err <= nu.periodic_tol)
             if periodic_err <= nu.periodic_tol:
                 result.finish(converged=True)
                 return result
@@ -292,6 +303,7 @@ class Simulation:
         return result
 
 
-def simulate(case, progress=None, build_progress=True) -> CycleResult:
-    """Run the engine cycle of ``case`` (from :func:`taichi_lube.load_config`) until periodic."""
-    return Simulation(case, build_progress=build_progress).run(progress=progress)
+def simulate(case, progress=None, build_progress=True, observer=None) -> CycleResult:
+    """Run the engine cycle of ``case`` (from :func:`taichi_lube.load_config`) until periodic
+    (``progress``, ``observer``: see ``Simulation.run``)."""
+    return Simulation(case, build_progress=build_progress).run(progress=progress, observer=observer)

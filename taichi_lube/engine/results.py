@@ -174,6 +174,10 @@ class CycleResult:
             self.fields["P_c"].append(ev.P_c.copy())
             self.fields["d"].append(ev.d.copy())
 
+    def last(self) -> dict:
+        """The last recorded step's series (SI) and its ``crank`` [deg]."""
+        return {"crank": self.crank[-1], **{k: self.series[k][-1] for k in self.names}}
+
     def end_cycle(self, periodic_err):
         self.cycle_errors.append(periodic_err)
 
