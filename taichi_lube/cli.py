@@ -98,6 +98,9 @@ def _parser():
     rec.add_argument("--exaggeration", type=_finite("--exaggeration", positive=True), default=200.0,
                      help="scale of the drawn piston motion (200)")
     rec.add_argument("--spawn", action="store_true", help="open it in the Rerun viewer, if installed")
+    rec.add_argument("--serve", action="store_true", help="then serve Rerun's web viewer with it (Ctrl-C to stop)")
+    rec.add_argument("--host", default="127.0.0.1", help="address the web viewer serves on with --serve "
+                     "(default 127.0.0.1, this machine only)")
     view = sub.add_parser("view", help="the cycle in a browser (Meshcat): serve it, or write a static page")
     view.add_argument("results", help="results.nc of a run")
     view.add_argument("--html", default=None, metavar="FILE.html", help="write a self-contained page and exit")
@@ -295,6 +298,13 @@ def _view(args):
         vis, url = meshcat_view.serve(args.results, host=args.host, port=args.port, exaggeration=args.exaggeration,
                                       max_frames=args.frames)
     print(f"taichi-lube: serving the cycle at {url} (Ctrl-C to stop)", flush=True)
+    _serve_until_stopped(lambda: True, lambda: meshcat_view._stop(vis))
+    return 0
+
+
+def _serve_until_stopped(alive, stop):
+    """Wait until Ctrl-C, SIGTERM or ``alive()`` turns false; then ``stop()``."""
+    import contextlib
     import signal
 
     def _interrupt(signum, frame):
@@ -306,11 +316,10 @@ def _view(args):
     signal.signal(signal.SIGINT, _interrupt)
     try:
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C or SIGTERM ends the serving
-            while True:
-                time.sleep(1.0)
+            while alive():
+                time.sleep(0.5)
     finally:
-        meshcat_view._stop(vis)
-    return 0
+        stop()
 
 
 def _warnings_shown_as(shown):
@@ -354,9 +363,16 @@ def main(argv=None) -> int:
                       f"{r.acceleration_std:.4f} m/s^2 from {r.samples} samples)")
             return 0
         if args.command == "record":
-            from viz.rerun_rec import record
+            from viz.rerun_rec import record, serve_web
 
             print(record(args.results, args.rrd, exaggeration=args.exaggeration, spawn=args.spawn))
+            if args.serve:
+                if args.host not in ("127.0.0.1", "localhost", "::1"):
+                    print(f"taichi-lube: warning: serving on {args.host}: anyone who can reach this machine there "
+                          "can read this recording", file=sys.stderr)
+                proc, url = serve_web(args.rrd, host=args.host)
+                print(f"taichi-lube: serving the recording at {url} (Ctrl-C to stop)", flush=True)
+                _serve_until_stopped(lambda: proc.poll() is None, lambda: (proc.terminate(), proc.wait(10)))
             return 0
         if args.command == "view":
             return _view(args)

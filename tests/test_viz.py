@@ -337,3 +337,37 @@ def test_run_streams_every_step_live_to_a_rerun_server_on_loopback(tmp_path):
     assert rows["/world/piston"] == s["cycles"] * 180
     assert rows["/series/convergence/periodicity_error"] == s["cycles"]
     assert any("converged cycle" in t for t in logs) and any(t.startswith("converged:") for t in logs), logs
+
+
+def test_record_serve_hosts_the_web_viewer_on_loopback_only(result_nc, tmp_path):
+    """`record --serve`: Rerun's web viewer answers over HTTP, every socket of the command and
+    its children listens on 127.0.0.1 only (Rerun's default is 0.0.0.0), and Ctrl-C stops it."""
+    from test_reliability import _descendants, _listening
+
+    _, nc = result_nc
+    p = subprocess.Popen([sys.executable, "-u", "-m", "taichi_lube.cli", "record", nc, str(tmp_path / "c.rrd"),
+                          "--serve"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        line, t0 = "", time.time()
+        while "serving the recording at" not in line and time.time() - t0 < 60:
+            line = p.stdout.readline()
+        assert "http://127.0.0.1:" in line, (line, p.stderr.read() if p.poll() is not None else "")
+        url = line.split(" at ")[1].split(" ")[0]
+        port = int(url.split("http://127.0.0.1:")[1].split("/")[0])
+        body = None
+        while time.time() - t0 < 60:
+            try:
+                body = urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=5).read()
+                break
+            except OSError:
+                time.sleep(0.5)
+        assert body and b"<html" in body.lower()
+        socks = _listening(_descendants(p.pid))
+        assert ("0100007F", port) in socks and all(a == "0100007F" for a, _ in socks), socks
+    finally:
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=30)
+    assert p.returncode == 0
+    time.sleep(1.0)
+    with open("/proc/net/tcp") as f:            # the web viewer's port is closed: its server stopped
+        assert not any(ln.split()[1].endswith(f":{port:04X}") and ln.split()[3] == "0A" for ln in list(f)[1:])

@@ -163,6 +163,35 @@ class Scene:
         rec.log("world/piston/contact", rr.Points3D(self.V[on], colors=[[230, 30, 30]], radii=1.2))
 
 
+def serve_web(path, host="127.0.0.1", web_port=None, grpc_port=None):
+    """Serve Rerun's web viewer with the recording ``path``, by the ``rerun`` executable bound to
+    ``host`` (default: this machine only; Rerun's own default is every interface). Returns
+    (process, url to open)."""
+    import os
+    import shutil
+    import socket
+    import subprocess
+    import sys
+    from urllib.parse import quote
+
+    exe = shutil.which("rerun") or os.path.join(os.path.dirname(sys.executable), "rerun")
+    if not os.path.exists(exe):
+        raise RuntimeError("no `rerun` executable (it comes with rerun-sdk): cannot serve the web viewer")
+
+    def free():
+        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+            s.bind((host, 0))
+            return s.getsockname()[1]
+
+    web, grpc = web_port or free(), grpc_port or free()
+    proc = subprocess.Popen([exe, str(path), "--serve-web", "--bind", host, "--port", str(grpc),
+                             "--web-viewer-port", str(web)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
+    shown = f"[{shown}]" if ":" in shown else shown
+    return proc, f"http://{shown}:{web}/?url={quote(f'rerun+http://{shown}:{grpc}/proxy', safe='')}"
+
+
 def spawn_viewer(path):
     """Open ``path`` in the Rerun viewer (the ``rerun`` executable), if one is installed."""
     import shutil
