@@ -298,7 +298,9 @@ def test_run_streams_every_step_live_to_a_rerun_server_on_loopback(tmp_path):
     periodicity error once per cycle, and the converged cycle marked in the log."""
     from rerun.chunk import RrdReader
 
-    exe = shutil.which("rerun") or os.path.join(os.path.dirname(sys.executable), "rerun")
+    from viz.rerun_rec import rerun_executable
+
+    exe = rerun_executable()                    # the binary itself: a signal to the wrapper would orphan it
     port, saved = _free_port(), tmp_path / "live.rrd"
     server = subprocess.Popen([exe, "--bind", "127.0.0.1", "--port", str(port), "--save", str(saved)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)

@@ -163,6 +163,27 @@ class Scene:
         rec.log("world/piston/contact", rr.Points3D(self.V[on], colors=[[230, 30, 30]], radii=1.2))
 
 
+def rerun_executable():
+    """The native ``rerun`` binary that rerun-sdk ships (``rerun_cli/rerun``). Not the ``rerun``
+    script on PATH: that is a Python wrapper around it, and stopping the wrapper leaves the
+    binary serving."""
+    import os
+    import shutil
+
+    try:
+        import rerun_cli
+
+        exe = os.path.join(os.path.dirname(rerun_cli.__file__), "rerun")
+        if os.path.exists(exe):
+            return exe
+    except ImportError:
+        pass
+    exe = shutil.which("rerun")
+    if exe is None:
+        raise RuntimeError("no `rerun` executable (it comes with rerun-sdk): cannot serve the web viewer")
+    return exe
+
+
 def serve_web(path, host="127.0.0.1", web_port=None, grpc_port=None):
     """Serve Rerun's web viewer with the recording ``path``, by the ``rerun`` executable bound to
     ``host`` (default: this machine only; Rerun's own default is every interface). Returns
@@ -174,9 +195,7 @@ def serve_web(path, host="127.0.0.1", web_port=None, grpc_port=None):
     import sys
     from urllib.parse import quote
 
-    exe = shutil.which("rerun") or os.path.join(os.path.dirname(sys.executable), "rerun")
-    if not os.path.exists(exe):
-        raise RuntimeError("no `rerun` executable (it comes with rerun-sdk): cannot serve the web viewer")
+    exe = rerun_executable()
 
     def free():
         with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
