@@ -188,11 +188,8 @@ def serve_web(path, host="127.0.0.1", web_port=None, grpc_port=None):
     """Serve Rerun's web viewer with the recording ``path``, by the ``rerun`` executable bound to
     ``host`` (default: this machine only; Rerun's own default is every interface). Returns
     (process, url to open)."""
-    import os
-    import shutil
     import socket
     import subprocess
-    import sys
     from urllib.parse import quote
 
     exe = rerun_executable()
