@@ -12,7 +12,6 @@ unit and its default.
 
 from __future__ import annotations
 
-import csv
 import difflib
 import os
 from importlib import resources
@@ -20,6 +19,7 @@ from importlib import resources
 import numpy as np
 
 from .case import REQUIRED, SCHEMA, SECTIONS, Case, Spec
+from .csvfile import read_rows
 from .units import to_si
 
 try:
@@ -367,16 +367,9 @@ _P_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5}
 def read_pressure_csv(path, key="operating.gas_pressure"):
     """A measured cylinder-pressure trace: header ``crank_deg, pressure_<unit>`` (unit Pa, kPa,
     MPa or bar), angles increasing, covering the 720 deg cycle with no gap over 10 deg."""
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
-    except FileNotFoundError:
-        raise ConfigError(f"{key}={path!r}: no such file (expected 'wiebe' or a CSV path)") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{key}={path!r}: not UTF-8 text (a binary file?); expected a CSV "
-                          "with header 'crank_deg, pressure_<unit>'") from None
-    except (IsADirectoryError, csv.Error) as exc:
-        raise ConfigError(f"{key}={path!r}: cannot be read as a CSV ({exc})") from None
+    if not os.path.exists(path):
+        raise ConfigError(f"{key}={path!r}: no such file (expected 'wiebe' or a CSV path)")
+    rows = read_rows(path, f"{key}={path!r}", "a CSV with header 'crank_deg, pressure_<unit>'", ConfigError)
     if len(rows) < 3:
         raise ConfigError(f"{key}={path!r}: expected a header and at least 2 rows")
     header = [h.strip().lower() for h in rows[0]]

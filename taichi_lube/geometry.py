@@ -24,11 +24,11 @@ relief does. Table files: a header row naming each column with its unit (``heigh
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 
 import numpy as np
 
+from .csvfile import read_rows
 from .units import UNITS
 
 MAX_ORDER = 12
@@ -99,16 +99,8 @@ def read_columns(path, key, columns, optional=()):
     (name, dimension) columns that may follow (None where absent). Returns SI arrays, one per
     column. Errors are GeometryErrors naming ``key`` and the file."""
     where = f"{key}={str(path)!r}"
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
-    except FileNotFoundError:
-        raise GeometryError(f"{where}: no such file") from None
-    except UnicodeDecodeError:
-        raise GeometryError(f"{where}: not UTF-8 text (a binary file?); expected a CSV table") from None
-    except (OSError, csv.Error) as exc:
-        raise GeometryError(f"{where}: cannot be read as a CSV ({exc})") from None
     expected = ", ".join(n if d is None else f"{n}_<unit>" for n, d in columns)
+    rows = read_rows(path, where, f"a CSV table '{expected}'", GeometryError)
     if not rows:
         raise GeometryError(f"{where}: empty; expected a header '{expected}' and rows")
     header = [h.strip() for h in rows[0]]

@@ -15,11 +15,12 @@ Uncertainties: ``sigma_a`` from the fit's covariance (the residual scatter), and
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from .csvfile import read_rows
 
 G = 9.80665
 
@@ -121,15 +122,7 @@ def reduce_gates(dx, dt, alpha_deg, alpha_std_deg=0.5) -> TribometerResult:
 
 def read_csv(path, alpha_deg, alpha_std_deg=0.5) -> TribometerResult:
     """Reduce a CSV with columns ``t, x`` or ``dx, dt`` (header row, SI units)."""
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such file") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not UTF-8 text (a binary file?); expected a CSV with columns t,x or dx,dt") from None
-    except (IsADirectoryError, csv.Error) as exc:
-        raise ValueError(f"{path}: cannot be read as a CSV ({exc})") from None
+    rows = read_rows(path, str(path), "a CSV with columns t,x or dx,dt")
     if not rows:
         raise ValueError(f"{path}: empty file")
     header = [h.strip().lower() for h in rows[0]]

@@ -86,6 +86,22 @@ def _screenshot(html, png):
     return mpimg.imread(png)[..., :3]
 
 
+def _empty_scene_shot(tmp_path):
+    """A screenshot of an empty meshcat scene (its gradient and grid), the baseline a drawn scene
+    must differ from."""
+    import contextlib
+    import io
+
+    import meshcat
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        vis = meshcat.Visualizer()
+    empty = tmp_path / "empty.html"
+    empty.write_text(vis.static_html())
+    vis.window.server_proc.terminate()
+    return _screenshot(empty, tmp_path / "empty.png")
+
+
 def test_static_html_has_the_frames_and_no_external_request(result_nc, tmp_path):
     from viz.meshcat_view import write_html
 
@@ -112,18 +128,8 @@ def test_static_html_has_the_frames_and_no_external_request(result_nc, tmp_path)
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", text)
     if CHROMIUM is None:
         pytest.skip("Debian's chromium is not installed (.ci/run installs it): the page was not rendered")
-    import meshcat
-
-    import contextlib
-    import io
-
-    with contextlib.redirect_stdout(io.StringIO()):
-        vis = meshcat.Visualizer()
-    empty = tmp_path / "empty.html"
-    empty.write_text(vis.static_html())
-    vis.window.server_proc.terminate()
     shot = _screenshot(html, tmp_path / "cycle.png")
-    base = _screenshot(empty, tmp_path / "empty.png")
+    base = _empty_scene_shot(tmp_path)
     assert shot.std() > 0.01                            # not blank
     changed = np.abs(shot - base).max(axis=-1) > 0.1
     assert changed.mean() > 0.01, changed.mean()        # the skirt and bore are drawn over the empty scene
@@ -268,17 +274,7 @@ def test_static_page_reads_at_a_glance(result_nc, tmp_path):
         import matplotlib.image as mpimg
 
         shots.append(mpimg.imread(png)[..., :3])
-    import contextlib
-    import io
-
-    import meshcat
-
-    with contextlib.redirect_stdout(io.StringIO()):
-        vis = meshcat.Visualizer()
-    empty = tmp_path / "empty.html"
-    empty.write_text(vis.static_html())
-    vis.window.server_proc.terminate()
-    base = _screenshot(empty, tmp_path / "empty.png")
+    base = _empty_scene_shot(tmp_path)
     differ = lambda a, b: (np.abs(a - b).max(axis=-1) > 0.1).mean()      # noqa: E731
     assert differ(shots[0], shots[1]) > 0.005
     assert differ(shots[0], base) > 0.05 and differ(shots[1], base) > 0.05
