@@ -148,7 +148,10 @@ def test_live_viewer_serves_on_localhost_and_stops_cleanly(result_nc):
         url = line.split(" at ")[1].split()[0]
         assert url.startswith("http://127.0.0.1:")
         with urllib.request.urlopen(url, timeout=10) as resp:
-            assert resp.status == 200 and b"<html" in resp.read(2000).lower()
+            page = resp.read()
+            assert resp.status == 200 and b"<html" in page[:2000].lower()
+        # the live page carries the static page's legend and readout too
+        assert b'id="tl-legend"' in page and b'id="tl-readout"' in page and b"viewer.connect()" in page
     finally:
         p.send_signal(signal.SIGINT)
         rc = p.wait(timeout=30)

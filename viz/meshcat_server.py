@@ -16,10 +16,38 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=None)
+    p.add_argument("--overlay", default=None, help="an HTML file inserted into the viewer's page (legend, readout)")
     args = p.parse_args(argv)
 
+    import os
+
+    import tornado.routing
     import tornado.web
+    from meshcat.servers import zmqserver
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+    page = None
+    if args.overlay:
+        with open(os.path.join(zmqserver.VIEWER_ROOT, zmqserver.VIEWER_HTML), encoding="utf-8") as f:
+            index = f.read()
+        with open(args.overlay, encoding="utf-8") as f:
+            extra = f.read()
+        i = index.rfind("</body>")
+        page = index[:i] + extra + index[i:]
+
+    class Page(tornado.web.RequestHandler):
+        def get(self, *_):
+            self.set_header("Cache-Control", "no-store")
+            self.set_header("Content-Type", "text/html; charset=utf-8")
+            self.write(page)
+
+    class Bridge(ZMQWebSocketBridge):
+        def make_app(self):
+            app = super().make_app()
+            if page is not None:        # the viewer's page with the overlay, before the static files
+                app.wildcard_router.rules.insert(0, tornado.routing.Rule(
+                    tornado.routing.PathMatches(r"/static/(index\.html)?$"), Page))
+            return app
 
     listen = tornado.web.Application.listen
 
@@ -27,7 +55,7 @@ def main(argv=None):
         return listen(self, port, address=args.host, **kw)
 
     tornado.web.Application.listen = bound_listen      # the bridge passes no address
-    bridge = ZMQWebSocketBridge(host="127.0.0.1", port=args.port)
+    bridge = Bridge(host="127.0.0.1", port=args.port)
     shown = args.host if args.host not in ("0.0.0.0", "::", "") else "127.0.0.1"
     if ":" in shown:
         shown = f"[{shown}]"

@@ -149,8 +149,9 @@ def overlay(res, frames, exaggeration, fps=24):
 """
 
 
-def start_server(host="127.0.0.1", port=None, timeout=30.0):
-    """Start ``viz.meshcat_server`` bound to ``host``; return (process, zmq_url, web_url)."""
+def start_server(host="127.0.0.1", port=None, timeout=30.0, overlay=None):
+    """Start ``viz.meshcat_server`` bound to ``host`` (``overlay``: HTML inserted into its page);
+    return (process, zmq_url, web_url)."""
     import os
     import subprocess
     import sys
@@ -159,6 +160,13 @@ def start_server(host="127.0.0.1", port=None, timeout=30.0):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([root, os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep))
     cmd = [sys.executable, "-u", "-m", "viz.meshcat_server", "--host", host] + ([] if port is None else ["--port", str(port)])
+    if overlay is not None:
+        import tempfile
+
+        fd, path = tempfile.mkstemp(prefix="taichi-lube-overlay.", suffix=".html")
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(overlay)
+        cmd += ["--overlay", path]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
     urls, t0 = {}, time.monotonic()
     while len(urls) < 2:
@@ -172,6 +180,8 @@ def start_server(host="127.0.0.1", port=None, timeout=30.0):
         if time.monotonic() - t0 > timeout:
             proc.kill()
             raise RuntimeError(f"the meshcat server on {host} did not start within {timeout:g} s")
+    if overlay is not None:
+        os.remove(path)                 # read by the server before it printed its address
     return proc, urls["zmq_url"], urls["web_url"]
 
 
@@ -184,7 +194,9 @@ def serve(result, host="127.0.0.1", port=None, **kw):
     import meshcat
 
     res = load_result(result) if not hasattr(result, "ds") else result
-    proc, zmq_url, web_url = start_server(host, port)
+    frames = _frames(res.crank.size, kw.get("max_frames", 72), res.series("p_max"))
+    proc, zmq_url, web_url = start_server(host, port, overlay=overlay(res, frames, kw.get("exaggeration", EXAGGERATION),
+                                                                      kw.get("fps", 24)))
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             vis = meshcat.Visualizer(zmq_url=zmq_url)
