@@ -372,3 +372,18 @@ def test_record_serve_hosts_the_web_viewer_on_loopback_only(result_nc, tmp_path)
     time.sleep(1.0)
     with open("/proc/net/tcp") as f:            # the web viewer's port is closed: its server stopped
         assert not any(ln.split()[1].endswith(f":{port:04X}") and ln.split()[3] == "0A" for ln in list(f)[1:])
+
+
+@pytest.mark.skipif(bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")),
+                    reason="a display is there: the viewer would open")
+def test_run_rerun_without_a_display_says_what_to_do(tmp_path):
+    """`run --rerun` with no address spawns the native viewer; with no display it cannot start,
+    and the run stops at once with one line that says what to give instead."""
+    args = ["run", "--grid", "19x11", "--set", "numerics.crank_step=4", "--set", "numerics.elastic=false",
+            "--out", str(tmp_path / "out"), "--quiet", "--rerun"]
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", *args], capture_output=True, text=True, env=ENV,
+                       timeout=120)
+    assert p.returncode == 2
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "could not start" in lines[0] and "--rrd" in lines[0], p.stderr
+    assert not os.path.exists(tmp_path / "out" / "results.nc")

@@ -7,7 +7,7 @@ series, on the timelines ``step`` (all steps of the run, the default here), ``cr
 (degrees within the cycle; later cycles overlay earlier ones) and ``cycle``. After each cycle
 it logs the periodicity error (``series/convergence/periodicity_error``) and a line in ``log``;
 the converged cycle is marked there. ``address``: a viewer's gRPC address
-(``rerun+http://127.0.0.1:9876/proxy``); None spawns a viewer.
+(``rerun+http://127.0.0.1:9876/proxy``); None spawns the native viewer (``spawn_viewer``).
 
 The colour scales are fixed before the run (``p_scale``, ``pc_scale``), since the run's
 largest pressures are not known yet.
@@ -26,16 +26,38 @@ PC_SCALE = 10e6
 """Top of the contact-pressure colour scale [Pa]."""
 
 
+def spawn_viewer(wait=2.0):
+    """Start the native Rerun viewer (rerun-sdk's binary, its gRPC server on 127.0.0.1, a free
+    port) and return its address; a RuntimeError, one line, where it cannot start (no display)."""
+    import socket
+    import subprocess
+    import time
+
+    from .rerun_rec import rerun_executable
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([rerun_executable(), "--bind", "127.0.0.1", "--port", str(port)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < wait:
+        if proc.poll() is not None:
+            err = [ln for ln in proc.stderr.read().decode("utf-8", "replace").splitlines() if "ERROR" in ln or "rror" in ln]
+            raise RuntimeError("the Rerun viewer could not start" + (f" ({err[-1].strip()[:160]})" if err else "")
+                               + "; on a machine without a display give a viewer's address, --rerun "
+                               "rerun+http://HOST:9876/proxy, or record to a file with --rrd")
+        time.sleep(0.1)
+    return f"rerun+http://127.0.0.1:{port}/proxy"
+
+
 class LiveStream:
     def __init__(self, sim, address=None, exaggeration=EXAGGERATION, p_scale=P_SCALE, pc_scale=PC_SCALE):
         import rerun as rr
 
         self.rr = rr
         rec = rr.RecordingStream("taichi-lube")
-        if address:
-            rec.connect_grpc(address)
-        else:
-            rec.spawn()
+        rec.connect_grpc(address or spawn_viewer())
         self.rec = rec
         self.step = 0
         info = sim.run_info()
