@@ -17,7 +17,7 @@ def _squeeze_film(cavitation):
     return h, 1e-3, 1e-3, kw, x, y
 
 
-@pytest.mark.parametrize("cavitation", ["jfo", "none"])
+@pytest.mark.parametrize("cavitation", ["jfo", "none", "half-sommerfeld"])
 def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
     from taichi_lube.film import film_linearisation
 
@@ -25,6 +25,8 @@ def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
     s = solve_reynolds(h, dx, dy, tol=1e-12, **kw)
     if cavitation == "jfo":
         assert 0.2 < (s.g < 1).mean() < 0.6           # a cavitated zone the linearisation keeps
+    if cavitation == "half-sommerfeld":
+        assert 0.2 < (s.p <= 0).mean() < 0.6          # a clipped zone beside the loaded one
     J = film_linearisation(s, h, dx, dy, **kw).dense()
     dh = 1e-4 * h * np.cos(5 * x) * np.sin(4 * y + 0.3)
     up = solve_reynolds(h + dh, dx, dy, tol=1e-12, p0=s.p, g0=s.g, **kw)

@@ -87,6 +87,16 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
     d, st = problem.discretise(h, sol.U, sol.transient)
     p, g = np.asarray(sol.p, float), np.asarray(sol.g, float)
     n = h.size
+    if d.clip:
+        # half-Sommerfeld: the film is the linear solve, clipped afterwards, so the pressures that
+        # answer depend on h through the unclipped solution (its negative lobe too). dR/dh is taken
+        # there: one Newton step of the linear balance from the clipped field recovers it
+        Ap0, _ = sparse_operators(d, st)
+        free = (d.fixed == 0).ravel()
+        R = balance(st, p, g).ravel()
+        pf = p.ravel().copy()
+        pf[free] -= spla.spsolve(Ap0[free][:, free].tocsc(), R[free])
+        p = pf.reshape(shape)
     R0 = balance(st, p, g).ravel()
     rows5 = _stencil_rows(st, shape)
     colour = _colouring(rows5, shape)
@@ -120,7 +130,7 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
     M = sp.hstack([Ap[:, up], Ag[:, ug]]).tocsc()[rowset]
     resp = np.flatnonzero(up)
     if d.clip:
-        resp = np.where(pf[resp] > d.p_cav, resp, -1)
+        resp = np.where(np.asarray(sol.p, float).ravel()[resp] > d.p_cav, resp, -1)
     return FilmLinearisation(M.tocsc(), B[rowset].tocsr(), resp, n)
 
 
