@@ -80,6 +80,18 @@ def code_fingerprint() -> str:
     return _CODE
 
 
+_DIGESTS: dict = {}
+
+
+def _digest(path):
+    """file_sha256, remembered by (path, size, mtime): a sweep's cases share their input files."""
+    st = os.stat(path)
+    key = (os.path.abspath(path), st.st_size, st.st_mtime_ns)
+    if key not in _DIGESTS:
+        _DIGESTS[key] = file_sha256(path)
+    return _DIGESTS[key]
+
+
 def case_key(case) -> str:
     """Stable name of a case: a hash of everything it computes from, the validated case (SI), the
     content of every file it reads (gas-pressure CSV, compliance matrices and their nodes, the
@@ -92,7 +104,7 @@ def case_key(case) -> str:
         sec, k = dotted.split(".")
         v = getattr(getattr(case, sec), k)
         if v is not None and v not in ("builtin", "rigid"):
-            files[dotted] = file_sha256(v)
+            files[dotted] = _digest(v)
     d = case.as_dict()
     d.pop("source", None)
     payload = json.dumps({"case": d, "files": files, "code": code_fingerprint()}, sort_keys=True, default=repr)
