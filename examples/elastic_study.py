@@ -4,11 +4,13 @@ the minimum film, where it occurs, and the contact ranges.
 
     python examples/elastic_study.py [--coarse]
 
-The same case for all four runs (the default elastic case's geometry); only
-numerics.elastic and numerics.cavitation change. "Without cavitation" is the half-Sommerfeld
-film (negative pressures clipped, no mass conservation): the full-Sommerfeld film's suction
-of several MPa, which no oil sustains, pulls the elastic skirt outward and the coupled solve
-does not settle (420 deg at coarse settings).
+The same case for all six runs (the default elastic case's geometry); only
+numerics.elastic and numerics.cavitation change. "Without cavitation" is read two ways, both
+without mass conservation: the half-Sommerfeld film (the linear solve, negative pressures
+clipped), on which the elastic coupled solve does not settle (README), and the Reynolds
+(Swift-Stieber) condition, p >= p_cav with no film reformation, on which it does. The
+full-Sommerfeld film's suction of several MPa, which no oil sustains, pulls the elastic skirt
+outward and is not run.
 """
 
 from __future__ import annotations
@@ -26,13 +28,15 @@ except ImportError:                 # run as a script
 PAPER = {(True, "jfo"): (9.736, "near 395", "[385, 420]"),
          (False, "jfo"): (7.65, "550", "[445, 560]"),
          (True, "half-sommerfeld"): (None, "-", "[420, 425]"),
-         (False, "half-sommerfeld"): (None, "-", "-")}
+         (False, "half-sommerfeld"): (None, "-", "-"),
+         (True, "reynolds"): (None, "-", "[420, 425]"),
+         (False, "reynolds"): (None, "-", "-")}
 
 
 def run(amplitude="12 um", **overrides):
     rows = []
     for elastic in (True, False):
-        for cav in ("jfo", "half-sommerfeld"):
+        for cav in ("jfo", "half-sommerfeld", "reynolds"):
             s = simulate(load_config(**{**overrides, "surface.waviness_amplitude": amplitude,
                                         "numerics.elastic": elastic, "numerics.cavitation": cav}),
                          build_progress=False).summary()
