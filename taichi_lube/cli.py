@@ -209,29 +209,20 @@ def _writable_folder(out_dir, flag="--out"):
         raise OSError(f"{flag} {out_dir!r}: cannot write there ({exc.strerror or exc})") from None
 
 
-def _check_case(args):
-    """The case of ``run``/``check``, validated as ``run`` does before its first step: the keys,
-    the memory estimate and the imported compliance matrices. Returns (case, estimate)."""
+def _check(args):
+    """Validate as ``run`` does before its first step: the keys (``load_config``), the memory
+    estimate (which ``Simulation`` repeats) and the imported compliance matrices."""
     from . import load_config, preflight
 
     case = load_config(args.case, **_overrides(args))
     est = preflight.check(case)
-    return case, est
-
-
-def _check(args):
-    case, est = _check_case(args)
     if case.numerics.elastic:
         from .film.skirt import SkirtGrid
-        from .solid import compliance as cp
+        from .solid.deformation import imported
 
         grid = SkirtGrid.from_case(case)
-        co = case.compliance
         for part in ("skirt", "liner"):
-            src = getattr(co, part)
-            if src not in ("builtin", "rigid"):
-                cp.import_compliance(src, grid.theta, grid.y, grid.R, grid.L, nodes=getattr(co, f"{part}_nodes"),
-                                     key=f"compliance.{part}")
+            imported(case, grid, part)
     print(f"{args.case or case.source}: ok ({case.operating.rpm:g} rpm, clearance {case.skirt.clearance * 1e6:g} um, "
           f"{case.numerics.cavitation} cavitation, grid {case.numerics.grid_theta}x{case.numerics.grid_axial}; "
           f"needs {est.describe()})")
@@ -239,9 +230,9 @@ def _check(args):
 
 
 def _run(args):
-    from . import simulate
+    from . import load_config, simulate
 
-    case, _ = _check_case(args)
+    case = load_config(args.case, **_overrides(args))       # Simulation checks the memory estimate
     out_dir = args.out or case.output.dir
     _writable_folder(out_dir)
     update, close = _progress(args.quiet)
@@ -291,15 +282,19 @@ def _view(args):
     import contextlib
     import io
 
-    if args.host not in ("127.0.0.1", "localhost", "::1"):
-        print(f"taichi-lube: warning: serving on {args.host}: anyone who can reach this machine there can read "
-              "these results", file=sys.stderr)
+    _warn_if_exposed(args.host, "these results")
     with contextlib.redirect_stdout(io.StringIO()):
         vis, url = meshcat_view.serve(args.results, host=args.host, port=args.port, exaggeration=args.exaggeration,
                                       max_frames=args.frames)
     print(f"taichi-lube: serving the cycle at {url} (Ctrl-C to stop)", flush=True)
     _serve_until_stopped(lambda: True, lambda: meshcat_view._stop(vis))
     return 0
+
+
+def _warn_if_exposed(host, what):
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"taichi-lube: warning: serving on {host}: anyone who can reach this machine there can read {what}",
+              file=sys.stderr)
 
 
 def _serve_until_stopped(alive, stop):
@@ -367,9 +362,7 @@ def main(argv=None) -> int:
 
             print(record(args.results, args.rrd, exaggeration=args.exaggeration, spawn=args.spawn))
             if args.serve:
-                if args.host not in ("127.0.0.1", "localhost", "::1"):
-                    print(f"taichi-lube: warning: serving on {args.host}: anyone who can reach this machine there "
-                          "can read this recording", file=sys.stderr)
+                _warn_if_exposed(args.host, "this recording")
                 proc, url = serve_web(args.rrd, host=args.host)
                 print(f"taichi-lube: serving the recording at {url} (Ctrl-C to stop)", flush=True)
                 _serve_until_stopped(lambda: proc.poll() is None, lambda: (proc.terminate(), proc.wait(10)))

@@ -143,12 +143,15 @@ def _apply_overrides(raw, overrides):
     return raw
 
 
-PATH_KEYS = ("operating.gas_pressure", "compliance.skirt", "compliance.liner", "compliance.skirt_nodes",
-             "compliance.liner_nodes", "skirt.profile_table", "skirt.ovality_table", "bore.distortion",
-             "thermal.skirt_temperature_table", "thermal.bore_temperature_table")
-"""Keys that may name a file: relative paths in a case file are read from the file's folder;
-given as overrides (the command line's ``--set``, Python keywords), from the current folder."""
-_KEYWORDS = ("wiebe", "builtin", "rigid")
+FILE_KEYS = {"operating.gas_pressure": ("wiebe",), "compliance.skirt": ("builtin",),
+             "compliance.liner": ("builtin", "rigid"), "compliance.skirt_nodes": (), "compliance.liner_nodes": (),
+             "skirt.profile_table": (), "skirt.ovality_table": (), "bore.distortion": (),
+             "thermal.skirt_temperature_table": (), "thermal.bore_temperature_table": ()}
+"""Keys that may name a file, with the words they take instead of one. Relative paths in a case
+file are read from the file's folder; given as overrides (the command line's ``--set``, Python
+keywords), from the current folder."""
+PATH_KEYS = tuple(FILE_KEYS)
+_KEYWORDS = tuple({w for words in FILE_KEYS.values() for w in words})
 
 
 def load_config(path: str | os.PathLike | None = None, **overrides) -> Case:
@@ -192,33 +195,19 @@ def validate(raw: dict, source: str = "") -> Case:
                 vals[key] = _convert(dotted, spec, spec.default) if spec.kind not in ("int", "bool", "str", "choice", "mu") else spec.default
         out[sec] = vals
     _check_physics(out, raw)
-    gas_table = None
-    if out["operating"]["gas_pressure"] != "wiebe":
-        p = out["operating"]["gas_pressure"]
-        if not os.path.isabs(p) and source:
-            p = os.path.join(os.path.dirname(os.path.abspath(source)), p)
-        gas_table = read_pressure_csv(p, key="operating.gas_pressure")
-    co = out["compliance"]
-    for k in ("skirt", "liner", "skirt_nodes", "liner_nodes"):
-        v = co[k]
-        if v is None or v in ("builtin", "rigid"):
-            continue
-        if not os.path.isabs(v) and source:
-            v = os.path.join(os.path.dirname(os.path.abspath(source)), v)
-        if not os.path.exists(v):
-            raise ConfigError(f"compliance.{k}={co[k]!r}: no such file (expected 'builtin'"
-                              f"{', ' + repr('rigid') if k == 'liner' else ''} or a matrix path)")
-        co[k] = v
-    for dotted in PATH_KEYS[5:]:
+    for dotted, words in FILE_KEYS.items():
         sec, k = dotted.split(".")
         v = out[sec][k]
-        if v is None:
+        if v is None or v in words:
             continue
         if not os.path.isabs(v) and source:
             v = os.path.join(os.path.dirname(os.path.abspath(source)), v)
         if not os.path.isfile(v):
-            raise ConfigError(f"{dotted}={out[sec][k]!r}: no such file")
+            alt = " or ".join([repr(w) for w in words] + ["a file path"]) if words else "a file path"
+            raise ConfigError(f"{dotted}={out[sec][k]!r}: no such file (expected {alt})")
         out[sec][k] = v
+    gas = out["operating"]["gas_pressure"]
+    gas_table = None if gas == "wiebe" else read_pressure_csv(gas, key="operating.gas_pressure")
     sections = {name: SECTIONS[name](**{k: tuple(v) if isinstance(v, list) else v for k, v in vals.items()})
                 for name, vals in out.items()}
     case = Case(**sections, raw=raw, source=source, gas_table=gas_table)

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import PATH_KEYS, ConfigError, _read_toml, default_case_path, load_config
+from .config import FILE_KEYS, ConfigError, _read_toml, default_case_path, load_config
 from .engine.results import file_sha256
 
 
@@ -95,15 +95,15 @@ def _digest(path):
 def case_key(case) -> str:
     """Stable name of a case: a hash of everything it computes from, the validated case (SI), the
     content of every file it reads (gas-pressure CSV, compliance matrices and their nodes, the
-    geometry and temperature tables: ``config.PATH_KEYS``) and
+    geometry and temperature tables: ``config.FILE_KEYS``) and
     ``code_fingerprint()``. Change any of them and the case runs again."""
     files = {}
     if case.gas_table is not None:
         files["operating.gas_pressure"] = hashlib.sha256(np.ascontiguousarray(case.gas_table).tobytes()).hexdigest()
-    for dotted in PATH_KEYS[1:]:                 # the gas table is hashed by its data above
+    for dotted, words in FILE_KEYS.items():
         sec, k = dotted.split(".")
         v = getattr(getattr(case, sec), k)
-        if v is not None and v not in ("builtin", "rigid"):
+        if v is not None and v not in words and dotted not in files:
             files[dotted] = _digest(v)
     d = case.as_dict()
     d.pop("source", None)

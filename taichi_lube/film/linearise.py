@@ -87,15 +87,15 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
     d, st = problem.discretise(h, sol.U, sol.transient)
     p, g = np.asarray(sol.p, float), np.asarray(sol.g, float)
     n = h.size
+    Ap, Ag = sparse_operators(d, st)
+    free = (d.fixed == 0).ravel()
     if d.clip:
         # half-Sommerfeld: the film is the linear solve, clipped afterwards, so the pressures that
         # answer depend on h through the unclipped solution (its negative lobe too). dR/dh is taken
         # there: one Newton step of the linear balance from the clipped field recovers it
-        Ap0, _ = sparse_operators(d, st)
-        free = (d.fixed == 0).ravel()
         R = balance(st, p, g).ravel()
         pf = p.ravel().copy()
-        pf[free] -= spla.spsolve(Ap0[free][:, free].tocsc(), R[free])
+        pf[free] -= spla.spsolve(Ap[free][:, free].tocsc(), R[free])
         p = pf.reshape(shape)
     R0 = balance(st, p, g).ravel()
     rows5 = _stencil_rows(st, shape)
@@ -114,8 +114,6 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
         cols.append(kk[keep])
         vals.append(dR[rr[keep]] / eps[kk[keep]])
     B = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
-    Ap, Ag = sparse_operators(d, st)
-    free = (d.fixed == 0).ravel()
     pf, gf = p.ravel(), g.ravel()
     if d.mode == MODE_JFO:
         up = free & (gf >= 1.0)

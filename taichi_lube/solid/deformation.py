@@ -129,8 +129,7 @@ class Elasticity:
                     bar.close()
                 info[part] = dict(source="builtin", cache=path, cached=cached)
             else:
-                C = cp.import_compliance(src, grid.theta, grid.y, R, L, nodes=getattr(co, f"{part}_nodes"),
-                                         key=f"compliance.{part}")
+                C = imported(case, grid, part)
                 info[part] = dict(source=src)
             info[part]["seconds"] = time.perf_counter() - t0
             mats[part] = C
@@ -142,6 +141,19 @@ class Elasticity:
             raise ValueError("compliance.skirt='rigid': an elastic case needs a skirt compliance; "
                              "set numerics.elastic = false for a rigid skirt")
         return cls(ops["skirt"], ops["liner"], grid.area.ravel().copy(), info)
+
+
+def imported(case, grid, part):
+    """The exported compliance of ``part`` ("skirt" or "liner") mapped onto ``grid`` and checked
+    (``compliance.import_compliance``); None where the case builds or omits it."""
+    from . import compliance as cp
+
+    co = case.compliance
+    src = getattr(co, part)
+    if src in ("builtin", "rigid"):
+        return None
+    return cp.import_compliance(src, grid.theta, grid.y, grid.R, grid.L, nodes=getattr(co, f"{part}_nodes"),
+                                key=f"compliance.{part}")
 
 
 class _Bar:
