@@ -8,6 +8,13 @@ step before (the last cycle's fields, every 12th step, re-solved after the run).
 of issue 15 is at most 20.
 
     python benchmarks/bench_cycle.py [--rigid] [--set key=value ...]
+    python benchmarks/bench_cycle.py --grids 37x21,73x41,145x81 [--cold]
+
+``--grids``: the default case on each film grid, each in a fresh process (``--cold``: with an
+empty cache folder, so the compliance build is timed too): the build, the coarse-grid start
+(``numerics.start_grid``), the cycles on the grid itself to periodicity, the cost of a step
+there in ms and in single-grid solve equivalents, the total wall time to the periodic cycle and
+the process's peak memory.
 """
 
 from __future__ import annotations
@@ -41,7 +48,52 @@ def single_solve_time(sim, res, every=12):
     return float(np.median(times))
 
 
+def grid_row(spec, cold):
+    import resource
+    import tempfile
+
+    nt, ny = (int(v) for v in spec.split("x"))
+    tmp = tempfile.mkdtemp() if cold else None
+    if tmp:
+        os.environ["TAICHI_LUBE_CACHE"] = tmp
+    case = load_config(**{"numerics.grid_theta": nt, "numerics.grid_axial": ny})
+    runtime.ensure_init()
+    t0 = time.perf_counter()
+    sim = Simulation(case, build_progress=False)
+    build = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    res = sim.run()
+    run = time.perf_counter() - t1
+    s = res.summary()
+    start = s["start"] or {}
+    t_start = start.get("seconds", 0.0)
+    steps = s["cycles"] * sim.n_steps
+    step = (run - t_start) / steps
+    one = single_solve_time(sim, res)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+    print(f"| {spec} | {build:.0f} | {start.get('grid', '-')}: {start.get('cycles', '-')} cycles, {t_start:.0f} s | "
+          f"{s['cycles']} | {sim.solves / steps:.1f} | {1e3 * step:.0f} | {1e3 * one:.2f} | {step / one:.1f} | "
+          f"{build + run:.0f} | {peak / 1e9:.2f} | {s['h_min_um']:.3f} | {s['p_c_max_MPa']:.2f} | {s['E_f_J']:.2f} | "
+          f"{'yes' if s['converged'] else 'no'} |", flush=True)
+    if tmp:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def main(argv):
+    if "--grid-row" in argv:
+        return grid_row(argv[argv.index("--grid-row") + 1], "--cold" in argv)
+    if "--grids" in argv:
+        import subprocess
+
+        print("| grid | build [s] | start | cycles | solves/step | ms/step | one solve [ms] | solve equivalents/step "
+              "| total [s] | peak memory [GB] | h_min [um] | P_c,max [MPa] | E_f [J] | converged |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+        for spec in argv[argv.index("--grids") + 1].split(","):
+            subprocess.run([sys.executable, os.path.abspath(__file__), "--grid-row", spec]
+                           + (["--cold"] if "--cold" in argv else []), check=False)
+        return
     over = {}
     if "--rigid" in argv:
         sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples"))

@@ -10,6 +10,14 @@
    the reference being one film solve of the rigid cycle timed in the same run.
 
     python benchmarks/bench_elastic.py [--set key=value ...]
+    python benchmarks/bench_elastic.py --grids 37x21,73x41,145x81
+
+``--grids``: per film grid, in a fresh process each with an empty cache folder, the cold build of
+the built-in compliance (``compliance.fe_grid = "auto"``: the film grid up to 73x41, the FE
+model on a subsampled grid above) with its wall time and the process's peak memory, and the
+influence sum of the film pressure (C_s + C_c, one operator) per call; then, from the user
+cache, the error of the FE model on a grid half as fine, interpolated, against the FE model on
+the film grid: max |d - d_ref| / max |d_ref| under a uniform and a patch load.
 """
 
 from __future__ import annotations
@@ -39,11 +47,8 @@ def _best(f, repeat=200):
     return min(t)
 
 
-def main(argv):
-    over = dict(_setting(a) for a in argv[argv.index("--set") + 1:]) if "--set" in argv else {}
-    case = load_config(**over)
-    runtime.ensure_init()
-    grid = SkirtGrid.from_case(case)
+def _cold_build(case, grid):
+    """(Elasticity, cold build [s], cached load [s]) in an empty cache folder."""
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["TAICHI_LUBE_CACHE"] = tmp
         t0 = time.perf_counter()
@@ -53,9 +58,76 @@ def main(argv):
         Elasticity.from_case(case, grid, progress=False)
         warm = time.perf_counter() - t0
     del os.environ["TAICHI_LUBE_CACHE"]
+    return el, cold, warm
+
+
+def grid_row(spec):
+    """One grid's cold build and influence sum (run in a child process: its peak memory is its own)."""
+    import resource
+
+    from taichi_lube.solid.coupling import Loading
+
+    nt, ny = (int(v) for v in spec.split("x"))
+    case = load_config(**{"numerics.grid_theta": nt, "numerics.grid_axial": ny})
+    runtime.ensure_init()
+    grid = SkirtGrid.from_case(case)
+    el, cold, _ = _cold_build(case, grid)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+    op = Loading(el, case.numerics.deformation_load).film_op
+    x = np.random.default_rng(0).uniform(0, 1, nt * ny)
+    t_sum = _best(lambda: op(x), repeat=20)
+    fe = el.info["skirt"]["fe_grid"]
+    print(f"| {spec} | {nt * ny} | {fe} | {el.info['skirt']['seconds']:.1f} | {el.info['liner']['seconds']:.1f} | "
+          f"{cold:.1f} | {peak / 1e9:.2f} | {op.method} | {op.nbytes / 1e6:.1f} | {1e3 * t_sum:.3f} |", flush=True)
+
+
+def interpolation_error(spec):
+    """The FE model on the subsampled grid, interpolated, against the FE model on the film grid
+    ``spec`` (both from the user cache: built there if absent)."""
+    nt, ny = (int(v) for v in spec.split("x"))
+    half = f"{(nt - 1) // 2 + 1}x{(ny - 1) // 2 + 1}"
+    out = []
+    for fe in ("film", half):
+        case = load_config(**{"numerics.grid_theta": nt, "numerics.grid_axial": ny, "compliance.fe_grid": fe})
+        grid = SkirtGrid.from_case(case)
+        out.append(Elasticity.from_case(case, grid, progress=False))
+    TH, Y = np.meshgrid(grid.theta, grid.y, indexing="ij")
+    loads = {"uniform": np.ones(nt * ny),
+             "patch": np.exp(-((TH.ravel() - 0.3) ** 2 / 0.1 + (Y.ravel() - 0.8 * grid.L) ** 2 / (0.01 * grid.L ** 2)))}
+    for part in ("skirt", "barrel"):
+        for name, p in loads.items():
+            F = p * grid.area.ravel() * (~grid.relief).ravel()
+            ref, d = getattr(out[0], part)(F), getattr(out[1], part)(F)
+            print(f"| {spec} | {half} | {part} | {name} | {np.abs(d - ref).max() / np.abs(ref).max():.2e} |", flush=True)
+
+
+def main(argv):
+    if "--grid-row" in argv:
+        return grid_row(argv[argv.index("--grid-row") + 1])
+    if "--grids" in argv:
+        import subprocess
+
+        specs = argv[argv.index("--grids") + 1].split(",")
+        print("| film grid | nodes | FE grid | skirt build [s] | barrel build [s] | both [s] | peak memory [GB] | "
+              "influence sum | its storage [MB] | one sum [ms] |")
+        print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
+        for spec in specs:
+            subprocess.run([sys.executable, os.path.abspath(__file__), "--grid-row", spec], check=True)
+        print("\n| film grid | FE grid | body | load | max rel. error of d against the FE model on the film grid |")
+        print("|---|---|---|---|---|", flush=True)
+        for spec in specs:
+            nt, ny = (int(v) for v in spec.split("x"))
+            if nt * ny <= 2993:
+                interpolation_error(spec)
+        return
+    over = dict(_setting(a) for a in argv[argv.index("--set") + 1:]) if "--set" in argv else {}
+    case = load_config(**over)
+    runtime.ensure_init()
+    grid = SkirtGrid.from_case(case)
+    el, cold, warm = _cold_build(case, grid)
     n = grid.theta.size * grid.y.size
     print(f"grid {grid.theta.size}x{grid.y.size} (n = {n}), layers {case.compliance.layers}")
-    print(f"| compliance build | skirt [s] | barrel [s] | both [s] |\n|---|---|---|---|")
+    print("| compliance build | skirt [s] | barrel [s] | both [s] |\n|---|---|---|---|")
     print(f"| cold | {el.info['skirt']['seconds']:.1f} | {el.info['liner']['seconds']:.1f} | {cold:.1f} |")
     print(f"| cached | - | - | {warm:.3f} |\n")
     C = el.skirt.C

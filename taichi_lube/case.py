@@ -173,6 +173,12 @@ class Numerics:
                               "the reference path of benchmarks/bench_elastic.py)", ("film", "local"))
     max_cycles: int = key("int", 20, "cycles before giving up on periodicity")
     periodic_tol: float = key("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance")
+    start_grid: str = key("str", "auto", "where the cycles start: auto (grids above 777 nodes start from "
+                          "the periodic cycle of a subsampled grid within 777 nodes, interpolated; "
+                          "coarser ones from rest), none (from rest), or NTxNY (that grid's periodic cycle)")
+    periodic_method: str = key("choice", "extrapolate", "how each cycle starts the next: extrapolate (a "
+                               "secant step on the cycle-to-cycle map of the eccentricities at 0 deg) or "
+                               "plain (the last cycle's end)", ("extrapolate", "plain"))
     contact_threshold: float = key("ratio", 0.01, "contact ranges: the crank steps where the contact load "
                                    "|F_c| exceeds this fraction of the cycle's largest, in [0, 1); 0 counts "
                                    "any node with P_c > 0")
@@ -190,6 +196,9 @@ class Compliance:
     liner_extension: float = key("length", 40e-3, "barrel modelled beyond each skirt edge, held at its ends")
     boss_radius: float = key("length", 30e-3, "pin boss: the fixed patch around the pin axis at 90 deg")
     layers: int = key("int", 1, "quadratic tetrahedra through each wall")
+    fe_grid: str = key("str", "auto", "the FE model's surface grid: auto (the film grid up to 73x41 nodes, "
+                       "above it every k-th film node within that size, interpolated onto the film grid), "
+                       "film, or NTxNY (at most the film grid)")
     method: str = key("choice", "auto", "influence sums: auto (numpy BLAS on a CPU, the Taichi kernel on a GPU), "
                       "numpy, taichi or lowrank", ("auto", "numpy", "taichi", "lowrank"))
     lowrank_tol: float = key("ratio", 1e-3, "lowrank: spectral error sigma_r+1/sigma_1 of the truncation")

@@ -154,6 +154,21 @@ PATH_KEYS = tuple(FILE_KEYS)
 _KEYWORDS = tuple({w for words in FILE_KEYS.values() for w in words})
 
 
+def _grid_spec(section, key, words, example, nu):
+    """A grid key: one of ``words`` or "NTxNY" (both at least 5, at most the film grid), lower-cased."""
+    value = str(section[key.split(".")[1]]).strip().lower()
+    if value in words:
+        return value
+    parts = value.split("x")
+    if not (len(parts) == 2 and all(p.strip().isdigit() and int(p) >= 5 for p in parts)):
+        raise ConfigError(f"{key}={value!r}: expected {words[0]!r}, {words[1]!r} or NTxNY with both at least 5 "
+                          f"(e.g. {example!r})")
+    if int(parts[0]) > nu["grid_theta"] or int(parts[1]) > nu["grid_axial"]:
+        raise ConfigError(f"{key}={value!r}: finer than the film grid {nu['grid_theta']}x{nu['grid_axial']}; "
+                          "it may be at most the film grid")
+    return value
+
+
 def load_config(path: str | os.PathLike | None = None, **overrides) -> Case:
     """Load, override and validate a case. See the module docstring."""
     source = default_case_path() if path is None else os.fspath(path)
@@ -337,6 +352,8 @@ def _check_physics(out, raw):
                           "numerics.elastic = false")
     if co["layers"] < 1:
         raise ConfigError(f"compliance.layers={co['layers']}: expected at least 1")
+    co["fe_grid"] = _grid_spec(co, "compliance.fe_grid", ("auto", "film"), "73x41", nu)
+    nu["start_grid"] = _grid_spec(nu, "numerics.start_grid", ("auto", "none"), "37x21", nu)
     for k in ("max_newton", "max_cycles", "max_elastic"):
         if nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]}: expected at least 1")

@@ -19,10 +19,11 @@ FIELDS_PER_STEP = 5 * 3
 """Stored fields a step (p, g, h, P_c, d), times 3: the lists, the stacked array, the file's copy."""
 FILM_WORK = 80
 """The film solver's arrays per node (coefficients, multigrid levels, linearisation)."""
-DENSE_ELASTIC = 7
-"""Dense N x N float64 arrays of an elastic run: C_s, C_c, their sum, the preconditioner's U and LU, blocks."""
+DENSE_ELASTIC = 5
+"""Dense N_fe x N_fe float64 arrays of an elastic run (N_fe the FE grid's nodes,
+``solid.deformation.fe_grid``): C_s, C_c, their sum, the spectrum's eigendecomposition and its copy."""
 FE_PEAK_BYTES = 5.3e9
-"""Peak memory of the built-in FE compliance build at FE_PEAK_NODES film nodes (73x41, measured)."""
+"""Peak memory of the built-in FE compliance build at FE_PEAK_NODES FE nodes (73x41, measured)."""
 FE_PEAK_NODES = 2993
 FE_EXPONENT = 1.5
 """Growth of the FE build's peak with the node count (a sparse direct factorisation of a shell)."""
@@ -64,11 +65,18 @@ def estimate(case) -> Estimate:
         mem += FIELDS_PER_STEP * 8.0 * n * steps
     fe = False
     if nu.elastic:
-        mem += DENSE_ELASTIC * 8.0 * n * n
+        from .solid.deformation import fe_grid
+
         co = case.compliance
+        nt_fe, ny_fe = fe_grid(case)
+        n_fe = nt_fe * ny_fe
+        # an imported matrix is mapped onto the film grid as a dense one
+        n_dense = n if "builtin" not in (co.skirt, co.liner) or any(
+            s not in ("builtin", "rigid") for s in (co.skirt, co.liner)) else n_fe
+        mem += DENSE_ELASTIC * 8.0 * n_dense * n_dense + 8.0 * n * n_fe      # and the spectrum on the film grid
         if "builtin" in (co.skirt, co.liner):
             fe = True
-            mem = max(mem, BASE_BYTES + FE_PEAK_BYTES * (n / FE_PEAK_NODES) ** FE_EXPONENT)
+            mem = max(mem, BASE_BYTES + FE_PEAK_BYTES * (n_fe / FE_PEAK_NODES) ** FE_EXPONENT)
     per_step = STEP_SECONDS["elastic" if nu.elastic else "rigid"] * (n / 777.0) ** STEP_EXPONENT
     return Estimate(n, mem, per_step * steps * CYCLES, fe)
 

@@ -95,11 +95,13 @@ def test_barrel_contact_closes_a_node_its_candidates_left_out():
     bulging beside a load) must join, so that the complementarity conditions hold at every node."""
     from types import SimpleNamespace
 
+    from taichi_lube.solid.deformation import InfluenceSum
+
     E = 2.0e11
     law = Johnson(12e-6, 250e-6, E)
     C = np.array([[2.0e-8, -1.5e-8, 0.0], [-1.5e-8, 2.0e-8, 0.0], [0.0, 0.0, 2.0e-8]])   # [m/N], SPD
     area = np.full(3, 1e-5)
-    sums = SimpleNamespace(C=C)
+    sums = InfluenceSum(C, "numpy")
     el = SimpleNamespace(skirt=sums, barrel=sums, area=area)
     h1 = 12e-6 + np.array([[-1.0e-6, 0.2e-6, 5.0e-6]])       # node 1 above the onset, unloaded
     tol = 1e-13

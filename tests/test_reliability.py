@@ -310,7 +310,9 @@ def test_check_validates_compliance_files(capsys, tmp_path, kind, words):
 @pytest.mark.parametrize("argv, words", [
     (["--set", f"numerics.grid_theta={2 ** 63 - 1}"], ["numerics.grid_theta", "5 to 4097"]),
     (["--grid", "4097x4097"], ["4097x4097", "GB", "free here"]),
-    (["--grid", "301x201", "--set", "numerics.elastic=true"], ["301x201", "GB", "FE compliance"]),
+    # the FE model on the film grid itself (the auto FE grid is at most 73x41, and 301x201 fits)
+    (["--grid", "301x201", "--set", "numerics.elastic=true", "--set", "compliance.fe_grid=film"],
+     ["301x201", "GB", "FE compliance"]),
 ])
 def test_sizes_that_cannot_fit_are_refused_with_the_estimate(capsys, argv, words):
     t0 = time.perf_counter()

@@ -35,11 +35,17 @@ def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
     assert np.abs(J @ dh.ravel() - fd).max() <= 1e-4 * np.abs(fd).max()
 
 
-def test_woodbury_preconditioner_is_the_inverse_of_the_film_jacobian():
+@pytest.mark.parametrize("operator", ["dense", "interpolated"])
+@pytest.mark.parametrize("rank_tol", [None, 1e-14])
+@pytest.mark.parametrize("with_contact", [False, True])
+def test_woodbury_preconditioner_is_the_inverse_of_the_film_jacobian(operator, rank_tol, with_contact):
+    """Both Woodbury forms (the exact one, and the low-rank one keeping every eigenpair) invert
+    M = I - C A J S, for a dense compliance and for one on a coarser grid, interpolated."""
     from types import SimpleNamespace
 
-    from taichi_lube.solid.coupling import Preconditioner
     from taichi_lube.film import film_linearisation
+    from taichi_lube.solid.coupling import Preconditioner
+    from taichi_lube.solid.deformation import InfluenceSum, InterpolatedSum, tensor_interpolation
 
     h, dx, dy, kw, _, _ = _squeeze_film("jfo")
     s = solve_reynolds(h, dx, dy, tol=1e-12, **kw)
@@ -47,10 +53,24 @@ def test_woodbury_preconditioner_is_the_inverse_of_the_film_jacobian():
     n = h.size
     rng = np.random.default_rng(5)
     A = np.full(n, dx * dy)
-    Q = rng.standard_normal((n, n))
-    C = 1e-12 * (Q @ Q.T / n + np.eye(n))            # symmetric positive definite [m/N]
-    el = SimpleNamespace(skirt=SimpleNamespace(C=C), area=A)
-    pre = Preconditioner(el, h, s, lin)
+    if operator == "dense":
+        Q = rng.standard_normal((n, n))
+        op = InfluenceSum(1e-12 * (Q @ Q.T / n + np.eye(n)), "numpy")     # SPD [m/N]
+    else:
+        nc = (h.shape[0] // 2 + 1, h.shape[1] // 2 + 1)
+        Q = rng.standard_normal((nc[0] * nc[1],) * 2)
+        P = tensor_interpolation(np.linspace(0, 1, nc[0]), np.linspace(0, 1, nc[1]),
+                                 np.linspace(0, 1, h.shape[0]), np.linspace(0, 1, h.shape[1]))
+        op = InterpolatedSum(P, InfluenceSum(1e-12 * (Q @ Q.T / Q.shape[0] + np.eye(Q.shape[0])), "numpy"))
+    C = op.dense()
+    S, contact = np.eye(n), None
+    if with_contact:
+        a = np.array([3, 17, 40])
+        Qc = 0.3 * rng.standard_normal((n, a.size))
+        S[:, a] -= Qc
+        contact = (a, Qc)
+    el = SimpleNamespace(skirt=op, area=A)
+    pre = Preconditioner(el, h, s, lin, contact, rank_tol=rank_tol)
     f = rng.standard_normal(n)
-    M = np.eye(n) - (C * A) @ lin.dense()
-    assert np.abs(M @ pre(f) - f).max() <= 1e-10 * np.abs(f).max()
+    M = np.eye(n) - (C * A) @ lin.dense() @ S
+    assert np.abs(M @ pre(f) - f).max() <= 1e-9 * np.abs(f).max()

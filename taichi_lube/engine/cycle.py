@@ -19,6 +19,7 @@ Units SI; crank angles in degrees at the interface (0..720, firing TDC at 360).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -184,6 +185,9 @@ class Simulation:
     def __init__(self, case, build_progress=True):
         from ..preflight import check
 
+        self.build_progress = build_progress
+        self.start = None           # the coarse-grid start of the last run (start_state)
+        self.final_state = None     # the state after the last run's last step
         check(case)                     # refuse what cannot fit before allocating any of it
         self.case = case
         nu = case.numerics
@@ -252,7 +256,7 @@ class Simulation:
                        contact_threshold=self.case.numerics.contact_threshold,
                        compliance=None if self.elastic is None else self.elastic.info,
                        case=self.case.as_dict(), keep_fields=self.case.output.fields,
-                       clearance=self.c, geometry=self.grid.geometry)
+                       clearance=self.c, geometry=self.grid.geometry, start=self.start)
 
     # ---------------------------------------------------------------- the cycles
     def run(self, progress=None, observer=None) -> CycleResult:
@@ -268,11 +272,15 @@ class Simulation:
         on_step = getattr(observer, "on_step", None)
         on_cycle = getattr(observer, "on_cycle", None)
         nu = self.case.numerics
-        state = StepState.at_rest(self.grid.thickness(self.c, 0.0, 0.0))
+        state, self.start = self.start_state()
         self.model.reset()
         self.stepper.J = None
         result = CycleResult(self.run_info(), SERIES)
-        e_start = np.zeros(2)
+        e_start = state.e1.copy()
+        # (start, end - start) of the last cycle, for the periodic extrapolation; a cycle from rest
+        # is the start-up transient, not the slow mode the secant is for, so it gives none
+        from_rest = self.start is None or not self.start["converged"]
+        secant = None
         periodic_err = float("nan")
         for cycle in range(1, nu.max_cycles + 1):
             result.begin_cycle(cycle)
@@ -293,14 +301,97 @@ class Simulation:
             if on_cycle is not None:
                 on_cycle(cycle, periodic_err, periodic_err <= nu.periodic_tol)
             if periodic_err <= nu.periodic_tol:
+                self.final_state = state
                 result.finish(converged=True)
                 return result
+            r = state.e1 - e_start
+            if nu.periodic_method == "extrapolate":
+                state = self._extrapolate(state, e_start, r, secant)
+            secant = None if from_rest else (e_start, r)
+            from_rest = False
             e_start = state.e1.copy()
         result.finish(converged=False, message=(
             f"not periodic after numerics.max_cycles={nu.max_cycles} cycles: |e(720) - e(0)| = "
             f"{periodic_err:.3g} of the clearance > numerics.periodic_tol={nu.periodic_tol:g}; "
             "raise max_cycles"))
         return result
+
+
+    def start_state(self):
+        """``(state, start)``: where the cycles start (``numerics.start_grid``). From rest, with
+        ``start`` None; or from the periodic cycle of a coarser grid (the same case on it, run to
+        periodicity from rest), interpolated onto this one: the eccentricities as they are, the
+        fields (skirt and barrel openings, fill fraction, pressures) bilinearly, the film
+        rebuilt from them. A fine grid's cycle costs many coarse ones, and the coarse cycle's
+        motion is close to the fine one's (37x21 against 73x41: h_min within 0.02%), so the
+        fine cycles start near their periodic state. ``start`` reports the grid, its cycles and
+        its time; a start grid that fails to become periodic leaves the run to start from rest."""
+        import time
+        from dataclasses import replace as rep
+
+        from ..film.skirt import coarsened, parse_grid, tensor_interpolation
+
+        nu = self.case.numerics
+        nt, ny = self.grid.theta.size, self.grid.y.size
+        rest = StepState.at_rest(self.grid.thickness(self.c, 0.0, 0.0))
+        if nu.start_grid == "none" or (nu.start_grid == "auto" and nt * ny <= T.START_MAX_NODES):
+            return rest, None
+        nts, nys = coarsened(nt, ny, T.START_MAX_NODES) if nu.start_grid == "auto" else parse_grid(nu.start_grid)
+        if (nts, nys) == (nt, ny):
+            return rest, None
+        case = rep(self.case, numerics=rep(nu, grid_theta=nts, grid_axial=nys, start_grid="none"),
+                   output=rep(self.case.output, fields=False))
+        t0 = time.perf_counter()
+        coarse = Simulation(case, build_progress=self.build_progress)
+        res = coarse.run()
+        info = dict(grid=f"{nts}x{nys}", cycles=int(res.cycle), converged=bool(res.converged),
+                    seconds=time.perf_counter() - t0)
+        if not res.converged:
+            return rest, info
+        cs = coarse.final_state
+        P = tensor_interpolation(coarse.grid.theta, coarse.grid.y, self.grid.theta, self.grid.y)
+
+        def fine(a, lo=None, hi=None):
+            if a is None:
+                return None
+            out = (P @ np.ravel(a)).reshape(nt, ny)
+            return np.clip(out, lo, hi) if lo is not None or hi is not None else out
+
+        d_s, d_c = fine(cs.d_s), fine(cs.d_c)
+        P_c = np.where(self.grid.relief, 0.0, fine(cs.P_c, 0.0))
+        h = self.grid.thickness(self.c, cs.e1[0], cs.e1[1]) + d_s + d_c
+        if h.min() <= 0.0:
+            return rest, dict(info, converged=False)
+        state = StepState(cs.e1.copy(), cs.e2.copy(), None if cs.e3 is None else cs.e3.copy(), h,
+                          fine(cs.g, 0.0, 1.0), fine(cs.p, 0.0), d_s, fine(cs.d_s2), fine(cs.d_s3), d_c, P_c)
+        return state, info
+
+    def _extrapolate(self, state: StepState, e_start, r, secant) -> StepState:
+        """The next cycle's start, by a secant step on the cycle-to-cycle map ``F`` of the
+        eccentricities at 0 deg (``numerics.periodic_method = "extrapolate"``).
+
+        With ``r = F(x) - x`` at this cycle's start ``x_k`` and the last one's (``secant``), the scalar
+        secant ``r(x_k) - r(x_{k-1}) = (rho - 1)(x_k - x_{k-1})`` gives the map's contraction
+        ``rho`` (the slowest mode dominates after the first cycle), and the fixed point
+        ``x_k + r(x_k)/(1 - rho)``: the plain restart ``F(x_k)`` moved on by ``rho/(1 - rho)
+        r(x_k)``. The motion's history (e at n-1, n-2, n-3) and the film are moved with it,
+        rigidly, so the velocities and the squeeze at the restart stay those of the cycle's
+        end. ``rho`` outside [0, PERIODIC_MAX_RHO] (not a contraction, or too slow to trust)
+        restarts plainly. The next cycle's periodicity is measured from this start, as always."""
+        if secant is None:
+            return state
+        x_prev, r_prev = secant
+        dx = e_start - x_prev
+        if float(dx @ dx) <= 0.0:
+            return state
+        rho = 1.0 + float((r - r_prev) @ dx) / float(dx @ dx)
+        if not 0.0 <= rho <= T.PERIODIC_MAX_RHO:
+            return state
+        shift = rho / (1.0 - rho) * r
+        dh = self.grid.thickness(0.0, shift[0], shift[1]) - self.grid.f
+        moved = replace(state, e1=state.e1 + shift, e2=state.e2 + shift,
+                        e3=None if state.e3 is None else state.e3 + shift, h=state.h + dh)
+        return state if moved.h.min() <= 0.0 else moved
 
 
 def simulate(case, progress=None, build_progress=True, observer=None) -> CycleResult:

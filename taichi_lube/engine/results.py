@@ -81,6 +81,7 @@ class RunInfo:
     keep_fields: bool           # record the fields of the last cycle
     clearance: float = float("nan")     # cold radial clearance c [m]
     geometry: object = None     # geometry.Geometry on the grid (None: a plain cylinder)
+    start: dict | None = None   # the coarse-grid start (numerics.start_grid), None: from rest
 
 
 def in_contact(F_c, nodes, threshold):
@@ -240,6 +241,7 @@ class CycleResult:
             out["E_h_paper_J"] = energy_loss_paper(s["F_f"], self.info.step_stroke) if ok else float("nan")
             out["E_c_paper_J"] = energy_loss_paper(s["F_fc"], self.info.step_stroke) if ok else float("nan")
             out["E_f_paper_J"] = out["E_h_paper_J"] + out["E_c_paper_J"]
+        out["start"] = self.info.start
         out["case"] = self.info.case
         return out
 

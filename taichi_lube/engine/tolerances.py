@@ -25,3 +25,9 @@ GIVE_UP_STEP = 1.0 / 1024
 BLAS_THREADS = 1
 """BLAS threads while a cycle runs (threadpoolctl): the coupling's dense algebra is small
 (n ~ 800), and OpenBLAS's spinning threads slowed each elastic step 1.7-fold on 2 cores."""
+PERIODIC_MAX_RHO = 0.75
+"""The periodic extrapolation trusts a cycle-to-cycle contraction up to this (a step of at most
+rho/(1 - rho) = 3 times the last cycle's change); slower maps restart plainly."""
+START_MAX_NODES = 777
+"""``numerics.start_grid = "auto"``: grids above this (the default 37x21) start from the periodic
+cycle of a subsampled grid within it."""

@@ -69,6 +69,42 @@ class SkirtGrid:
         return c + np.outer(np.cos(self.theta), e) + self.f
 
 
+def coarsened(nt, ny, max_nodes):
+    """The grid ``((nt - 1)/k + 1, (ny - 1)/k + 1)`` (each rounded up) for the smallest whole
+    ``k >= 1`` within ``max_nodes`` nodes: every k-th film node where k divides both ``nt - 1``
+    and ``ny - 1`` (145x81 -> 73x41 -> 37x21), the same spans in any case."""
+    nt, ny = int(nt), int(ny)
+    k = 1
+    while (-(-(nt - 1) // k) + 1) * (-(-(ny - 1) // k) + 1) > max_nodes and k < max(nt, ny):
+        k += 1
+    return -(-(nt - 1) // k) + 1, -(-(ny - 1) // k) + 1
+
+
+def tensor_interpolation(theta_fe, y_fe, theta, y):
+    """Sparse ``P`` (nt * ny, nt_fe * ny_fe) of bilinear interpolation from the FE tensor grid to
+    the film's (C order over (theta, y) on both): exact for fields bilinear in theta and y, and
+    the identity where the grids coincide."""
+    import scipy.sparse as sp
+
+    def linear(src, dst):
+        k = np.clip(np.searchsorted(src, dst, side="right") - 1, 0, src.size - 2)
+        w = np.clip((dst - src[k]) / (src[k + 1] - src[k]), 0.0, 1.0)
+        rows = np.repeat(np.arange(dst.size), 2)
+        M = sp.csr_matrix((np.column_stack([1.0 - w, w]).ravel(), (rows, np.column_stack([k, k + 1]).ravel())),
+                          shape=(dst.size, src.size))
+        M.eliminate_zeros()
+        return M
+
+    return sp.kron(linear(np.asarray(theta_fe, float), np.asarray(theta, float)),
+                   linear(np.asarray(y_fe, float), np.asarray(y, float)), format="csr")
+
+
+def parse_grid(text):
+    """``"NTxNY"`` -> ``(NT, NY)`` (validated by the case loader)."""
+    a, b = (int(v) for v in str(text).lower().split("x"))
+    return a, b
+
+
 @dataclass(frozen=True)
 class FilmLoads:
     """Loads of the film on the piston [N, N m]."""

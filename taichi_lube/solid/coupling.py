@@ -45,7 +45,6 @@ from scipy.linalg.lapack import dgetrs
 from .contact import K1, K2
 from ..errors import ConvergenceError
 from . import tolerances as T
-from .deformation import InfluenceSum
 
 
 @dataclass(frozen=True)
@@ -68,7 +67,7 @@ class Loading:
     - ``contact``: the opening under the contact pressure's, C_c (paper) or C_s + C_c (total);
       None where nothing yields to the contact (paper, rigid barrel).
 
-    Built once per analysis; the dense sums are formed on first use and kept.
+    Built once per analysis; the summed operator is formed on first use and kept.
     """
 
     def __init__(self, elasticity, load="total"):
@@ -76,50 +75,46 @@ class Loading:
             raise ValueError(f"deformation_load={load!r}: expected 'total' or 'paper'")
         self.elasticity = elasticity
         self.load = load
-        self._film_C = self._contact_C = self._film_sum = None
+        self._film_op = None
         self._blocks: dict = {}
 
     @property
     def both(self):
         return self.load == "total" and self.elasticity.barrel is not None
 
-    def film(self, forces):
-        el = self.elasticity
-        if not self.both:
-            return el.skirt(forces)
-        if getattr(el.skirt, "method", None) != "numpy" or getattr(el.barrel, "method", None) != "numpy":
-            return el.skirt(forces) + el.barrel(forces)
-        # one sum over C_s + C_c: the matvec is bound by memory bandwidth, so summing the
-        # matrices once halves its cost (the sum is kept anyway, as the preconditioner's C)
-        if self._film_sum is None:
-            self._film_sum = InfluenceSum(self.film_C, "numpy")
-        return self._film_sum(forces)
-
     @property
-    def film_C(self):
-        if self._film_C is None:
+    def film_op(self):
+        """The film pressure's influence sum: C_s + C_c (one operator: the matvec is bound by
+        memory bandwidth, so summing the matrices once halves its cost) or C_s."""
+        if self._film_op is None:
             el = self.elasticity
-            self._film_C = el.skirt.C + el.barrel.C if self.both else el.skirt.C
-        return self._film_C
+            self._film_op = el.skirt.plus(el.barrel) if self.both else el.skirt
+        return self._film_op
+
+    def film(self, forces):
+        return self.film_op(forces)
+
+    def spectrum(self, tol):
+        """``film_op.spectrum(tol)``, kept (one eigendecomposition per analysis)."""
+        if getattr(self, "_spectrum", (None,))[0] != tol:
+            self._spectrum = (tol, self.film_op.spectrum(tol))
+        return self._spectrum[1]
 
     @property
     def has_contact(self):
         return self.load == "total" or self.elasticity.barrel is not None
 
     @property
-    def contact_C(self):
-        if self._contact_C is None:
-            el = self.elasticity
-            self._contact_C = self.film_C if self.load == "total" else el.barrel.C
-        return self._contact_C
+    def contact_op(self):
+        return self.film_op if self.load == "total" else self.elasticity.barrel
 
     def contact(self, forces):
         """The opening [m] under nodal contact forces [N]: a sum over the loaded columns only
         (the contact loads a few nodes)."""
         nz = np.flatnonzero(forces)
-        if nz.size > forces.size // 4:
-            return self.contact_C @ forces
-        return self.contact_C[:, nz] @ forces[nz]
+        if nz.size > forces.size // 4 or not hasattr(self.contact_op, "C"):
+            return self.contact_op(forces)
+        return self.contact_op.C[:, nz] @ forces[nz]
 
     def contact_block(self, nodes):
         """The contact compliance restricted to ``nodes`` (flat indices), kept: the contact
@@ -128,7 +123,7 @@ class Loading:
         if key not in self._blocks:
             if len(self._blocks) > 64:
                 self._blocks.clear()
-            self._blocks[key] = np.ascontiguousarray(self.contact_C[np.ix_(nodes, nodes)])
+            self._blocks[key] = np.ascontiguousarray(self.contact_op.submatrix(nodes, nodes))
         return self._blocks[key]
 
 
@@ -177,7 +172,7 @@ def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
         rest = np.flatnonzero(~cand)
         if res > tol or rest.size == 0:
             break
-        R_rest = g0[rest] + loading.contact_C[np.ix_(m[rest], m[c])] @ (A[c] * P_c)
+        R_rest = g0[rest] + loading.contact_op.submatrix(m[rest], m[c]) @ (A[c] * P_c)
         closed = rest[R_rest < -tol]
         if closed.size == 0:
             break
@@ -248,7 +243,7 @@ def contact_response(P_c, law, elasticity, floor=0.0):
         return None
     A = loading.elasticity.area[a]
     K = loading.contact_block(a) * A + np.diag(law.amplitude * law.approach(Pf[a])[1])
-    Q = np.linalg.solve(K.T, (loading.contact_C[:, a] * A).T).T
+    Q = np.linalg.solve(K.T, (loading.contact_op.columns(a) * A).T).T
     return a, Q
 
 
@@ -258,17 +253,27 @@ class Preconditioner:
     (``contact_response``: the identity away from contact).
 
     With the film's linearisation ``lin`` (``reynolds.film_linearisation``: M_f z = -B dh, p = E z)
-    M = I + U M_f^-1 B S with U = C_s A E, inverted by Woodbury: M^-1 = I - U (M_f + B S U)^-1 B S,
-    one dense LU of the active set's size. Without it, J is taken as local, -diag(3 p/h), and
-    M factorised directly (the long-range part then left to the Anderson mixing).
+    M = I + U M_f^-1 B S with U = C_s A E. Two ways to invert it by Woodbury:
+
+    - exact (``rank_tol`` None): M^-1 = I - U (M_f + B S U)^-1 B S, one dense LU of the active
+      set's size m;
+    - low rank: with C_s ~ V diag(s) V^T (``Loading.spectrum``, the eigenpairs above
+      ``rank_tol`` of the largest), U ~ V diag(s) G with G = V^T A E, and
+      M^-1 = I - V s (I_r + G M_f^-1 B S V s)^-1 G M_f^-1 B S: a sparse LU of M_f, r sparse
+      solves and an r x r LU, no dense matrix of the grid's size squared. What the truncation
+      leaves out is left to the Anderson mixing.
+
+    Without ``lin``, J is taken as local, -diag(3 p/h), and M factorised directly (the long-range
+    part then left to the Anderson mixing; dense, for the reference path on small grids).
     """
 
-    def __init__(self, elasticity, h, sol, lin=None, contact=None):
+    def __init__(self, elasticity, h, sol, lin=None, contact=None, rank_tol=None):
         loading = _loading(elasticity)
-        C, A = loading.film_C, loading.elasticity.area
-        self.U = self.B = self.BQ = None
+        A = loading.elasticity.area
+        self.U = self.B = self.BQ = self.Mf = None
         self.contact = contact
         if lin is None:
+            C = loading.film_op.dense()
             M = C * (A * T.STIFFNESS_EXPONENT * np.maximum(sol.p.ravel(), 0.0) / h.ravel())
             if contact is not None:
                 a, Q = contact
@@ -277,24 +282,45 @@ class Preconditioner:
             self.lu = lu_factor(M, check_finite=False)
             return
         m = lin.M.shape[0]
-        U = np.zeros((C.shape[0], m))
         k = np.flatnonzero(lin.resp >= 0)
-        U[:, k] = C[:, lin.resp[k]] * A[lin.resp[k]]
-        W = lin.M.toarray() + lin.B @ U
+        nodes = lin.resp[k]
         if contact is not None:
             a, Q = contact
             self.BQ = np.asarray(lin.B @ Q)
-            W -= self.BQ @ U[a]
-        self.U, self.B = U, lin.B
-        self.lu = lu_factor(W, check_finite=False)
+        self.B = lin.B
+        if rank_tol is None:
+            U = np.zeros((h.size, m))
+            U[:, k] = loading.film_op.columns(nodes) * A[nodes]
+            W = lin.M.toarray() + lin.B @ U
+            if self.BQ is not None:
+                W -= self.BQ @ U[contact[0]]
+            self.U = U
+            self.lu = lu_factor(W, check_finite=False)
+            return
+        import scipy.sparse.linalg as spla
+
+        V, s = loading.spectrum(rank_tol)
+        Vs = V * s
+        G = np.zeros((s.size, m))
+        G[:, k] = (V[nodes] * A[nodes, None]).T
+        self.Mf = spla.splu(lin.M.tocsc())
+        Y = self.Mf.solve(np.asarray(self._BS(Vs)))
+        self.G, self.U = G, Vs
+        self.lu = lu_factor(np.eye(s.size) + G @ Y, check_finite=False)
+
+    def _BS(self, f):
+        """B S f, f a field (n,) or fields (n, r)."""
+        Bf = self.B @ f
+        if self.BQ is not None:
+            Bf = Bf - self.BQ @ f[self.contact[0]]
+        return Bf
 
     def __call__(self, f):
         if self.U is None:
             return _getrs(self.lu, f)
-        Bf = self.B @ f
-        if self.BQ is not None:
-            Bf = Bf - self.BQ @ f[self.contact[0]]
-        return f - self.U @ _getrs(self.lu, Bf)
+        if self.Mf is None:
+            return f - self.U @ _getrs(self.lu, self._BS(f))
+        return f - self.U @ _getrs(self.lu, self.G @ self.Mf.solve(self._BS(f)))
 
 
 def _getrs(lu, b):
@@ -327,14 +353,16 @@ class AndersonHistory:
 
 
 def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
-                  where="", sensitivity=None):
+                  where="", sensitivity=None, rank_tol="default"):
     """Solve the coupled film-contact-deformation problem (module docstring).
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
     (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
     ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None);
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
-    (None: its local estimate). The preconditioner is kept in ``history`` and built afresh once a
+    (None: its local estimate); ``rank_tol``: the preconditioner's low-rank tolerance
+(``Preconditioner``; None: exact; "default": ``tolerances.PRECONDITIONER_RANK_TOL``). The
+    preconditioner is kept in ``history`` and built afresh once a
     solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises ConvergenceError naming ``where``.
 
     Two phases. First the preconditioned Anderson mixing, fast where the map is smooth. Where it
@@ -350,6 +378,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     before it falls), and the plain step only after them.
     """
     shape = h0.shape
+    rank_tol = T.PRECONDITIONER_RANK_TOL if rank_tol == "default" else rank_tol
     hist = history if history is not None else AndersonHistory()
     count = [0]
     loading = _loading(elasticity)
@@ -404,7 +433,8 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
             if hist.pre is None:
                 h_pre, sol_pre = state[0], state[1]
                 lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
-                hist.pre = Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading))
+                hist.pre = Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading),
+                                          rank_tol)
             fp = hist.pre(f)                     # preconditioned: a Newton step of the film's response
             if x_prev is not None:
                 hist.push(x - x_prev, fp - f_prev)
@@ -440,7 +470,8 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
             lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
 
             def newton(floor):
-                return Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading, floor))(f)
+                return Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading, floor),
+                                      rank_tol)(f)
 
             # the Newton step of this piece of the map; then, only if it fails, that of the piece
             # where the nodes at the contact onset have left it (where the contact ends the map

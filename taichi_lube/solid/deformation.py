@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..film.skirt import tensor_interpolation
+
 METHODS = ("auto", "numpy", "taichi", "lowrank")
 
 
@@ -59,6 +61,14 @@ class InfluenceSum:
         elif method == "taichi":
             self._y = np.zeros(C.shape[0])
 
+    @property
+    def n(self) -> int:
+        return self.C.shape[0]
+
+    @property
+    def nbytes(self) -> int:
+        return self.C.nbytes
+
     def __call__(self, x):
         x = np.ascontiguousarray(x, dtype=np.float64).ravel()
         if self.method == "numpy":
@@ -66,6 +76,34 @@ class InfluenceSum:
         if self.method == "lowrank":
             return self._US @ (self._Vt @ x)
         return self._taichi(x)
+
+    def submatrix(self, rows, cols):
+        """``C[rows][:, cols]`` (flat node indices; a slice for all)."""
+        return self.C[rows][:, cols] if isinstance(rows, slice) else self.C[np.ix_(rows, cols)]
+
+    def columns(self, cols):
+        """``C[:, cols]`` (n, len(cols))."""
+        return self.C[:, cols]
+
+    def dense(self):
+        return self.C
+
+    def plus(self, other):
+        """The operator of ``C + other.C`` (numpy method: the sum is one matvec)."""
+        if not isinstance(other, InfluenceSum):
+            return SumOfSums(self, other)
+        return InfluenceSum(self.C + other.C, "numpy")
+
+    def spectrum(self, tol):
+        """A low-rank factor ``(V (n, r), s (r,))`` with ``C[:, j] ~ V diag(s) V[j]`` for every
+        loaded node j (a non-zero column): the eigenpairs of the loaded block with
+        ``s >= tol * s_max``, extended to every row by ``V = C[:, loaded] V_l / s`` (the rows of
+        unloaded nodes still move)."""
+        loaded = np.flatnonzero(np.any(self.C != 0.0, axis=0))
+        s, Vl = np.linalg.eigh(0.5 * (self.submatrix(loaded, loaded) + self.submatrix(loaded, loaded).T))
+        keep = s >= tol * s[-1]
+        s, Vl = s[keep], Vl[:, keep]
+        return np.ascontiguousarray(self.C[:, loaded] @ Vl / s), s
 
     def _taichi(self, x):
         from .. import runtime
@@ -88,12 +126,127 @@ class InfluenceSum:
         return self._yd.to_numpy()
 
 
+class InterpolatedSum:
+    """``y = P (C_fe (P^T x))``: the compliance of an FE model on its own grid, coarser than the
+    film's. ``P`` (n, n_fe), sparse, interpolates the FE grid's openings onto the film nodes, and
+    its transpose gathers the film's nodal forces onto the FE nodes (virtual work, as for an
+    imported matrix). ``core`` is the FE grid's dense :class:`InfluenceSum`; ``loaded`` (n,) the
+    film nodes that carry a load (the pin-boss relief does not).
+
+    Memory and work are O(n_fe^2 + n), independent of the film grid; there is no truncation: this
+    is the FE model's compliance exactly, at the FE model's own resolution (its error against a
+    finer FE grid is measured in the README).
+    """
+
+    def __init__(self, P, core: InfluenceSum, loaded=None):
+        import scipy.sparse as sp
+
+        self.P = sp.csr_matrix(P)
+        self.PT = self.P.T.tocsr()
+        self.core = core
+        n = self.P.shape[0]
+        self.loaded = np.ones(n) if loaded is None else np.asarray(loaded, float).ravel()
+        self.method = f"interpolated:{core.method}"
+        self.rank = core.rank
+        self.error = core.error
+
+    @property
+    def n(self) -> int:
+        return self.P.shape[0]
+
+    @property
+    def nbytes(self) -> int:
+        return self.core.nbytes + self.P.data.nbytes + self.P.indices.nbytes + self.PT.data.nbytes
+
+    def __call__(self, x):
+        x = np.ascontiguousarray(x, dtype=np.float64).ravel()
+        return self.P @ self.core(self.PT @ (x * self.loaded))
+
+    def _gather(self, cols):
+        """``P^T`` restricted to ``cols``, loads masked: (n_fe, len(cols)) dense."""
+        return (self.P[cols].multiply(self.loaded[cols][:, None])).T.toarray()
+
+    def submatrix(self, rows, cols):
+        Pr = self.P if isinstance(rows, slice) else self.P[rows]
+        return np.asarray(Pr @ (self.core.dense() @ self._gather(cols)))
+
+    def columns(self, cols):
+        return self.submatrix(slice(None), cols)
+
+    def dense(self):
+        return self.columns(np.arange(self.n))
+
+    def plus(self, other):
+        if isinstance(other, InterpolatedSum) and other.P.shape == self.P.shape and (
+                other.P is self.P or (other.P != self.P).nnz == 0):
+            return InterpolatedSum(self.P, self.core.plus(other.core), self.loaded)
+        return SumOfSums(self, other)
+
+    def spectrum(self, tol):
+        """As :meth:`InfluenceSum.spectrum`: the FE grid's eigenpairs, interpolated."""
+        V, s = self.core.spectrum(tol)
+        return np.asarray(self.P @ V), s
+
+
+class SumOfSums:
+    """``a + b`` of two influence sums on the same film grid that cannot be merged into one
+    matrix (an FE compliance on its own grid and an imported one on the film grid)."""
+
+    def __init__(self, a, b):
+        self.a, self.b = a, b
+        self.method = f"{a.method}+{b.method}"
+        self.rank = a.rank + b.rank
+        self.error = max(a.error, b.error)
+
+    n = property(lambda self: self.a.n)
+    nbytes = property(lambda self: self.a.nbytes + self.b.nbytes)
+
+    def __call__(self, x):
+        return self.a(x) + self.b(x)
+
+    def submatrix(self, rows, cols):
+        return self.a.submatrix(rows, cols) + self.b.submatrix(rows, cols)
+
+    def columns(self, cols):
+        return self.submatrix(slice(None), cols)
+
+    def dense(self):
+        return self.a.dense() + self.b.dense()
+
+    def plus(self, other):
+        return SumOfSums(self, other)
+
+    def spectrum(self, tol):
+        """The two factors side by side: C ~ [V_a V_b] diag(s_a, s_b) [V_a V_b]^T."""
+        (Va, sa), (Vb, sb) = self.a.spectrum(tol), self.b.spectrum(tol)
+        return np.hstack([Va, Vb]), np.concatenate([sa, sb])
+
+
+FE_MAX_NODES = 2993
+"""``compliance.fe_grid = "auto"``: the largest FE grid (73x41) built directly on the film grid;
+finer film grids take the coarsest subsampling of their nodes within it (README, performance:
+its build time and memory, and its error against the film grid's own)."""
+
+
+def fe_grid(case):
+    """``(nt_fe, ny_fe)``, the FE model's surface grid for ``compliance.fe_grid``: "film" (the film
+    grid), "auto" (``film.skirt.coarsened`` to FE_MAX_NODES: the film grid where it fits) or "NTxNY"."""
+    from ..film.skirt import coarsened, parse_grid
+
+    nu, spec = case.numerics, case.compliance.fe_grid
+    if spec == "film":
+        return int(nu.grid_theta), int(nu.grid_axial)
+    if spec == "auto":
+        return coarsened(nu.grid_theta, nu.grid_axial, FE_MAX_NODES)
+    return parse_grid(spec)
+
+
 @dataclass(frozen=True)
 class Elasticity:
     """The two influence sums of a case (built once per analysis)."""
 
-    skirt: InfluenceSum
-    barrel: InfluenceSum | None         # None: rigid barrel (case keys: compliance.liner...)
+    skirt: InfluenceSum | InterpolatedSum
+    barrel: InfluenceSum | InterpolatedSum | None   # None: rigid barrel (case keys: compliance.liner...)
     area: np.ndarray                    # (n,) [m^2], the half-domain area weights
     info: dict                          # where the matrices came from, build times, ranks
 
@@ -114,6 +267,10 @@ class Elasticity:
                               m.liner_modulus, m.liner_poisson, "inner", clamp_lo=True, clamp_hi=True,
                               layers=co.layers),
         }
+        nt_fe, ny_fe = fe_grid(case)
+        on_film = (nt_fe, ny_fe) == (grid.theta.size, grid.y.size)
+        theta_fe, y_fe = np.linspace(0.0, np.pi, nt_fe), np.linspace(0.0, L, ny_fe)
+        P = None if on_film else tensor_interpolation(theta_fe, y_fe, grid.theta, grid.y)
         for part in ("skirt", "liner"):
             src = getattr(co, part)
             t0 = time.perf_counter()
@@ -122,18 +279,30 @@ class Elasticity:
                 info[part] = dict(source="rigid")
                 continue
             if src == "builtin":
-                bar = _progress_bar(f"compliance: {part} FE model", progress)
-                C, path, cached = cp.cached_shell_compliance(shells[part], grid.theta, grid.y, loaded=loaded,
-                                                             progress=bar)
+                bar = _progress_bar(f"compliance: {part} FE model {nt_fe}x{ny_fe}", progress)
+                if on_film:
+                    C, path, cached = cp.cached_shell_compliance(shells[part], grid.theta, grid.y, loaded=loaded,
+                                                                 progress=bar)
+                else:
+                    # every FE node may carry a share of the film's loads (P^T spreads them)
+                    C, path, cached = cp.cached_shell_compliance(shells[part], theta_fe, y_fe, progress=bar)
+                    C = (P, C)
                 if hasattr(bar, "close"):
                     bar.close()
-                info[part] = dict(source="builtin", cache=path, cached=cached)
+                info[part] = dict(source="builtin", cache=path, cached=cached, fe_grid=f"{nt_fe}x{ny_fe}")
             else:
                 C = imported(case, grid, part)
                 info[part] = dict(source=src)
             info[part]["seconds"] = time.perf_counter() - t0
             mats[part] = C
-        ops = {k: None if C is None else InfluenceSum(C, co.method, co.lowrank_tol) for k, C in mats.items()}
+        def operator(C):
+            if C is None:
+                return None
+            if isinstance(C, tuple):
+                return InterpolatedSum(C[0], InfluenceSum(C[1], co.method, co.lowrank_tol), loaded)
+            return InfluenceSum(C, co.method, co.lowrank_tol)
+
+        ops = {k: operator(C) for k, C in mats.items()}
         for k, op in ops.items():
             if op is not None:
                 info[k].update(method=op.method, rank=op.rank, lowrank_error=op.error)

@@ -21,6 +21,11 @@ MIN_STEP = 1e-10
 # --------------------------------------------------------------------------- the skirt-film fixed point
 STIFFNESS_EXPONENT = 3.0
 """The local preconditioner's film stiffness: p ~ h^-3 near a node (squeeze)."""
+PRECONDITIONER_RANK_TOL = 1e-3
+"""The coupling's Newton preconditioner in its low-rank form keeps the compliance's eigenpairs
+above this share of the largest (``coupling.Preconditioner``). On the default case (37x21, 4
+cycles) it takes 12.05 film solves a step against the exact form's 11.99, in 29.3 ms against
+32.2 ms; at 1e-2, 13.4 solves. It needs no dense matrix of the grid's size squared."""
 REBUILD_AFTER = 8
 """Film solves of one coupled solve beyond which its preconditioner is built afresh for the next:
 the film has moved on from the one it was linearised at."""

@@ -1,0 +1,161 @@
+"""Fine grids (issue 16): the FE compliance on its own grid, interpolated onto the film's; the
+low-rank preconditioner; the coarse-grid start and the periodic extrapolation of the cycle."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import RegularGridInterpolator
+
+from examples.presets import COARSE
+from taichi_lube import load_config, simulate
+from taichi_lube.config import ConfigError
+from taichi_lube.film.skirt import coarsened, tensor_interpolation
+from taichi_lube.solid import compliance as cp
+from taichi_lube.solid.deformation import InfluenceSum, InterpolatedSum, fe_grid
+
+E, NU = 70e9, 0.33
+SKIRT = cp.Shell(0.054, 0.06, 0.0, 0.07, E, NU, "outer", clamp_lo=True, boss_y=0.03, boss_radius=0.03)
+
+
+def bilinear_matrix(src_t, src_y, dst_t, dst_y):
+    """P by scipy's RegularGridInterpolator, one FE basis field at a time (an independent path)."""
+    T, Y = np.meshgrid(dst_t, dst_y, indexing="ij")
+    pts = np.column_stack([T.ravel(), Y.ravel()])
+    cols = []
+    for k in range(src_t.size * src_y.size):
+        e = np.zeros(src_t.size * src_y.size)
+        e[k] = 1.0
+        cols.append(RegularGridInterpolator((src_t, src_y), e.reshape(src_t.size, src_y.size))(pts))
+    return np.column_stack(cols)
+
+
+def test_tensor_interpolation_is_bilinear_and_the_identity_on_its_own_grid():
+    tc, yc = np.linspace(0, np.pi, 7), np.linspace(0, 0.07, 5)
+    tf, yf = np.linspace(0, np.pi, 19), np.linspace(0, 0.07, 11)
+    P = tensor_interpolation(tc, yc, tf, yf)
+    assert np.allclose(P.toarray(), bilinear_matrix(tc, yc, tf, yf), atol=1e-14)
+    assert np.allclose(P.sum(axis=1), 1.0)
+    Tc, Yc = np.meshgrid(tc, yc, indexing="ij")
+    Tf, Yf = np.meshgrid(tf, yf, indexing="ij")
+    field = lambda t, y: 2.0 + 3.0 * t - 40.0 * y + 5.0 * t * y                # bilinear
+    assert np.allclose(P @ field(Tc, Yc).ravel(), field(Tf, Yf).ravel(), rtol=1e-13)
+    assert np.array_equal(tensor_interpolation(tf, yf, tf, yf).toarray(), np.eye(tf.size * yf.size))
+
+
+def test_coarsened_grids_subsample_the_film_nodes():
+    assert coarsened(145, 81, 2993) == (73, 41) and coarsened(145, 81, 777) == (37, 21)
+    assert coarsened(37, 21, 2993) == (37, 21)
+    nt, ny = coarsened(100, 37, 2993)
+    assert nt * ny <= 2993 and (nt, ny) == (51, 19)
+
+
+def test_interpolated_sum_is_p_c_pt():
+    rng = np.random.default_rng(2)
+    tc, yc, tf, yf = np.linspace(0, 1, 5), np.linspace(0, 1, 4), np.linspace(0, 1, 13), np.linspace(0, 1, 7)
+    Q = rng.standard_normal((20, 20))
+    Cc = Q @ Q.T + 20 * np.eye(20)
+    loaded = np.ones(13 * 7, bool)
+    loaded[[5, 40]] = False
+    P = bilinear_matrix(tc, yc, tf, yf)
+    C = P @ Cc @ P.T * loaded                                   # unloaded nodes: zero columns
+    op = InterpolatedSum(tensor_interpolation(tc, yc, tf, yf), InfluenceSum(Cc, "numpy"), loaded)
+    x = rng.standard_normal(13 * 7)
+    assert np.allclose(op(x), C @ x, rtol=1e-12)
+    rows, cols = np.array([0, 7, 50, 90]), np.array([3, 5, 60])
+    assert np.allclose(op.submatrix(rows, cols), C[np.ix_(rows, cols)], rtol=1e-12)
+    assert np.allclose(op.columns(cols), C[:, cols], rtol=1e-12)
+    two = op.plus(InterpolatedSum(op.P, InfluenceSum(2 * Cc, "numpy"), loaded))
+    assert isinstance(two, InterpolatedSum) and np.allclose(two(x), 3 * (C @ x), rtol=1e-12)
+    # the spectrum at full rank reproduces every loaded column
+    V, s = op.spectrum(1e-14)
+    assert np.allclose((V * s) @ V[loaded].T, C[:, loaded], rtol=1e-10, atol=1e-12 * np.abs(C).max())
+    # a dense operator beside it: summed term by term
+    mixed = op.plus(InfluenceSum(C, "numpy"))
+    assert np.allclose(mixed(x), 2 * (C @ x), rtol=1e-12)
+
+
+def test_fe_compliance_on_a_coarser_grid_converges_to_the_film_grid_one():
+    """The FE model on 7x4 and 13x7 nodes, interpolated onto a 25x13 film grid, against the FE
+    model on the film grid itself: the opening under a smooth load converges with the FE grid
+    (the error at least halves per halving of the FE spacing)."""
+    tf, yf = np.linspace(0, np.pi, 25), np.linspace(0, 0.07, 13)
+    C_ref = cp.shell_compliance(SKIRT, tf, yf)
+    Tf, Yf = np.meshgrid(tf, yf, indexing="ij")
+    load = np.exp(-((Tf - 0.5) ** 2 / 0.3 + (Yf - 0.055) ** 2 / 4e-4)).ravel()
+    d_ref = C_ref @ load
+    errs = []
+    for nt, ny in ((7, 4), (13, 7)):
+        tc, yc = np.linspace(0, np.pi, nt), np.linspace(0, 0.07, ny)
+        op = InterpolatedSum(tensor_interpolation(tc, yc, tf, yf), InfluenceSum(cp.shell_compliance(SKIRT, tc, yc)))
+        errs.append(np.abs(op(load) - d_ref).max() / np.abs(d_ref).max())
+    assert errs[1] < 0.5 * errs[0], errs
+    assert errs[1] < 0.1, errs
+
+
+def test_fe_grid_and_start_grid_are_validated_and_chosen():
+    fine = load_config(**{"numerics.grid_theta": 145, "numerics.grid_axial": 81})
+    assert fe_grid(fine) == (73, 41)
+    assert fe_grid(load_config()) == (37, 21)
+    assert fe_grid(load_config(**{"compliance.fe_grid": "19x11"})) == (19, 11)
+    for key, bad in (("compliance.fe_grid", "73x41"), ("compliance.fe_grid", "fine"), ("numerics.start_grid", "3x3"),
+                     ("numerics.start_grid", "73x41")):
+        with pytest.raises(ConfigError, match=key.split(".")[1]):
+            load_config(**{key: bad})
+
+
+@pytest.fixture(scope="module")
+def interpolated_run():
+    """The coarse elastic cycle (19x11, 4 deg) on the FE model of a 10x6 grid, interpolated."""
+    from taichi_lube.engine.cycle import Simulation
+
+    sim = Simulation(load_config(**{**COARSE, "compliance.fe_grid": "10x6"}), build_progress=False)
+    return sim, sim.run()
+
+
+def test_cycle_on_an_interpolated_compliance_is_its_influence_sum(interpolated_run):
+    """The reported deformation is (C_s + C_c) interpolated, applied to (p + P_c) A: recomputed
+    from the FE grid's matrices with scipy's interpolation."""
+    sim, r = interpolated_run
+    s = r.summary()
+    assert s["converged"], s["message"]
+    assert s["compliance"]["skirt"]["fe_grid"] == "10x6" and s["compliance"]["skirt"]["method"].startswith("interp")
+    g = sim.grid
+    tc, yc = np.linspace(0, np.pi, 10), np.linspace(0, g.L, 6)
+    P = bilinear_matrix(tc, yc, g.theta, g.y)
+    Cfe = sum(np.load(s["compliance"][k]["cache"])["C"] for k in ("skirt", "liner"))
+    C = P @ Cfe @ P.T * (~g.relief).ravel()
+    f = r.fields
+    for k in range(0, len(f["p"]), 9):
+        d = C @ ((f["p"][k] + f["P_c"][k]).ravel() * g.area.ravel())
+        assert np.abs(d - f["d"][k].ravel()).max() <= 1e-6 * sim.c + 1e-4 * np.abs(d).max()
+
+
+def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles():
+    """Elastic coarse case from rest against the same from the periodic cycle of a 10x6 grid:
+    fewer cycles on the fine grid, and the same periodic solution to the periodicity tolerance."""
+    base = {**COARSE, "numerics.periodic_method": "plain"}
+    rest = simulate(load_config(**{**base, "numerics.start_grid": "none"}), build_progress=False).summary()
+    warm = simulate(load_config(**{**base, "numerics.start_grid": "10x6"}), build_progress=False).summary()
+    assert rest["converged"] and warm["converged"]
+    assert warm["start"]["grid"] == "10x6" and warm["start"]["converged"]
+    assert warm["cycles"] < rest["cycles"]
+    c = 35.0
+    assert abs(warm["h_min_um"] - rest["h_min_um"]) < 0.01 * c
+    for k in ("e_t_range_um", "e_b_range_um"):
+        assert np.allclose(warm[k], rest[k], atol=0.02 * c), k
+    assert warm["E_f_J"] == pytest.approx(rest["E_f_J"], rel=0.02)
+
+
+def test_periodic_extrapolation_shortens_a_slow_cycle():
+    """The rigid calibration converges slowly (periodicity errors falling by about 0.4 a cycle):
+    the secant extrapolation reaches periodic_tol in fewer cycles, at the same periodic state."""
+    from examples.presets import RIGID
+
+    base = {**COARSE, **RIGID}
+    plain = simulate(load_config(**{**base, "numerics.periodic_method": "plain"}), build_progress=False).summary()
+    extra = simulate(load_config(**{**base, "numerics.periodic_method": "extrapolate"}), build_progress=False).summary()
+    assert plain["converged"] and extra["converged"]
+    assert extra["cycles"] < plain["cycles"], (extra["periodicity_errors"], plain["periodicity_errors"])
+    c = 35.0
+    assert abs(extra["h_min_um"] - plain["h_min_um"]) < 0.01 * c
+    for k in ("e_t_range_um", "e_b_range_um"):
+        assert np.allclose(extra[k], plain[k], atol=0.02 * c), k
