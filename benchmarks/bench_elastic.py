@@ -10,10 +10,10 @@
    the reference being one film solve of the rigid cycle timed in the same run.
 
     python benchmarks/bench_elastic.py [--set key=value ...]
-    python benchmarks/bench_elastic.py --grids 37x21,73x41,145x81
+    python benchmarks/bench_elastic.py --grids 37x21,73x41,145x81 [--cold]
 
-``--grids``: per film grid, in a fresh process each with an empty cache folder, the cold build of
-the built-in compliance (``compliance.fe_grid = "auto"``: the film grid up to 73x41, the FE
+``--grids``: per film grid, in a fresh process each (``--cold``: with an empty cache folder;
+else from the user cache, built there if absent), the build of the built-in compliance (``compliance.fe_grid = "auto"``: the film grid up to 73x41, the FE
 model on a subsampled grid above) with its wall time and the process's peak memory, and the
 influence sum of the film pressure (C_s + C_c, one operator) per call; then, from the user
 cache, the error of the FE model on a grid half as fine, interpolated, against the FE model on
@@ -61,8 +61,9 @@ def _cold_build(case, grid):
     return el, cold, warm
 
 
-def grid_row(spec):
-    """One grid's cold build and influence sum (run in a child process: its peak memory is its own)."""
+def grid_row(spec, cold_build):
+    """One grid's build (cold: in an empty cache folder) and influence sum (run in a child
+    process: its peak memory is its own)."""
     import resource
 
     from taichi_lube.solid.coupling import Loading
@@ -71,14 +72,20 @@ def grid_row(spec):
     case = load_config(**{"numerics.grid_theta": nt, "numerics.grid_axial": ny})
     runtime.ensure_init()
     grid = SkirtGrid.from_case(case)
-    el, cold, _ = _cold_build(case, grid)
+    if cold_build:
+        el, cold, _ = _cold_build(case, grid)
+    else:
+        t0 = time.perf_counter()
+        el = Elasticity.from_case(case, grid, progress=False)
+        cold = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
     op = Loading(el, case.numerics.deformation_load).film_op
     x = np.random.default_rng(0).uniform(0, 1, nt * ny)
     t_sum = _best(lambda: op(x), repeat=20)
     fe = el.info["skirt"]["fe_grid"]
-    print(f"| {spec} | {nt * ny} | {fe} | {el.info['skirt']['seconds']:.1f} | {el.info['liner']['seconds']:.1f} | "
-          f"{cold:.1f} | {peak / 1e9:.2f} | {op.method} | {op.nbytes / 1e6:.1f} | {1e3 * t_sum:.3f} |", flush=True)
+    print(f"| {spec} | {nt * ny} | {fe} | {'cold' if cold_build else 'cached'} | {el.info['skirt']['seconds']:.1f} | "
+          f"{el.info['liner']['seconds']:.1f} | {cold:.1f} | {peak / 1e9:.2f} | {op.method} (rank {op.rank}, "
+          f"error {op.error:.1e}) | {op.nbytes / 1e6:.1f} | {1e3 * t_sum:.3f} |", flush=True)
 
 
 def interpolation_error(spec):
@@ -103,16 +110,17 @@ def interpolation_error(spec):
 
 def main(argv):
     if "--grid-row" in argv:
-        return grid_row(argv[argv.index("--grid-row") + 1])
+        return grid_row(argv[argv.index("--grid-row") + 1], "--cold" in argv)
     if "--grids" in argv:
         import subprocess
 
         specs = argv[argv.index("--grids") + 1].split(",")
-        print("| film grid | nodes | FE grid | skirt build [s] | barrel build [s] | both [s] | peak memory [GB] | "
-              "influence sum | its storage [MB] | one sum [ms] |")
-        print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
+        print("| film grid | nodes | FE grid | cache | skirt [s] | barrel [s] | both [s] | peak memory [GB] | "
+              "influence sum (C_s + C_c) | its storage [MB] | one sum [ms] |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
         for spec in specs:
-            subprocess.run([sys.executable, os.path.abspath(__file__), "--grid-row", spec], check=True)
+            subprocess.run([sys.executable, os.path.abspath(__file__), "--grid-row", spec]
+                           + (["--cold"] if "--cold" in argv else []), check=True)
         print("\n| film grid | FE grid | body | load | max rel. error of d against the FE model on the film grid |")
         print("|---|---|---|---|---|", flush=True)
         for spec in specs:

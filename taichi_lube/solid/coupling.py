@@ -88,7 +88,11 @@ class Loading:
         memory bandwidth, so summing the matrices once halves its cost) or C_s."""
         if self._film_op is None:
             el = self.elasticity
-            self._film_op = el.skirt.plus(el.barrel) if self.both else el.skirt
+            self._film_op = op = el.skirt.plus(el.barrel) if self.both else el.skirt
+            if isinstance(el.info, dict):
+                # what the results report of the sum the run used
+                el.info["film_sum"] = dict(method=op.method, rank=int(op.rank), lowrank_error=float(op.error),
+                                           megabytes=op.nbytes / 1e6)
         return self._film_op
 
     def film(self, forces):

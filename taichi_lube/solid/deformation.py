@@ -24,6 +24,9 @@ import numpy as np
 from ..film.skirt import tensor_interpolation
 
 METHODS = ("auto", "numpy", "taichi", "lowrank")
+AUTO_LOWRANK_NODES = 2000
+"""``method = "auto"`` on a CPU truncates matrices of at least this many nodes (``lowrank`` at
+``lowrank_tol``; its error is reported); smaller ones are summed densely by BLAS."""
 
 
 class InfluenceSum:
@@ -36,30 +39,43 @@ class InfluenceSum:
         if method not in METHODS:
             raise ValueError(f"method={method!r}: expected one of {', '.join(METHODS)}")
         if method == "auto":
-            # BLAS beat the dense kernel on the CPU (README, performance); a GPU arch runs it
+            # BLAS beat the dense kernel on the CPU (README, performance); a GPU arch runs it.
+            # Large matrices are truncated: the sum is bound by memory bandwidth, and at 1e-3 a
+            # 2993-node compliance keeps rank 377, a fifth of the work
             from .. import runtime
 
-            method = "taichi" if runtime.ensure_init().arch != "cpu" else "numpy"
+            method = "taichi" if runtime.ensure_init().arch != "cpu" else (
+                "lowrank" if C.shape[0] >= AUTO_LOWRANK_NODES else "numpy")
+        if method == "lowrank" and not 0.0 < lowrank_tol < 1.0:
+            raise ValueError(f"lowrank_tol={lowrank_tol!r}: expected a number in (0, 1)")
         self.C = C
         self.method = method
-        self.rank = C.shape[0]
-        self.error = 0.0
-        if method == "lowrank":
-            if not 0.0 < lowrank_tol < 1.0:
-                raise ValueError(f"lowrank_tol={lowrank_tol!r}: expected a number in (0, 1)")
-            U, S, Vt = np.linalg.svd(C)
+        self.lowrank_tol = lowrank_tol
+        self._lowrank = None        # (US, Vt, rank, error), truncated on first use
+
+    def _truncated(self):
+        """The truncated SVD of a ``lowrank`` sum (built on first use: summed operators built
+        from parts never truncate the parts)."""
+        if self._lowrank is None:
+            U, S, Vt = np.linalg.svd(self.C)
             if S[0] == 0.0:
                 r = 1
             else:
                 rel = S / S[0]
-                r = int(np.searchsorted(-rel, -lowrank_tol, side="right"))  # sigma_r/sigma_1 > tol
+                r = int(np.searchsorted(-rel, -self.lowrank_tol, side="right"))  # sigma_r/sigma_1 > tol
                 r = max(1, min(r, S.size))
-            self.rank = r
-            self.error = float(S[r] / S[0]) if r < S.size and S[0] > 0 else 0.0
-            self._US = np.ascontiguousarray(U[:, :r] * S[:r])
-            self._Vt = np.ascontiguousarray(Vt[:r])
-        elif method == "taichi":
-            self._y = np.zeros(C.shape[0])
+            err = float(S[r] / S[0]) if r < S.size and S[0] > 0 else 0.0
+            self._lowrank = (np.ascontiguousarray(U[:, :r] * S[:r]), np.ascontiguousarray(Vt[:r]), r, err)
+        return self._lowrank
+
+    @property
+    def rank(self) -> int:
+        return self._truncated()[2] if self.method == "lowrank" else self.C.shape[0]
+
+    @property
+    def error(self) -> float:
+        """The spectral error sigma_{r+1}/sigma_1 of the truncation (0 when not truncated)."""
+        return self._truncated()[3] if self.method == "lowrank" else 0.0
 
     @property
     def n(self) -> int:
@@ -67,14 +83,17 @@ class InfluenceSum:
 
     @property
     def nbytes(self) -> int:
-        return self.C.nbytes
+        """Bytes held: the matrix (kept for blocks and the spectrum) and any truncated factors."""
+        lr = self._lowrank
+        return self.C.nbytes + (0 if lr is None else lr[0].nbytes + lr[1].nbytes)
 
     def __call__(self, x):
         x = np.ascontiguousarray(x, dtype=np.float64).ravel()
         if self.method == "numpy":
             return self.C @ x
         if self.method == "lowrank":
-            return self._US @ (self._Vt @ x)
+            US, Vt = self._truncated()[:2]
+            return US @ (Vt @ x)
         return self._taichi(x)
 
     def submatrix(self, rows, cols):
@@ -89,10 +108,11 @@ class InfluenceSum:
         return self.C
 
     def plus(self, other):
-        """The operator of ``C + other.C`` (numpy method: the sum is one matvec)."""
-        if not isinstance(other, InfluenceSum):
+        """The operator of ``C + other.C``, by this one's method: one matvec (bound by memory
+        bandwidth, so summing the matrices once halves its cost), one truncation of the sum."""
+        if not isinstance(other, InfluenceSum) or other.method != self.method:
             return SumOfSums(self, other)
-        return InfluenceSum(self.C + other.C, "numpy")
+        return InfluenceSum(self.C + other.C, self.method, self.lowrank_tol)
 
     def spectrum(self, tol):
         """A low-rank factor ``(V (n, r), s (r,))`` with ``C[:, j] ~ V diag(s) V[j]`` for every
@@ -305,7 +325,7 @@ class Elasticity:
         ops = {k: operator(C) for k, C in mats.items()}
         for k, op in ops.items():
             if op is not None:
-                info[k].update(method=op.method, rank=op.rank, lowrank_error=op.error)
+                info[k].update(method=op.method)
         if ops["skirt"] is None:
             raise ValueError("compliance.skirt='rigid': an elastic case needs a skirt compliance; "
                              "set numerics.elastic = false for a rigid skirt")
