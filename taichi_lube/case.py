@@ -176,9 +176,10 @@ class Numerics:
     start_grid: str = key("str", "auto", "where the cycles start: auto (grids above 777 nodes start from "
                           "the periodic cycle of a subsampled grid within 777 nodes, interpolated; "
                           "coarser ones from rest), none (from rest), or NTxNY (that grid's periodic cycle)")
-    periodic_method: str = key("choice", "extrapolate", "how each cycle starts the next: extrapolate (a "
-                               "secant step on the cycle-to-cycle map of the eccentricities at 0 deg) or "
-                               "plain (the last cycle's end)", ("extrapolate", "plain"))
+    periodic_method: str = key("choice", "plain", "how each cycle starts the next: plain (the last cycle's "
+                               "end) or extrapolate (a secant step on the cycle-to-cycle map of the "
+                               "eccentricities at 0 deg; it can settle on another periodic state where "
+                               "contact makes the map far from linear: docs/cycle.md)", ("plain", "extrapolate"))
     contact_threshold: float = key("ratio", 0.01, "contact ranges: the crank steps where the contact load "
                                    "|F_c| exceeds this fraction of the cycle's largest, in [0, 1); 0 counts "
                                    "any node with P_c > 0")

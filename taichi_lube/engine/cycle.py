@@ -276,27 +276,30 @@ class Simulation:
         self.model.reset()
         self.stepper.J = None
         result = CycleResult(self.run_info(), SERIES)
-        e_start = state.e1.copy()
         # (start, end - start) of the last cycle, for the periodic extrapolation; a cycle from rest
         # is the start-up transient, not the slow mode the secant is for, so it gives none
         from_rest = self.start is None or not self.start["converged"]
         secant = None
+        plain = None                # the unextrapolated restart, while the cycle runs from an extrapolated one
+        extrapolate = nu.periodic_method == "extrapolate"
         periodic_err = float("nan")
         for cycle in range(1, nu.max_cycles + 1):
-            result.begin_cycle(cycle)
-            for n in range(1, self.n_steps + 1):
-                try:
-                    e, ev, loads, info = self.step(n * self.step_deg, state)
-                except (StepError, ConvergenceError) as exc:
-                    result.fail(str(exc))
+            start = state
+            while True:
+                result.begin_cycle(cycle)
+                state, failure = self._cycle(cycle, start, result, on_step, progress)
+                if failure is None:
+                    break
+                if plain is None:
+                    result.fail(failure)
                     return result
-                result.record(e, (e - state.e1) / self.dt, ev, loads, info, self.side_force(loads, info.crank))
-                if on_step is not None:
-                    on_step(cycle, n, result.last(), (ev.sol.p, ev.sol.g, ev.P_c))
-                state = state.advance(e, ev.h, ev.sol.g, ev.sol.p, *self.model.end_step(state), ev.P_c)
-                if progress is not None:
-                    progress(cycle, n, self.n_steps)
-            periodic_err = float(np.max(np.abs(state.e1 - e_start)) / self.c)
+                # a cycle from an extrapolated start can meet a step the plain restart does not
+                # (the shifted film and motion history): it is run again from the plain one,
+                # and the extrapolation is not tried again in this run
+                start, plain, extrapolate = plain, None, False
+                self.model.reset()
+                self.stepper.J = None
+            periodic_err = float(np.max(np.abs(state.e1 - start.e1)) / self.c)
             result.end_cycle(periodic_err)
             if on_cycle is not None:
                 on_cycle(cycle, periodic_err, periodic_err <= nu.periodic_tol)
@@ -304,18 +307,34 @@ class Simulation:
                 self.final_state = state
                 result.finish(converged=True)
                 return result
-            r = state.e1 - e_start
-            if nu.periodic_method == "extrapolate":
-                state = self._extrapolate(state, e_start, r, secant)
-            secant = None if from_rest else (e_start, r)
+            r = state.e1 - start.e1
+            moved = self._extrapolate(state, start.e1, r, secant) if extrapolate else state
+            plain = state if moved is not state else None
+            secant = None if from_rest else (start.e1, r)
             from_rest = False
-            e_start = state.e1.copy()
+            state = moved
         result.finish(converged=False, message=(
             f"not periodic after numerics.max_cycles={nu.max_cycles} cycles: |e(720) - e(0)| = "
             f"{periodic_err:.3g} of the clearance > numerics.periodic_tol={nu.periodic_tol:g}; "
             "raise max_cycles"))
         return result
 
+
+    def _cycle(self, cycle, state, result, on_step, progress):
+        """Run one cycle's steps from ``state``, recording them: (the end state, None), or
+        (the state reached, the failure's message) where a step fails."""
+        for n in range(1, self.n_steps + 1):
+            try:
+                e, ev, loads, info = self.step(n * self.step_deg, state)
+            except (StepError, ConvergenceError) as exc:
+                return state, str(exc)
+            result.record(e, (e - state.e1) / self.dt, ev, loads, info, self.side_force(loads, info.crank))
+            if on_step is not None:
+                on_step(cycle, n, result.last(), (ev.sol.p, ev.sol.g, ev.P_c))
+            state = state.advance(e, ev.h, ev.sol.g, ev.sol.p, *self.model.end_step(state), ev.P_c)
+            if progress is not None:
+                progress(cycle, n, self.n_steps)
+        return state, None
 
     def start_state(self):
         """``(state, start)``: where the cycles start (``numerics.start_grid``). From rest, with

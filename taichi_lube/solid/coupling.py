@@ -89,7 +89,7 @@ class Loading:
         if self._film_op is None:
             el = self.elasticity
             self._film_op = op = el.skirt.plus(el.barrel) if self.both else el.skirt
-            if isinstance(el.info, dict):
+            if isinstance(getattr(el, "info", None), dict):
                 # what the results report of the sum the run used
                 el.info["film_sum"] = dict(method=op.method, rank=int(op.rank), lowrank_error=float(op.error),
                                            megabytes=op.nbytes / 1e6)
