@@ -22,8 +22,9 @@ FILM_WORK = 80
 DENSE_ELASTIC = 5
 """Dense N_fe x N_fe float64 arrays of an elastic run (N_fe the FE grid's nodes,
 ``solid.deformation.fe_grid``): C_s, C_c, their sum, the spectrum's eigendecomposition and its copy."""
-FE_PEAK_BYTES = 5.3e9
-"""Peak memory of the built-in FE compliance build at FE_PEAK_NODES FE nodes (73x41, measured)."""
+FE_PEAK_BYTES = 3.2e9
+"""Peak memory of a run whose built-in FE compliance is built at FE_PEAK_NODES FE nodes (73x41:
+3.16 to 3.25 GB measured, the symmetric minimum-degree factorisation; 5.3 GB with COLAMD)."""
 FE_PEAK_NODES = 2993
 FE_EXPONENT = 1.5
 """Growth of the FE build's peak with the node count (a sparse direct factorisation of a shell)."""

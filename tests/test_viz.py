@@ -321,7 +321,14 @@ def test_run_streams_every_step_live_to_a_rerun_server_on_loopback(tmp_path):
         assert p.returncode == 0, p.stderr
         time.sleep(2.0)                         # let the server write what it received
         server.send_signal(signal.SIGINT)       # its Ctrl-C: it closes the file and exits
-        server.wait(timeout=60)
+        try:
+            server.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            # on a loaded machine the first Ctrl-C was seen to leave the server waiting (twice in
+            # a suite run beside benchmarks); a second one ends it, as in a terminal. What it
+            # saved is checked below either way
+            server.send_signal(signal.SIGINT)
+            server.wait(timeout=60)
     finally:
         if server.poll() is None:
             server.kill()

@@ -41,7 +41,7 @@ class InfluenceSum:
         if method == "auto":
             # BLAS beat the dense kernel on the CPU (README, performance); a GPU arch runs it.
             # Large matrices are truncated: the sum is bound by memory bandwidth, and at 1e-3 a
-            # 2993-node compliance keeps rank 377, a fifth of the work
+            # 2993-node compliance keeps rank 380, and its sum takes 0.9 ms against about 5
             from .. import runtime
 
             method = "taichi" if runtime.ensure_init().arch != "cpu" else (
@@ -167,8 +167,9 @@ class InterpolatedSum:
         n = self.P.shape[0]
         self.loaded = np.ones(n) if loaded is None else np.asarray(loaded, float).ravel()
         self.method = f"interpolated:{core.method}"
-        self.rank = core.rank
-        self.error = core.error
+
+    rank = property(lambda self: self.core.rank)
+    error = property(lambda self: self.core.error)     # read lazily: a lowrank core truncates on first use
 
     @property
     def n(self) -> int:
@@ -215,8 +216,9 @@ class SumOfSums:
     def __init__(self, a, b):
         self.a, self.b = a, b
         self.method = f"{a.method}+{b.method}"
-        self.rank = a.rank + b.rank
-        self.error = max(a.error, b.error)
+
+    rank = property(lambda self: self.a.rank + self.b.rank)
+    error = property(lambda self: max(self.a.error, self.b.error))
 
     n = property(lambda self: self.a.n)
     nbytes = property(lambda self: self.a.nbytes + self.b.nbytes)
