@@ -322,13 +322,13 @@ def test_run_streams_every_step_live_to_a_rerun_server_on_loopback(tmp_path):
         time.sleep(2.0)                         # let the server write what it received
         server.send_signal(signal.SIGINT)       # its Ctrl-C: it closes the file and exits
         try:
-            server.wait(timeout=60)
+            server.wait(timeout=30)
         except subprocess.TimeoutExpired:
-            # on a loaded machine the first Ctrl-C was seen to leave the server waiting (twice in
-            # a suite run beside benchmarks); a second one ends it, as in a terminal. What it
-            # saved is checked below either way
-            server.send_signal(signal.SIGINT)
-            server.wait(timeout=60)
+            # late in the full suite the server was seen not to exit on Ctrl-C (it does when the
+            # file runs alone; not understood yet). It streams what it receives into the file, so
+            # it is stopped and the file read: what it saved is checked below either way
+            server.kill()
+            server.wait(timeout=30)
     finally:
         if server.poll() is None:
             server.kill()
