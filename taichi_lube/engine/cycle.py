@@ -346,7 +346,6 @@ class Simulation:
         fine cycles start near their periodic state. ``start`` reports the grid, its cycles and
         its time; a start grid that fails to become periodic leaves the run to start from rest."""
         import time
-        from dataclasses import replace as rep
 
         from ..film.skirt import coarsened, parse_grid, tensor_interpolation
 
@@ -358,8 +357,8 @@ class Simulation:
         nts, nys = coarsened(nt, ny, T.START_MAX_NODES) if nu.start_grid == "auto" else parse_grid(nu.start_grid)
         if (nts, nys) == (nt, ny):
             return rest, None
-        case = rep(self.case, numerics=rep(nu, grid_theta=nts, grid_axial=nys, start_grid="none"),
-                   output=rep(self.case.output, fields=False))
+        case = replace(self.case, numerics=replace(nu, grid_theta=nts, grid_axial=nys, start_grid="none"),
+                       output=replace(self.case.output, fields=False))
         t0 = time.perf_counter()
         coarse = Simulation(case, build_progress=self.build_progress)
         res = coarse.run()
