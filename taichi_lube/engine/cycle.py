@@ -347,23 +347,25 @@ class Simulation:
         its time; a start grid that fails to become periodic leaves the run to start from rest."""
         import time
 
-        from ..film.skirt import coarsened, parse_grid, tensor_interpolation
+        from ..film.skirt import parse_grid, tensor_interpolation
 
         nu = self.case.numerics
         nt, ny = self.grid.theta.size, self.grid.y.size
         rest = StepState.at_rest(self.grid.thickness(self.c, 0.0, 0.0))
         if nu.start_grid == "none" or (nu.start_grid == "auto" and nt * ny <= T.START_MAX_NODES):
             return rest, None
-        nts, nys = coarsened(nt, ny, T.START_MAX_NODES) if nu.start_grid == "auto" else parse_grid(nu.start_grid)
+        nts, nys = auto_start_grid(nt, ny) if nu.start_grid == "auto" else parse_grid(nu.start_grid)
         if (nts, nys) == (nt, ny):
             return rest, None
-        case = replace(self.case, numerics=replace(nu, grid_theta=nts, grid_axial=nys, start_grid="none"),
+        # "auto" recurses: a grid above START_MAX_NODES starts from its own coarser one
+        case = replace(self.case, numerics=replace(nu, grid_theta=nts, grid_axial=nys,
+                                                   start_grid="auto" if nu.start_grid == "auto" else "none"),
                        output=replace(self.case.output, fields=False))
         t0 = time.perf_counter()
         coarse = Simulation(case, build_progress=self.build_progress)
         res = coarse.run()
         info = dict(grid=f"{nts}x{nys}", cycles=int(res.cycle), converged=bool(res.converged),
-                    seconds=time.perf_counter() - t0)
+                    seconds=time.perf_counter() - t0, start=coarse.start)
         if not res.converged:
             return rest, info
         cs = coarse.final_state
@@ -410,6 +412,21 @@ class Simulation:
         moved = replace(state, e1=state.e1 + shift, e2=state.e2 + shift,
                         e3=None if state.e3 is None else state.e3 + shift, h=state.h + dh)
         return state if moved.h.min() <= 0.0 else moved
+
+
+def auto_start_grid(nt, ny):
+    """The grid ``numerics.start_grid = "auto"`` starts an ``nt x ny`` grid from: every second
+    node (``film.skirt.coarsened``, 145x81 -> 73x41) where that grid is above
+    ``START_MAX_NODES`` (it then starts from its own coarser one), else the finest subsampled
+    grid within it (73x41 -> 37x21). Each level's periodic cycle is a few of the next level's
+    cycles' work (N^1.2 a step) and starts it closer to its own than a jump of two levels
+    would (145x81 from 37x21: 2 cycles on 145x81)."""
+    from ..film.skirt import coarsened
+
+    half = (-(-(nt - 1) // 2) + 1, -(-(ny - 1) // 2) + 1)
+    if half[0] * half[1] > T.START_MAX_NODES:
+        return coarsened(nt, ny, half[0] * half[1])
+    return coarsened(nt, ny, T.START_MAX_NODES)
 
 
 def simulate(case, progress=None, build_progress=True, observer=None) -> CycleResult:

@@ -238,14 +238,24 @@ def _key(shell, theta, y, loaded):
 def cached_shell_compliance(shell: Shell, theta, y, loaded=None, progress=None, folder=None):
     """``shell_compliance`` through an on-disk cache keyed by everything it depends on.
 
-    Returns ``(C, path, was_cached)``. The file is written to a temporary name and renamed,
-    so an interrupted build never leaves a half-written matrix.
+    Returns ``(C, path, was_cached)``. A ``loaded`` mask is also served from the model's
+    all-nodes matrix where only that is cached. The file is written to a temporary name and
+    renamed, so an interrupted build never leaves a half-written matrix.
     """
     folder = folder or cache_dir()
     path = os.path.join(folder, f"{shell.surface}-{_key(shell, theta, y, loaded)}.npz")
     if os.path.exists(path):
         with np.load(path) as f:
             return f["C"], path, True
+    if loaded is not None:
+        # the same FE model with every node loaded (built as the FE grid of a finer film grid)
+        # holds these columns too: the same back-substitutions, the other columns zeroed
+        full = os.path.join(folder, f"{shell.surface}-{_key(shell, theta, y, None)}.npz")
+        if os.path.exists(full):
+            with np.load(full) as f:
+                C = f["C"]
+            C[:, ~np.asarray(loaded, bool).ravel()] = 0.0
+            return C, full, True
     C = shell_compliance(shell, theta, y, loaded=loaded, progress=progress)
     os.makedirs(folder, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
