@@ -174,8 +174,10 @@ class Numerics:
     max_cycles: int = key("int", 20, "cycles before giving up on periodicity")
     periodic_tol: float = key("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance")
     start_grid: str = key("str", "auto", "where the cycles start: auto (grids above 777 nodes start from "
-                          "the periodic cycle of a subsampled grid within 777 nodes, interpolated; "
-                          "coarser ones from rest), none (from rest), or NTxNY (that grid's periodic cycle)")
+                          "the periodic cycle of a coarser grid, interpolated: every second node's where "
+                          "that grid is above 777 nodes, itself started so, else the finest subsampling "
+                          "within 777 nodes; coarser ones from rest), none (from rest), or NTxNY (that "
+                          "grid's periodic cycle, from rest)")
     periodic_method: str = key("choice", "plain", "how each cycle starts the next: plain (the last cycle's "
                                "end) or extrapolate (a secant step on the cycle-to-cycle map of the "
                                "eccentricities at 0 deg; it can settle on another periodic state where "

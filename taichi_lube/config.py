@@ -53,6 +53,8 @@ MAX_SLOPE = 1.0
 """Largest waviness slope 2 pi Omega / lambda: Johnson's contact and the flow factors assume a
 gently wavy surface."""
 MAX_GRID = 4097
+MIN_GRID = 5
+"""Fewest nodes along either axis of the film grid."""
 """Most film nodes along one axis (the memory estimate of ``preflight`` bounds the product)."""
 
 
@@ -308,8 +310,8 @@ def _check_physics(out, raw):
         raise ConfigError(f"skirt.relief_start/relief_end=({sk['relief_start']:g}, {sk['relief_end']:g}) deg: "
                           "expected 0 <= start < end <= 180")
     for k in ("grid_theta", "grid_axial"):
-        if not 5 <= nu[k] <= MAX_GRID:
-            raise ConfigError(f"numerics.{k}={nu[k]}: expected 5 to {MAX_GRID} nodes")
+        if not MIN_GRID <= nu[k] <= MAX_GRID:
+            raise ConfigError(f"numerics.{k}={nu[k]}: expected {MIN_GRID} to {MAX_GRID} nodes")
     step = nu["crank_step"]
     n = 720.0 / step if step > 0 else 0
     if step < MIN_CRANK_STEP or step > 10 or abs(n - round(n)) > 1e-9:

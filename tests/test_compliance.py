@@ -147,3 +147,19 @@ def test_influence_sum_methods_agree(skirt_C):
     assert lr.error == pytest.approx(s[lr.rank] / s[0])
     # the spectral error bounds the error of any product
     assert np.linalg.norm(lr(x) - ref) <= lr.error * s[0] * np.linalg.norm(x) * (1 + 1e-9)
+
+
+def test_a_loaded_mask_is_served_from_the_all_nodes_matrix_as_its_own_build_would_be(tmp_path):
+    """The film-grid matrix of a case with a relief (a loaded mask) is taken from the cached
+    all-nodes matrix of the same FE model (the FE grid of a finer film grid): it equals a build
+    of its own, the relief's columns zero, and costs no new file."""
+    shell = cp.Shell(0.054, 0.06, 0.0, 0.07, E, NU, "outer", clamp_lo=True, boss_y=0.03, boss_radius=0.03)
+    th, y = np.linspace(0, np.pi, 9), np.linspace(0, 0.07, 5)
+    loaded = np.ones((9, 5), bool)
+    loaded[3:6, :] = False
+    full, _, _ = cp.cached_shell_compliance(shell, th, y, folder=tmp_path)
+    C, path, cached = cp.cached_shell_compliance(shell, th, y, loaded=loaded, folder=tmp_path)
+    own = cp.shell_compliance(shell, th, y, loaded=loaded)
+    assert cached and len(os.listdir(tmp_path)) == 1
+    assert np.abs(C - own).max() <= 1e-12 * np.abs(own).max()
+    assert np.all(C[:, ~loaded.ravel()] == 0.0) and np.abs(full[:, ~loaded.ravel()]).max() > 0.0

@@ -129,14 +129,22 @@ def test_cycle_on_an_interpolated_compliance_is_its_influence_sum(interpolated_r
         assert np.abs(d - f["d"][k].ravel()).max() <= 1e-6 * sim.c + 1e-4 * np.abs(d).max()
 
 
-def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles():
-    """Elastic coarse case from rest against the same from the periodic cycle of a 10x6 grid:
-    fewer cycles on the fine grid, and the same periodic solution to the periodicity tolerance."""
+def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles(monkeypatch):
+    """Elastic coarse case from rest against the same started by levels (``auto`` with the
+    level threshold lowered so that 19x11 starts from 10x6, whose own level, 6x4, would be below
+    the 5 nodes a film axis needs, so it starts from rest): fewer cycles on the fine grid, and
+    the same periodic solution to the periodicity tolerance."""
+    from taichi_lube.engine import tolerances as ET
+    from taichi_lube.engine.cycle import auto_start_grid
+
     base = {**COARSE, "numerics.periodic_method": "plain"}
     rest = simulate(load_config(**{**base, "numerics.start_grid": "none"}), build_progress=False).summary()
-    warm = simulate(load_config(**{**base, "numerics.start_grid": "10x6"}), build_progress=False).summary()
+    monkeypatch.setattr(ET, "START_MAX_NODES", 59)
+    assert auto_start_grid(19, 11) == (10, 6) and auto_start_grid(10, 6) == (10, 6)
+    warm = simulate(load_config(**{**base, "numerics.start_grid": "auto"}), build_progress=False).summary()
     assert rest["converged"] and warm["converged"]
     assert warm["start"]["grid"] == "10x6" and warm["start"]["converged"]
+    assert warm["start"]["start"] is None
     assert warm["cycles"] < rest["cycles"]
     c = 35.0
     assert abs(warm["h_min_um"] - rest["h_min_um"]) < 0.01 * c
@@ -159,3 +167,15 @@ def test_periodic_extrapolation_shortens_a_slow_cycle():
     assert abs(extra["h_min_um"] - plain["h_min_um"]) < 0.01 * c
     for k in ("e_t_range_um", "e_b_range_um"):
         assert np.allclose(extra[k], plain[k], atol=0.02 * c), k
+
+
+def test_auto_start_grid_goes_down_by_levels_to_the_default_size():
+    """145x81 -> 73x41 -> 37x21 (within 777 nodes: from rest); grids that do not halve take
+    every second node rounded up, and the last level is the finest subsampling within 777."""
+    from taichi_lube.engine.cycle import auto_start_grid
+
+    assert auto_start_grid(145, 81) == (73, 41) and auto_start_grid(73, 41) == (37, 21)
+    assert auto_start_grid(289, 161) == (145, 81)
+    assert auto_start_grid(100, 60) == (51, 31) and auto_start_grid(51, 31) == (26, 16)
+    assert auto_start_grid(38, 21) == (20, 11)
+    assert auto_start_grid(9, 7) == (9, 7)          # 5x4 is no film grid: from rest

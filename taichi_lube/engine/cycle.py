@@ -358,9 +358,12 @@ class Simulation:
         if (nts, nys) == (nt, ny):
             return rest, None
         # "auto" recurses: a grid above START_MAX_NODES starts from its own coarser one
+        co = self.case.compliance
+        if co.fe_grid not in ("auto", "film") and any(a > b for a, b in zip(parse_grid(co.fe_grid), (nts, nys))):
+            co = replace(co, fe_grid="auto")    # an FE grid finer than the start grid's film: its own
         case = replace(self.case, numerics=replace(nu, grid_theta=nts, grid_axial=nys,
                                                    start_grid="auto" if nu.start_grid == "auto" else "none"),
-                       output=replace(self.case.output, fields=False))
+                       compliance=co, output=replace(self.case.output, fields=False))
         t0 = time.perf_counter()
         coarse = Simulation(case, build_progress=self.build_progress)
         res = coarse.run()
@@ -420,13 +423,15 @@ def auto_start_grid(nt, ny):
     ``START_MAX_NODES`` (it then starts from its own coarser one), else the finest subsampled
     grid within it (73x41 -> 37x21). Each level's periodic cycle is a few of the next level's
     cycles' work (N^1.2 a step) and starts it closer to its own than a jump of two levels
-    would (145x81 from 37x21: 2 cycles on 145x81)."""
+    would (145x81 from 37x21: 2 cycles on 145x81). A level with fewer than ``MIN_GRID`` nodes
+    along an axis is none: the grid itself is returned (it starts from rest)."""
+    from ..config import MIN_GRID
     from ..film.skirt import coarsened
 
     half = (-(-(nt - 1) // 2) + 1, -(-(ny - 1) // 2) + 1)
-    if half[0] * half[1] > T.START_MAX_NODES:
-        return coarsened(nt, ny, half[0] * half[1])
-    return coarsened(nt, ny, T.START_MAX_NODES)
+    start = coarsened(nt, ny, half[0] * half[1] if half[0] * half[1] > T.START_MAX_NODES else T.START_MAX_NODES)
+    # a level too coarse for a film grid: the grid starts from rest (returned as itself)
+    return start if min(start) >= MIN_GRID else (nt, ny)
 
 
 def simulate(case, progress=None, build_progress=True, observer=None) -> CycleResult:

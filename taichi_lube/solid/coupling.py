@@ -98,11 +98,11 @@ class Loading:
     def film(self, forces):
         return self.film_op(forces)
 
-    def spectrum(self, tol):
-        """``film_op.spectrum(tol)``, kept (one eigendecomposition per analysis)."""
-        if getattr(self, "_spectrum", (None,))[0] != tol:
-            self._spectrum = (tol, self.film_op.spectrum(tol))
-        return self._spectrum[1]
+    def factors(self, tol):
+        """``film_op.factors(tol)``, kept (one eigendecomposition per analysis)."""
+        if getattr(self, "_factors", (None,))[0] != tol:
+            self._factors = (tol, self.film_op.factors(tol))
+        return self._factors[1]
 
     @property
     def has_contact(self):
@@ -301,16 +301,29 @@ class Preconditioner:
             self.U = U
             self.lu = lu_factor(W, check_finite=False)
             return
+        import scipy.sparse as sp
         import scipy.sparse.linalg as spla
 
-        V, s = loading.spectrum(rank_tol)
-        Vs = V * s
-        G = np.zeros((s.size, m))
-        G[:, k] = (V[nodes] * A[nodes, None]).T
+        # C_s ~ P V s V^T P^T: on an interpolated compliance the factor stays on the FE grid
+        # (P sparse), so each application costs two products with the FE grid's V, not the
+        # film grid's (4 times fewer rows at 145x81, where they were most of the step's time)
+        P, V, s = loading.factors(rank_tol)
+        self.P, self.Vs, self.k = P, np.ascontiguousarray(V * s), k
+        if P is None:
+            self.Gk = np.ascontiguousarray((V[nodes] * A[nodes, None]).T)         # (r, |k|)
+        else:
+            self.Vt = np.ascontiguousarray(V.T)
+            self.Gk = sp.csr_matrix(sp.csr_matrix(P)[nodes].multiply(A[nodes, None]).T)   # (n_fe, |k|)
         self.Mf = spla.splu(lin.M.tocsc())
-        Y = self.Mf.solve(np.asarray(self._BS(Vs)))
-        self.G, self.U = G, Vs
-        self.lu = lu_factor(np.eye(s.size) + G @ Y, check_finite=False)
+        self.U = self.Vs if P is None else np.asarray(P @ self.Vs)
+        Y = self.Mf.solve(np.asarray(self._BS(self.U)))
+        self.lu = lu_factor(np.eye(s.size) + self._G(Y), check_finite=False)
+
+    def _G(self, y):
+        """G y, G = V^T A E (r, m): y (m,) or (m, r)."""
+        if self.P is None:
+            return self.Gk @ y[self.k]
+        return self.Vt @ (self.Gk @ y[self.k])
 
     def _BS(self, f):
         """B S f, f a field (n,) or fields (n, r)."""
@@ -324,7 +337,8 @@ class Preconditioner:
             return _getrs(self.lu, f)
         if self.Mf is None:
             return f - self.U @ _getrs(self.lu, self._BS(f))
-        return f - self.U @ _getrs(self.lu, self.G @ self.Mf.solve(self._BS(f)))
+        w = _getrs(self.lu, self._G(self.Mf.solve(self._BS(f))))
+        return f - (self.Vs @ w if self.P is None else self.P @ (self.Vs @ w))
 
 
 def _getrs(lu, b):

@@ -125,6 +125,10 @@ class InfluenceSum:
         s, Vl = s[keep], Vl[:, keep]
         return np.ascontiguousarray(self.C[:, loaded] @ Vl / s), s
 
+    def factors(self, tol):
+        """``(None, V, s)``: :meth:`spectrum` in the form of :meth:`InterpolatedSum.factors`."""
+        return (None, *self.spectrum(tol))
+
     def _taichi(self, x):
         from .. import runtime
         from . import kernels
@@ -208,6 +212,11 @@ class InterpolatedSum:
         V, s = self.core.spectrum(tol)
         return np.asarray(self.P @ V), s
 
+    def factors(self, tol):
+        """``(P, V, s)``: the spectrum as the FE grid's factor and its interpolation,
+        C ~ (P V) diag(s) (P V)^T, without forming the film grid's (n, r) factor."""
+        return (self.P, *self.core.spectrum(tol))
+
 
 class SumOfSums:
     """``a + b`` of two influence sums on the same film grid that cannot be merged into one
@@ -242,6 +251,9 @@ class SumOfSums:
         """The two factors side by side: C ~ [V_a V_b] diag(s_a, s_b) [V_a V_b]^T."""
         (Va, sa), (Vb, sb) = self.a.spectrum(tol), self.b.spectrum(tol)
         return np.hstack([Va, Vb]), np.concatenate([sa, sb])
+
+    def factors(self, tol):
+        return (None, *self.spectrum(tol))
 
 
 FE_MAX_NODES = 2993
