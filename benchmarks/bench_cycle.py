@@ -14,7 +14,8 @@ of issue 15 is at most 20.
 empty cache folder, so the compliance build is timed too): the build, the coarse-grid start
 (``numerics.start_grid``), the cycles on the grid itself to periodicity, the cost of a step
 there in ms and in single-grid solve equivalents, the total wall time to the periodic cycle and
-the process's peak memory.
+the process's peak memory. The start column lists the levels of the start (145x81: 73x41,
+itself started from 37x21) with their cycles, and their time together.
 """
 
 from __future__ import annotations
@@ -71,7 +72,11 @@ def grid_row(spec, cold):
     step = (run - t_start) / steps
     one = single_solve_time(sim, res)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
-    print(f"| {spec} | {build:.0f} | {start.get('grid', '-')}: {start.get('cycles', '-')} cycles, {t_start:.0f} s | "
+    levels, lv = [], s["start"]
+    while lv:
+        levels.append(f"{lv['grid']} ({lv['cycles']} cycles)")
+        lv = lv.get("start")
+    print(f"| {spec} | {build:.0f} | {' <- '.join(levels) or '-'}{f', {t_start:.0f} s' if levels else ''} | "
           f"{s['cycles']} | {sim.solves / steps:.1f} | {1e3 * step:.0f} | {1e3 * one:.2f} | {step / one:.1f} | "
           f"{build + run:.0f} | {peak / 1e9:.2f} | {s['h_min_um']:.3f} | {s['p_c_max_MPa']:.2f} | {s['E_f_J']:.2f} | "
           f"{'yes' if s['converged'] else 'no'} |", flush=True)
