@@ -169,6 +169,46 @@ def test_periodic_extrapolation_shortens_a_slow_cycle():
         assert np.allclose(extra[k], plain[k], atol=0.02 * c), k
 
 
+def test_a_cycle_that_fails_from_an_extrapolated_start_reruns_from_the_plain_one(monkeypatch):
+    """The first cycle run from an extrapolated start is made to fail at its first step: the run
+    reruns that cycle from the plain restart (the last cycle's end), extrapolates no more, and
+    reaches the plain run's periodic cycle, the failure not recorded as the run's."""
+    from examples.presets import RIGID
+    from taichi_lube.engine.cycle import Simulation
+
+    base = {**COARSE, **RIGID}
+    moved, runs = [], []
+    extrapolate, cycle = Simulation._extrapolate, Simulation._cycle
+
+    def recording(self, state, *args):
+        out = extrapolate(self, state, *args)
+        if out is not state:
+            moved.append(out)
+        return out
+
+    def failing(self, n, state, *args):
+        runs.append(any(state is m for m in moved))
+        if runs[-1] and runs.count(True) == 1:
+            return state, "injected failure at the first step"
+        return cycle(self, n, state, *args)
+
+    monkeypatch.setattr(Simulation, "_extrapolate", recording)
+    monkeypatch.setattr(Simulation, "_cycle", failing)
+    r = simulate(load_config(**{**base, "numerics.periodic_method": "extrapolate"}), build_progress=False)
+    s = r.summary()
+    monkeypatch.undo()
+    plain = simulate(load_config(**{**base, "numerics.periodic_method": "plain"}), build_progress=False).summary()
+    assert len(moved) == 1 and runs.count(True) == 1, (len(moved), runs)
+    k = runs.index(True)
+    assert runs[k + 1] is False         # the same cycle again, from the plain restart
+    assert s["converged"] and plain["converged"], s["message"]
+    assert s["cycles"] == plain["cycles"]
+    c = 35.0
+    assert abs(s["h_min_um"] - plain["h_min_um"]) < 0.01 * c
+    for key in ("e_t_range_um", "e_b_range_um"):
+        assert np.allclose(s[key], plain[key], atol=0.01 * c), key
+
+
 def test_auto_start_grid_goes_down_by_levels_to_the_default_size():
     """145x81 -> 73x41 -> 37x21 (within 777 nodes: from rest); grids that do not halve take
     every second node rounded up, and the last level is the finest subsampling within 777."""
