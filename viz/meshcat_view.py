@@ -124,7 +124,7 @@ def overlay(res, frames, exaggeration, fps=24):
     el.innerHTML = "crank angle <b>" + D.crank[n].toFixed(1) + " deg</b><br>h_min " + D.h_min_um[n].toFixed(2) +
                    " um, film p_max " + D.p_max_MPa[n].toFixed(2) + " MPa<br>" + c;
   }}
-  var m = /frame=(\d+)/.exec(location.hash);
+  var m = /frame=(\\d+)/.exec(location.hash);
   var fixed = m ? parseInt(m[1], 10) : null;
   function tick() {{
     if (typeof viewer === "undefined" || !viewer.animator) {{ show(0); return; }}
