@@ -122,6 +122,11 @@ def test_cycle_on_an_interpolated_compliance_is_its_influence_sum(interpolated_r
     tc, yc = np.linspace(0, np.pi, 10), np.linspace(0, g.L, 6)
     P = bilinear_matrix(tc, yc, g.theta, g.y)
     Cfe = sum(np.load(s["compliance"][k]["cache"])["C"] for k in ("skirt", "liner"))
+    # the FE nodes that gather no load from a loaded film node (inside the relief) were given
+    # no column; every other one was
+    fe_load = P.T @ (~g.relief).ravel().astype(float) > 0
+    assert 0 < fe_load.sum() < fe_load.size
+    assert np.all(Cfe[:, ~fe_load] == 0.0) and np.all(np.any(Cfe[:, fe_load] != 0.0, axis=0))
     C = P @ Cfe @ P.T * (~g.relief).ravel()
     f = r.fields
     for k in range(0, len(f["p"]), 9):

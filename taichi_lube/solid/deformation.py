@@ -318,8 +318,14 @@ class Elasticity:
                     C, path, cached = cp.cached_shell_compliance(shells[part], grid.theta, grid.y, loaded=loaded,
                                                                  progress=bar)
                 else:
-                    # every FE node may carry a share of the film's loads (P^T spreads them)
-                    C, path, cached = cp.cached_shell_compliance(shells[part], theta_fe, y_fe, progress=bar)
+                    # an FE node carries the share P^T spreads to it of the loaded film nodes'
+                    # forces; those inside the pin-boss relief get none and need no column (a
+                    # third of the back-substitutions of the default skirt). On a subsampled FE
+                    # grid this is the FE grid's own film mask, so the same cache file serves
+                    # that grid as a film grid (the start's middle level)
+                    fe_loaded = (P.T @ loaded.ravel().astype(float) > 0.0).reshape(nt_fe, ny_fe)
+                    C, path, cached = cp.cached_shell_compliance(shells[part], theta_fe, y_fe, loaded=fe_loaded,
+                                                                 progress=bar)
                     C = (P, C)
                 if hasattr(bar, "close"):
                     bar.close()
