@@ -286,8 +286,8 @@ def _view(args):
     with contextlib.redirect_stdout(io.StringIO()):
         vis, url = meshcat_view.serve(args.results, host=args.host, port=args.port, exaggeration=args.exaggeration,
                                       max_frames=args.frames)
-    print(f"taichi-lube: serving the cycle at {url} (Ctrl-C to stop)", flush=True)
-    _serve_until_stopped(lambda: True, lambda: meshcat_view._stop(vis))
+    _serve_until_stopped(lambda: True, lambda: meshcat_view._stop(vis),
+                         f"taichi-lube: serving the cycle at {url} (Ctrl-C to stop)")
     return 0
 
 
@@ -297,8 +297,10 @@ def _warn_if_exposed(host, what):
               file=sys.stderr)
 
 
-def _serve_until_stopped(alive, stop):
-    """Wait until Ctrl-C, SIGTERM or ``alive()`` turns false; then ``stop()``."""
+def _serve_until_stopped(alive, stop, banner):
+    """Print ``banner``, then wait until Ctrl-C, SIGTERM or ``alive()`` turns false; then
+    ``stop()``. The handlers are installed before the banner, so a Ctrl-C sent as soon as it
+    shows is never lost (a process started with SIGINT ignored would otherwise serve on)."""
     import contextlib
     import signal
 
@@ -311,6 +313,7 @@ def _serve_until_stopped(alive, stop):
     signal.signal(signal.SIGINT, _interrupt)
     try:
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C or SIGTERM ends the serving
+            print(banner, flush=True)
             while alive():
                 time.sleep(0.5)
     finally:
@@ -364,8 +367,8 @@ def main(argv=None) -> int:
             if args.serve:
                 _warn_if_exposed(args.host, "this recording")
                 proc, url = serve_web(args.rrd, host=args.host)
-                print(f"taichi-lube: serving the recording at {url} (Ctrl-C to stop)", flush=True)
-                _serve_until_stopped(lambda: proc.poll() is None, lambda: (proc.terminate(), proc.wait(10)))
+                _serve_until_stopped(lambda: proc.poll() is None, lambda: (proc.terminate(), proc.wait(10)),
+                                     f"taichi-lube: serving the recording at {url} (Ctrl-C to stop)")
             return 0
         if args.command == "view":
             return _view(args)

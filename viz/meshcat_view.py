@@ -258,6 +258,11 @@ def write_html(result, path, **kw):
 def _stop(vis):
     """Stop the meshcat server subprocess behind ``vis``."""
     win = getattr(vis, "window", None)
+    sock = getattr(win, "zmq_socket", None)
+    if sock is not None:
+        # unsent requests would hold the process at exit once the server is gone (zmq's
+        # default linger is forever)
+        sock.close(linger=0)
     proc = getattr(win, "server_proc", None)
     if proc is not None:
         proc.terminate()
