@@ -53,9 +53,9 @@ MAX_SLOPE = 1.0
 """Largest waviness slope 2 pi Omega / lambda: Johnson's contact and the flow factors assume a
 gently wavy surface."""
 MAX_GRID = 4097
+"""Most film nodes along one axis (the memory estimate of ``preflight`` bounds the product)."""
 MIN_GRID = 5
 """Fewest nodes along either axis of the film grid."""
-"""Most film nodes along one axis (the memory estimate of ``preflight`` bounds the product)."""
 
 
 def _suggest(name, options):
