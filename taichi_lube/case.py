@@ -158,6 +158,10 @@ class Numerics:
                                 "pressure act on both skirt and barrel, action and reaction) or paper "
                                 "(the split of the paper's eqs. 5a-5b: the skirt under the film "
                                 "pressure, the barrel under the contact pressure)", ("total", "paper"))
+    time_scheme: str = key("choice", "bdf2", "time differences of the squeeze term and the equations of "
+                           "motion: bdf2 (second order) or euler (backward Euler, MODEL.md's; first "
+                           "order: the contact's share of the load then moves by tens of percent "
+                           "between 1 and 0.5 deg steps, docs/cycle.md)", ("bdf2", "euler"))
     reynolds_tol: float = key("ratio", 1e-7, "relative residual of each film solve")
     newton_tol: float = key("ratio", 1e-6, "normalised residual of the equations of motion (above the "
                             "film forces' noise, about reynolds_tol)")

@@ -15,6 +15,10 @@ Journal bearing, ``h = c (1 + eps cos theta)``, ``x = R theta``:
   p = 3 mu U / (R c^2) * (L^2/4 - z^2) eps sin(th) / (1 + eps cos(th))^3, kept where > 0
   (half Sommerfeld, 0 < theta < pi).
 
+Squeeze film between parallel plates (infinitely wide), y in [0, L], uniform gap h(t), ``p = 0``
+at both ends, full film: ``d/dy(h^3/(12 mu) dp/dy) = dh/dt`` gives
+    p = 6 mu (dh/dt) / h^3 * y (y - L)
+
 Load components are ``W_cos = iint p cos(theta) R dtheta dz`` (along the line of centres, from
 the minimum gap at theta = pi toward theta = 0) and ``W_sin = iint p sin(theta) R dtheta dz``.
 """
@@ -48,6 +52,12 @@ class ReferenceSolutions:
     def slider_peak(*, K, mu, U, B, h0):
         """(X of the peak, peak pressure [Pa])."""
         return (1.0 + K) / (2.0 + K), 6.0 * mu * U * B / h0 ** 2 * K / (4.0 * (1.0 + K) * (2.0 + K))
+
+    # --- parallel-plate squeeze film --------------------------------------------------
+    @staticmethod
+    def squeeze_plates_pressure(y, *, L, mu, h, h_dot):
+        y = np.asarray(y, dtype=float)
+        return 6.0 * mu * h_dot / h ** 3 * y * (y - L)
 
     # --- long journal, full Sommerfeld ------------------------------------------------
     @staticmethod

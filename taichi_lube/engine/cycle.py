@@ -58,6 +58,7 @@ class Stepper:
         self.dt = dt
         self.F_ref, self.M_ref = F_ref, M_ref
         self.M = piston.mass_matrix()
+        self.bdf2 = numerics.time_scheme == "bdf2"
         self.J = None                   # the last step's Jacobian (carried, Broyden-updated)
         self.fresh_jacobians = 0
 
@@ -66,11 +67,25 @@ class Stepper:
         ev = self.model.evaluate(e, state, crank)
         loads = self.model.loads(ev, crank)
         fl, cl = loads.film, loads.contact
-        e_ddot = (e - 2.0 * state.e1 + state.e2) / self.dt ** 2
+        e_ddot = self.acceleration(e, state)
         rhs = self.piston.applied(fl.F + cl.F, fl.M + cl.M, fl.F_f + cl.F_f, fl.M_f + cl.M_f, crank.F_G,
                                   crank.z_ddot, crank.phi)
         r = self.M @ e_ddot - rhs
         return np.array([r[0] / self.F_ref, r[1] / self.M_ref]), ev, loads
+
+    def acceleration(self, e, state: StepState):
+        """e'' [m/s^2] at the step's end ``e``: the second backward difference, or under
+        ``time_scheme = "bdf2"`` (once three steps are known) the second-order one-sided
+        ``(2 e - 5 e1 + 4 e2 - e3)/dt^2``, whose roots for e'' = 0 (1, 1, 1/2) keep it stable."""
+        if self.bdf2 and state.e3 is not None:
+            return (2.0 * e - 5.0 * state.e1 + 4.0 * state.e2 - state.e3) / self.dt ** 2
+        return (e - 2.0 * state.e1 + state.e2) / self.dt ** 2
+
+    def velocity(self, e, state: StepState):
+        """e' [m/s] at the step's end, of the same order as the film's squeeze term."""
+        if self.bdf2:
+            return (3.0 * e - 4.0 * state.e1 + state.e2) / (2.0 * self.dt)
+        return (e - state.e1) / self.dt
 
     def jacobian(self, x, R, state, crank):
         """Forward-difference Jacobian of the normalised residual [1/m]; the elastic model
@@ -328,7 +343,7 @@ class Simulation:
                 e, ev, loads, info = self.step(n * self.step_deg, state)
             except (StepError, ConvergenceError) as exc:
                 return state, str(exc)
-            result.record(e, (e - state.e1) / self.dt, ev, loads, info, self.side_force(loads, info.crank))
+            result.record(e, self.stepper.velocity(e, state), ev, loads, info, self.side_force(loads, info.crank))
             if on_step is not None:
                 on_step(cycle, n, result.last(), (ev.sol.p, ev.sol.g, ev.P_c))
             state = state.advance(e, ev.h, ev.sol.g, ev.sol.p, *self.model.end_step(state), ev.P_c)
@@ -413,7 +428,8 @@ class Simulation:
         shift = rho / (1.0 - rho) * r
         dh = self.grid.thickness(0.0, shift[0], shift[1]) - self.grid.f
         moved = replace(state, e1=state.e1 + shift, e2=state.e2 + shift,
-                        e3=None if state.e3 is None else state.e3 + shift, h=state.h + dh)
+                        e3=None if state.e3 is None else state.e3 + shift, h=state.h + dh,
+                        h2=None if state.h2 is None else state.h2 + dh)
         return state if moved.h.min() <= 0.0 else moved
 
 

@@ -61,11 +61,18 @@ class RigidSkirt:
     def solve_film(self, h, state: StepState, v, p0, g0, tol):
         """One transient film solve at ``h`` [m], sliding at ``v`` [m/s], warm-started."""
         t0 = time.perf_counter()
-        sol = solve(self.problem, h, (0.0, v), transient=Transient(self.dt, state.h, state.g), p0=p0, g0=g0,
+        sol = solve(self.problem, h, (0.0, v), transient=self.transient(state), p0=p0, g0=g0,
                     tol=tol)
         self.film_seconds += time.perf_counter() - t0
         self.solves += 1
         return sol
+
+    def transient(self, state: StepState) -> Transient:
+        """The squeeze term's history: the last film, and under ``numerics.time_scheme =
+        "bdf2"`` the one before it (once known: the first step from rest is Euler)."""
+        if self.numerics.time_scheme == "bdf2" and state.h2 is not None:
+            return Transient(self.dt, state.h, state.g, state.h2, state.g2)
+        return Transient(self.dt, state.h, state.g)
 
     def evaluate(self, e, state: StepState, crank: Crank) -> Evaluation:
         h = self.grid.thickness(self.c, e[0], e[1])

@@ -41,6 +41,8 @@ class StepState:
     d_s3: np.ndarray | None         # deformation's predictor
     d_c: np.ndarray                 # barrel opening at n-1 [m]
     P_c: np.ndarray                 # contact pressure at n-1 [Pa] (warm start)
+    h2: np.ndarray | None = None    # film and fill at n-2 (None until known): the BDF2 squeeze
+    g2: np.ndarray | None = None
 
     @classmethod
     def at_rest(cls, h0) -> "StepState":
@@ -50,7 +52,7 @@ class StepState:
 
     def advance(self, e, h, g, p, d_s, d_c, P_c) -> "StepState":
         """The state after a step that ended at ``e`` with this film and deformation."""
-        return StepState(e, self.e1, self.e2, h, g, p, d_s, self.d_s, self.d_s2, d_c, P_c)
+        return StepState(e, self.e1, self.e2, h, g, p, d_s, self.d_s, self.d_s2, d_c, P_c, self.h, self.g)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,8 @@ periodic axis the last node is one step short of the period. Coefficient arrays:
   nodes f-1 and f (face 0 and face nx are the domain's edges, equal on a periodic axis);
 - ``hx`` (nx+1, ny): x-face Couette coefficient Ux/2 * h_c [m^2/s];
 - ``ky``, ``hy`` (nx, ny+1): the same for y;
-- ``sq`` (nx, ny): h/dt [m/s] (0 when steady); ``s0`` (nx, ny): g_old h_old/dt [m/s];
+- ``sq`` (nx, ny): c_now h [m/s] (0 when steady); ``s0`` (nx, ny): the older states' part
+  c_old g_old h_old + c_older g_older h_older [m/s] (``problem.Transient.coefficients``);
 - ``fixed`` (nx, ny) int32: 1 where the pressure is prescribed (Dirichlet edges, masks).
 
 Mass balance at a free node, per unit area [m/s] (docs/derivations.md; MODEL.md eq. 3):
@@ -19,7 +20,8 @@ Mass balance at a free node, per unit area [m/s] (docs/derivations.md; MODEL.md 
 - Couette flux through a face: U/2 * (mean hc of the two nodes) * g taken upwind of the face
   (upwinding acts on g only, so full-film solutions keep second order); an edge that is not
   periodic has a half-wide control volume, and fluid entering through it carries ``g_in``;
-- squeeze by backward Euler, (g h - g_old h_old)/dt.
+- squeeze by backward Euler, (g h - g_old h_old)/dt, or BDF2,
+  (3 g h - 4 g_old h_old + g_older h_older)/(2 dt): bP g - s0 either way.
 
 The local problem of one node with its neighbours frozen (``local_solution``), under
 ``mode`` 0 linear (full Sommerfeld), 1 Swift-Stieber projection (p >= p_cav, g = 1) or 2 JFO
@@ -108,10 +110,11 @@ def faces(k, hc, u, axis, periodic):
     return np.ascontiguousarray(np.moveaxis(kf, 0, axis)), np.ascontiguousarray(np.moveaxis(hf, 0, axis))
 
 
-def assemble(h, U, dt, h_old, g_old, *, mu, ax, ay, cavitation, p_cav, g_in, flow_factors, fixed_mask,
+def assemble(h, U, transient, *, mu, ax, ay, cavitation, p_cav, g_in, flow_factors, fixed_mask,
              p_fixed) -> tuple[Discretisation, "Stencil"]:
     """The coefficients and stencil of the film ``h`` [m] (inputs already validated:
-    ``problem.FilmProblem`` does that once). ``U`` (Ux, Uy) [m/s]; ``dt`` [s] None when steady.
+    ``problem.FilmProblem`` does that once). ``U`` (Ux, Uy) [m/s]; ``transient`` a
+    ``problem.Transient``, None when steady.
 
     The residual's scale is the largest source term: the balance with p = 0 and g = 1 on the
     free nodes (Couette, squeeze and fixed-pressure contributions)."""
@@ -127,12 +130,15 @@ def assemble(h, U, dt, h_old, g_old, *, mu, ax, ay, cavitation, p_cav, g_in, flo
     base = h ** 3 / (12.0 * mu)
     kx, hx = faces(ffv.phi_x * base, ffv.hc_x, U[0], 0, ax.periodic)
     ky, hy = faces(ffv.phi_y * base, ffv.hc_y, U[1], 1, ay.periodic)
-    if dt is None:
+    if transient is None:
         sq = np.zeros_like(h)
         s0 = np.zeros_like(h)
     else:
-        sq = h / dt
-        s0 = g_old * h_old / dt
+        c_now, c_old, c_older = transient.coefficients
+        sq = c_now * h
+        s0 = c_old * transient.g_old * transient.h_old
+        if c_older:
+            s0 = s0 + c_older * transient.g_older * transient.h_older
 
     fixed = np.zeros((nx, ny), dtype=np.int32)
     pf = np.zeros((nx, ny))

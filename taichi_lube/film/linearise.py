@@ -133,10 +133,11 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
 
 
 def film_linearisation(sol, h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, dt=None,
-                       h_old=None, g_old=None, flow_factors=None, fixed=None, p_fixed=0.0) -> FilmLinearisation:
+                       h_old=None, g_old=None, h_older=None, g_older=None, flow_factors=None, fixed=None,
+                       p_fixed=0.0) -> FilmLinearisation:
     """:func:`linearise` with the arguments of ``solve_reynolds`` (the one-call convenience)."""
     h = film_thickness("h", h)
     problem = FilmProblem.build(h.shape, dx, dy, mu=mu, bc=bc, cavitation=cavitation, p_cav=p_cav, g_in=g_in,
                                 flow_factors=flow_factors, fixed=fixed, p_fixed=p_fixed)
-    transient = None if dt is None else problem.transient(dt, h_old, g_old)
+    transient = None if dt is None else problem.transient(dt, h_old, g_old, h_older, g_older)
     return linearise(problem, replace(sol, h=h, U=problem.velocity(U), transient=transient))

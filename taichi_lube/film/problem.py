@@ -26,12 +26,26 @@ BC_KEYS = ("x-", "x+", "y-", "y+")
 
 @dataclass(frozen=True)
 class Transient:
-    """The previous state of a transient solve: the squeeze term is backward Euler over ``dt``
-    [s], ``(g h - g_old h_old)/dt``, so successive solves conserve the fluid volume."""
+    """The previous states of a transient solve, steps of ``dt`` [s] apart. The squeeze term is
+    backward Euler, ``(g h - g_old h_old)/dt``, or with the state before that as well
+    (``h_older``, ``g_older``) the second-order BDF2,
+    ``(3 g h - 4 g_old h_old + g_older h_older)/(2 dt)``. Both are conservative: successive
+    solves conserve the fluid volume (BDF2 the volume ``(3 m_n - m_n-1)/2``, docs/derivations.md
+    section 3b)."""
 
     dt: float
-    h_old: np.ndarray      # film thickness at the previous step [m]
-    g_old: np.ndarray      # fill fraction at the previous step [-]
+    h_old: np.ndarray                   # film thickness at the previous step [m]
+    g_old: np.ndarray                   # fill fraction at the previous step [-]
+    h_older: np.ndarray | None = None   # the same, a step before that (BDF2), or None (Euler)
+    g_older: np.ndarray | None = None
+
+    @property
+    def coefficients(self):
+        """(c_now, c_old, c_older) [1/s]: the squeeze term is ``c_now g h - c_old g_old h_old -
+        c_older g_older h_older``."""
+        if self.h_older is None:
+            return 1.0 / self.dt, 1.0 / self.dt, 0.0
+        return 1.5 / self.dt, 2.0 / self.dt, -0.5 / self.dt
 
 
 @dataclass(frozen=True)
@@ -104,18 +118,27 @@ class FilmProblem:
             raise ValueError(f"{name}: expected shape {self.shape} (the problem's grid), got {h.shape}")
         return h
 
-    def transient(self, dt, h_old, g_old=None) -> Transient:
-        """A checked :class:`Transient` (``g_old`` defaults to a full film)."""
+    def transient(self, dt, h_old, g_old=None, h_older=None, g_older=None) -> Transient:
+        """A checked :class:`Transient` (fill fractions default to a full film); ``h_older``
+        makes it BDF2."""
         dt = positive_scalar("dt", dt)
         if h_old is None:
             raise ValueError("h_old: required with dt (film thickness [m] at the previous step)")
-        h_old = as_float_array("h_old", h_old, self.shape)
-        if np.any(h_old <= 0.0):
-            raise ValueError(f"h_old: film thickness must be > 0, got min {h_old.min():g} m")
-        g_old = np.ones(self.shape) if g_old is None else as_float_array("g_old", g_old, self.shape)
-        if np.any((g_old < 0.0) | (g_old > 1.0)):
-            raise ValueError("g_old: fill fraction must lie in [0, 1]")
-        return Transient(dt, h_old, g_old)
+        h_old, g_old = self._state("h_old", h_old, "g_old", g_old)
+        if h_older is None:
+            if g_older is not None:
+                raise ValueError("g_older: given without h_older (the film two steps back, for BDF2)")
+            return Transient(dt, h_old, g_old)
+        return Transient(dt, h_old, g_old, *self._state("h_older", h_older, "g_older", g_older))
+
+    def _state(self, h_name, h, g_name, g):
+        h = as_float_array(h_name, h, self.shape)
+        if np.any(h <= 0.0):
+            raise ValueError(f"{h_name}: film thickness must be > 0, got min {h.min():g} m")
+        g = np.ones(self.shape) if g is None else as_float_array(g_name, g, self.shape)
+        if np.any((g < 0.0) | (g > 1.0)):
+            raise ValueError(f"{g_name}: fill fraction must lie in [0, 1]")
+        return h, g
 
     @staticmethod
     def velocity(U) -> tuple:
@@ -130,9 +153,7 @@ class FilmProblem:
 
     def discretise(self, h, U, transient: Transient | None = None) -> tuple[Discretisation, Stencil]:
         """The coefficients and stencil at the film ``h`` (checked already)."""
-        dt, h_old, g_old = (None, None, None) if transient is None else (transient.dt, transient.h_old,
-                                                                          transient.g_old)
-        return assemble(h, U, dt, h_old, g_old, mu=self.mu, ax=self.x, ay=self.y, cavitation=self.cavitation,
+        return assemble(h, U, transient, mu=self.mu, ax=self.x, ay=self.y, cavitation=self.cavitation,
                         p_cav=self.p_cav, g_in=self.g_in, flow_factors=self.flow_factors,
                         fixed_mask=self.fixed, p_fixed=self.p_fixed)
 

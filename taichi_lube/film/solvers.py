@@ -140,7 +140,7 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
 
 
 def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.0,
-                   dt=None, h_old=None, g_old=None, flow_factors=None,
+                   dt=None, h_old=None, g_old=None, h_older=None, g_older=None, flow_factors=None,
                    p0=None, g0=None, tol=1e-8, max_iter=200_000, backend="taichi",
                    fixed=None, p_fixed=0.0, omega=None, raise_on_failure=True, solver="auto"):
     """Solve the (average) Reynolds equation with cavitation on a uniform grid.
@@ -170,6 +170,9 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
     dt, h_old, g_old : float, array, array, optional
         Transient squeeze term by backward Euler, ``(g h - g_old h_old)/dt``; ``h_old`` is
         required with ``dt``, ``g_old`` defaults to 1.
+    h_older, g_older : arrays, optional
+        The film a step before ``h_old`` (``g_older`` defaults to 1): the squeeze term is then
+        BDF2, ``(3 g h - 4 g_old h_old + g_older h_older)/(2 dt)``, second order in ``dt``.
     flow_factors : callable, optional
         A model from :mod:`taichi_lube.flow_factors` (h -> FlowFactors); None is smooth.
     p0, g0 : arrays, optional
@@ -207,9 +210,12 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
                                 flow_factors=flow_factors, fixed=fixed, p_fixed=p_fixed)
     transient = None
     if dt is not None:
-        transient = problem.transient(dt, h_old, g_old)
-    elif h_old is not None or g_old is not None:
-        raise ValueError("h_old/g_old: given without dt; pass dt [s] for a transient solve")
+        transient = problem.transient(dt, h_old, g_old, h_older, g_older)
+    else:
+        given = [k for k, a in (("h_old", h_old), ("g_old", g_old), ("h_older", h_older), ("g_older", g_older))
+                 if a is not None]
+        if given:
+            raise ValueError(f"{'/'.join(given)}: given without dt; pass dt [s] for a transient solve")
     return solve(problem, h, U, transient=transient, p0=p0, g0=g0, tol=tol, max_iter=max_iter,
                  backend=backend, solver=solver, omega=omega, raise_on_failure=raise_on_failure)
 

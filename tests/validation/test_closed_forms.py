@@ -82,3 +82,34 @@ def test_observed_order_is_two():
         dx, err = fn()
         assert len(dx) >= 3
         assert 1.9 < cs.fitted_order(dx, err) < 2.1
+
+
+@pytest.mark.parametrize("scheme", ["euler", "bdf2"])
+def test_squeeze_film_time_order(scheme):
+    # plates oscillating in full film, h = h0 (1 + A sin(w t)): the pressure at t* against the
+    # closed form at three steps. The y-discretisation is exact for the parabola, so what is
+    # left is the squeeze rate's time error, whose leading term is known: backward Euler's
+    # (dt/2) h''/h' = (dt/2) w tan(w t*), BDF2's (dt^2/3) (d3h/dt3)/h' = -(dt^2/3) w^2
+    L, mu, h0, A, T = 0.02, 0.01, 10e-6, 0.3, 1e-2
+    w = 2 * np.pi / T
+    ny = 41
+    y = np.linspace(0.0, L, ny)
+
+    def gap(t):
+        return h0 * (1.0 + A * np.sin(w * t))
+
+    t_end = 0.1 * T
+    exact = RS.squeeze_plates_pressure(y, L=L, mu=mu, h=gap(t_end), h_dot=h0 * A * w * np.cos(w * t_end))
+    bc = {"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 0.0}
+    dts, errs = [], []
+    for n in (30, 60, 120):
+        dt = t_end / n
+        hist = [np.full((3, ny), gap(k * dt)) for k in range(n + 1)]
+        older = {} if scheme == "euler" else dict(h_older=hist[n - 2])
+        sol = solve_reynolds(hist[n], 1e-3, L / (ny - 1), mu=mu, U=(0.0, 0.0), bc=bc, cavitation="none",
+                             dt=dt, h_old=hist[n - 1], tol=1e-12, **older)
+        dts.append(dt)
+        errs.append(np.abs(sol.p[1] - exact).max() / np.abs(exact).max())
+    lead = dts[-1] / 2 * w * np.tan(w * t_end) if scheme == "euler" else dts[-1] ** 2 / 3 * w ** 2
+    assert cs.fitted_order(dts, errs) == pytest.approx(1.0 if scheme == "euler" else 2.0, abs=0.05)
+    assert errs[-1] == pytest.approx(lead, rel=0.02)

@@ -96,8 +96,9 @@ def test_first_lobe_equals_swift_stieber():
     assert np.abs(jfo.p - ss.p).max() > 1e-2 * jfo.p.max()
 
 
-@pytest.mark.parametrize("backend", ["taichi", "scipy"])
-def test_transient_volume_changes_by_the_net_boundary_flux(backend):
+@pytest.mark.parametrize("backend, scheme", [("taichi", "euler"), ("scipy", "euler"), ("taichi", "bdf2"),
+                                             ("scipy", "bdf2")])
+def test_transient_volume_changes_by_the_net_boundary_flux(backend, scheme):
     # a 2-D gap that converges-diverges along x, varies across y, and squeezes and opens
     nx, ny = 48, 9
     Lx, Ly = 0.02, 0.01
@@ -117,17 +118,29 @@ def test_transient_volume_changes_by_the_net_boundary_flux(backend):
     sol = solve_reynolds(h_old, dx, dy, mu=MU, U=(U, 0.0), bc=bc, tol=1e-11, backend=backend)
     g_old = sol.g
     free = np.s_[1:-1, :]
+
+    def volume(h, g):
+        return np.sum((g * h * dx * wy[None, :])[free])
+
     seen_cavity_change = []
+    older = None            # (h, g) two steps back: BDF2 from the second step on
     for n in range(1, 21):
         h = gap(n * dt)
+        hist = {} if scheme == "euler" or older is None else dict(h_older=older[0], g_older=older[1])
         sol = solve_reynolds(h, dx, dy, mu=MU, U=(U, 0.0), bc=bc, dt=dt, h_old=h_old, g_old=g_old,
-                             p0=sol.p, g0=sol.g, tol=1e-11, backend=backend)
+                             p0=sol.p, g0=sol.g, tol=1e-11, backend=backend, **hist)
         assert_complementarity(sol)
-        dV = np.sum(((sol.g * h - g_old * h_old) * dx * wy[None, :])[free])
+        # the volume each scheme conserves: BDF2 balances (3 V_n - 4 V_n-1 + V_n-2)/2 against
+        # the net flux of step n, i.e. (3 V_n - V_n-1)/2 changes by the flux times dt
+        if hist:
+            dV = 1.5 * volume(h, sol.g) - 2.0 * volume(h_old, g_old) + 0.5 * volume(*older)
+        else:
+            dV = volume(h, sol.g) - volume(h_old, g_old)
         q = face_flux_x(h, sol.p, sol.g, dx, MU, U) @ wy   # per face, integrated over y
         net_in = q[0] - q[-1]
         assert dV / dt == pytest.approx(net_in, rel=1e-6, abs=1e-9 * abs(q[0]))
         seen_cavity_change.append(int((sol.g < 1).sum()))
+        older = (h_old, g_old)
         h_old, g_old = h, sol.g
     assert max(seen_cavity_change) > min(seen_cavity_change)   # the cavity grew and shrank
 
