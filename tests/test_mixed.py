@@ -6,12 +6,16 @@ import pytest
 
 from conftest import COARSE
 from examples import amplitude_study
+from examples.presets import COARSE as COARSE_ELASTIC
 from taichi_lube import load_config, simulate
 
 
 @pytest.fixture(scope="module")
 def study():
-    return dict(amplitude_study.run((12, 14, 16), **COARSE))
+    """The paper's mixed case, the elastic default, at coarse settings. (The rigid calibration
+    touches in the intake stroke too, at one corner node, once the time steps resolve it:
+    under backward Euler's damping at 4 deg it did not.)"""
+    return dict(amplitude_study.run((12, 14, 16), **COARSE_ELASTIC))
 
 
 @pytest.mark.slow
@@ -34,9 +38,11 @@ def test_above_it_contact_appears_near_firing_tdc_and_pins_the_film(study, coars
     for om, s in study.items():
         assert om > h_free and s["converged"], s["message"]
         ranges = s["contact_ranges_deg"]
-        assert ranges and all(330 <= a <= b <= 440 for a, b in ranges), ranges
-        # one contact period: at its end the rigid corner's load flickers about the 1%
-        # threshold for a few single steps (4 deg), which carry little of the contact
+        # in the power stroke only, starting just after firing TDC
+        assert ranges and all(360 <= a <= b <= 540 for a, b in ranges), ranges
+        assert ranges[0][0] <= 400, ranges
+        # one main contact period, which carries most of it (a short second one near 480 deg
+        # is part of the converged solution: it shows at 0.25 deg under Euler as well)
         widths = [b - a + 4 for a, b in ranges]
         assert max(widths) >= 0.8 * sum(widths), ranges
         assert s["h_min_um"] == pytest.approx(om, rel=0.01)     # the contact holds h near Omega
@@ -93,7 +99,8 @@ def test_default_case_touches_after_firing_tdc_on_the_default_grid(default_mixed
     s = default_mixed.summary()
     assert s["converged"], s["message"]
     ranges = s["contact_ranges_deg"]
-    assert ranges and all(360 <= a <= b <= 480 for a, b in ranges), ranges
+    # the power stroke (the main contact from 382 deg, a short second one at 484-492 deg)
+    assert ranges and all(360 <= a <= b <= 540 for a, b in ranges) and ranges[0][0] <= 400, ranges
     assert s["h_min_um"] == pytest.approx(12.0, rel=0.03)        # the contact holds h near Omega
     assert 0 < s["E_c_over_E_f"] < 0.5
     # the elastic skirt spreads the contact: no rigid-corner point load (285 MPa on this grid)

@@ -87,20 +87,48 @@ class Stepper:
             return (3.0 * e - 4.0 * state.e1 + state.e2) / (2.0 * self.dt)
         return (e - state.e1) / self.dt
 
-    def jacobian(self, x, R, state, crank):
-        """Forward-difference Jacobian of the normalised residual [1/m]; the elastic model
-        measures its deformation's sensitivity from the same evaluations."""
+    def jacobian(self, x, R, state, crank, ev=None):
+        """Forward-difference Jacobian of the normalised residual [1/m] at ``x`` (evaluated as
+        ``ev``); the elastic model measures its deformation's sensitivity from the same
+        evaluations.
+
+        The rigid skirt's contact part is differentiated analytically instead (Johnson's
+        dP_c/dh at the nodes in contact, through the loads, which are linear in P_c), and the
+        differences see its film alone. A corner node in contact carries a fraction of a
+        nanometre of penetration, less than the difference step, with dP_c/dh ~ 1e15 Pa/m: its
+        secant over the step errs by more than the film's whole stiffness, which the columns
+        then lose to cancellation, and the Newton steps in the film's soft direction (a tilt
+        about the contact node) become nanometres long and the line search cuts them to
+        nothing."""
         self.fresh_jacobians += 1
         J = np.empty((2, 2))
         du = T.JACOBIAN_STEP * self.c
         probe = self.model.probe_start()
+        analytic = ev is not None and not self.model.elastic and bool((ev.P_c > 0).any())
+        if analytic:
+            base = self.contact_part(ev.P_c, crank)
+            dPdh = self.model.contact_stiffness(ev.P_c)
         for k in range(2):
             xp = x.copy()
             xp[k] += du
-            J[:, k] = (self.residual(xp, state, crank)[0] - R) / du
+            Rp, evp, _ = self.residual(xp, state, crank)
+            if analytic:
+                dh = self.model.grid.thickness(0.0, *np.eye(2)[k]) - self.model.grid.f      # dh/de_k
+                Rp = Rp - (self.contact_part(evp.P_c, crank) - base)
+                J[:, k] = (Rp - R) / du + self.contact_part(dPdh * dh, crank)
+            else:
+                J[:, k] = (Rp - R) / du
             self.model.probe_column(probe, k, du)
         self.model.probe_end(probe)
         return J
+
+    def contact_part(self, P, crank):
+        """The contact pressure field ``P`` [Pa]'s part of the normalised residual: linear in
+        ``P`` (the contact loads are, and they enter the equations of motion linearly)."""
+        cl = self.model.contact_loads(P, crank)
+        F = cl.F + cl.F_f * np.tan(crank.phi)
+        M = cl.M + cl.M_f
+        return -np.array([F / self.F_ref, M / self.M_ref])
 
     def step(self, crank: Crank, state: StepState):
         """Solve the step ending at ``crank``; return (e, evaluation, loads, StepInfo)."""
@@ -131,7 +159,7 @@ class Stepper:
             if np.max(np.abs(R)) <= nu.newton_tol:
                 break
             if J is None:
-                J, fresh = self.jacobian(x, R, state, crank), True
+                J, fresh = self.jacobian(x, R, state, crank, ev), True
             try:
                 dx = -np.linalg.solve(J, R)
             except np.linalg.LinAlgError:
@@ -400,8 +428,16 @@ class Simulation:
         h = self.grid.thickness(self.c, cs.e1[0], cs.e1[1]) + d_s + d_c
         if h.min() <= 0.0:
             return rest, dict(info, converged=False)
+        h2 = g2 = None
+        if cs.h2 is not None:
+            # the film a step earlier, for BDF2: its opening (film less the rigid gap) carried over
+            h2 = self.grid.thickness(self.c, *cs.e2) + fine(cs.h2 - coarse.grid.thickness(self.c, *cs.e2))
+            g2 = fine(cs.g2, 0.0, 1.0)
+            if h2.min() <= 0.0:
+                h2 = g2 = None
         state = StepState(cs.e1.copy(), cs.e2.copy(), None if cs.e3 is None else cs.e3.copy(), h,
-                          fine(cs.g, 0.0, 1.0), fine(cs.p, 0.0), d_s, fine(cs.d_s2), fine(cs.d_s3), d_c, P_c)
+                          fine(cs.g, 0.0, 1.0), fine(cs.p, 0.0), d_s, fine(cs.d_s2), fine(cs.d_s3), d_c, P_c,
+                          h2, g2)
         return state, info
 
     def _extrapolate(self, state: StepState, e_start, r, secant) -> StepState:

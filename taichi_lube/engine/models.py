@@ -85,8 +85,19 @@ class RigidSkirt:
         shear = getattr(self.problem.flow_factors, "shear", None)   # a user's model may have none: smooth
         film = film_loads(self.grid, ev.sol.p, ev.sol.g, ev.h, self.viscosity, crank.v, pis.a, pis.C_p,
                           None if shear is None else shear(ev.h))
-        con = contact_loads(self.grid, ev.P_c, crank.v, self.mu_p, pis.a, pis.C_p)
-        return Loads(film, con)
+        return Loads(film, self.contact_loads(ev.P_c, crank))
+
+    def contact_loads(self, P_c, crank: Crank):
+        """The loads of a contact pressure field ``P_c`` [Pa] (linear in it)."""
+        return contact_loads(self.grid, P_c, crank.v, self.mu_p, self.piston.a, self.piston.C_p)
+
+    def contact_stiffness(self, P_c):
+        """dP_c/dh [Pa/m] of the rigid skirt's contact at the pressures ``P_c``: 0 where there is
+        none, and where the waves are flattened (``P_c`` held at ``law.P_max``)."""
+        P = np.asarray(P_c, float)
+        _, ddelta_dP = self.law.approach(P)
+        on = (P > 0.0) & (P < (1.0 - 1e-9) * self.law.P_max) & (ddelta_dP > 0.0)
+        return np.where(on, -1.0 / (self.law.amplitude * np.where(on, ddelta_dP, 1.0)), 0.0)
 
     # ---------------------------------------------------------------- the stepper's hooks
     def reset(self):
