@@ -41,8 +41,10 @@ def single_solve_time(sim, res, every=12):
     v = res.array("v")
     tol = sim.case.numerics.reynolds_tol
     times = []
-    for k in range(1, len(f["h"]), every):
-        tr = Transient(sim.dt, f["h"][k - 1], f["g"][k - 1])
+    bdf2 = sim.case.numerics.time_scheme == "bdf2"
+    for k in range(2, len(f["h"]), every):
+        older = (f["h"][k - 2], f["g"][k - 2]) if bdf2 else ()
+        tr = Transient(sim.dt, f["h"][k - 1], f["g"][k - 1], *older)     # the cycle's own scheme
         t0 = time.perf_counter()
         solve(sim.model.problem, f["h"][k], (0.0, v[k]), transient=tr, p0=f["p"][k - 1], g0=f["g"][k - 1], tol=tol)
         times.append(time.perf_counter() - t0)

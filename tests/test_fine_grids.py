@@ -137,16 +137,18 @@ def test_cycle_on_an_interpolated_compliance_is_its_influence_sum(interpolated_r
 def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles(monkeypatch):
     """Elastic coarse case from rest against the same started by levels (``auto`` with the
     level threshold lowered so that 19x11 starts from 10x6, whose own level, 6x4, would be below
-    the 5 nodes a film axis needs, so it starts from rest): the fine grid's first cycle starts
-    nearer its periodic state, and reaches the same one to the periodicity tolerance.
+    the 5 nodes a film axis needs, so it starts from rest): fewer cycles on the fine grid, and
+    the same periodic solution to the periodicity tolerance.
 
-    Under BDF2 this mixed case's periodicity errors fall by only about 0.67 a cycle (the slow
-    mode that Euler's damping hid: 8 cycles from rest against Euler's 4), so the start's gain
-    shows in the first error (0.12 against 0.52 of the clearance) more than in the count."""
+    Under backward Euler: the start is what is tested, and Euler's damping settles this coarse
+    mixed case in 4 cycles from rest. Under BDF2 its periodicity errors fall by only about 0.67
+    a cycle (8 cycles from rest, 9 from the 10x6 start, whose first error is 0.12 of the
+    clearance against 0.52 from rest), so the count would measure that slow mode; on the
+    grids the start is for, 73x41 from 37x21 took 1 cycle under BDF2 (README)."""
     from taichi_lube.engine import tolerances as ET
     from taichi_lube.engine.cycle import auto_start_grid
 
-    base = {**COARSE, "numerics.periodic_method": "plain"}
+    base = {**COARSE, "numerics.periodic_method": "plain", "numerics.time_scheme": "euler"}
     rest = simulate(load_config(**{**base, "numerics.start_grid": "none"}), build_progress=False).summary()
     monkeypatch.setattr(ET, "START_MAX_NODES", 59)
     assert auto_start_grid(19, 11) == (10, 6) and auto_start_grid(10, 6) == (10, 6)
@@ -154,8 +156,7 @@ def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles(monkeypatc
     assert rest["converged"] and warm["converged"]
     assert warm["start"]["grid"] == "10x6" and warm["start"]["converged"]
     assert warm["start"]["start"] is None
-    assert warm["periodicity_errors"][0] < 0.5 * rest["periodicity_errors"][0]
-    assert warm["cycles"] <= rest["cycles"] + 1
+    assert warm["cycles"] < rest["cycles"]
     c = 35.0
     assert abs(warm["h_min_um"] - rest["h_min_um"]) < 0.01 * c
     for k in ("e_t_range_um", "e_b_range_um"):
