@@ -59,7 +59,10 @@ def test_contact_energy_grows_with_amplitude(study):
 
 @pytest.mark.slow
 def test_contact_friction_opposes_sliding_on_every_stroke():
+    # the rigid calibration: contact at corner nodes, in the intake stroke too under BDF2, which
+    # the Newton loop converges through with the contact's analytic Jacobian
     r = simulate(load_config(**{**COARSE, "surface.waviness_amplitude": "16 um"}))
+    assert r.converged, r.message
     v, F_fc, F_f = r.array("v"), r.array("F_fc"), r.array("F_f")
     assert np.all(F_fc * v <= 0)
     assert np.any(F_fc != 0)
