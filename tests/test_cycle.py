@@ -103,9 +103,9 @@ def test_result_files_read_back(coarse_run, tmp_path):
 @pytest.mark.slow
 def test_halving_the_crank_step_changes_h_min_little():
     # stated bound: halving the step from 1 to 0.5 deg changes h_min by less than 0.35 um
-    # (4% of h_min; 0.26 um measured on this coarse grid), and by less than halving it from
-    # 2 to 1 deg does (0.51 um): backward differences, first order once the piston slap
-    # near 368 deg is resolved
+    # (4% of h_min), and by less than halving it from 2 to 1 deg does. Measured on this coarse
+    # grid: 0.15 and 0.09 um under BDF2 (order 0.7: the piston slap near 368 deg is a switch),
+    # 0.51 and 0.26 um under backward Euler
     h = {}
     for step in (2, 1, 0.5):
         r = simulate(load_config(**{**COARSE, "numerics.crank_step": step}))
@@ -153,3 +153,31 @@ def test_carried_jacobian_gives_the_fresh_jacobian_cycle_with_fewer_solves(coars
     # the run's own count (other tests step the shared simulation further)
     carried, fresh_n = res.array("solves").sum(), fresh.array("solves").sum()
     assert carried < 0.95 * fresh_n, (carried, fresh_n)   # 0.91 measured
+
+
+def test_a_failed_bdf2_step_is_retaken_by_euler_and_reported(monkeypatch):
+    # the step at 100 deg fails once under BDF2 (as the coupled solve can where a contact ends):
+    # it is taken again by backward Euler from the same state, the run goes on, and the summary
+    # names the step; every other step keeps BDF2, so the rest of the cycle barely moves
+    from taichi_lube.engine.cycle import Simulation
+    from taichi_lube.errors import ConvergenceError
+
+    case = load_config(**{**COARSE, "numerics.max_cycles": 1})
+    ref = simulate(case, build_progress=False)
+    sim = Simulation(case, build_progress=False)
+    real = sim.step
+    failed = []
+
+    def step(deg, state):
+        if deg == 100 and state.h2 is not None and not failed:
+            failed.append(deg)
+            raise ConvergenceError("injected failure", iterations=1, residual=1.0, tol=0.0)
+        return real(deg, state)
+
+    monkeypatch.setattr(sim, "step", step)
+    res = sim.run()
+    assert failed == [100] and not res.failed, res.message
+    assert res.summary()["euler_steps_deg"] == [100.0]
+    e, e_ref = res.array("e_b"), ref.array("e_b")
+    assert np.max(np.abs(e - e_ref)) < 0.01 * sim.c
+    assert not np.array_equal(e, e_ref)              # the Euler step did change the history

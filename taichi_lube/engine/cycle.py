@@ -367,14 +367,29 @@ class Simulation:
         """Run one cycle's steps from ``state``, recording them: (the end state, None), or
         (the state reached, the failure's message) where a step fails."""
         for n in range(1, self.n_steps + 1):
+            saved = self.model.snapshot()
             try:
                 e, ev, loads, info = self.step(n * self.step_deg, state)
+                at = state
             except (StepError, ConvergenceError) as exc:
-                return state, str(exc)
-            result.record(e, self.stepper.velocity(e, state), ev, loads, info, self.side_force(loads, info.crank))
+                if state.h2 is None and state.e3 is None:
+                    return state, str(exc)
+                # a BDF2 step that fails is taken again by backward Euler, from the same state
+                # without its older history (the next step is BDF2 again): the Euler step damps
+                # what BDF2 carries, and where the coupled elastic solve does not settle at the
+                # end of a contact that is enough (the Reynolds-cavitation elastic case, 434 deg)
+                self.model.restore(saved)
+                self.stepper.J = None
+                at = replace(state, e3=None, h2=None, g2=None)
+                try:
+                    e, ev, loads, info = self.step(n * self.step_deg, at)
+                except (StepError, ConvergenceError):
+                    return state, str(exc)
+                result.euler_steps.append(float(n * self.step_deg))
+            result.record(e, self.stepper.velocity(e, at), ev, loads, info, self.side_force(loads, info.crank))
             if on_step is not None:
                 on_step(cycle, n, result.last(), (ev.sol.p, ev.sol.g, ev.P_c))
-            state = state.advance(e, ev.h, ev.sol.g, ev.sol.p, *self.model.end_step(state), ev.P_c)
+            state = at.advance(e, ev.h, ev.sol.g, ev.sol.p, *self.model.end_step(at), ev.P_c)
             if progress is not None:
                 progress(cycle, n, self.n_steps)
         return state, None

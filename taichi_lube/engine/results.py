@@ -141,6 +141,7 @@ class CycleResult:
 
     def _reset(self):
         self.crank: list[float] = []
+        self.euler_steps: list[float] = []      # crank angles [deg] a failed BDF2 step was retaken by Euler
         self.series = {k: [] for k in self.names}
         self.fields = {"p": [], "g": [], "h": [], "P_c": [], "d": []}
 
@@ -200,7 +201,8 @@ class CycleResult:
         crank = np.asarray(self.crank)
         out = dict(converged=bool(self.converged), failed=bool(self.failed), message=self.message,
                    cycles=int(self.cycle), periodicity_errors=[float(x) for x in self.cycle_errors],
-                   steps=int(len(crank)), crank_step_deg=float(self.info.crank_step_deg), rpm=float(self.info.rpm))
+                   steps=int(len(crank)), crank_step_deg=float(self.info.crank_step_deg), rpm=float(self.info.rpm),
+                   euler_steps_deg=list(self.euler_steps))
         if len(crank):
             i = int(np.argmin(s["h_min"]))
             out.update(
