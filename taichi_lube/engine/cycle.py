@@ -372,12 +372,12 @@ class Simulation:
                 e, ev, loads, info = self.step(n * self.step_deg, state)
                 at = state
             except (StepError, ConvergenceError) as exc:
-                if state.h2 is None and state.e3 is None:
-                    return state, str(exc)
+                if not self.stepper.bdf2 or (state.h2 is None and state.e3 is None):
+                    return state, str(exc)      # an Euler step already: nothing else to try
                 # a BDF2 step that fails is taken again by backward Euler, from the same state
                 # without its older history (the next step is BDF2 again): the Euler step damps
-                # what BDF2 carries, and where the coupled elastic solve does not settle at the
-                # end of a contact that is enough (the Reynolds-cavitation elastic case, 434 deg)
+                # what BDF2 carries. That rescued 19x11 at Omega = 12 um (439 deg); the elastic
+                # Reynolds-cavitation case at 434 deg fails either way
                 self.model.restore(saved)
                 self.stepper.J = None
                 at = replace(state, e3=None, h2=None, g2=None)
