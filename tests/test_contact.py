@@ -124,19 +124,15 @@ def test_rigid_contact_stiffness_is_the_slope_of_johnsons_law():
     # the rigid skirt's analytic Jacobian uses dP_c/dh = -1/(Omega d delta/dP): against central
     # differences of the law itself (h a few pm either side), from the onset to near flattening;
     # 0 where there is no contact and where the waves are flattened (P_c held at P_max)
-    from types import SimpleNamespace
-
-    from taichi_lube.engine.models import RigidSkirt
     from taichi_lube.solid.contact import Johnson
 
     om, lam, E = 12e-6, 250e-6, 1.1e11
     law = Johnson(om, lam, E)
-    model = SimpleNamespace(law=law)
     h = om * (1.0 - np.array([1e-6, 1e-5, 1e-4, 1e-3, 0.3 * K1 * u_max(om, lam)]))
     P = law.pressure(h)
-    k = RigidSkirt.contact_stiffness(model, P)
+    k = law.stiffness(P)
     dh = 1e-12
     fd = (law.pressure(h + dh) - law.pressure(h - dh)) / (2 * dh)
     assert np.all(k < 0)
     assert np.allclose(k, fd, rtol=1e-4)
-    assert np.all(RigidSkirt.contact_stiffness(model, np.array([0.0, law.P_max])) == 0.0)
+    assert np.all(law.stiffness(np.array([0.0, law.P_max])) == 0.0)

@@ -107,7 +107,7 @@ class Stepper:
         analytic = ev is not None and not self.model.elastic and bool((ev.P_c > 0).any())
         if analytic:
             base = self.contact_part(ev.P_c, crank)
-            dPdh = self.model.contact_stiffness(ev.P_c)
+            dPdh = self.model.law.stiffness(ev.P_c)
         for k in range(2):
             xp = x.copy()
             xp[k] += du

@@ -91,14 +91,6 @@ class RigidSkirt:
         """The loads of a contact pressure field ``P_c`` [Pa] (linear in it)."""
         return contact_loads(self.grid, P_c, crank.v, self.mu_p, self.piston.a, self.piston.C_p)
 
-    def contact_stiffness(self, P_c):
-        """dP_c/dh [Pa/m] of the rigid skirt's contact at the pressures ``P_c``: 0 where there is
-        none, and where the waves are flattened (``P_c`` held at ``law.P_max``)."""
-        P = np.asarray(P_c, float)
-        _, ddelta_dP = self.law.approach(P)
-        on = (P > 0.0) & (P < (1.0 - 1e-9) * self.law.P_max) & (ddelta_dP > 0.0)
-        return np.where(on, -1.0 / (self.law.amplitude * np.where(on, ddelta_dP, 1.0)), 0.0)
-
     # ---------------------------------------------------------------- the stepper's hooks
     def reset(self):
         """Forget the last evaluation (a run starts)."""

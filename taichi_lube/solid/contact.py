@@ -150,3 +150,11 @@ class Johnson:
         lg = np.log(u * self.wavelength / (4.0 * self.amplitude))
         delta = np.where(np.asarray(P) > 0, u * (K2 - K1 * lg), 0.0)
         return delta, (K2 - K1 - K1 * lg) / self.E
+
+    def stiffness(self, P):
+        """dP_c/dh [Pa/m] at contact pressures ``P``: ``-1/(Omega d delta/dP)``; 0 where there
+        is no contact, and where the waves are flattened (``P`` held at ``P_max``)."""
+        P = np.asarray(P, float)
+        _, ddelta_dP = self.approach(P)
+        on = (P > 0.0) & (P < (1.0 - 1e-9) * self.P_max) & (ddelta_dP > 0.0)
+        return np.where(on, -1.0 / (self.amplitude * np.where(on, ddelta_dP, 1.0)), 0.0)
