@@ -210,6 +210,7 @@ class ElasticSkirt(RigidSkirt):
         nu = self.numerics
         h0 = self.grid.thickness(self.c, e[0], e[1])
         warm = self._warm or CoupledState.of_step(state)
+        first = self._step_start
         d_s0 = self._predicted_deformation(e, state, warm.d_s)
         last = warm             # each film solve starts from the one before
 
@@ -225,7 +226,12 @@ class ElasticSkirt(RigidSkirt):
                            sensitivity=(lambda h, sol: linearise(self.problem, sol)) if nu.preconditioner == "film"
                            else None)
         self._warm = CoupledState(es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
-        self._secant_update(np.array(e, float), es.d_s)
+        if first:
+            # the change since the last step's evaluation is the step's motion in time as much
+            # as the response to e: a secant over it would corrupt d(d_s)/de
+            self._base = Anchor(np.array(e, float), es.d_s)
+        else:
+            self._secant_update(np.array(e, float), es.d_s)
         return Evaluation(es.h, es.sol, es.P_c, es.d_s + es.d_c, es.iterations)
 
     def _secant_update(self, e, d_s):
