@@ -171,3 +171,29 @@ def test_coupled_solve_converges_where_the_contact_ends():
     # the fixed point it reports: G(d) = d to tol, recomputed from its own film pressure
     G = m.loading.film(es.sol.p.ravel() * sim.elastic.area).reshape(es.d_s.shape)
     assert np.abs(G - es.d_s).max() <= tol
+
+
+@pytest.mark.slow
+def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
+    """Within a step, the deformation of a trial position is predicted from the last evaluated
+    one by the sensitivity d(d_s)/de. A step's first evaluation must not secant-update it against
+    the last step's: that difference is the step's motion in time, and the update put the next
+    trial's prediction 0.1 to 0.9 um off where Newton had moved the piston by nanometres. Here,
+    from the periodic cycle's end, the step's first evaluation and then a trial 35 nm away: the
+    prediction errs by less than a tenth of the deformation's change between the two."""
+    from taichi_lube.engine.models import extrapolate
+
+    sim, r, _ = runs
+    m, state = sim.model, sim.final_state
+    crank = sim.crank(sim.step_deg)
+    e1 = extrapolate(state.e1, state.e2, state.e3, sim.case.numerics.predictor)
+    m.begin_step(state)
+    m.evaluate(e1, state, crank)
+    d1 = m._warm.d_s.copy()
+    e2 = e1 + 1e-3 * sim.c * np.array([1.0, -0.5])
+    predicted = m._predicted_deformation(e2, state, d1)
+    m.evaluate(e2, state, crank)
+    solved = m._warm.d_s
+    change = np.abs(solved - d1).max()
+    assert change > 1e-10                   # the trial does move the deformation
+    assert np.abs(predicted - solved).max() < 0.1 * change
