@@ -230,3 +230,34 @@ def test_auto_start_grid_goes_down_by_levels_to_the_default_size():
     assert auto_start_grid(100, 60) == (51, 31) and auto_start_grid(51, 31) == (26, 16)
     assert auto_start_grid(38, 21) == (20, 11)
     assert auto_start_grid(9, 7) == (9, 7)          # 5x4 is no film grid: from rest
+
+
+@pytest.mark.parametrize("rho, moves", [(-0.6, True), (0.5, True), (0.9, False), (-1.5, False)])
+def test_periodic_extrapolation_lands_on_the_fixed_point_of_a_linear_map(rho, moves):
+    """For a linear cycle-to-cycle map F(x) = x* + rho (x - x*), the secant of two cycles gives
+    the fixed point x* exactly, for a contraction that alternates (rho < 0: a mode that flips
+    from cycle to cycle, as the elastic default's under BDF2) as for a monotone one; outside
+    [PERIODIC_MIN_RHO, PERIODIC_MAX_RHO] the restart is the plain one."""
+    from dataclasses import replace
+
+    from examples.presets import RIGID
+    from taichi_lube.engine.cycle import Simulation
+    from taichi_lube.engine.state import StepState
+
+    sim = Simulation(load_config(**{**COARSE, **RIGID}), build_progress=False)
+    x_star = np.array([2e-6, -5e-6])
+
+    def F(x):
+        return x_star + rho * (x - x_star)
+
+    x_prev = x_star + np.array([3e-6, 1e-6])
+    x_k = F(x_prev)
+    end = F(x_k)
+    state = replace(StepState.at_rest(sim.grid.thickness(sim.c, *end)), e1=end, e2=end)
+    moved = sim._extrapolate(state, x_k, end - x_k, (x_prev, x_k - x_prev))
+    if moves:
+        assert np.allclose(moved.e1, x_star, rtol=0, atol=1e-12 * sim.c)
+        # the film moves with the piston, rigidly
+        assert np.allclose(moved.h - state.h, sim.grid.thickness(0.0, *(x_star - end)) - sim.grid.f)
+    else:
+        assert moved is state

@@ -465,8 +465,10 @@ class Simulation:
         ``x_k + r(x_k)/(1 - rho)``: the plain restart ``F(x_k)`` moved on by ``rho/(1 - rho)
         r(x_k)``. The motion's history (e at n-1, n-2, n-3) and the film are moved with it,
         rigidly, so the velocities and the squeeze at the restart stay those of the cycle's
-        end. ``rho`` outside [0, PERIODIC_MAX_RHO] (not a contraction, or too slow to trust)
-        restarts plainly. The next cycle's periodicity is measured from this start, as always."""
+        end. ``rho`` outside [PERIODIC_MIN_RHO, PERIODIC_MAX_RHO] (not a contraction, or too slow
+        to trust) restarts plainly. A negative ``rho`` is a mode that alternates from cycle to
+        cycle: the step then lands between this cycle's start and end, and cannot overshoot.
+        The next cycle's periodicity is measured from this start, as always."""
         if secant is None:
             return state
         x_prev, r_prev = secant
@@ -474,7 +476,7 @@ class Simulation:
         if float(dx @ dx) <= 0.0:
             return state
         rho = 1.0 + float((r - r_prev) @ dx) / float(dx @ dx)
-        if not 0.0 <= rho <= T.PERIODIC_MAX_RHO:
+        if not T.PERIODIC_MIN_RHO <= rho <= T.PERIODIC_MAX_RHO:
             return state
         shift = rho / (1.0 - rho) * r
         dh = self.grid.thickness(0.0, shift[0], shift[1]) - self.grid.f

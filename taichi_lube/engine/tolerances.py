@@ -28,6 +28,10 @@ BLAS_THREADS = 1
 PERIODIC_MAX_RHO = 0.75
 """The periodic extrapolation trusts a cycle-to-cycle contraction up to this (a step of at most
 rho/(1 - rho) = 3 times the last cycle's change); slower maps restart plainly."""
+PERIODIC_MIN_RHO = -1.0
+"""... and down to this: a mode alternating from cycle to cycle (the elastic mixed default under
+BDF2, 19x11 at 4 deg: rho -0.64 to -0.68, 8 plain cycles) is damped by a step of rho/(1 - rho)
+in [-0.5, 0) of the last change, back between the cycle's start and end (5 cycles)."""
 START_MAX_NODES = 777
 """``numerics.start_grid = "auto"``: grids above this (the default 37x21) start from the periodic
 cycle of a subsampled grid within it."""
