@@ -197,3 +197,38 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     change = np.abs(solved - d1).max()
     assert change > 1e-10                   # the trial does move the deformation
     assert np.abs(predicted - solved).max() < 0.1 * change
+
+
+def test_a_start_far_off_falls_back_to_the_last_deformation():
+    """A step's first coupled solve starts from the deformation extrapolated in time; where the
+    contact ends that start can be clearances off (19x11, Omega = 12 um: 0.1 to 0.5 mm, and the
+    solve failed). With the last deformation as its fallback, a start 2 clearances off converges
+    to the same fixed point as the solve started at the fallback, at the cost of the one trial."""
+    import os
+
+    from taichi_lube.film import Transient, linearise, solve
+    from taichi_lube.solid.coupling import solve_elastic
+
+    D = np.load(os.path.join(os.path.dirname(__file__), "data", "stall_omega16_409deg.npz"))
+    sim = Simulation(load_config(**{"surface.waviness_amplitude": "16 um"}), build_progress=False)
+    m = sim.model
+    tr = Transient(sim.dt, D["h_old"], D["g_old"])
+    tol = float(D["tol"])
+
+    def coupled(start, fallback=None):
+        last = [D["p_last"], D["g_last"]]
+
+        def film(h):
+            sol = solve(m.problem, h, (0.0, float(D["v"])), transient=tr, p0=last[0], g0=last[1], tol=1e-10)
+            last[:] = [sol.p, sol.g]
+            return sol
+
+        return solve_elastic(D["h0"], film, m.law, m.loading, start, D["P0"], ~sim.grid.relief, tol=tol,
+                             sensitivity=lambda h, sol: linearise(m.problem, sol), fallback=fallback)
+
+    ref = coupled(D["d_s0"])
+    far = D["d_s0"] + 2.0 * sim.c
+    es = coupled(far, fallback=(D["d_s0"], sim.c))
+    assert es.residual <= tol and ref.residual <= tol
+    assert np.abs(es.d_s - ref.d_s).max() <= 10 * tol
+    assert es.iterations <= ref.iterations + 3

@@ -224,7 +224,7 @@ class ElasticSkirt(RigidSkirt):
                            tol=nu.elastic_tol * self.c, relax=nu.elastic_relax, max_iter=nu.max_elastic,
                            history=self.history, where=f" at {crank.deg:g} deg",
                            sensitivity=(lambda h, sol: linearise(self.problem, sol)) if nu.preconditioner == "film"
-                           else None)
+                           else None, fallback=(warm.d_s, T.PREDICTION_FALLBACK * self.c) if first else None)
         self._warm = CoupledState(es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
         if first:
             # the change since the last step's evaluation is the step's motion in time as much

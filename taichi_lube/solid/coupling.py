@@ -371,14 +371,15 @@ class AndersonHistory:
 
 
 def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
-                  where="", sensitivity=None, rank_tol="default"):
+                  where="", sensitivity=None, rank_tol="default", fallback=None):
     """Solve the coupled film-contact-deformation problem (module docstring).
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
     (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
     ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None);
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
-    (None: its local estimate); ``rank_tol``: the preconditioner's low-rank tolerance
+    (None: its local estimate); ``fallback``: (d_s [m], threshold [m]), a second start tried
+    where ``d_s0``'s residual is above the threshold; ``rank_tol``: the preconditioner's low-rank tolerance
 (``Preconditioner``; None: exact; "default": ``tolerances.PRECONDITIONER_RANK_TOL``). The
     preconditioner is kept in ``history`` and built afresh once a
     solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises ConvergenceError naming ``where``.
@@ -402,10 +403,11 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     loading = _loading(elasticity)
     area = loading.elasticity.area
 
-    def trial(x):
-        """(res, f, state) at the iterate x, or None where its film would close."""
+    def trial(x, P_warm=None):
+        """(res, f, state) at the iterate x, or None where its film would close; the contact
+        solve starts from ``P_warm``, or else from the last trial's."""
         h1 = h0 + x.reshape(shape)
-        P_try, d_c = barrel_contact(h1, trial.P_c, law, loading, T.CONTACT_TOL_FACTOR * tol, mask)
+        P_try, d_c = barrel_contact(h1, trial.P_c if P_warm is None else P_warm, law, loading, T.CONTACT_TOL_FACTOR * tol, mask)
         h = h1 + d_c
         if h.min() <= 0.0:
             return None
@@ -433,6 +435,16 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         raise ConvergenceError(f"elastic coupling{where}: the warm-start deformation closes the gap",
                                iterations=1, residual=np.inf, tol=tol)
     res, f, state = out
+    if fallback is not None and res > fallback[1]:
+        # a start this far off (a contact change extrapolated in time: its film would open the
+        # gap by more than the clearance) is worse than none; where the fallback's own residual
+        # is lower, the solve starts there instead
+        out_alt = trial(np.ravel(fallback[0]).copy(), P0)
+        if out_alt is not None and out_alt[0] < res:
+            x = np.ravel(fallback[0]).copy()
+            res, f, state = out_alt
+        else:
+            trial.P_c = state[2]
     best = (res, x.copy(), f.copy(), state)
     since_best = 0
     x_prev = f_prev = None
