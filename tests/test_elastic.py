@@ -141,12 +141,11 @@ def test_contact_response_is_the_derivative_of_the_barrel_contact():
     assert np.max(np.abs(lin[a])) < 0.5 * np.max(np.abs(dx[a]))
 
 
-def test_coupled_solve_converges_where_the_contact_ends():
-    """A coupled solve captured where the old monotone descent stalled: the default case at
-    Omega = 16 um, 409 deg, the contact ending (15 nodes), stalled at max |G(d) - d| = 4.4e-11 m
-    against 3.5e-11 m after 200 film solves. The film solves are not the floor there (two warm
-    starts give G within 2e-15 m); the Newton step makes the residual rise before it falls. The
-    descent's uphill Newton steps converge it."""
+@pytest.fixture(scope="module")
+def stall():
+    """The coupled solve captured at Omega = 16 um, 409 deg on the default grid
+    (``data/stall_omega16_409deg.npz``): (sim, tol, coupled), ``coupled(start, fallback=None)``
+    the solve from the deformation ``start`` with the capture's film history and warm starts."""
     import os
 
     from taichi_lube.film import Transient, linearise, solve
@@ -156,16 +155,32 @@ def test_coupled_solve_converges_where_the_contact_ends():
     sim = Simulation(load_config(**{"surface.waviness_amplitude": "16 um"}), build_progress=False)
     m = sim.model
     tr = Transient(sim.dt, D["h_old"], D["g_old"])
-    last = [D["p_last"], D["g_last"]]
-
-    def film(h):
-        sol = solve(m.problem, h, (0.0, float(D["v"])), transient=tr, p0=last[0], g0=last[1], tol=1e-10)
-        last[:] = [sol.p, sol.g]
-        return sol
-
     tol = float(D["tol"])
-    es = solve_elastic(D["h0"], film, m.law, m.loading, D["d_s0"], D["P0"], ~sim.grid.relief, tol=tol,
-                       sensitivity=lambda h, sol: linearise(m.problem, sol))
+
+    def coupled(start, fallback=None):
+        last = [D["p_last"], D["g_last"]]
+
+        def film(h):
+            sol = solve(m.problem, h, (0.0, float(D["v"])), transient=tr, p0=last[0], g0=last[1], tol=1e-10)
+            last[:] = [sol.p, sol.g]
+            return sol
+
+        return solve_elastic(D["h0"], film, m.law, m.loading, start, D["P0"], ~sim.grid.relief, tol=tol,
+                             sensitivity=lambda h, sol: linearise(m.problem, sol), fallback=fallback)
+
+    coupled.d_s0 = D["d_s0"]
+    return sim, tol, coupled
+
+
+def test_coupled_solve_converges_where_the_contact_ends(stall):
+    """A coupled solve captured where the old monotone descent stalled: the default case at
+    Omega = 16 um, 409 deg, the contact ending (15 nodes), stalled at max |G(d) - d| = 4.4e-11 m
+    against 3.5e-11 m after 200 film solves. The film solves are not the floor there (two warm
+    starts give G within 2e-15 m); the Newton step makes the residual rise before it falls. The
+    descent's uphill Newton steps converge it."""
+    sim, tol, coupled = stall
+    es = coupled(coupled.d_s0)
+    m = sim.model
     assert es.residual <= tol and es.iterations < 100
     assert (es.P_c > 0).sum() >= 10
     # the fixed point it reports: G(d) = d to tol, recomputed from its own film pressure
@@ -199,36 +214,23 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     assert np.abs(predicted - solved).max() < 0.1 * change
 
 
-def test_a_start_far_off_falls_back_to_the_last_deformation():
+def test_a_start_far_off_falls_back_to_the_last_deformation(stall):
     """A step's first coupled solve starts from the deformation extrapolated in time; where the
     contact ends that start can be clearances off (19x11, Omega = 12 um: 0.1 to 0.5 mm, and the
     solve failed). With the last deformation as its fallback, a start 2 clearances off converges
-    to the same fixed point as the solve started at the fallback, at the cost of the one trial."""
-    import os
+    to the same fixed point as the solve started at the fallback, at the cost of the one trial;
+    so does a start that would close the gap, which without the fallback is refused."""
+    from taichi_lube.errors import ConvergenceError
 
-    from taichi_lube.film import Transient, linearise, solve
-    from taichi_lube.solid.coupling import solve_elastic
-
-    D = np.load(os.path.join(os.path.dirname(__file__), "data", "stall_omega16_409deg.npz"))
-    sim = Simulation(load_config(**{"surface.waviness_amplitude": "16 um"}), build_progress=False)
-    m = sim.model
-    tr = Transient(sim.dt, D["h_old"], D["g_old"])
-    tol = float(D["tol"])
-
-    def coupled(start, fallback=None):
-        last = [D["p_last"], D["g_last"]]
-
-        def film(h):
-            sol = solve(m.problem, h, (0.0, float(D["v"])), transient=tr, p0=last[0], g0=last[1], tol=1e-10)
-            last[:] = [sol.p, sol.g]
-            return sol
-
-        return solve_elastic(D["h0"], film, m.law, m.loading, start, D["P0"], ~sim.grid.relief, tol=tol,
-                             sensitivity=lambda h, sol: linearise(m.problem, sol), fallback=fallback)
-
-    ref = coupled(D["d_s0"])
-    far = D["d_s0"] + 2.0 * sim.c
-    es = coupled(far, fallback=(D["d_s0"], sim.c))
+    sim, tol, coupled = stall
+    ref = coupled(coupled.d_s0)
+    far = coupled.d_s0 + 2.0 * sim.c
+    es = coupled(far, fallback=(coupled.d_s0, sim.c))
     assert es.residual <= tol and ref.residual <= tol
     assert np.abs(es.d_s - ref.d_s).max() <= 10 * tol
     assert es.iterations <= ref.iterations + 3
+    closing = coupled.d_s0 - 3.0 * sim.c
+    with pytest.raises(ConvergenceError, match="closes the gap"):
+        coupled(closing)
+    es = coupled(closing, fallback=(coupled.d_s0, sim.c))
+    assert es.residual <= tol and np.abs(es.d_s - ref.d_s).max() <= 10 * tol

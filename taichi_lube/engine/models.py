@@ -191,10 +191,12 @@ class ElasticSkirt(RigidSkirt):
     def end_step(self, state):
         return (self._warm.d_s, self._warm.d_c) if self._warm is not None else (state.d_s, state.d_c)
 
-    def _predicted_deformation(self, e, state: StepState, d_s0):
+    def _predicted_deformation(self, e, state: StepState, d_s0, first=False):
+        """The deformation d_s [m] to start the coupled solve at ``e`` from: at a step's
+        ``first`` evaluation extrapolated in time, then moved with e by d(d_s)/de."""
         base = self._base
         order = self.numerics.predictor
-        if state.d_s2 is not None and self._step_start:
+        if state.d_s2 is not None and first:
             # a step's first evaluation: the deformation moves with time too (the film's speed
             # and squeeze), so extrapolate the last steps' in time, as the predictor does e
             d3, e3 = (state.d_s3, state.e3) if state.d_s3 is not None else (None, None)
@@ -203,15 +205,14 @@ class ElasticSkirt(RigidSkirt):
             # the deformation follows the piston: predict it from the last solved position
             # with the sensitivity d(d_s)/de
             d_s0 = base.d_s + (self._sens @ (np.asarray(e) - base.e)).reshape(d_s0.shape)
-        self._step_start = False
         return d_s0
 
     def evaluate(self, e, state, crank):
         nu = self.numerics
         h0 = self.grid.thickness(self.c, e[0], e[1])
         warm = self._warm or CoupledState.of_step(state)
-        first = self._step_start
-        d_s0 = self._predicted_deformation(e, state, warm.d_s)
+        first, self._step_start = self._step_start, False
+        d_s0 = self._predicted_deformation(e, state, warm.d_s, first)
         last = warm             # each film solve starts from the one before
 
         def film(h):

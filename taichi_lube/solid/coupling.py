@@ -379,10 +379,11 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None);
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
     (None: its local estimate); ``fallback``: (d_s [m], threshold [m]), a second start tried
-    where ``d_s0``'s residual is above the threshold; ``rank_tol``: the preconditioner's low-rank tolerance
-(``Preconditioner``; None: exact; "default": ``tolerances.PRECONDITIONER_RANK_TOL``). The
-    preconditioner is kept in ``history`` and built afresh once a
-    solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises ConvergenceError naming ``where``.
+    where ``d_s0`` closes the gap or leaves a residual above the threshold; ``rank_tol``: the
+    preconditioner's low-rank tolerance (``Preconditioner``; None: exact; "default":
+    ``tolerances.PRECONDITIONER_RANK_TOL``). The preconditioner is kept in ``history`` and built
+    afresh once a solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises
+    ConvergenceError naming ``where``.
 
     Two phases. First the preconditioned Anderson mixing, fast where the map is smooth. Where it
     goes astray (a residual ``RESTART_GROWTH`` times the best), or makes no new best in
@@ -407,7 +408,8 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         """(res, f, state) at the iterate x, or None where its film would close; the contact
         solve starts from ``P_warm``, or else from the last trial's."""
         h1 = h0 + x.reshape(shape)
-        P_try, d_c = barrel_contact(h1, trial.P_c if P_warm is None else P_warm, law, loading, T.CONTACT_TOL_FACTOR * tol, mask)
+        P_try, d_c = barrel_contact(h1, trial.P_c if P_warm is None else P_warm, law, loading,
+                                    T.CONTACT_TOL_FACTOR * tol, mask)
         h = h1 + d_c
         if h.min() <= 0.0:
             return None
@@ -431,20 +433,20 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
 
     x = d_s0.ravel().copy()
     out = trial(x)
+    if fallback is not None and (out is None or out[0] > fallback[1]):
+        # a start that closes the gap, or this far off (a contact change extrapolated in time:
+        # its film would open the gap by more than the clearance), is worse than none; where
+        # the fallback is admissible with a lower residual, the solve starts there instead
+        alt = np.ravel(fallback[0]).copy()
+        out_alt = trial(alt, P0)
+        if out_alt is not None and (out is None or out_alt[0] < out[0]):
+            x, out = alt, out_alt
+        elif out is not None:
+            trial.P_c = out[2][2]
     if out is None:
         raise ConvergenceError(f"elastic coupling{where}: the warm-start deformation closes the gap",
-                               iterations=1, residual=np.inf, tol=tol)
+                               iterations=max(count[0], 1), residual=np.inf, tol=tol)
     res, f, state = out
-    if fallback is not None and res > fallback[1]:
-        # a start this far off (a contact change extrapolated in time: its film would open the
-        # gap by more than the clearance) is worse than none; where the fallback's own residual
-        # is lower, the solve starts there instead
-        out_alt = trial(np.ravel(fallback[0]).copy(), P0)
-        if out_alt is not None and out_alt[0] < res:
-            x = np.ravel(fallback[0]).copy()
-            res, f, state = out_alt
-        else:
-            trial.P_c = state[2]
     best = (res, x.copy(), f.copy(), state)
     since_best = 0
     x_prev = f_prev = None
