@@ -9,9 +9,9 @@ ELASTIC_REYNOLDS_FACTOR = 0.001
 ``numerics.reynolds_tol``: the fixed point's residual cannot fall below the noise the film
 solve leaves in p (3e-6 of the clearance left Newton stalled at 1e-5)."""
 PREDICTION_FALLBACK = 1.0
-"""A step's first coupled solve whose start, the deformation extrapolated in time, leaves a
-residual above this share of the clearance tries the last step's deformation too, and starts
-from the better: where the contact ends, the extrapolation put 19x11 at Omega = 12 um 0.1 to
+"""A step's first coupled solve whose start, the deformation extrapolated in time, would close
+the gap or leaves a residual above this share of the clearance tries the last step's
+deformation too, and starts from the better: where the contact ends, the extrapolation put 19x11 at Omega = 12 um 0.1 to
 0.5 mm off (3 to 14 clearances) and its coupled solve failed at 418 deg. On the default case it
 is tried at 16 steps of 720 (11.28 film solves a step against 11.04); at 0.1 of the clearance,
 at 92, and 12.0 solves a step: a start with the lower residual is not always the nearer."""
