@@ -193,9 +193,13 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     """Within a step, the deformation of a trial position is predicted from the last evaluated
     one by the sensitivity d(d_s)/de. A step's first evaluation must not secant-update it against
     the last step's: that difference is the step's motion in time, and the update put the next
-    trial's prediction 0.1 to 0.9 um off where Newton had moved the piston by nanometres. Here,
-    from the periodic cycle's end, the step's first evaluation and then a trial 35 nm away: the
-    prediction errs by less than a tenth of the deformation's change between the two."""
+    trial's prediction 0.1 to 0.9 um off where Newton had moved the piston by nanometres: 5 to 45
+    times the deformation's change. Here, from the periodic cycle's end, the step's first
+    evaluation and then a trial 35 nm away: the prediction errs by less than a quarter of the
+    change between the two. (The sensitivity is measured at fresh Jacobians and secant-updated
+    along the Newton steps only, so off their direction, as here, it is as old as the last fresh
+    Jacobian: 9% of the change when each step's corrector updated it, 14% since the Newton steps
+    are taken inside the first coupled solve.)"""
     from taichi_lube.engine.models import extrapolate
 
     sim, r, _ = runs
@@ -211,7 +215,7 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     solved = m._warm.d_s
     change = np.abs(solved - d1).max()
     assert change > 1e-10                   # the trial does move the deformation
-    assert np.abs(predicted - solved).max() < 0.1 * change
+    assert np.abs(predicted - solved).max() < 0.25 * change
 
 
 def test_a_start_far_off_falls_back_to_the_last_deformation(stall):
