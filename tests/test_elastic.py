@@ -218,6 +218,41 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     assert np.abs(predicted - solved).max() < 0.25 * change
 
 
+def test_a_move_inside_the_coupled_solve_ends_at_the_moved_position(runs):
+    """A step's first evaluation with the stepper's motion hook: once nearly settled at e1 it is
+    moved by de and ends there. Its answer is the coupled solution at e1 + de, solved
+    independently from the same start without a move (the fixed point at a position is
+    unique): deformation and film pressure within the coupling's tolerance; and it costs fewer
+    film solves than settling at e1 and then solving at e1 + de."""
+    from taichi_lube.engine.models import extrapolate
+
+    sim, r, _ = runs
+    m, state = sim.model, sim.final_state
+    crank = sim.crank(sim.step_deg)
+    tol = sim.case.numerics.elastic_tol * sim.c
+    e1 = extrapolate(state.e1, state.e2, state.e3, sim.case.numerics.predictor)
+    de = 2e-3 * sim.c * np.array([1.0, -0.5])
+    saved = m.snapshot()
+    calls = []
+
+    def motion(ev):
+        calls.append(ev)
+        return de if len(calls) == 1 else None
+
+    m.begin_step(state)
+    moved = m.evaluate(e1, state, crank, motion)
+    assert len(calls) == 2 and np.allclose(moved.e, e1 + de, rtol=0, atol=1e-18)
+    # the two-solve path from the same model state: settle at e1, then solve at e1 + de
+    m.restore(saved)
+    m.begin_step(state)
+    at_e1 = m.evaluate(e1, state, crank)
+    direct = m.evaluate(e1 + de, state, crank)
+    assert direct.e is None
+    assert np.abs(moved.d - direct.d).max() <= 10 * tol
+    assert np.abs(moved.sol.p - direct.sol.p).max() <= 1e-4 * np.abs(direct.sol.p).max()
+    assert moved.elastic_iters < at_e1.elastic_iters + direct.elastic_iters
+
+
 def test_a_start_far_off_falls_back_to_the_last_deformation(stall):
     """A step's first coupled solve starts from the deformation extrapolated in time; where the
     contact ends that start can be clearances off (19x11, Omega = 12 um: 0.1 to 0.5 mm, and the

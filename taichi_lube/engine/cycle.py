@@ -159,12 +159,15 @@ class Stepper:
             moves so far), taken inside its coupled solve (``ElasticSkirt.evaluate``); None
             where there is none to take. The moves keep the carried Jacobian (chord Newton);
             one that fails to cut the residual as a carried Jacobian's full step must ends
-            them."""
+            them. None in contact: there the stiff contact makes a carried Jacobian's step
+            unreliable, and the line search's fresh Jacobians are needed (the elastic
+            Reynolds-cavitation case failed at 437 deg, where the contact ends, with them)."""
+            if J is None or len(moves) >= T.MAX_MOVES or (ev.P_c > 0).any():
+                return None
             at = x + sum(dx for _, dx in moves)
             R0 = self.residual_of(at, ev, model.loads(ev, crank), state, crank)
             r0 = np.max(np.abs(R0))
-            if (J is None or r0 <= nu.newton_tol or len(moves) >= T.MAX_MOVES
-                    or (moves and r0 > T.REUSE_DECREASE * np.max(np.abs(moves[-1][0])))):
+            if r0 <= nu.newton_tol or (moves and r0 > T.REUSE_DECREASE * np.max(np.abs(moves[-1][0]))):
                 return None
             try:
                 dx = -np.linalg.solve(J, R0)
