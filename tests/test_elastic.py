@@ -222,8 +222,10 @@ def test_a_move_inside_the_coupled_solve_ends_at_the_moved_position(runs):
     """A step's first evaluation with the stepper's motion hook: once nearly settled at e1 it is
     moved by de and ends there. Its answer is the coupled solution at e1 + de, solved
     independently from the same start without a move (the fixed point at a position is
-    unique): deformation and film pressure within the coupling's tolerance; and it costs fewer
-    film solves than settling at e1 and then solving at e1 + de."""
+    unique): deformation and film pressure within the coupling's tolerance; and it costs no more
+    film solves than settling at e1 and then solving at e1 + de. (What it saves, the settling
+    at e1 from 10 tolerances down, is one solve or none; over the default case's cycle, 11.3 to
+    9.7 film solves a step: benchmarks/bench_cycle.py.)"""
     from taichi_lube.engine.models import extrapolate
 
     sim, r, _ = runs
@@ -233,6 +235,8 @@ def test_a_move_inside_the_coupled_solve_ends_at_the_moved_position(runs):
     e1 = extrapolate(state.e1, state.e2, state.e3, sim.case.numerics.predictor)
     de = 2e-3 * sim.c * np.array([1.0, -0.5])
     saved = m.snapshot()
+    hist = m.history            # the Anderson pairs and preconditioner, restored for a fair count
+    saved_hist = (list(hist.dX), list(hist.dF), hist.pre)
     calls = []
 
     def motion(ev):
@@ -244,13 +248,14 @@ def test_a_move_inside_the_coupled_solve_ends_at_the_moved_position(runs):
     assert len(calls) == 2 and np.allclose(moved.e, e1 + de, rtol=0, atol=1e-18)
     # the two-solve path from the same model state: settle at e1, then solve at e1 + de
     m.restore(saved)
+    hist.dX[:], hist.dF[:], hist.pre = saved_hist
     m.begin_step(state)
     at_e1 = m.evaluate(e1, state, crank)
     direct = m.evaluate(e1 + de, state, crank)
     assert direct.e is None
     assert np.abs(moved.d - direct.d).max() <= 10 * tol
     assert np.abs(moved.sol.p - direct.sol.p).max() <= 1e-4 * np.abs(direct.sol.p).max()
-    assert moved.elastic_iters < at_e1.elastic_iters + direct.elastic_iters
+    assert moved.elastic_iters <= at_e1.elastic_iters + direct.elastic_iters
 
 
 def test_a_start_far_off_falls_back_to_the_last_deformation(stall):
