@@ -193,13 +193,9 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     """Within a step, the deformation of a trial position is predicted from the last evaluated
     one by the sensitivity d(d_s)/de. A step's first evaluation must not secant-update it against
     the last step's: that difference is the step's motion in time, and the update put the next
-    trial's prediction 0.1 to 0.9 um off where Newton had moved the piston by nanometres: 5 to 45
-    times the deformation's change. Here, from the periodic cycle's end, the step's first
-    evaluation and then a trial 35 nm away: the prediction errs by less than a quarter of the
-    change between the two. (The sensitivity is measured at fresh Jacobians and secant-updated
-    along the Newton steps only, so off their direction, as here, it is as old as the last fresh
-    Jacobian: 9% of the change when each step's corrector updated it, 14% since the Newton steps
-    are taken inside the first coupled solve.)"""
+    trial's prediction 0.1 to 0.9 um off where Newton had moved the piston by nanometres. Here,
+    from the periodic cycle's end, the step's first evaluation and then a trial 35 nm away: the
+    prediction errs by less than a tenth of the deformation's change between the two."""
     from taichi_lube.engine.models import extrapolate
 
     sim, r, _ = runs
@@ -215,47 +211,7 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     solved = m._warm.d_s
     change = np.abs(solved - d1).max()
     assert change > 1e-10                   # the trial does move the deformation
-    assert np.abs(predicted - solved).max() < 0.25 * change
-
-
-def test_a_move_inside_the_coupled_solve_ends_at_the_moved_position(runs):
-    """A step's first evaluation with the stepper's motion hook: once nearly settled at e1 it is
-    moved by de and ends there. Its answer is the coupled solution at e1 + de, solved
-    independently from the same start without a move (the fixed point at a position is
-    unique): deformation and film pressure within the coupling's tolerance; and it costs no more
-    film solves than settling at e1 and then solving at e1 + de. (What it saves, the settling
-    at e1 from 10 tolerances down, is one solve or none; over the default case's cycle, 11.3 to
-    9.7 film solves a step: benchmarks/bench_cycle.py.)"""
-    from taichi_lube.engine.models import extrapolate
-
-    sim, r, _ = runs
-    m, state = sim.model, sim.final_state
-    crank = sim.crank(sim.step_deg)
-    tol = sim.case.numerics.elastic_tol * sim.c
-    e1 = extrapolate(state.e1, state.e2, state.e3, sim.case.numerics.predictor)
-    de = 2e-3 * sim.c * np.array([1.0, -0.5])
-    saved = m.snapshot()
-    hist = m.history            # the Anderson pairs and preconditioner, restored for a fair count
-    saved_hist = (list(hist.dX), list(hist.dF), hist.pre)
-    calls = []
-
-    def motion(ev):
-        calls.append(ev)
-        return de if len(calls) == 1 else None
-
-    m.begin_step(state)
-    moved = m.evaluate(e1, state, crank, motion)
-    assert len(calls) == 2 and np.allclose(moved.e, e1 + de, rtol=0, atol=1e-18)
-    # the two-solve path from the same model state: settle at e1, then solve at e1 + de
-    m.restore(saved)
-    hist.dX[:], hist.dF[:], hist.pre = saved_hist
-    m.begin_step(state)
-    at_e1 = m.evaluate(e1, state, crank)
-    direct = m.evaluate(e1 + de, state, crank)
-    assert direct.e is None
-    assert np.abs(moved.d - direct.d).max() <= 10 * tol
-    assert np.abs(moved.sol.p - direct.sol.p).max() <= 1e-4 * np.abs(direct.sol.p).max()
-    assert moved.elastic_iters <= at_e1.elastic_iters + direct.elastic_iters
+    assert np.abs(predicted - solved).max() < 0.1 * change
 
 
 def test_a_start_far_off_falls_back_to_the_last_deformation(stall):

@@ -62,21 +62,16 @@ class Stepper:
         self.J = None                   # the last step's Jacobian (carried, Broyden-updated)
         self.fresh_jacobians = 0
 
-    def residual(self, e, state: StepState, crank: Crank, motion=None):
-        """(normalised residual, evaluation, loads) at the trial position ``e``, or with the
-        ``motion`` hook (``ElasticSkirt.evaluate``) where the evaluation ended (its ``e``)."""
-        ev = self.model.evaluate(e, state, crank) if motion is None else self.model.evaluate(e, state, crank, motion)
+    def residual(self, e, state: StepState, crank: Crank):
+        """(normalised residual, evaluation, loads) at the trial position ``e``."""
+        ev = self.model.evaluate(e, state, crank)
         loads = self.model.loads(ev, crank)
-        return self.residual_of(e if ev.e is None else ev.e, ev, loads, state, crank), ev, loads
-
-    def residual_of(self, e, ev, loads, state: StepState, crank: Crank):
-        """The normalised residual at ``e`` of the evaluation ``ev`` with its ``loads``."""
         fl, cl = loads.film, loads.contact
         e_ddot = self.acceleration(e, state)
         rhs = self.piston.applied(fl.F + cl.F, fl.M + cl.M, fl.F_f + cl.F_f, fl.M_f + cl.M_f, crank.F_G,
                                   crank.z_ddot, crank.phi)
         r = self.M @ e_ddot - rhs
-        return np.array([r[0] / self.F_ref, r[1] / self.M_ref])
+        return np.array([r[0] / self.F_ref, r[1] / self.M_ref]), ev, loads
 
     def acceleration(self, e, state: StepState):
         """e'' [m/s^2] at the step's end ``e``: the second backward difference, or under
@@ -149,52 +144,16 @@ class Stepper:
 
         if not admissible(x):
             x = state.e1.copy()
-        # the last step's Jacobian starts this one: the equations change little over a step,
-        # and a fresh one costs two more film evaluations
-        J, fresh = (self.J if nu.jacobian == "carry" else None), False
-        moves = []          # (R where the move started, its step dx)
-
-        def motion(ev):
-            """The Newton step [m] from the nearly settled first evaluation ``ev`` (at x and the
-            moves so far), taken inside its coupled solve (``ElasticSkirt.evaluate``); None
-            where there is none to take. The moves keep the carried Jacobian (chord Newton);
-            one that fails to cut the residual as a carried Jacobian's full step must ends
-            them. None in contact: there the stiff contact makes a carried Jacobian's step
-            unreliable, and the line search's fresh Jacobians are needed (the elastic
-            Reynolds-cavitation case failed at 437 deg, where the contact ends, with them)."""
-            if J is None or len(moves) >= T.MAX_MOVES or (ev.P_c > 0).any():
-                return None
-            at = x + sum(dx for _, dx in moves)
-            R0 = self.residual_of(at, ev, model.loads(ev, crank), state, crank)
-            r0 = np.max(np.abs(R0))
-            if r0 <= nu.newton_tol or (moves and r0 > T.REUSE_DECREASE * np.max(np.abs(moves[-1][0]))):
-                return None
-            try:
-                dx = -np.linalg.solve(J, R0)
-            except np.linalg.LinAlgError:
-                return None
-            if not admissible(at + dx):
-                return None
-            moves.append((R0, dx))
-            return dx
-
         try:
-            R, ev, loads = self.residual(x, state, crank, motion if model.elastic else None)
+            R, ev, loads = self.residual(x, state, crank)
         except ConvergenceError:
             if not model.recover():
                 raise
             x = state.e1.copy()
             R, ev, loads = self.residual(x, state, crank)
-        else:
-            if ev.e is not None:
-                # the first evaluation took Newton steps of the carried Jacobian: judged as the
-                # line search judges a carried Jacobian's full step, and its secant over them
-                s = ev.e - x
-                x, R_first = ev.e, moves[0][0]
-                if np.max(np.abs(R)) > T.REUSE_DECREASE * np.max(np.abs(moves[-1][0])):
-                    J = None
-                else:
-                    J = J + np.outer((R - R_first) - J @ s, s) / float(s @ s)
+        # the last step's Jacobian starts this one: the equations change little over a step,
+        # and a fresh one costs two more film evaluations
+        J, fresh = (self.J if nu.jacobian == "carry" else None), False
         it = 0
         for it in range(1, nu.max_newton + 1):
             if np.max(np.abs(R)) <= nu.newton_tol:

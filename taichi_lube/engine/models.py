@@ -74,9 +74,7 @@ class RigidSkirt:
             return Transient(self.dt, state.h, state.g, state.h2, state.g2)
         return Transient(self.dt, state.h, state.g)
 
-    def evaluate(self, e, state: StepState, crank: Crank, motion=None) -> Evaluation:
-        """The film state at ``e``; ``motion`` (the elastic skirt's hook: see there) is not
-        used, a rigid evaluation being one film solve."""
+    def evaluate(self, e, state: StepState, crank: Crank) -> Evaluation:
         h = self.grid.thickness(self.c, e[0], e[1])
         sol = self.solve_film(h, state, crank.v, state.p, state.g, self.numerics.reynolds_tol)
         P_c = self.law.pressure(np.where(self.grid.relief, np.inf, h))
@@ -209,13 +207,8 @@ class ElasticSkirt(RigidSkirt):
             d_s0 = base.d_s + (self._sens @ (np.asarray(e) - base.e)).reshape(d_s0.shape)
         return d_s0
 
-    def evaluate(self, e, state, crank, motion=None):
-        """The coupled film state at ``e``. ``motion(ev) -> de | None``: the stepper's Newton
-        step [m] of the motion from the nearly settled evaluation ``ev`` at ``e``; the coupled
-        solve then goes on at ``e + de`` (``solve_elastic``'s ``shift``), and the evaluation
-        returned says where it ended (``Evaluation.e``)."""
+    def evaluate(self, e, state, crank):
         nu = self.numerics
-        e = np.array(e, float)
         h0 = self.grid.thickness(self.c, e[0], e[1])
         warm = self._warm or CoupledState.of_step(state)
         first, self._step_start = self._step_start, False
@@ -228,38 +221,19 @@ class ElasticSkirt(RigidSkirt):
             last = sol
             return sol
 
-        moves = []
-
-        def shift(x, trial_state):
-            h, sol, P_c, d_c = trial_state
-            de = motion(Evaluation(h, sol, P_c, x.reshape(h.shape) + d_c))
-            if de is None:
-                return None
-            moves.append((de, x.reshape(h.shape).copy()))
-            dh0 = self.grid.thickness(self.c, *(e + de)) - h0
-            dx = 0.0 if self._sens is None else self._sens @ de
-            return dh0, dx
-
         es = solve_elastic(h0, film, self.law, self.loading, d_s0, warm.P_c, ~self.grid.relief,
                            tol=nu.elastic_tol * self.c, relax=nu.elastic_relax, max_iter=nu.max_elastic,
                            history=self.history, where=f" at {crank.deg:g} deg",
                            sensitivity=(lambda h, sol: linearise(self.problem, sol)) if nu.preconditioner == "film"
-                           else None, fallback=(warm.d_s, T.PREDICTION_FALLBACK * self.c) if first else None,
-                           shift=None if motion is None else shift)
+                           else None, fallback=(warm.d_s, T.PREDICTION_FALLBACK * self.c) if first else None)
         self._warm = CoupledState(es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
-        e_end = e + sum(de for de, _ in moves[:es.moved]) if es.moved else e
         if first:
             # the change since the last step's evaluation is the step's motion in time as much
             # as the response to e: a secant over it would corrupt d(d_s)/de
-            self._base = Anchor(e, es.d_s)
-        if es.moved:
-            # the moves are changes of e alone, within the step: the last one's secant, from the
-            # deformation it started from (settled by a Newton step), informs d(d_s)/de
-            de, x_before = moves[es.moved - 1]
-            self._base = Anchor(e_end - de, x_before)
-        if es.moved or not first:
-            self._secant_update(e_end, es.d_s)
-        return Evaluation(es.h, es.sol, es.P_c, es.d_s + es.d_c, es.iterations, e_end if es.moved else None)
+            self._base = Anchor(np.array(e, float), es.d_s)
+        else:
+            self._secant_update(np.array(e, float), es.d_s)
+        return Evaluation(es.h, es.sol, es.P_c, es.d_s + es.d_c, es.iterations)
 
     def _secant_update(self, e, d_s):
         """Broyden update of d(d_s)/de from the last two evaluations, so the prediction stays

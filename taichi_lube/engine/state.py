@@ -59,15 +59,13 @@ class StepState:
 class Evaluation:
     """The film state at one trial position: deformed film ``h`` [m], the film solution, the
     contact pressure ``P_c`` [Pa], the deformation ``d = d_s + d_c`` [m] (0 for a rigid skirt)
-    and the film solves it took; ``e`` [m] where ``evaluate``'s ``motion`` hook moved the position
-    (None: the position asked for)."""
+    and the film solves it took."""
 
     h: np.ndarray
     sol: object             # film.ReynoldsSolution
     P_c: np.ndarray
     d: np.ndarray
     elastic_iters: int = 0
-    e: np.ndarray | None = None     # the position solved, where the motion hook moved it
 
 
 @dataclass(frozen=True)

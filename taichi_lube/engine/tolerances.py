@@ -15,9 +15,6 @@ deformation too, and starts from the better: where the contact ends, the extrapo
 0.5 mm off (3 to 14 clearances) and its coupled solve failed at 418 deg. On the default case it
 is tried at 16 steps of 720 (11.28 film solves a step against 11.04); at 0.1 of the clearance,
 at 92, and 12.0 solves a step: a start with the lower residual is not always the nearer."""
-MAX_MOVES = 2
-"""Newton steps of the motion a crank step's first coupled solve may take inside itself
-(``Stepper.step``'s motion hook); beyond them the stepper's own Newton iteration goes on."""
 REUSE_DECREASE = 0.5
 """A Jacobian carried over from the last step is kept while its Newton steps cut the residual
 by at least this factor; otherwise it is measured afresh."""

@@ -56,7 +56,6 @@ class ElasticSolution:
     d_c: np.ndarray        # barrel opening [m]
     iterations: int        # film solves
     residual: float        # max |G(d_s) - d_s| [m]
-    moved: int = 0         # moves of the position by the ``shift`` hook (``solve_elastic``)
 
 
 class Loading:
@@ -372,7 +371,7 @@ class AndersonHistory:
 
 
 def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
-                  where="", sensitivity=None, rank_tol="default", fallback=None, shift=None):
+                  where="", sensitivity=None, rank_tol="default", fallback=None):
     """Solve the coupled film-contact-deformation problem (module docstring).
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
@@ -385,14 +384,6 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     ``tolerances.PRECONDITIONER_RANK_TOL``). The preconditioner is kept in ``history`` and built
     afresh once a solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises
     ConvergenceError naming ``where``.
-
-    ``shift(x, (h, sol, P_c, d_c)) -> (dh0, dx) | None``: whenever the mixing's residual is
-    within ``tolerances.SHIFT_AT`` times ``tol``, the caller may move the position: the rigid
-    film changes by ``dh0`` [m] and the deformation's iterate by ``dx`` [m], and the solve goes
-    on there, until the hook declines (None) or a move's film would close (that one is not
-    made). The answer's ``moved`` counts the moves made. The stepper moves the piston by its
-    Newton steps this way, so that a crank step's first coupled solve ends where the step does,
-    instead of being converged at each Newton iterate.
 
     Two phases. First the preconditioned Anderson mixing, fast where the map is smooth. Where it
     goes astray (a residual ``RESTART_GROWTH`` times the best), or makes no new best in
@@ -438,30 +429,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         h, sol, P_c, d_c = state
         if count[0] > T.REBUILD_AFTER:
             hist.clear()        # the film has moved on from the preconditioner's
-        return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, count[0], res, shifted)
-
-    shifted, declined = 0, shift is None
-
-    def move(x, out):
-        """The ``shift`` hook's move from the iterate x with its trial ``out``: (x, out) at the
-        new position, or None where there is none (then no more are offered)."""
-        nonlocal h0, shifted, declined
-        if hist.pre is not None:
-            x = x + hist.pre(out[1])     # settled by one Newton step: the move's secant starts here
-        step = shift(x, out[2])
-        if step is None:
-            declined = True
-            return None
-        h_before = h0
-        h0 = h0 + step[0]
-        xm = x + np.ravel(step[1])
-        out_m = trial(xm)
-        if out_m is None:
-            h0, declined = h_before, True       # its film would close: stay
-            trial.P_c = out[2][2]
-            return None
-        shifted += 1
-        return xm, out_m
+        return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, count[0], res)
 
     x = d_s0.ravel().copy()
     out = trial(x)
@@ -478,8 +446,6 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     if out is None:
         raise ConvergenceError(f"elastic coupling{where}: the warm-start deformation closes the gap",
                                iterations=max(count[0], 1), residual=np.inf, tol=tol)
-    while not declined and out[0] <= T.SHIFT_AT * tol:
-        x, out = move(x, out) or (x, out)
     res, f, state = out
     best = (res, x.copy(), f.copy(), state)
     since_best = 0
@@ -519,12 +485,6 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
             if out is None:
                 break
             x = x + step
-            while not declined and out[0] <= T.SHIFT_AT * tol:
-                moved_to = move(x, out)
-                if moved_to is not None:
-                    # the old position's best and secant pair do not hold at the new one
-                    x, out = moved_to
-                    best, x_prev, f_prev = (np.inf,) + best[1:], None, None
             res, f, state = out
             if res < best[0]:
                 best, since_best = (res, x.copy(), f.copy(), state), 0

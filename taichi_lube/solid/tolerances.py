@@ -29,10 +29,6 @@ cycles) it takes 12.05 film solves a step against the exact form's 11.99, in 29.
 REBUILD_AFTER = 8
 """Film solves of one coupled solve beyond which its preconditioner is built afresh for the next:
 the film has moved on from the one it was linearised at."""
-SHIFT_AT = 10.0
-"""A coupled solve offers its ``shift`` hook the position's move once its residual is within this
-many times its tolerance: the film loads are then settled well enough to take the Newton step
-of the piston's motion from them."""
 ANDERSON_MEMORY = 5
 """Secant pairs kept by the Anderson mixing."""
 RESTART_GROWTH = 10.0
