@@ -26,12 +26,9 @@ PRECONDITIONER_RANK_TOL = 1e-3
 above this share of the largest (``coupling.Preconditioner``). On the default case (37x21, 4
 cycles) it takes 12.05 film solves a step against the exact form's 11.99, in 29.3 ms against
 32.2 ms; at 1e-2, 13.4 solves. It needs no dense matrix of the grid's size squared."""
-REBUILD_AFTER = 6
+REBUILD_AFTER = 8
 """Film solves of one coupled solve beyond which its preconditioner is built afresh for the next:
-the film has moved on from the one it was linearised at. With the film's linearisation taken
-from the balance's terms (1.5 ms instead of 5), 6 pays: on the default case, one periodic cycle,
-10.43 film solves a step against 11.27 at 8 and 11.03 at 7, and 5 to 6% less time a step in
-units of the cycle's own film solve (alternate runs); at 5, more builds than solves saved."""
+the film has moved on from the one it was linearised at."""
 ANDERSON_MEMORY = 5
 """Secant pairs kept by the Anderson mixing."""
 RESTART_GROWTH = 10.0
