@@ -147,6 +147,7 @@ def stall():
     (``data/stall_omega16_409deg.npz``): (sim, tol, coupled), ``coupled(start, fallback=None)``
     the solve from the deformation ``start`` with the capture's film history and warm starts."""
     import os
+    from dataclasses import replace
 
     from taichi_lube.film import Transient, linearise, solve
     from taichi_lube.solid.coupling import solve_elastic
@@ -157,16 +158,19 @@ def stall():
     tr = Transient(sim.dt, D["h_old"], D["g_old"])
     tol = float(D["tol"])
 
-    def coupled(start, fallback=None):
+    def coupled(start, fallback=None, noise=0.0, **kw):
+        """``noise``: each film solve's pressure scaled by 1 + noise x a fresh standard normal
+        per node (a film that cannot settle); ``kw``: more arguments of solve_elastic."""
         last = [D["p_last"], D["g_last"]]
+        rng = np.random.default_rng(0)
 
         def film(h):
             sol = solve(m.problem, h, (0.0, float(D["v"])), transient=tr, p0=last[0], g0=last[1], tol=1e-10)
             last[:] = [sol.p, sol.g]
-            return sol
+            return replace(sol, p=sol.p * (1.0 + noise * rng.standard_normal(sol.p.shape))) if noise else sol
 
         return solve_elastic(D["h0"], film, m.law, m.loading, start, D["P0"], ~sim.grid.relief, tol=tol,
-                             sensitivity=lambda h, sol: linearise(m.problem, sol), fallback=fallback)
+                             sensitivity=lambda h, sol: linearise(m.problem, sol), fallback=fallback, **kw)
 
     coupled.d_s0 = D["d_s0"]
     return sim, tol, coupled
@@ -212,6 +216,23 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     change = np.abs(solved - d1).max()
     assert change > 1e-10                   # the trial does move the deformation
     assert np.abs(predicted - solved).max() < 0.1 * change
+
+
+def test_a_failed_coupled_solve_says_whether_more_solves_would_help(stall):
+    """The report of a coupled solve that fails: cut off while still converging, it advises more
+    film solves; on a film that cannot settle (its pressure with 1% random noise: a floor far
+    above the tolerance) it says the iteration stalled, that more solves will not reach the
+    tolerance, and passes on the caller's hint."""
+    from taichi_lube.errors import ConvergenceError
+
+    sim, tol, coupled = stall
+    with pytest.raises(ConvergenceError, match="try a larger numerics.max_elastic") as cut:
+        coupled(coupled.d_s0, max_iter=5)
+    assert "stalled" not in str(cut.value)
+    with pytest.raises(ConvergenceError, match="the iteration stalled") as stalled:
+        coupled(coupled.d_s0, noise=0.01, max_iter=60, hint="a hint")
+    msg = str(stalled.value)
+    assert "will not reach it" in msg and msg.endswith("; a hint") and "try a larger" not in msg
 
 
 def test_a_start_far_off_falls_back_to_the_last_deformation(stall):

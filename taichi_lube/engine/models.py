@@ -32,6 +32,11 @@ from . import tolerances as T
 from .state import Anchor, CoupledState, Crank, Evaluation, Loads, StepState
 
 
+HALF_SOMMERFELD_HINT = ("the elastic half-Sommerfeld film (clipped, not mass-conserving) stalls so on the default "
+                        "case (at 429 deg), where numerics.cavitation = 'jfo' and 'reynolds' converge")
+"""The coupled solve's advice where it stalls on a half-Sommerfeld film (README, elasticity study)."""
+
+
 def extrapolate(x1, x2, x3=None, order="quadratic"):
     """The next value in time from the last ones (x1 newest): quadratic with x3, else linear."""
     if order == "quadratic" and x3 is not None:
@@ -225,7 +230,8 @@ class ElasticSkirt(RigidSkirt):
                            tol=nu.elastic_tol * self.c, relax=nu.elastic_relax, max_iter=nu.max_elastic,
                            history=self.history, where=f" at {crank.deg:g} deg",
                            sensitivity=(lambda h, sol: linearise(self.problem, sol)) if nu.preconditioner == "film"
-                           else None, fallback=(warm.d_s, T.PREDICTION_FALLBACK * self.c) if first else None)
+                           else None, fallback=(warm.d_s, T.PREDICTION_FALLBACK * self.c) if first else None,
+                           hint=HALF_SOMMERFELD_HINT if nu.cavitation == "half-sommerfeld" else "")
         self._warm = CoupledState(es.d_s, es.d_c, es.P_c, es.sol.p, es.sol.g)
         if first:
             # the change since the last step's evaluation is the step's motion in time as much

@@ -371,7 +371,7 @@ class AndersonHistory:
 
 
 def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
-                  where="", sensitivity=None, rank_tol="default", fallback=None):
+                  where="", sensitivity=None, rank_tol="default", fallback=None, hint=""):
     """Solve the coupled film-contact-deformation problem (module docstring).
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
@@ -383,7 +383,8 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     preconditioner's low-rank tolerance (``Preconditioner``; None: exact; "default":
     ``tolerances.PRECONDITIONER_RANK_TOL``). The preconditioner is kept in ``history`` and built
     afresh once a solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises
-    ConvergenceError naming ``where``.
+    ConvergenceError naming ``where``, and saying whether the iteration was still converging or
+    had stalled (and then the range of its trials' contact; ``hint``: the caller's advice).
 
     Two phases. First the preconditioned Anderson mixing, fast where the map is smooth. Where it
     goes astray (a residual ``RESTART_GROWTH`` times the best), or makes no new best in
@@ -401,6 +402,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
     rank_tol = T.PRECONDITIONER_RANK_TOL if rank_tol == "default" else rank_tol
     hist = history if history is not None else AndersonHistory()
     count = [0]
+    trace = []              # (residual [m], nodes in contact) of each film solve: the failure's report
     loading = _loading(elasticity)
     area = loading.elasticity.area
 
@@ -421,6 +423,7 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
             raise ConvergenceError(f"elastic coupling{where}: non-finite deformation after {count[0]} film solves",
                                    iterations=count[0], residual=res, tol=tol)
         trial.P_c = P_try
+        trace.append((res, int((P_try > 0).sum())))
         return res, f, (h, sol, P_try, d_c)
 
     trial.P_c = P0
@@ -556,4 +559,20 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         f"elastic coupling{where} did not converge: max |G(d) - d| = {res:.3g} m > numerics.elastic_tol "
         f"({tol:.3g} m) after {count[0]} film solves, worst at film node {tuple(int(i) for i in node)} "
         f"(h - Omega = {1e9 * (h[node] - law.amplitude):.3g} nm, {int((P_c > 0).sum())} nodes in contact); "
-        "try a larger numerics.max_elastic or numerics.elastic_tol", iterations=count[0], residual=res, tol=tol)
+        + _why_unsettled(trace, tol, hint), iterations=count[0], residual=res, tol=tol)
+
+
+def _why_unsettled(trace, tol, hint=""):
+    """The failure report's diagnosis from the film solves' (residual, contact nodes): still
+    converging (more solves may do), or stalled, and then the range of the trials' contact."""
+    res = np.array([r for r, _ in trace])
+    half = res.size // 2
+    if half < T.STALL_WINDOW or res[half:].min() < T.STALL_GAIN * res[:half].min():
+        return "try a larger numerics.max_elastic or numerics.elastic_tol"
+    msg = (f"the iteration stalled: its best residual in the last {res.size - half} film solves, "
+           f"{res[half:].min() / tol:.2g} times the tolerance, is not {1.0 / T.STALL_GAIN:g} times below "
+           f"the first {half}'s, so a larger numerics.max_elastic will not reach it")
+    nodes = [c for _, c in trace[half:]]
+    if min(nodes) != max(nodes):
+        msg += f"; over them the trials' contact ranged from {min(nodes)} to {max(nodes)} nodes"
+    return msg + (f"; {hint}" if hint else "")

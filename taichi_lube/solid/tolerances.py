@@ -29,6 +29,14 @@ cycles) it takes 12.05 film solves a step against the exact form's 11.99, in 29.
 REBUILD_AFTER = 8
 """Film solves of one coupled solve beyond which its preconditioner is built afresh for the next:
 the film has moved on from the one it was linearised at."""
+STALL_WINDOW = 20
+"""A coupled solve that fails after at least twice this many film solves is judged stalled or
+not from the two halves of its film solves (``coupling._why_unsettled``)."""
+STALL_GAIN = 0.1
+"""... stalled where the second half's best residual is no better than this share of the
+first half's: more film solves would not reach the tolerance (the elastic half-Sommerfeld
+default at 429 deg: 5e5 tolerances after 200 solves, its trials' contact from 0 to 59 nodes;
+where the contact ends on 19x11 at Omega = 12 um, in some runs: residuals held near 1e-5 m)."""
 ANDERSON_MEMORY = 5
 """Secant pairs kept by the Anderson mixing."""
 RESTART_GROWTH = 10.0
