@@ -235,6 +235,52 @@ def test_a_failed_coupled_solve_says_whether_more_solves_would_help(stall):
     assert "will not reach it" in msg and msg.endswith("; a hint") and "try a larger" not in msg
 
 
+def test_a_stalled_coupled_solve_is_retried_with_a_fuller_preconditioner(monkeypatch):
+    """A step's first coupled solve captured where the contact ends on 19x11 at Omega = 12 um
+    (416 deg of the 7th cycle, in a run whose path had drifted there, where it failed:
+    ``data/contact_end_19x11_omega12_416deg.npz``, with the BDF2 history, warm starts and
+    fallback the run had). With the preconditioner truncated at rank_tol 0.1 (the compliance's
+    leading eigenpairs only) it stalls there, its residual held near 1e-5 m; solve_elastic then
+    retries with the eigenpairs down to 1e-5, which keep the local response at the contact
+    nodes, and converges. The answer is a fixed point, recomputed from its own film pressure,
+    with the contact on a few nodes."""
+    import os
+
+    from taichi_lube.errors import ConvergenceError
+    from taichi_lube.film import Transient, linearise, solve
+    from taichi_lube.solid import coupling
+    from taichi_lube.solid import tolerances as ST
+
+    D = np.load(os.path.join(os.path.dirname(__file__), "data", "contact_end_19x11_omega12_416deg.npz"))
+    sim = Simulation(load_config(**{"numerics.grid_theta": 19, "numerics.grid_axial": 11,
+                                    "surface.waviness_amplitude": "12 um"}), build_progress=False)
+    m = sim.model
+    tr = Transient(float(D["dt"]), D["h_old"], D["g_old"], D["h_older"], D["g_older"])
+    tol = float(D["tol"])
+    monkeypatch.setattr(ST, "PRECONDITIONER_RANK_TOL", 0.1)
+
+    def run(fn):
+        last = [D["p_last"], D["g_last"]]
+
+        def film(h):
+            sol = solve(m.problem, h, (0.0, float(D["v"])), transient=tr, p0=last[0], g0=last[1], tol=1e-10)
+            last[:] = [sol.p, sol.g]
+            return sol
+
+        return fn(D["h0"], film, m.law, m.loading, D["d_s0"], D["P0"], ~sim.grid.relief, tol=tol,
+                  sensitivity=lambda h, sol: linearise(m.problem, sol),
+                  fallback=(D["fallback_d_s"], float(D["fallback_threshold"])))
+
+    with pytest.raises(ConvergenceError, match="stalled") as low_rank:
+        run(coupling._solve_elastic)
+    assert low_rank.value.residual > 1e3 * tol
+    es = run(coupling.solve_elastic)
+    assert es.residual <= tol and es.iterations > low_rank.value.iterations
+    G = m.loading.film(es.sol.p.ravel() * sim.elastic.area).reshape(es.d_s.shape)
+    assert np.abs(G - es.d_s).max() <= tol
+    assert 1 <= (es.P_c > 0).sum() <= 10
+
+
 def test_a_start_far_off_falls_back_to_the_last_deformation(stall):
     """A step's first coupled solve starts from the deformation extrapolated in time; where the
     contact ends that start can be clearances off (19x11, Omega = 12 um: 0.1 to 0.5 mm, and the

@@ -36,7 +36,7 @@ Converged when ``max |G(d_s) - d_s| <= tol`` [m] and the contact residual is bel
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import lu_factor
@@ -372,7 +372,39 @@ class AndersonHistory:
 
 def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
                   where="", sensitivity=None, rank_tol="default", fallback=None, hint=""):
-    """Solve the coupled film-contact-deformation problem (module docstring).
+    """Solve the coupled film-contact-deformation problem (module docstring): ``_solve_elastic``,
+    and where its low-rank preconditioner fails, again from the same start with one at
+    ``tolerances.RETRY_RANK_TOL`` (the truncated compliance loses the local response at the
+    contact nodes, which is what a contact starting or ending turns on). The answer's
+    ``iterations`` count both tries; a failure of both reports the first and what the retry
+    reached."""
+    rank_tol = T.PRECONDITIONER_RANK_TOL if rank_tol == "default" else rank_tol
+    hist = history if history is not None else AndersonHistory()
+    args = (h0, film, law, elasticity, d_s0, P0, mask)
+    kw = dict(tol=tol, relax=relax, max_iter=max_iter, history=hist, where=where, sensitivity=sensitivity,
+              fallback=fallback, hint=hint)
+    try:
+        return _solve_elastic(*args, rank_tol=rank_tol, **kw)
+    except ConvergenceError as first:
+        if (sensitivity is None or rank_tol is None or rank_tol <= T.RETRY_RANK_TOL
+                or not np.isfinite(first.residual)):
+            raise
+        hist.clear()
+        try:
+            es = _solve_elastic(*args, rank_tol=T.RETRY_RANK_TOL, **kw)
+        except ConvergenceError as second:
+            raise ConvergenceError(
+                f"{first}; retried with the preconditioner at rank_tol {T.RETRY_RANK_TOL:g}: max |G(d) - d| = "
+                f"{second.residual:.3g} m after {second.iterations} film solves",
+                iterations=first.iterations + second.iterations, residual=first.residual, tol=tol) from None
+        finally:
+            hist.clear()        # the next solves go back to the usual preconditioner
+        return replace(es, iterations=es.iterations + first.iterations)
+
+
+def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
+                   where="", sensitivity=None, rank_tol="default", fallback=None, hint=""):
+    """One try of ``solve_elastic``.
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
     (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.

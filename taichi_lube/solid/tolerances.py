@@ -26,6 +26,16 @@ PRECONDITIONER_RANK_TOL = 1e-3
 above this share of the largest (``coupling.Preconditioner``). On the default case (37x21, 4
 cycles) it takes 12.05 film solves a step against the exact form's 11.99, in 29.3 ms against
 32.2 ms; at 1e-2, 13.4 solves. It needs no dense matrix of the grid's size squared."""
+RETRY_RANK_TOL = 1e-5
+"""A coupled solve that fails with the low-rank preconditioner is tried again with one keeping
+the compliance's eigenpairs down to this share of the largest (19x11: 154 of 209 against 108
+at 1e-3). Where the contact ends on 19x11 at Omega = 12 um (416 deg of the 7th cycle), in a run
+with the film's linearisation taken from the balance's terms (the same matrix to 1e-9), the
+solve at 1e-3 held its residual near 1e-5 m for 200 film solves and the run failed; at 3e-4
+and below, and in the exact form, it converged (128 solves), and with this retry the run
+converges (8 cycles). The captured solve (``tests/data/contact_end_19x11_omega12_416deg.npz``)
+converges at 1e-3 in 22 solves with the shipped linearisation, at 0.1 it stalls, and its retry
+converges in 55."""
 REBUILD_AFTER = 8
 """Film solves of one coupled solve beyond which its preconditioner is built afresh for the next:
 the film has moved on from the one it was linearised at."""
