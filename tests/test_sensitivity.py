@@ -35,6 +35,46 @@ def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
     assert np.abs(J @ dh.ravel() - fd).max() <= 1e-4 * np.abs(fd).max()
 
 
+@pytest.mark.parametrize("bc, U, wavy", [
+    ({"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 0.0}, (0.0, 5.0), False),
+    ({"x-": 2e5, "x+": 0.0, "y-": "periodic", "y+": "periodic"}, (-4.0, 2.0), True),
+    ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": "symmetry"}, (2.0, 5.0), True),
+])
+def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wavy):
+    """dR/dh from the balance's terms (``linearise.thickness_jacobian``) against central
+    differences of the whole assembly, one node's h at a time, at a JFO solution with a
+    cavitated zone: symmetry, fixed and periodic edges, upwinding either way along both axes,
+    waviness flow factors and the BDF2 squeeze."""
+    import sys
+
+    import taichi_lube.film.linearise  # noqa: F401  (the module: the package exports the function)
+    from taichi_lube.film import solve
+    from taichi_lube.film.discretisation import balance
+    from taichi_lube.film.flow_factors import SinusoidalWaviness
+    from taichi_lube.film.problem import FilmProblem
+
+    L = sys.modules["taichi_lube.film.linearise"]
+    nx, ny = 13, 9
+    x = np.linspace(0, 1, nx)[:, None]
+    y = np.linspace(0, 1, ny)[None, :]
+    h = 10e-6 * (1 + 0.7 * np.cos(2 * np.pi * y)) * (1 + 0.2 * x) * (1 + 0.1 * np.sin(6 * x))
+    pr = FilmProblem.build(h.shape, 1e-3, 1e-3, mu=0.01, bc=bc, cavitation="jfo",
+                           flow_factors=SinusoidalWaviness(8e-6) if wavy else None)
+    tr = pr.transient(1e-4, 1.01 * h, None, 1.02 * h, None)
+    s = solve(pr, h, U, transient=tr, tol=1e-11)
+    assert (s.g < 1).any()
+    d, _ = pr.discretise(h, s.U, tr)
+    B = L.thickness_jacobian(pr, d, h, s.U, s.p, s.g, tr).toarray()
+    fd = np.empty_like(B)
+    for k in range(h.size):
+        e = np.zeros(h.size)
+        e[k] = 1e-6 * h.ravel()[k]
+        up = balance(pr.discretise(h + e.reshape(h.shape), s.U, tr)[1], s.p, s.g)
+        dn = balance(pr.discretise(h - e.reshape(h.shape), s.U, tr)[1], s.p, s.g)
+        fd[:, k] = (up - dn).ravel() / (2 * e[k])
+    assert np.abs(B - fd).max() <= 1e-5 * np.abs(fd).max()
+
+
 @pytest.mark.parametrize("operator", ["dense", "interpolated"])
 @pytest.mark.parametrize("rank_tol", [None, 1e-14])
 @pytest.mark.parametrize("with_contact", [False, True])

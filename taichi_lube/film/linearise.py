@@ -14,43 +14,81 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import tolerances as T
-from .discretisation import MODE_JFO, MODE_PROJECTED, Stencil, balance, sparse_operators
+from .discretisation import MODE_JFO, MODE_PROJECTED, balance, neighbours, sparse_operators
 from .inputs import film_thickness
 from .problem import FilmProblem
 
 
-def _stencil_rows(st: Stencil, shape):
-    """(5, n): the rows of R that h at node k enters (k and its four neighbours), C order;
-    a repeat within a column (an edge node's missing neighbour is itself) is -1."""
-    ny = shape[1]
-    i, j = np.indices(shape)
-    rows = np.stack([i * ny + j, st.iw[i] * ny + j, st.ie[i] * ny + j, i * ny + st.js[j],
-                     i * ny + st.jn[j]]).reshape(5, -1)
-    s = np.sort(rows, axis=0)
-    s[1:][s[1:] == s[:-1]] = -1
-    return s
+def _axis_terms(dK, Hc, dHc, p, g, a, u, g_in, inv_w):
+    """One axis's part of dR/dh (the axis first: arrays (n, m)), as three fields of
+    coefficients: of the node's own h, its low neighbour's and its high neighbour's.
+
+    R is linear in the nodal conductances K = phi h^3/(12 mu) and Couette heights Hc (faces
+    average them: ``discretisation.faces``), so dR/dh = dR/dK dK/dh + dR/dHc dHc/dh with
+    dR/dK and dR/dHc read off the balance at the solution's (p, g):
+
+    - pressure: R_i += w_i/d [k_hi (p_hi - p_i) + k_lo (p_lo - p_i)], k_face = (K_a + K_b)/2;
+    - Couette: R_i += w_i [f_lo g_up,lo - f_hi g_up,hi], f_face = u (Hc_a + Hc_b)/4, or
+      u Hc_i/2 through a bounded edge, g upwind of the face (g_in entering through an edge).
+    """
+    n = dK.shape[0]
+    idx = np.arange(n)
+    lo, hi = (idx - 1) % n, (idx + 1) % n
+    has_lo = np.ones(n, bool)
+    has_hi = np.ones(n, bool)
+    if not a.periodic:
+        lo[0], hi[-1] = 0, n - 1
+        has_lo[0] = has_hi[-1] = False
+    w = inv_w[:, None]
+    wl, wh = has_lo[:, None], has_hi[:, None]
+    dp_lo = np.where(wl, p[lo] - p, 0.0)
+    dp_hi = np.where(wh, p[hi] - p, 0.0)
+    c = 0.5 * w / a.d
+    own = c * (dp_lo + dp_hi) * dK
+    low = c * dp_lo * dK[lo]
+    high = c * dp_hi * dK[hi]
+    if u != 0.0:
+        # face heights' derivatives: interior faces share u/4 between their nodes, a bounded
+        # edge's face is u/2 of its one node's
+        f_lo = np.where(wl, 0.25 * u * (Hc[lo] + Hc), 0.5 * u * Hc)
+        f_hi = np.where(wh, 0.25 * u * (Hc + Hc[hi]), 0.5 * u * Hc)
+        g_lo = np.where(f_lo > 0.0, np.where(wl, g[lo], g_in), g)
+        g_hi = np.where(f_hi > 0.0, g, np.where(wh, g[hi], g_in))
+        s_lo = np.where(wl, 0.25 * u, 0.5 * u)
+        s_hi = np.where(wh, 0.25 * u, 0.5 * u)
+        own = own + w * (s_lo * g_lo - s_hi * g_hi) * dHc
+        low = low + w * np.where(wl, 0.25 * u * g_lo, 0.0) * dHc[lo]
+        high = high - w * np.where(wh, 0.25 * u * g_hi, 0.0) * dHc[hi]
+    return own, low, high, lo, hi
 
 
-def _colouring(rows, shape):
-    """Node colours (C order) such that no two nodes of a colour share a row of ``rows``
-    (``_stencil_rows``), so one assembly per colour gives those columns of dR/dh: the
-    pattern (i + 2j) mod 5 where it holds, else greedy (a periodic axis whose length does
-    not suit the pattern)."""
-    n = rows.shape[1]
-    i, j = np.indices(shape)
-    colour = ((i + 2 * j) % 5).ravel()
-    if all(np.bincount(rows[:, colour == c][rows[:, colour == c] >= 0], minlength=n).max() <= 1
-           for c in range(5)):
-        return colour
-    taken: set = set()
-    for k in range(n):
-        own = [int(r) for r in rows[:, k] if r >= 0]
-        c = 0
-        while any((c, r) in taken for r in own):
-            c += 1
-        colour[k] = c
-        taken.update((c, r) for r in own)
-    return colour
+def thickness_jacobian(problem: FilmProblem, d, h, U, p, g, transient):
+    """dR/dh [1/s] (n, n, sparse CSR, C order) of the balance at (p, g), the film ``h`` [m]
+    sliding at ``U`` (Ux, Uy) [m/s] and its discretisation ``d`` (``_axis_terms``; the squeeze
+    adds -c_now g on the diagonal). The flow factors are differentiated pointwise, one-sided by
+    ``LINEARISATION_STEP``: the differences coloured re-assemblies would take, from one more
+    evaluation of the flow factors."""
+    eps = T.LINEARISATION_STEP * h
+    f0, f1 = problem.flow_factors(h), problem.flow_factors(h + eps)
+    base0 = h ** 3 / (12.0 * problem.mu)
+    base1 = (h + eps) ** 3 / (12.0 * problem.mu)
+    k = np.arange(h.size).reshape(h.shape)
+    rows, cols, vals = [], [], []
+    for axis, a, u, phi, hc in ((0, d.x, U[0], "phi_x", "hc_x"), (1, d.y, U[1], "phi_y", "hc_y")):
+        dK = (getattr(f1, phi) * base1 - getattr(f0, phi) * base0) / eps
+        H0, H1 = getattr(f0, hc), getattr(f1, hc)
+        dK, Hc, dHc, pa, ga, ka = (np.moveaxis(x, axis, 0) for x in (dK, H0, (H1 - H0) / eps, p, g, k))
+        own, low, high, lo, hi = _axis_terms(dK, Hc, dHc, pa, ga, a, float(u), d.g_in, neighbours(a)[2])
+        for coef, col in ((own, ka), (low, ka[lo]), (high, ka[hi])):
+            rows.append(ka.ravel())
+            cols.append(col.ravel())
+            vals.append(coef.ravel())
+    if transient is not None:
+        rows.append(k.ravel())
+        cols.append(k.ravel())
+        vals.append(-transient.coefficients[0] * g.ravel())
+    n = h.size
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
 
 
 @dataclass(frozen=True)
@@ -81,8 +119,8 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
     """The response of the discrete solution ``sol`` (of ``solvers.solve(problem, ...)``, which
     records the film, velocity and transient state it solved) to the film thickness, linearised
     on its active set (the unknowns of the scipy path's last pass: p on full-film nodes, g on
-    cavitated JFO nodes; nodes held at p_cav or fixed do not respond). dR/dh comes from
-    coloured finite differences of the assembly, one per colour of ``_colouring``."""
+    cavitated JFO nodes; nodes held at p_cav or fixed do not respond). dR/dh is
+    ``thickness_jacobian``'s."""
     h, shape = sol.h, problem.shape
     d, st = problem.discretise(h, sol.U, sol.transient)
     p, g = np.asarray(sol.p, float), np.asarray(sol.g, float)
@@ -97,23 +135,7 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
         pf = p.ravel().copy()
         pf[free] -= spla.spsolve(Ap[free][:, free].tocsc(), R[free])
         p = pf.reshape(shape)
-    R0 = balance(st, p, g).ravel()
-    rows5 = _stencil_rows(st, shape)
-    colour = _colouring(rows5, shape)
-    eps = T.LINEARISATION_STEP * h.ravel()
-    rows, cols, vals = [], [], []
-    for c in range(colour.max() + 1):
-        on = colour == c
-        hp = h + np.where(on, eps, 0.0).reshape(shape)
-        stc = problem.discretise(hp, sol.U, sol.transient)[1]
-        dR = balance(stc, p, g).ravel() - R0
-        rr = rows5[:, on]
-        kk = np.broadcast_to(np.flatnonzero(on), rr.shape)
-        keep = rr >= 0
-        rows.append(rr[keep])
-        cols.append(kk[keep])
-        vals.append(dR[rr[keep]] / eps[kk[keep]])
-    B = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    B = thickness_jacobian(problem, d, h, sol.U, p, g, sol.transient)
     pf, gf = p.ravel(), g.ravel()
     if d.mode == MODE_JFO:
         up = free & (gf >= 1.0)

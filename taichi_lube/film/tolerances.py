@@ -98,5 +98,6 @@ NEWTON_MIN_STEP = 1e-10
 
 # --------------------------------------------------------------------------- linearisation
 LINEARISATION_STEP = 1e-6
-"""Relative step in h of the coloured finite differences of the assembly (``linearise.py``):
-the assembly is smooth in h, so the truncation error is about 1e-6, above round-off (1e-10)."""
+"""Relative step in h of the flow factors' one-sided differences in the film's linearisation
+(``linearise.thickness_jacobian``): they are smooth in h, so the truncation error is about
+1e-6, above round-off (1e-10)."""

@@ -34,11 +34,14 @@ with the film's linearisation taken from the balance's terms (the same matrix to
 solve at 1e-3 held its residual near 1e-5 m for 200 film solves and the run failed; at 3e-4
 and below, and in the exact form, it converged (128 solves), and with this retry the run
 converges (8 cycles). The captured solve (``tests/data/contact_end_19x11_omega12_416deg.npz``)
-converges at 1e-3 in 22 solves with the shipped linearisation, at 0.1 it stalls, and its retry
-converges in 55."""
-REBUILD_AFTER = 8
+converges at 1e-3 in 22 solves with the coloured linearisation of before, at 0.1 it stalls, and
+its retry converges in 55."""
+REBUILD_AFTER = 6
 """Film solves of one coupled solve beyond which its preconditioner is built afresh for the next:
-the film has moved on from the one it was linearised at."""
+the film has moved on from the one it was linearised at. With the film's linearisation taken
+from the balance's terms (1.5 ms instead of 5), 6 pays: on the default case, one periodic cycle,
+10.43 film solves a step against 11.27 at 8 and 11.03 at 7, and 5 to 6% less time a step in
+units of the cycle's own film solve (alternate runs); at 5, more builds than solves saved."""
 STALL_WINDOW = 20
 """A coupled solve that fails after at least twice this many film solves is judged stalled or
 not from the two halves of its film solves (``coupling._why_unsettled``)."""
