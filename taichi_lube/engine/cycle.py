@@ -376,8 +376,9 @@ class Simulation:
                     return state, str(exc)      # an Euler step already: nothing else to try
                 # a BDF2 step that fails is taken again by backward Euler, from the same state
                 # without its older history (the next step is BDF2 again): the Euler step damps
-                # what BDF2 carries (the elastic Reynolds-cavitation case at 432 deg; the
-                # elastic half-Sommerfeld one at 429 deg fails either way)
+                # what BDF2 carries (the elastic Reynolds-cavitation case at 432 deg, before the
+                # coupled solve's retry with a fuller factor; the elastic half-Sommerfeld one at
+                # 429 deg fails either way)
                 self.model.restore(saved)
                 self.stepper.J = None
                 at = replace(state, e3=None, h2=None, g2=None)
