@@ -222,7 +222,7 @@ def test_a_failed_coupled_solve_says_whether_more_solves_would_help(stall):
     """The report of a coupled solve that fails: cut off while still converging, it advises more
     film solves; on a film that cannot settle (its pressure with 1% random noise: a floor far
     above the tolerance) it says the iteration stalled, that more solves will not reach the
-    tolerance, and passes on the caller's hint."""
+    tolerance, passes on the caller's hint, and reports the retry with a fuller factor too."""
     from taichi_lube.errors import ConvergenceError
 
     sim, tol, coupled = stall
@@ -232,7 +232,8 @@ def test_a_failed_coupled_solve_says_whether_more_solves_would_help(stall):
     with pytest.raises(ConvergenceError, match="the iteration stalled") as stalled:
         coupled(coupled.d_s0, noise=0.01, max_iter=60, hint="a hint")
     msg = str(stalled.value)
-    assert "will not reach it" in msg and msg.endswith("; a hint") and "try a larger" not in msg
+    assert "will not reach it" in msg and "; a hint" in msg and "try a larger" not in msg
+    assert "retried with the preconditioner at rank_tol" in msg      # both tries reported
 
 
 def test_a_stalled_coupled_solve_is_retried_with_a_fuller_preconditioner(monkeypatch):

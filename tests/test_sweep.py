@@ -62,7 +62,10 @@ def test_a_killed_sweep_resumes_without_recomputing_and_reports_a_failing_case(t
     cases = out / "cases"
     t0 = time.time()
     while time.time() - t0 < 300:
-        done = [d for d in cases.glob("*") if (d / "summary.json").exists()] if cases.exists() else []
+        # a published case only: a case is written in a hidden folder, renamed when whole, and a
+        # kill between its summary and the rename leaves nothing published
+        done = ([d for d in cases.glob("*") if not d.name.startswith(".") and (d / "summary.json").exists()]
+                if cases.exists() else [])
         if done:
             break
         time.sleep(0.2)
