@@ -141,26 +141,28 @@ def test_contact_response_is_the_derivative_of_the_barrel_contact():
     assert np.max(np.abs(lin[a])) < 0.5 * np.max(np.abs(dx[a]))
 
 
-@pytest.fixture(scope="module")
-def stall():
-    """The coupled solve captured at Omega = 16 um, 409 deg on the default grid
-    (``data/stall_omega16_409deg.npz``): (sim, tol, coupled), ``coupled(start, fallback=None)``
-    the solve from the deformation ``start`` with the capture's film history and warm starts."""
+def _captured(name, **overrides):
+    """A coupled solve captured from a run (``data/<name>.npz``: the rigid film, the start and
+    warm starts, the film history, its tolerance; a fallback start where the run had one) on
+    the case of ``overrides``: (sim, tol, coupled), ``coupled(start, fallback=None, noise=0.0,
+    solver=solve_elastic, **kw)`` the solve from the deformation ``start`` with the capture's
+    film history and warm starts. ``noise``: each film solve's pressure scaled by 1 + noise x
+    a fresh standard normal per node (a film that cannot settle); ``kw``: more arguments of
+    the solver."""
     import os
     from dataclasses import replace
 
     from taichi_lube.film import Transient, linearise, solve
     from taichi_lube.solid.coupling import solve_elastic
 
-    D = np.load(os.path.join(os.path.dirname(__file__), "data", "stall_omega16_409deg.npz"))
-    sim = Simulation(load_config(**{"surface.waviness_amplitude": "16 um"}), build_progress=False)
+    D = np.load(os.path.join(os.path.dirname(__file__), "data", f"{name}.npz"))
+    sim = Simulation(load_config(**overrides), build_progress=False)
     m = sim.model
-    tr = Transient(sim.dt, D["h_old"], D["g_old"])
+    older = (D["h_older"], D["g_older"]) if "h_older" in D else ()
+    tr = Transient(float(D["dt"]) if "dt" in D else sim.dt, D["h_old"], D["g_old"], *older)
     tol = float(D["tol"])
 
-    def coupled(start, fallback=None, noise=0.0, **kw):
-        """``noise``: each film solve's pressure scaled by 1 + noise x a fresh standard normal
-        per node (a film that cannot settle); ``kw``: more arguments of solve_elastic."""
+    def coupled(start, fallback=None, noise=0.0, solver=solve_elastic, **kw):
         last = [D["p_last"], D["g_last"]]
         rng = np.random.default_rng(0)
 
@@ -169,11 +171,19 @@ def stall():
             last[:] = [sol.p, sol.g]
             return replace(sol, p=sol.p * (1.0 + noise * rng.standard_normal(sol.p.shape))) if noise else sol
 
-        return solve_elastic(D["h0"], film, m.law, m.loading, start, D["P0"], ~sim.grid.relief, tol=tol,
-                             sensitivity=lambda h, sol: linearise(m.problem, sol), fallback=fallback, **kw)
+        return solver(D["h0"], film, m.law, m.loading, start, D["P0"], ~sim.grid.relief, tol=tol,
+                      sensitivity=lambda h, sol: linearise(m.problem, sol), fallback=fallback, **kw)
 
     coupled.d_s0 = D["d_s0"]
+    coupled.fallback = (D["fallback_d_s"], float(D["fallback_threshold"])) if "fallback_d_s" in D else None
     return sim, tol, coupled
+
+
+@pytest.fixture(scope="module")
+def stall():
+    """The coupled solve captured at Omega = 16 um, 409 deg on the default grid
+    (``data/stall_omega16_409deg.npz``, ``_captured``)."""
+    return _captured("stall_omega16_409deg", **{"surface.waviness_amplitude": "16 um"})
 
 
 def test_coupled_solve_converges_where_the_contact_ends(stall):
@@ -245,39 +255,23 @@ def test_a_stalled_coupled_solve_is_retried_with_a_fuller_preconditioner(monkeyp
     retries with the eigenpairs down to 1e-5, which keep the local response at the contact
     nodes, and converges. The answer is a fixed point, recomputed from its own film pressure,
     with the contact on a few nodes."""
-    import os
-
     from taichi_lube.errors import ConvergenceError
-    from taichi_lube.film import Transient, linearise, solve
     from taichi_lube.solid import coupling
     from taichi_lube.solid import tolerances as ST
 
-    D = np.load(os.path.join(os.path.dirname(__file__), "data", "contact_end_19x11_omega12_416deg.npz"))
-    sim = Simulation(load_config(**{"numerics.grid_theta": 19, "numerics.grid_axial": 11,
-                                    "surface.waviness_amplitude": "12 um"}), build_progress=False)
-    m = sim.model
-    tr = Transient(float(D["dt"]), D["h_old"], D["g_old"], D["h_older"], D["g_older"])
-    tol = float(D["tol"])
+    sim, tol, coupled = _captured("contact_end_19x11_omega12_416deg", **{
+        "numerics.grid_theta": 19, "numerics.grid_axial": 11, "surface.waviness_amplitude": "12 um"})
     monkeypatch.setattr(ST, "PRECONDITIONER_RANK_TOL", 0.1)
 
-    def run(fn):
-        last = [D["p_last"], D["g_last"]]
-
-        def film(h):
-            sol = solve(m.problem, h, (0.0, float(D["v"])), transient=tr, p0=last[0], g0=last[1], tol=1e-10)
-            last[:] = [sol.p, sol.g]
-            return sol
-
-        return fn(D["h0"], film, m.law, m.loading, D["d_s0"], D["P0"], ~sim.grid.relief, tol=tol,
-                  sensitivity=lambda h, sol: linearise(m.problem, sol),
-                  fallback=(D["fallback_d_s"], float(D["fallback_threshold"])))
+    def run(solver):
+        return coupled(coupled.d_s0, coupled.fallback, solver=solver)
 
     with pytest.raises(ConvergenceError, match="stalled") as low_rank:
         run(coupling._solve_elastic)
     assert low_rank.value.residual > 1e3 * tol
     es = run(coupling.solve_elastic)
     assert es.residual <= tol and es.iterations > low_rank.value.iterations
-    G = m.loading.film(es.sol.p.ravel() * sim.elastic.area).reshape(es.d_s.shape)
+    G = sim.model.loading.film(es.sol.p.ravel() * sim.elastic.area).reshape(es.d_s.shape)
     assert np.abs(G - es.d_s).max() <= tol
     assert 1 <= (es.P_c > 0).sum() <= 10
 
