@@ -176,13 +176,14 @@ class Numerics:
                               "linearised response, a Newton step) or local (its local estimate -3 p/h, "
                               "the reference path of benchmarks/bench_elastic.py)", ("film", "local"))
     max_cycles: int = key("int", 20, "cycles before giving up on periodicity")
-    periodic_tol: float = key("ratio", 0.01, "periodicity: max |e(720) - e(0)| / clearance")
+    periodic_tol: float = key("ratio", 0.001, "periodicity: max |e(720) - e(0)| / clearance (0.01 left "
+                              "1 to 6% of E_c unsettled: README, the engine cycle)")
     start_grid: str = key("str", "auto", "where the cycles start: auto (grids above 777 nodes start from "
                           "the periodic cycle of a coarser grid, interpolated: every second node's where "
                           "that grid is above 777 nodes, itself started so, else the finest subsampling "
                           "within 777 nodes; coarser ones from rest), none (from rest), or NTxNY (that "
                           "grid's periodic cycle, from rest)")
-    periodic_method: str = key("choice", "plain", "how each cycle starts the next: plain (the last cycle's "
+    periodic_method: str = key("choice", "extrapolate", "how each cycle starts the next: plain (the last cycle's "
                                "end) or extrapolate (a secant step on the cycle-to-cycle map of the "
                                "eccentricities at 0 deg; it can settle on another periodic state where "
                                "contact makes the map far from linear: docs/cycle.md)", ("plain", "extrapolate"))

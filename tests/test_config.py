@@ -59,7 +59,7 @@ CASES = [
     (dict(edit={'skirt_thickness = "6 mm"': 'skirt_thickness = "0 mm"'}), "compliance.skirt_thickness='0 mm': expected a value > 0"),
     (dict(edit={"elastic_tol = 1e-6": "elastic_tol = 2.0"}), "numerics.elastic_tol=2.0: expected a number in (0, 1)"),
     (dict(edit={"rpm = 1000": 'rpm = "fast"'}), "operating.rpm='fast': expected '<number> <unit>'"),
-    (dict(edit={"periodic_tol = 0.01": "contact_threshold = 1.5\nperiodic_tol = 0.01"}),
+    (dict(edit={"periodic_tol = 0.001": "contact_threshold = 1.5\nperiodic_tol = 0.001"}),
      "numerics.contact_threshold=1.5: expected a fraction in [0, 1)"),
 ]
 

@@ -52,8 +52,11 @@ def test_above_it_contact_appears_near_firing_tdc_and_pins_the_film(study, coars
 def test_contact_energy_grows_with_amplitude(study):
     E = [study[om]["E_c_J"] for om in (12, 14, 16)]
     assert 0 < E[0] < E[1] < E[2]
-    width = [sum(b - a for a, b in study[om]["contact_ranges_deg"]) for om in (12, 14, 16)]
-    assert width[0] <= width[1] <= width[2]
+    # the contact's share of the friction grows with Omega (the paper's Table 3 trend). Not its
+    # duration: on this coarse grid the periodic cycle's contact lasts 84, 80 and 84 deg (the
+    # ordering 12 <= 14 <= 16 held only at the looser periodicity of before, 0.01)
+    share = [study[om]["E_c_over_E_f"] for om in (12, 14, 16)]
+    assert share[0] < share[1] < share[2]
     assert "Table 3" in amplitude_study.tables(sorted(study.items()))
 
 
