@@ -73,6 +73,24 @@ def test_interpolated_sum_is_p_c_pt():
     assert np.allclose(mixed(x), 2 * (C @ x), rtol=1e-12)
 
 
+def test_an_interpolated_compliance_lacks_the_local_give_at_the_free_edge():
+    """What the interpolation leaves out is each film node's own response (the diagonal), and
+    at the skirt's free edge, where the mixed contact sits, that decides the contact's share
+    of the load (README, grid study: 73x41 on the 37x21 FE model gave a fifth of the contact
+    energy of 73x41 on its own). Along the free edge the FE model on 7x4 and 13x7 nodes,
+    interpolated onto 25x13, gives every node less self-compliance than the 25x13 FE model,
+    and more of it on the finer FE grid."""
+    tf, yf = np.linspace(0, np.pi, 25), np.linspace(0, 0.07, 13)
+    own = np.diag(cp.shell_compliance(SKIRT, tf, yf)).reshape(25, 13)[:, -1]      # y = L: free edge
+    ratios = []
+    for nt, ny in ((7, 4), (13, 7)):
+        tc, yc = np.linspace(0, np.pi, nt), np.linspace(0, 0.07, ny)
+        op = InterpolatedSum(tensor_interpolation(tc, yc, tf, yf), InfluenceSum(cp.shell_compliance(SKIRT, tc, yc)))
+        ratios.append(np.diag(op.dense()).reshape(25, 13)[:, -1] / own)
+    assert np.all(ratios[0] < 1.0) and np.all(ratios[1] < 1.0), ratios
+    assert np.all(ratios[1] > ratios[0]), ratios
+
+
 def test_fe_compliance_on_a_coarser_grid_converges_to_the_film_grid_one():
     """The FE model on 7x4 and 13x7 nodes, interpolated onto a 25x13 film grid, against the FE
     model on the film grid itself: the opening under a smooth load converges with the FE grid
