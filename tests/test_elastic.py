@@ -263,11 +263,11 @@ def test_a_stalled_coupled_solve_is_retried_with_a_fuller_preconditioner(monkeyp
         "numerics.grid_theta": 19, "numerics.grid_axial": 11, "surface.waviness_amplitude": "12 um"})
     monkeypatch.setattr(ST, "PRECONDITIONER_RANK_TOL", 0.1)
 
-    def run(solver):
-        return coupled(coupled.d_s0, coupled.fallback, solver=solver)
+    def run(solver, **kw):
+        return coupled(coupled.d_s0, coupled.fallback, solver=solver, **kw)
 
     with pytest.raises(ConvergenceError, match="stalled") as low_rank:
-        run(coupling._solve_elastic)
+        run(coupling._solve_elastic, rank_tol=ST.PRECONDITIONER_RANK_TOL, history=coupling.AndersonHistory())
     assert low_rank.value.residual > 1e3 * tol
     es = run(coupling.solve_elastic)
     assert es.residual <= tol and es.iterations > low_rank.value.iterations

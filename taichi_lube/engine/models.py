@@ -32,8 +32,8 @@ from . import tolerances as T
 from .state import Anchor, CoupledState, Crank, Evaluation, Loads, StepState
 
 
-HALF_SOMMERFELD_HINT = ("the elastic half-Sommerfeld film (clipped, not mass-conserving) stalls so on the default "
-                        "case (at 429 deg), where numerics.cavitation = 'jfo' and 'reynolds' converge")
+HALF_SOMMERFELD_HINT = ("the half-Sommerfeld film (clipped, not mass-conserving) can keep the elastic coupling "
+                        "from settling; numerics.cavitation = 'jfo' or 'reynolds' converge where it does not")
 """The coupled solve's advice where it stalls on a half-Sommerfeld film (README, elasticity study)."""
 
 

@@ -402,9 +402,9 @@ def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, 
         return replace(es, iterations=es.iterations + first.iterations)
 
 
-def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
-                   where="", sensitivity=None, rank_tol="default", fallback=None, hint=""):
-    """One try of ``solve_elastic``.
+def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, rank_tol, history, relax=1.0, max_iter=200,
+                   where="", sensitivity=None, fallback=None, hint=""):
+    """One try of ``solve_elastic``, with its ``rank_tol`` and ``history`` resolved.
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
     (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
@@ -431,8 +431,7 @@ def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0,
     before it falls), and the plain step only after them.
     """
     shape = h0.shape
-    rank_tol = T.PRECONDITIONER_RANK_TOL if rank_tol == "default" else rank_tol
-    hist = history if history is not None else AndersonHistory()
+    hist = history
     count = [0]
     trace = []              # (residual [m], nodes in contact) of each film solve: the failure's report
     loading = _loading(elasticity)
