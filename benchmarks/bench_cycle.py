@@ -2,10 +2,14 @@
 embedded F8L413 case, or with ``--rigid`` the rigid-skirt calibration (``examples/presets.RIGID``).
 
 Prints the wall time, cycles, steps, Reynolds solves per step and time per solve, and the cost
-of a step in single-grid solve equivalents: the wall time per step over the time of one
-transient film solve on the same grid at ``numerics.reynolds_tol``, warm-started from the
-step before (the last cycle's fields, every 12th step, re-solved after the run). The target
-of issue 15 is at most 20.
+of a step in single-grid solve equivalents: the time per step over the time of one transient
+film solve on the same grid at ``numerics.reynolds_tol``, warm-started from the step before.
+The unit is measured during the run (``UnitProbe``: after every 12th step, that step's film
+solved again from the step before's fields, outside the cycle's state), so that it samples the
+same machine as the steps: on this shared 2-core machine the speed drifts by tens of percent
+within minutes, and a unit timed after the run, in one burst, moved by a factor of 1.9 between
+runs of one code. The probe's solves are taken off the run's time. The target of issue 15 is
+at most 20.
 
     python benchmarks/bench_cycle.py [--rigid] [--set key=value ...]
     python benchmarks/bench_cycle.py --grids 37x21,73x41,145x81 [--cold]
@@ -32,23 +36,44 @@ from taichi_lube.cli import _setting
 from taichi_lube.engine.cycle import Simulation
 
 
-def single_solve_time(sim, res, every=12):
-    """Median wall time [s] of one transient film solve of the cycle's own films (module docstring)."""
-    f = res.fields
-    if not f["h"]:
-        raise SystemExit("bench_cycle: the solve equivalents re-solve the last cycle's films; "
-                         "output.fields=false keeps none (leave it true)")
-    v = res.array("v")
-    tol = sim.case.numerics.reynolds_tol
-    times = []
-    bdf2 = sim.case.numerics.time_scheme == "bdf2"
-    for k in range(2, len(f["h"]), every):
-        older = (f["h"][k - 2], f["g"][k - 2]) if bdf2 else ()
-        tr = Transient(sim.dt, f["h"][k - 1], f["g"][k - 1], *older)     # the cycle's own scheme
+class UnitProbe:
+    """Observer of a run (``Simulation.run(observer=...)``) that times the unit of the
+    equivalents (module docstring): after every ``every``-th step, one transient film solve of
+    that step's film in the cycle's own scheme, warm-started from the step before's fields, at
+    ``numerics.reynolds_tol``. Its solutions are thrown away, so the run is unchanged."""
+
+    def __init__(self, sim, every=12):
+        if not sim.case.output.fields:
+            raise SystemExit("bench_cycle: the unit re-solves the cycle's films; output.fields=false keeps "
+                             "none (leave it true)")
+        self.sim, self.every, self.times = sim, every, []
+        self.bdf2 = sim.case.numerics.time_scheme == "bdf2"
+
+    def on_step(self, cycle, n, values, fields):
+        f = self.sim.result.fields
+        if n % self.every or len(f["h"]) < 3:
+            return
+        older = (f["h"][-3], f["g"][-3]) if self.bdf2 else ()
+        tr = Transient(self.sim.dt, f["h"][-2], f["g"][-2], *older)
         t0 = time.perf_counter()
-        solve(sim.model.problem, f["h"][k], (0.0, v[k]), transient=tr, p0=f["p"][k - 1], g0=f["g"][k - 1], tol=tol)
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+        solve(self.sim.model.problem, f["h"][-1], (0.0, values["v"]), transient=tr, p0=f["p"][-2], g0=f["g"][-2],
+              tol=self.sim.case.numerics.reynolds_tol)
+        self.times.append(time.perf_counter() - t0)
+
+    @property
+    def spent(self) -> float:
+        """Seconds the probe took from the run."""
+        return float(np.sum(self.times))
+
+    @property
+    def unit(self) -> float:
+        """Mean time [s] of one probe solve: the mean, as the step's time is one."""
+        return float(np.mean(self.times))
+
+    def spread(self) -> str:
+        """The unit's quartiles over the run [ms], to show how steady the machine was."""
+        q = 1e3 * np.percentile(self.times, [25, 50, 75])
+        return f"{q[0]:.2f} / {q[1]:.2f} / {q[2]:.2f}"
 
 
 def grid_row(spec, cold):
@@ -64,15 +89,16 @@ def grid_row(spec, cold):
     t0 = time.perf_counter()
     sim = Simulation(case, build_progress=False)
     build = time.perf_counter() - t0
+    probe = UnitProbe(sim)
     t1 = time.perf_counter()
-    res = sim.run()
-    run = time.perf_counter() - t1
+    res = sim.run(observer=probe)
+    run = time.perf_counter() - t1 - probe.spent
     s = res.summary()
     start = s["start"] or {}
     t_start = start.get("seconds", 0.0)
     steps = s["cycles"] * sim.n_steps
     step = (run - t_start) / steps
-    one = single_solve_time(sim, res)
+    one = probe.unit
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
     levels, lv = [], s["start"]
     while lv:
@@ -112,20 +138,21 @@ def main(argv):
     case = load_config(**over)
     runtime.ensure_init()
     sim = Simulation(case, build_progress=False)
+    probe = UnitProbe(sim)
     t0 = time.perf_counter()
-    res = sim.run()
-    wall = time.perf_counter() - t0
+    res = sim.run(observer=probe)
+    wall = time.perf_counter() - t0 - probe.spent
     s = res.summary()
     steps = s["cycles"] * sim.n_steps
     print(f"grid {case.numerics.grid_theta}x{case.numerics.grid_axial}, crank step "
           f"{case.numerics.crank_step:g} deg, {case.numerics.cavitation}, "
           f"{'elastic' if case.numerics.elastic else 'rigid'} skirt")
-    t1 = single_solve_time(sim, res)
+    t1 = probe.unit
     print("| wall [s] | cycles | steps | solves/step | time/solve [ms] | time/step [ms] | one solve [ms] "
-          "| solve equivalents/step | h_min [um] | P_c,max [MPa] |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| its quartiles [ms] | solve equivalents/step | h_min [um] | P_c,max [MPa] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     print(f"| {wall:.1f} | {s['cycles']} | {steps} | {sim.solves / steps:.2f} | "
-          f"{1e3 * wall / sim.solves:.2f} | {1e3 * wall / steps:.1f} | {1e3 * t1:.2f} | "
+          f"{1e3 * wall / sim.solves:.2f} | {1e3 * wall / steps:.1f} | {1e3 * t1:.2f} | {probe.spread()} | "
           f"{wall / steps / t1:.1f} | {s['h_min_um']:.3f} | {s['p_c_max_MPa']:.2f} |")
 
 

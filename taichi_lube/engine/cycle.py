@@ -231,6 +231,7 @@ class Simulation:
         self.build_progress = build_progress
         self.start = None           # the coarse-grid start of the last run (start_state)
         self.final_state = None     # the state after the last run's last step
+        self.result = None          # the CycleResult of the run in progress, or of the last run
         check(case)                     # refuse what cannot fit before allocating any of it
         self.case = case
         nu = case.numerics
@@ -318,7 +319,7 @@ class Simulation:
         state, self.start = self.start_state()
         self.model.reset()
         self.stepper.J = None
-        result = CycleResult(self.run_info(), SERIES)
+        result = self.result = CycleResult(self.run_info(), SERIES)
         # (start, end - start) of the last cycle, for the periodic extrapolation; a cycle from rest
         # is the start-up transient, not the slow mode the secant is for, so it gives none
         from_rest = self.start is None or not self.start["converged"]
