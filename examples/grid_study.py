@@ -12,7 +12,7 @@ between the two finest, and Richardson's estimate where the three values give a 
 
 ``--quick``: the two coarse grids and the 2 and 1 deg steps only. ``--grids``: run only these
 grids of the series (the tables still show every run found under ``--out``). The first run on
-73x41 builds its compliance matrices (about 40 minutes here, then cached: issue 16).
+73x41 builds its compliance matrices (about 8 minutes here, then cached: issue 16).
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ from concurrent.futures import ThreadPoolExecutor
 GRIDS = ((19, 11), (37, 21), (73, 41))
 STEPS = (2.0, 1.0, 0.5)
 MIDDLE = GRIDS[1]
-QUANTITIES = (("h_min_um", "h_min [um]"), ("p_c_max_MPa", "P_c,max [MPa]"), ("F_c_max_N", "F_c,max [N]"),
+QUANTITIES = (("h_min_um", "h_min [um]"), ("p_c_max_MPa", "P_c,max [MPa]"),
+              ("p_c_patch_max_MPa", "P_c,patch [MPa]"), ("F_c_max_N", "F_c,max [N]"),
               ("E_c_J", "E_c [J]"), ("E_h_J", "E_h [J]"), ("E_f_J", "E_f [J]"), ("E_c_over_E_f", "E_c/E_f"))
 
 

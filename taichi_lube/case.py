@@ -190,6 +190,9 @@ class Numerics:
     contact_threshold: float = key("ratio", 0.01, "contact ranges: the crank steps where the contact load "
                                    "|F_c| exceeds this fraction of the cycle's largest, in [0, 1); 0 counts "
                                    "any node with P_c > 0")
+    contact_patch: float = key("length", 0.01, "the side of the square patch over which p_c_patch, the peak "
+                               "contact pressure that converges with the grid, is the largest mean "
+                               "(the nodal p_c_max of a load along the free edge grows as the grid refines)")
 
 
 @dataclass(frozen=True)

@@ -338,6 +338,9 @@ def _check_physics(out, raw):
             raise ConfigError(f"numerics.{k}={nu[k]!r}: expected a number in (0, 1)")
     if not 0 <= nu["contact_threshold"] < 1:
         raise ConfigError(f"numerics.contact_threshold={nu['contact_threshold']!r}: expected a fraction in [0, 1)")
+    if not 0 < nu["contact_patch"] <= sk["length"]:
+        raise ConfigError(f"numerics.contact_patch={nu['contact_patch'] * 1e3:g} mm: expected a length in "
+                          f"(0, skirt.length = {sk['length'] * 1e3:g} mm]")
     if not 0 < nu["elastic_relax"] <= 1:
         raise ConfigError(f"numerics.elastic_relax={nu['elastic_relax']!r}: expected a number in (0, 1]")
     co = out["compliance"]

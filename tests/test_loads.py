@@ -147,3 +147,53 @@ def test_concentric_skirt_friction_energy_is_the_couette_closed_form():
     int_v2 = om * quad(lambda b: ds(b) ** 2, 0, 4 * math.pi, limit=200)[0]
     E = energy_loss(F, v, sim.dt)
     assert E == pytest.approx(mu * A_wet / c * int_v2, rel=1e-6)
+
+
+def test_window_means_integrate_the_piecewise_linear_field_exactly():
+    """Against np.interp integrated on a fine sampling (an independent quadrature), on a
+    non-uniform grid, inside it and across its ends with the field continued evenly."""
+    from taichi_lube.film.skirt import window_means
+
+    rng = np.random.default_rng(3)
+    nodes = np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0, 1, 9)]))
+    f = rng.normal(size=nodes.size)
+    centres = np.array([0.0, 0.03, 0.31, 0.5, 0.97, 1.0])
+    width = 0.17
+    rows = window_means(nodes, width, centres, even=True)
+    for c, row in zip(centres, rows):
+        x = np.linspace(c - width / 2, c + width / 2, 200001)
+        folded = np.where(x < 0, -x, np.where(x > 1, 2 - x, x))
+        fine = np.interp(folded, nodes, f)
+        assert row @ f == pytest.approx(np.trapezoid(fine, x) / width, abs=1e-9)
+    assert np.allclose(rows.sum(axis=1), 1.0)               # a constant's mean is itself
+
+
+def test_patch_mean_of_an_edge_line_load_is_the_same_on_every_grid():
+    """A line load q [N/m] along the free edge y = L: nodal P = q/(dy/2) on the edge row (its
+    trapezoid half cell), so the nodal maximum doubles with each refinement; the patch mean is
+    q/size on every grid (the edge row's interpolant integrates to q dy/2 * 2/dy). And a smooth
+    field's patch mean converges at second order to its closed form."""
+    from taichi_lube.film.skirt import PatchMean
+
+    q, size = 2.0e4, 0.01
+    means, peaks = [], []
+    for nt, ny in ((19, 11), (37, 21), (73, 41)):
+        g = _grid(nt, ny, relief=False)
+        P = np.zeros((nt, ny))
+        P[:, -1] = q / (0.5 * g.dy)
+        means.append(PatchMean.on(g, size)(P))
+        peaks.append(P.max())
+    assert means == pytest.approx([q / size] * 3, rel=1e-12)
+    assert peaks[2] == pytest.approx(4 * peaks[0])
+    # P = cos(theta) (y/L)^2: largest over [-a, a] x [L - s, L], a = s/(2R)
+    errors = []
+    for nt, ny in ((19, 11), (37, 21), (73, 41)):
+        g = _grid(nt, ny, relief=False)
+        P = np.outer(np.cos(g.theta), (g.y / g.L) ** 2)
+        a, u = size / (2 * g.R), size / g.L
+        exact = math.sin(a) / a * (1 - (1 - u) ** 3) / (3 * u)
+        errors.append(abs(PatchMean.on(g, size)(P) - exact))
+    order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(order > 1.8), (errors, order)
+    with pytest.raises(ValueError, match="patch size"):
+        PatchMean.on(g, 0.2)

@@ -115,6 +115,21 @@ def test_default_case_touches_after_firing_tdc_on_the_default_grid(default_mixed
     assert ds["P_c"].values.max() == pytest.approx(s["p_c_max_MPa"] * 1e6)
 
 
+@pytest.mark.slow
+def test_the_patch_mean_contact_pressure_converges_where_the_nodal_peak_does_not(study, default_mixed):
+    """The contact after firing TDC runs along the skirt's free lower edge, so its nodal peak
+    grows as the edge row narrows (19x11 to 37x21); its mean over a 10 mm patch, which reads the
+    load per length of edge, moves by a few percent (README, grid study)."""
+    coarse, fine = study[12], default_mixed.summary()
+    assert fine["contact_patch_mm"] == pytest.approx(10.0)
+    assert fine["p_c_max_MPa"] > 1.3 * coarse["p_c_max_MPa"]
+    assert fine["p_c_patch_max_MPa"] == pytest.approx(coarse["p_c_patch_max_MPa"], rel=0.1)
+    for s in (coarse, fine):
+        assert 0 < s["p_c_patch_max_MPa"] < s["p_c_max_MPa"]
+    series = default_mixed.array("p_c_patch")
+    assert np.all((series > 0) == (default_mixed.array("p_c_max") > 0))
+
+
 def test_contact_ranges_follow_the_load_threshold():
     from taichi_lube.engine.results import contact_ranges, in_contact
 

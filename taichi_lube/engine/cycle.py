@@ -26,7 +26,7 @@ from threadpoolctl import threadpool_limits
 
 from ..errors import ConvergenceError
 from ..film import FilmProblem, flow_factors
-from ..film.skirt import SkirtGrid
+from ..film.skirt import PatchMean, SkirtGrid
 from ..solid import contact
 from . import tolerances as T
 from .dynamics import RigidPiston
@@ -298,6 +298,7 @@ class Simulation:
                        rpm=self.rpm, dt=self.dt, mu_p=self.mu_p,
                        step_stroke=float(self.kin.s(np.radians(self.step_deg))),
                        contact_threshold=self.case.numerics.contact_threshold,
+                       patch=PatchMean.on(self.grid, self.case.numerics.contact_patch),
                        compliance=None if self.elastic is None else self.elastic.info,
                        case=self.case.as_dict(), keep_fields=self.case.output.fields,
                        clearance=self.c, geometry=self.grid.geometry, start=self.start)

@@ -20,7 +20,7 @@ import numpy as np
 from .state import Evaluation, Loads, StepInfo
 
 SERIES = ("e_t", "e_b", "e_t_dot", "e_b_dot", "h_min", "h_min_theta", "h_min_y", "p_max", "F_h",
-          "M_h", "F_f", "M_f", "F_c", "M_c", "F_fc", "M_fc", "p_c_max", "contact_nodes", "F_side",
+          "M_h", "F_f", "M_f", "F_c", "M_c", "F_fc", "M_fc", "p_c_max", "p_c_patch", "contact_nodes", "F_side",
           "F_G", "p_gas", "s", "v", "d_max", "elastic_iters", "newton_iters", "solves", "residual")
 """The series recorded at every crank step, in this order."""
 
@@ -43,6 +43,7 @@ VARIABLES = {
     "F_fc": ("N", "axial contact friction force on the piston, + up"),
     "M_fc": ("N m", "moment of the contact friction about the pin axis"),
     "p_c_max": ("Pa", "maximum asperity-contact pressure"),
+    "p_c_patch": ("Pa", "largest mean asperity-contact pressure over a square patch of numerics.contact_patch"),
     "contact_nodes": ("1", "skirt nodes in asperity contact"),
     "F_side": ("N", "lateral force of the connecting rod on the pin"),
     "F_G": ("N", "axial gas force on the crown, + up"),
@@ -82,6 +83,7 @@ class RunInfo:
     clearance: float = float("nan")     # cold radial clearance c [m]
     geometry: object = None     # geometry.Geometry on the grid (None: a plain cylinder)
     start: dict | None = None   # the coarse-grid start (numerics.start_grid), None: from rest
+    patch: object = None        # skirt.PatchMean of numerics.contact_patch (None: no p_c_patch)
 
 
 def in_contact(F_c, nodes, threshold):
@@ -162,7 +164,9 @@ class CycleResult:
         vals = dict(e_t=e[0], e_b=e[1], e_t_dot=edot[0], e_b_dot=edot[1], h_min=hw[k],
                     h_min_theta=self.info.theta[k[0]], h_min_y=self.info.y[k[1]], p_max=float(sol.p.max()), F_h=fl.F,
                     M_h=fl.M, F_f=fl.F_f, M_f=fl.M_f, F_c=cl.F, M_c=cl.M, F_fc=cl.F_f, M_fc=cl.M_f,
-                    p_c_max=float(ev.P_c.max()), contact_nodes=int((ev.P_c > 0).sum()), F_side=side_force,
+                    p_c_max=float(ev.P_c.max()),
+                    p_c_patch=self.info.patch(ev.P_c) if self.info.patch is not None and ev.P_c.max() > 0 else 0.0,
+                    contact_nodes=int((ev.P_c > 0).sum()), F_side=side_force,
                     F_G=kin.F_G, p_gas=kin.p_gas, s=kin.s, v=kin.v,
                     d_max=float(np.max(np.where(wet, ev.d, -np.inf))), elastic_iters=ev.elastic_iters,
                     newton_iters=step.newton_iters, solves=step.solves, residual=step.residual)
@@ -218,6 +222,9 @@ class CycleResult:
                 E_h_J=energy_loss(s["F_f"], s["v"], self.info.dt) if self.converged else float("nan"),
                 p_c_max_MPa=float(s["p_c_max"].max() / 1e6),
                 p_c_max_crank_deg=float(crank[int(np.argmax(s["p_c_max"]))]),
+                p_c_patch_max_MPa=float(s["p_c_patch"].max() / 1e6),
+                p_c_patch_crank_deg=float(crank[int(np.argmax(s["p_c_patch"]))]),
+                contact_patch_mm=float(self.info.patch.size * 1e3) if self.info.patch is not None else float("nan"),
                 F_c_max_N=float(s["F_c"][int(np.argmax(np.abs(s["F_c"])))]),
                 F_fc_max_N=float(np.max(np.abs(s["F_fc"]))),
                 mu_p=float(self.info.mu_p),

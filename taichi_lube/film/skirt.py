@@ -69,6 +69,69 @@ class SkirtGrid:
         return c + np.outer(np.cos(self.theta), e) + self.f
 
 
+def _hat_values(nodes, x):
+    """(len(x), len(nodes)): the piecewise-linear hat functions of ``nodes`` at ``x``."""
+    k = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, nodes.size - 2)
+    w = np.clip((x - nodes[k]) / (nodes[k + 1] - nodes[k]), 0.0, 1.0)
+    H = np.zeros((x.size, nodes.size))
+    H[np.arange(x.size), k] = 1.0 - w
+    H[np.arange(x.size), k + 1] += w
+    return H
+
+
+def window_means(nodes, width, centres, even=False):
+    """(len(centres), len(nodes)): row c, applied to nodal values, is the mean over
+    [c - width/2, c + width/2] of their piecewise-linear interpolant, exactly (the trapezoid rule
+    on the window's ends and the nodes inside it). ``even``: the field is continued evenly past
+    both ends (a symmetry plane there), else the window must lie within the nodes."""
+    lo, hi = nodes[0], nodes[-1]
+    breaks = np.concatenate([nodes, 2 * lo - nodes, 2 * hi - nodes]) if even else nodes
+    rows = np.zeros((centres.size, nodes.size))
+    for r, c in enumerate(centres):
+        a, b = c - 0.5 * width, c + 0.5 * width
+        pts = np.unique(np.concatenate([[a, b], breaks[(breaks > a) & (breaks < b)]]))
+        x = np.where(pts < lo, 2 * lo - pts, np.where(pts > hi, 2 * hi - pts, pts)) if even else pts
+        d = np.diff(pts)
+        wts = np.zeros(pts.size)
+        wts[:-1] += 0.5 * d
+        wts[1:] += 0.5 * d
+        rows[r] = wts @ _hat_values(nodes, x) / width
+    return rows
+
+
+@dataclass(frozen=True)
+class PatchMean:
+    """The largest mean of a nodal field over a square patch of side ``size`` [m] on the skirt
+    (arc length R theta by axial length y), over the patch's positions: centres every
+    ``PATCH_CENTRES`` over the half circumference (the field even about theta = 0 and pi, the
+    thrust plane) and along the skirt with the patch within 0 <= y <= L. The field is read as its
+    bilinear interpolant, so the measure does not depend on the grid but through the field. A
+    load carried along the free edge has a nodal maximum that grows as the edge row narrows with
+    the grid; its patch mean converges (README, grid study). Built once per analysis."""
+
+    size: float
+    along_theta: np.ndarray     # (centres, nt): the means over arc-length windows
+    along_y: np.ndarray         # (centres, ny): the means over axial windows
+
+    @classmethod
+    def on(cls, grid: SkirtGrid, size: float) -> "PatchMean":
+        if not 0.0 < size <= grid.L:
+            raise ValueError(f"patch size {size!r} m: expected 0 < size <= the skirt length {grid.L:g} m")
+        s = grid.R * grid.theta
+        nt_c, ny_c = PATCH_CENTRES
+        return cls(size, window_means(s, size, np.linspace(s[0], s[-1], nt_c), even=True),
+                   window_means(grid.y, size, np.linspace(grid.y[0] + 0.5 * size, grid.y[-1] - 0.5 * size, ny_c)))
+
+    def __call__(self, field) -> float:
+        """The largest patch mean of ``field`` (nt, ny), in its units."""
+        return float(np.max(self.along_theta @ field @ self.along_y.T))
+
+
+PATCH_CENTRES = (361, 141)
+"""Patch centres over the half circumference and along the skirt: 0.5 deg and L/140 apart, fine
+against a patch of millimetres, and the same on every grid."""
+
+
 def coarsened(nt, ny, max_nodes):
     """The grid ``((nt - 1)/k + 1, (ny - 1)/k + 1)`` (each rounded up) for the smallest whole
     ``k >= 1`` within ``max_nodes`` nodes: every k-th film node where k divides both ``nt - 1``
