@@ -69,34 +69,40 @@ class SkirtGrid:
         return c + np.outer(np.cos(self.theta), e) + self.f
 
 
-def _hat_values(nodes, x):
-    """(len(x), len(nodes)): the piecewise-linear hat functions of ``nodes`` at ``x``."""
-    k = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, nodes.size - 2)
-    w = np.clip((x - nodes[k]) / (nodes[k + 1] - nodes[k]), 0.0, 1.0)
-    H = np.zeros((x.size, nodes.size))
-    H[np.arange(x.size), k] = 1.0 - w
-    H[np.arange(x.size), k + 1] += w
-    return H
+def _primitive(nodes, x):
+    """(len(x), len(nodes)): row r, applied to nodal values, is the integral from ``nodes[0]`` to
+    ``x[r]`` (within the nodes) of their piecewise-linear interpolant."""
+    n, h = nodes.size, np.diff(nodes)
+    cell = np.zeros((n - 1, n))
+    cell[np.arange(n - 1), np.arange(n - 1)] = 0.5 * h
+    cell[np.arange(n - 1), np.arange(1, n)] += 0.5 * h
+    whole = np.vstack([np.zeros(n), np.cumsum(cell, axis=0)])      # up to each node
+    k = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, n - 2)
+    t = np.clip(x - nodes[k], 0.0, h[k])
+    rows = whole[k].copy()
+    r = np.arange(x.size)
+    rows[r, k] += t - 0.5 * t * t / h[k]
+    rows[r, k + 1] += 0.5 * t * t / h[k]
+    return rows
 
 
 def window_means(nodes, width, centres, even=False):
     """(len(centres), len(nodes)): row c, applied to nodal values, is the mean over
-    [c - width/2, c + width/2] of their piecewise-linear interpolant, exactly (the trapezoid rule
-    on the window's ends and the nodes inside it). ``even``: the field is continued evenly past
-    both ends (a symmetry plane there), else the window must lie within the nodes."""
+    [c - width/2, c + width/2] of their piecewise-linear interpolant, exactly. ``even``: the
+    field is continued evenly past both ends (a symmetry plane there; the window no wider than
+    the nodes' span), else the window must lie within the nodes."""
     lo, hi = nodes[0], nodes[-1]
-    breaks = np.concatenate([nodes, 2 * lo - nodes, 2 * hi - nodes]) if even else nodes
-    rows = np.zeros((centres.size, nodes.size))
-    for r, c in enumerate(centres):
-        a, b = c - 0.5 * width, c + 0.5 * width
-        pts = np.unique(np.concatenate([[a, b], breaks[(breaks > a) & (breaks < b)]]))
-        x = np.where(pts < lo, 2 * lo - pts, np.where(pts > hi, 2 * hi - pts, pts)) if even else pts
-        d = np.diff(pts)
-        wts = np.zeros(pts.size)
-        wts[:-1] += 0.5 * d
-        wts[1:] += 0.5 * d
-        rows[r] = wts @ _hat_values(nodes, x) / width
-    return rows
+    a, b = centres - 0.5 * width, centres + 0.5 * width
+    if not even:
+        return (_primitive(nodes, b) - _primitive(nodes, a)) / width
+    def F(x):
+        return _primitive(nodes, x)
+
+    rows = F(np.minimum(b, hi)) - F(np.maximum(a, lo))
+    # the parts past the ends, folded back: int_a^lo f(2 lo - t) dt = int_lo^(2 lo - a) f
+    rows += (a < lo)[:, None] * (F(np.minimum(2 * lo - a, hi)) - F(np.full(a.shape, lo)))
+    rows += (b > hi)[:, None] * (F(np.full(b.shape, hi)) - F(np.maximum(2 * hi - b, lo)))
+    return rows / width
 
 
 @dataclass(frozen=True)
