@@ -1,4 +1,5 @@
-"""The skirt film: grid, film thickness and the loads the film puts on the piston.
+"""The skirt film: grid, film thickness, the loads the film puts on the piston, and the
+largest mean of a field over a patch of fixed size (``PatchMean``, grid-independent).
 
 Grid: ``theta`` over the half circumference [0, pi] (rad; 0 = major-thrust side), ``y`` [m]
 along the skirt from its top edge (0) to its bottom edge (L); arrays are (n_theta, n_y) with
@@ -95,13 +96,12 @@ def window_means(nodes, width, centres, even=False):
     a, b = centres - 0.5 * width, centres + 0.5 * width
     if not even:
         return (_primitive(nodes, b) - _primitive(nodes, a)) / width
-    def F(x):
-        return _primitive(nodes, x)
-
-    rows = F(np.minimum(b, hi)) - F(np.maximum(a, lo))
-    # the parts past the ends, folded back: int_a^lo f(2 lo - t) dt = int_lo^(2 lo - a) f
-    rows += (a < lo)[:, None] * (F(np.minimum(2 * lo - a, hi)) - F(np.full(a.shape, lo)))
-    rows += (b > hi)[:, None] * (F(np.full(b.shape, hi)) - F(np.maximum(2 * hi - b, lo)))
+    F = _primitive(nodes, np.concatenate([np.minimum(b, hi), np.maximum(a, lo), np.minimum(2 * lo - a, hi),
+                                          np.maximum(2 * hi - b, lo), [hi]]))
+    (Fb, Fa, Flo, Fhi), whole = np.split(F[:-1], 4), F[-1]
+    # the parts past the ends, folded back: int_a^lo f(2 lo - t) dt = int_lo^(2 lo - a) f, and
+    # int_hi^b f(2 hi - t) dt = int_(2 hi - b)^hi f (the primitive is 0 at lo)
+    rows = Fb - Fa + (a < lo)[:, None] * Flo + (b > hi)[:, None] * (whole - Fhi)
     return rows / width
 
 

@@ -408,12 +408,11 @@ def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, rank_tol, 
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
     (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
-    ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: an AndersonHistory to reuse (or None);
+    ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: the AndersonHistory to use (kept across solves);
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
     (None: its local estimate); ``fallback``: (d_s [m], threshold [m]), a second start tried
     where ``d_s0`` closes the gap or leaves a residual above the threshold; ``rank_tol``: the
-    preconditioner's low-rank tolerance (``Preconditioner``; None: exact; "default":
-    ``tolerances.PRECONDITIONER_RANK_TOL``). The preconditioner is kept in ``history`` and built
+    preconditioner's low-rank tolerance (``Preconditioner``; None: exact). The preconditioner is kept in ``history`` and built
     afresh once a solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises
     ConvergenceError naming ``where``, and saying whether the iteration was still converging or
     had stalled (and then the range of its trials' contact; ``hint``: the caller's advice).
