@@ -15,10 +15,49 @@ COARSE = {**_COARSE, **RIGID}
 
 
 @pytest.fixture(scope="session")
-def coarse_run():
-    """One converged default cycle at coarse settings, shared by the cycle tests."""
+def shared_simulate(tmp_path_factory):
+    """``simulate(case, **kw)`` whose CycleResult is computed once per test session, shared by
+    every test (and every xdist worker) that runs the same validated case: the coarse cycles
+    recur across files (the elastic default at 19x11 in five of them), and each costs one to
+    two minutes. Keyed by the case's repr (the Case is frozen and SI inside, so "12 um" and
+    12e-6 are one key). Only for runs with no patched module state: a monkeypatched tolerance
+    does not show in the key."""
+    import fcntl
+    import hashlib
+    import pickle
+
+    from taichi_lube import simulate
+
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent                  # the workers' common folder for this session
+    root = root / "shared-runs"
+    root.mkdir(exist_ok=True)
+
+    def run(case, **kw):
+        key = hashlib.sha256(repr(case).encode()).hexdigest()[:20]
+        path = root / f"{key}.pkl"
+        with open(root / f"{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)        # a worker wanting it meanwhile waits
+            if path.exists():
+                with open(path, "rb") as f:
+                    return pickle.load(f)
+            res = simulate(case, **{"build_progress": False, **kw})
+            part = path.with_suffix(".part")
+            with open(part, "wb") as f:
+                pickle.dump(res, f)
+            os.replace(part, path)
+            return res
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def coarse_run(shared_simulate):
+    """One converged default cycle at coarse settings, shared by the cycle tests: (a Simulation
+    of the case, not stepped, and its result)."""
     from taichi_lube import load_config
     from taichi_lube.engine.cycle import Simulation
 
-    sim = Simulation(load_config(**COARSE))
-    return sim, sim.run()
+    case = load_config(**COARSE)
+    return Simulation(case, build_progress=False), shared_simulate(case)

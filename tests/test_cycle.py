@@ -127,9 +127,10 @@ def test_failed_step_keeps_what_was_computed(tmp_path):
 
 
 @pytest.mark.slow
-def test_speed_study_minimum_film_rises_with_speed():
+def test_speed_study_minimum_film_rises_with_speed(shared_simulate, monkeypatch):
     from examples import speed_study
 
+    monkeypatch.setattr(speed_study, "simulate", shared_simulate)
     rows = speed_study.run((600, 1000, 2000), **COARSE)
     h = [r[1] for r in rows]
     assert all(r[3]["converged"] for r in rows)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from examples.presets import COARSE
-from taichi_lube import load_config, simulate
+from taichi_lube import load_config
 from taichi_lube.solid.contact import Johnson, eq10
 from taichi_lube.solid.coupling import barrel_contact
 from taichi_lube.engine.cycle import Simulation
@@ -15,11 +15,11 @@ ELASTIC = {**COARSE, "numerics.elastic": True}
 
 
 @pytest.fixture(scope="module")
-def runs():
-    el = Simulation(load_config(**ELASTIC), build_progress=False)
-    r_el = el.run()
-    r_rg = simulate(load_config(**{**ELASTIC, "numerics.elastic": False}), build_progress=False)
-    return el, r_el, r_rg
+def runs(shared_simulate):
+    """(a Simulation of the elastic case, not stepped; its result; the rigid one's)."""
+    case = load_config(**ELASTIC)
+    r_rg = shared_simulate(load_config(**{**ELASTIC, "numerics.elastic": False}))
+    return Simulation(case, build_progress=False), shared_simulate(case), r_rg
 
 
 @pytest.mark.slow

@@ -182,14 +182,14 @@ def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles(monkeypatc
     assert warm["E_f_J"] == pytest.approx(rest["E_f_J"], rel=0.02)
 
 
-def test_periodic_extrapolation_shortens_a_slow_cycle():
+def test_periodic_extrapolation_shortens_a_slow_cycle(shared_simulate):
     """The rigid calibration converges slowly (periodicity errors falling by about 0.4 a cycle):
     the secant extrapolation reaches periodic_tol in fewer cycles, at the same periodic state."""
     from examples.presets import RIGID
 
     base = {**COARSE, **RIGID}
-    plain = simulate(load_config(**{**base, "numerics.periodic_method": "plain"}), build_progress=False).summary()
-    extra = simulate(load_config(**{**base, "numerics.periodic_method": "extrapolate"}), build_progress=False).summary()
+    plain = shared_simulate(load_config(**{**base, "numerics.periodic_method": "plain"})).summary()
+    extra = shared_simulate(load_config(**{**base, "numerics.periodic_method": "extrapolate"})).summary()
     assert plain["converged"] and extra["converged"]
     assert extra["cycles"] < plain["cycles"], (extra["periodicity_errors"], plain["periodicity_errors"])
     c = 35.0
@@ -198,7 +198,7 @@ def test_periodic_extrapolation_shortens_a_slow_cycle():
         assert np.allclose(extra[k], plain[k], atol=0.02 * c), k
 
 
-def test_a_cycle_that_fails_from_an_extrapolated_start_reruns_from_the_plain_one(monkeypatch):
+def test_a_cycle_that_fails_from_an_extrapolated_start_reruns_from_the_plain_one(monkeypatch, shared_simulate):
     """The first cycle run from an extrapolated start is made to fail at its first step: the run
     reruns that cycle from the plain restart (the last cycle's end), extrapolates no more, and
     reaches the plain run's periodic cycle, the failure not recorded as the run's."""
@@ -226,7 +226,7 @@ def test_a_cycle_that_fails_from_an_extrapolated_start_reruns_from_the_plain_one
     r = simulate(load_config(**{**base, "numerics.periodic_method": "extrapolate"}), build_progress=False)
     s = r.summary()
     monkeypatch.undo()
-    plain = simulate(load_config(**{**base, "numerics.periodic_method": "plain"}), build_progress=False).summary()
+    plain = shared_simulate(load_config(**{**base, "numerics.periodic_method": "plain"})).summary()
     assert len(moved) == 1 and runs.count(True) == 1, (len(moved), runs)
     k = runs.index(True)
     assert runs[k + 1] is False         # the same cycle again, from the plain restart

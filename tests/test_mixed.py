@@ -11,11 +11,13 @@ from taichi_lube import load_config, simulate
 
 
 @pytest.fixture(scope="module")
-def study():
+def study(shared_simulate):
     """The paper's mixed case, the elastic default, at coarse settings. (The rigid calibration
     touches in the intake stroke too, at one corner node, once the time steps resolve it:
     under backward Euler's damping at 4 deg it did not.)"""
-    return dict(amplitude_study.run((12, 14, 16), **COARSE_ELASTIC))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(amplitude_study, "simulate", shared_simulate)
+        return dict(amplitude_study.run((12, 14, 16), **COARSE_ELASTIC))
 
 
 @pytest.mark.slow

@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 
 from conftest import COARSE
-from taichi_lube import load_config, simulate
+from taichi_lube import load_config
 
 ENV = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON"}
 
 
 @pytest.fixture(scope="module")
-def result_nc(tmp_path_factory):
+def result_nc(tmp_path_factory, shared_simulate):
     out = tmp_path_factory.mktemp("res")
-    r = simulate(load_config(**{**COARSE, "surface.waviness_amplitude": "12 um"}), build_progress=False)
+    r = shared_simulate(load_config(**{**COARSE, "surface.waviness_amplitude": "12 um"}))
     assert r.converged
     return r, r.write(str(out))["results.nc"]
 

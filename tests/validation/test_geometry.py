@@ -186,13 +186,14 @@ def test_recording_draws_the_oval_skirt_and_the_distorted_bore(tmp_path):
 
 
 @pytest.mark.slow
-def test_geometry_study_example_at_coarse_settings():
+def test_geometry_study_example_at_coarse_settings(shared_simulate, monkeypatch):
     """examples/geometry_study.py on the coarse grid: every case converges, the ovality takes
     film off the skirt (less hydrodynamic loss than the round skirt), and the distorted bore
     lengthens the contact (README, geometry study)."""
     from examples import geometry_study
     from examples.presets import COARSE
 
+    monkeypatch.setattr(geometry_study, "simulate", shared_simulate)
     rows = dict(geometry_study.run(**COARSE))
     assert all(s["converged"] for s in rows.values()), {k: s["message"] for k, s in rows.items()}
     plain, oval, hot = rows["plain"], rows["oval"], rows["oval + hot bore"]
