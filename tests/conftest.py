@@ -34,20 +34,25 @@ def shared_simulate(tmp_path_factory):
     root = root / "shared-runs"
     root.mkdir(exist_ok=True)
 
-    def run(case, **kw):
+    def run(case, sim=None, **kw):
+        """The result of ``case``; with ``sim`` (a Simulation of it, for a test that needs the
+        stepped simulation too) that simulation is run in any case, and its result shared."""
         key = hashlib.sha256(repr(case).encode()).hexdigest()[:20]
         path = root / f"{key}.pkl"
         with open(root / f"{key}.lock", "w") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX)        # a worker wanting it meanwhile waits
             if path.exists():
-                with open(path, "rb") as f:
-                    return pickle.load(f)
-            res = simulate(case, **{"build_progress": False, **kw})
-            part = path.with_suffix(".part")
-            with open(part, "wb") as f:
-                pickle.dump(res, f)
-            os.replace(part, path)
-            return res
+                if sim is None:
+                    with open(path, "rb") as f:
+                        return pickle.load(f)
+            else:
+                res = sim.run() if sim is not None else simulate(case, **{"build_progress": False, **kw})
+                part = path.with_suffix(".part")
+                with open(part, "wb") as f:
+                    pickle.dump(res, f)
+                os.replace(part, path)
+                return res
+        return sim.run()
 
     return run
 

@@ -16,10 +16,12 @@ ELASTIC = {**COARSE, "numerics.elastic": True}
 
 @pytest.fixture(scope="module")
 def runs(shared_simulate):
-    """(a Simulation of the elastic case, not stepped; its result; the rigid one's)."""
+    """(the elastic case's Simulation, run: the prediction test steps on from its end; its
+    result; the rigid one's)."""
     case = load_config(**ELASTIC)
-    r_rg = shared_simulate(load_config(**{**ELASTIC, "numerics.elastic": False}))
-    return Simulation(case, build_progress=False), shared_simulate(case), r_rg
+    el = Simulation(case, build_progress=False)
+    r_el = shared_simulate(case, sim=el)
+    return el, r_el, shared_simulate(load_config(**{**ELASTIC, "numerics.elastic": False}))
 
 
 @pytest.mark.slow
