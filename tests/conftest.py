@@ -16,17 +16,16 @@ COARSE = {**_COARSE, **RIGID}
 
 @pytest.fixture(scope="session")
 def shared_simulate(tmp_path_factory):
-    """``simulate(case, **kw)`` whose CycleResult is computed once per test session, shared by
-    every test (and every xdist worker) that runs the same validated case: the coarse cycles
-    recur across files (the elastic default at 19x11 in five of them), and each costs one to
-    two minutes. Keyed by the case's repr (the Case is frozen and SI inside, so "12 um" and
-    12e-6 are one key). Only for runs with no patched module state: a monkeypatched tolerance
-    does not show in the key."""
+    """``simulate(case)`` whose CycleResult is computed once per test session, shared by every
+    test (and every xdist worker) that runs the same case: the coarse cycles recur across files
+    (the elastic default at 19x11 in five of them), and each costs one to two minutes. Keyed by
+    ``sweep.case_key`` (the validated case, the files it reads, the code). Only for runs with no
+    patched module state: a monkeypatched tolerance does not show in the key."""
     import fcntl
-    import hashlib
     import pickle
 
     from taichi_lube import simulate
+    from taichi_lube.sweep import case_key
 
     root = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
@@ -34,25 +33,23 @@ def shared_simulate(tmp_path_factory):
     root = root / "shared-runs"
     root.mkdir(exist_ok=True)
 
-    def run(case, sim=None, **kw):
-        """The result of ``case``; with ``sim`` (a Simulation of it, for a test that needs the
-        stepped simulation too) that simulation is run in any case, and its result shared."""
-        key = hashlib.sha256(repr(case).encode()).hexdigest()[:20]
-        path = root / f"{key}.pkl"
-        with open(root / f"{key}.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)        # a worker wanting it meanwhile waits
-            if path.exists():
-                if sim is None:
-                    with open(path, "rb") as f:
-                        return pickle.load(f)
-            else:
-                res = sim.run() if sim is not None else simulate(case, **{"build_progress": False, **kw})
+    def run(case, sim=None, build_progress=False):
+        """The result of ``case``; with ``sim`` (its Simulation, for a test that steps on from
+        the run's end) that simulation is run in any case. ``build_progress`` is ignored."""
+        path = root / f"{case_key(case)}.pkl"
+        with open(path.with_suffix(".lock"), "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)        # a worker wanting the same case waits
+            if not path.exists():
+                res = sim.run() if sim is not None else simulate(case, build_progress=False)
                 part = path.with_suffix(".part")
                 with open(part, "wb") as f:
                     pickle.dump(res, f)
                 os.replace(part, path)
                 return res
-        return sim.run()
+            if sim is None:
+                with open(path, "rb") as f:
+                    return pickle.load(f)
+        return sim.run()        # cached by another test, but this one needs the stepped simulation
 
     return run
 
