@@ -63,6 +63,26 @@ def test_contact_energy_grows_with_amplitude(study):
 
 
 @pytest.mark.slow
+def test_a_long_coupled_solve_refreshes_its_preconditioner_and_saves_film_solves(study, monkeypatch):
+    """A coupled solve keeps the preconditioner it inherits from the last solve; one whose
+    mixing has run ``tolerances.REFRESH_AFTER`` film solves on it (the contact steps, where the
+    film has moved on from that linearisation) builds it afresh at its iterate. On the coarse
+    cycle at Omega = 16 um, run without the refresh: the same periodic cycle, to the coupling's
+    tolerance, with more film solves a step (15.58 against 14.38 when measured)."""
+    from taichi_lube.solid import tolerances as ST
+
+    ref = study[16]
+    monkeypatch.setattr(ST, "REFRESH_AFTER", 10 ** 9)
+    s = simulate(load_config(**{**COARSE_ELASTIC, "surface.waviness_amplitude": "16 um"}),
+                 build_progress=False).summary()
+    assert s["converged"] and ref["converged"], (s["message"], ref["message"])
+    assert s["cycles"] == ref["cycles"] and s["contact_ranges_deg"] == ref["contact_ranges_deg"]
+    for name in ("h_min_um", "E_c_J", "E_h_J", "F_c_max_N"):
+        assert s[name] == pytest.approx(ref[name], rel=1e-3), name
+    assert ref["solves_per_step"] < 0.95 * s["solves_per_step"]
+
+
+@pytest.mark.slow
 def test_contact_friction_opposes_sliding_on_every_stroke():
     # the rigid calibration: contact at corner nodes, in the intake stroke too under BDF2, which
     # the Newton loop converges through with the contact's analytic Jacobian

@@ -413,7 +413,8 @@ def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, rank_tol, 
     (None: its local estimate); ``fallback``: (d_s [m], threshold [m]), a second start tried
     where ``d_s0`` closes the gap or leaves a residual above the threshold; ``rank_tol``: the
     preconditioner's low-rank tolerance (``Preconditioner``; None: exact). The preconditioner is kept in ``history`` and built
-    afresh once a solve needs more than ``tolerances.REBUILD_AFTER`` film solves. Raises
+    afresh once a solve needs more than ``tolerances.REBUILD_AFTER`` film solves, and within a solve
+    whose mixing has run ``tolerances.REFRESH_AFTER`` film solves on one. Raises
     ConvergenceError naming ``where``, and saying whether the iteration was still converging or
     had stalled (and then the range of its trials' contact; ``hint``: the caller's advice).
 
@@ -464,6 +465,7 @@ def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, rank_tol, 
             hist.clear()        # the film has moved on from the preconditioner's
         return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, count[0], res)
 
+    built_at = 0            # the film solve at which the preconditioner in use was built
     x = d_s0.ravel().copy()
     out = trial(x)
     if fallback is not None and (out is None or out[0] > fallback[1]):
@@ -495,7 +497,13 @@ def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, rank_tol, 
         while res > tol and count[0] < max_iter:
             if res > T.RESTART_GROWTH * best[0] or since_best >= T.STAGNATION:
                 break
+            if hist.pre is not None and count[0] - built_at >= T.REFRESH_AFTER:
+                # a long solve: the film has moved on from the preconditioner's linearisation
+                # (its pairs were measured with that one, so they go too)
+                hist.clear()
+                x_prev = f_prev = None
             if hist.pre is None:
+                built_at = count[0]
                 h_pre, sol_pre = state[0], state[1]
                 lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
                 hist.pre = Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading),

@@ -42,6 +42,9 @@ the film has moved on from the one it was linearised at. With the film's lineari
 from the balance's terms (1.5 ms instead of 5), 6 pays: on the default case, one periodic cycle,
 10.43 film solves a step against 11.27 at 8 and 11.03 at 7, and 5 to 6% less time a step in
 units of the cycle's own film solve (alternate runs); at 5, more builds than solves saved."""
+REFRESH_AFTER = 8
+"""Film solves of the Anderson mixing after which, still unconverged, a coupled solve builds its
+preconditioner afresh at its current iterate (and drops its secant pairs)."""
 STALL_WINDOW = 20
 """A coupled solve that fails after at least twice this many film solves is judged stalled or
 not from the two halves of its film solves (``coupling._why_unsettled``)."""
