@@ -44,7 +44,14 @@ from the balance's terms (1.5 ms instead of 5), 6 pays: on the default case, one
 units of the cycle's own film solve (alternate runs); at 5, more builds than solves saved."""
 REFRESH_AFTER = 8
 """Film solves of the Anderson mixing after which, still unconverged, a coupled solve builds its
-preconditioner afresh at its current iterate (and drops its secant pairs)."""
+preconditioner afresh at its current iterate (and drops its secant pairs, measured with the old
+one). A solve inherits the last solve's preconditioner; in the contact steps the first coupled
+solve then ran up to 63 film solves on it, converging linearly. On the default case, one periodic
+cycle from its periodic state: 9.85 film solves a step against 10.53 without (571 builds against
+436; the contact steps 17.7 against 22.0), the same E_c to 1e-4; at 10, 10.14; at 6, 10.23, one
+solve running to max_elastic and retried; at 4, 9.08 with 1054 builds. On 19x11 at 4 deg, 14 and
+16 um: 15.58 and 14.38 against 17.33 and 15.58. The gain is the cycle's: started with a stale
+preconditioner, some captured solves take more film solves with the refresh than without."""
 STALL_WINDOW = 20
 """A coupled solve that fails after at least twice this many film solves is judged stalled or
 not from the two halves of its film solves (``coupling._why_unsettled``)."""
