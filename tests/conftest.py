@@ -1,10 +1,26 @@
+import importlib.util
 import os
 import sys
 
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)  # so tests can import examples/ (examples are tested code)
+
+
+def _load_examples():
+    """Make ``examples/`` (tested code, not shipped) importable without putting the checkout
+    on ``sys.path``: with the checkout there, ``import taichi_lube`` would find the source tree
+    and the tests would never see what the wheel installs."""
+    if "examples" in sys.modules:
+        return
+    spec = importlib.util.spec_from_file_location(
+        "examples", os.path.join(ROOT, "examples", "__init__.py"),
+        submodule_search_locations=[os.path.join(ROOT, "examples")])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["examples"] = module
+    spec.loader.exec_module(module)
+
+
+_load_examples()
 
 import pytest
 
@@ -63,3 +79,19 @@ def coarse_run(shared_simulate):
 
     case = load_config(**COARSE)
     return Simulation(case, build_progress=False), shared_simulate(case)
+
+
+def pytest_addoption(parser):
+    parser.addoption("--full", action="store_true", default=False,
+                     help="also run the long studies (tests marked slow); with -m slow, only them")
+
+
+def pytest_collection_modifyitems(config, items):
+    """The default run leaves out the tests marked ``slow`` (deselected, and counted so);
+    ``--full`` keeps them."""
+    if config.getoption("--full"):
+        return
+    slow = [item for item in items if item.get_closest_marker("slow")]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if not item.get_closest_marker("slow")]

@@ -4,6 +4,7 @@ imports the visual output."""
 
 import ast
 import os
+import sys
 
 import pytest
 
@@ -85,3 +86,39 @@ def test_no_module_imports_another_in_a_circle():
         if m not in state:
             visit(m, [m])
     assert not cycles, cycles
+
+
+def test_tests_import_the_installed_package():
+    """The suite tests what users install: ``taichi_lube`` and ``viz`` come from the installed
+    distribution (its RECORD lists the very files imported), not from the checkout on
+    ``sys.path``. An editable install is allowed for development, never in CI."""
+    import json
+    from importlib import metadata
+
+    import taichi_lube
+    import viz
+
+    dist = metadata.distribution("taichi-lube")
+    direct = dist.read_text("direct_url.json")
+    editable = bool(direct and json.loads(direct).get("dir_info", {}).get("editable"))
+    checkout = os.path.dirname(ROOT)
+    assert checkout not in [os.path.abspath(p or os.getcwd()) for p in sys.path] or editable, \
+        "the checkout is on sys.path: the tests would import the source tree"
+    if editable:
+        assert os.environ.get("CI") != "true", "CI must test a non-editable install"
+        return
+    shipped = {os.path.abspath(str(dist.locate_file(f))) for f in dist.files}
+    for module in (taichi_lube, viz):
+        assert os.path.abspath(module.__file__) in shipped, \
+            f"{module.__name__} imported from {module.__file__}, not from the installed wheel"
+    # and the wheel holds every module and case file of the source tree
+    shipped_rel = {str(f).replace("/", os.sep) for f in dist.files}
+    missing = []
+    for package in ("taichi_lube", "viz"):
+        for folder, _, files in os.walk(os.path.join(checkout, package)):
+            for f in files:
+                if f.endswith((".py", ".toml")):
+                    rel = os.path.relpath(os.path.join(folder, f), checkout)
+                    if rel not in shipped_rel:
+                        missing.append(rel)
+    assert not missing, f"the installed package lacks {missing}"
