@@ -21,7 +21,7 @@ try:
 except ImportError:                 # run as a script
     import presets
 
-# Omega [um]: paper values (Tables 2 and 3; MODEL.md section 9)
+# Omega [um]: paper values (Tables 2 and 3; docs/model.md section 9)
 PAPER = {12: dict(range=[385, 420], p_c=6.174, p_h=2.925, e_b_min=-22.75, mu_p=0.096, E_c=0.054, E_h=0.1588, ratio=25.5),
          14: dict(range=[350, 420], p_c=4.659, p_h=2.785, e_b_min=-22.53, mu_p=0.112, E_c=0.555, E_h=0.1586, ratio=77.8),
          16: dict(range=[340, 430], p_c=4.776, p_h=2.553, e_b_min=-19.23, mu_p=0.128, E_c=1.126, E_h=0.1586, ratio=87.7)}

@@ -1,5 +1,5 @@
 """The shapes of the skirt and the bore, hot or cold: what adds to the clearance in the film
-thickness (MODEL.md eq. 4, generalised)
+thickness (docs/model.md eq. 4, generalised)
 
     h(theta, y) = c + e(y) cos(theta) + s(theta, y) + b(theta, y) + g_b(y) - g_s(y)
 

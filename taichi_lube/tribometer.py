@@ -1,4 +1,4 @@
-"""Variable-incidence tribometer (paper section 3.1, MODEL.md section 8).
+"""Variable-incidence tribometer (paper section 3.1, docs/model.md section 8).
 
 The plate is tilted until the piston starts to slide at ``alpha_s``: ``mu_s = tan(alpha_s)``.
 Held at that angle, the piston slides with constant acceleration

@@ -59,7 +59,7 @@ def test_saturation_beyond_the_model_range_is_finite_and_counted():
 @pytest.mark.parametrize("W_over_A", [1e6, 5e6, 1e7])
 def test_single_node_under_load_is_pinned_near_the_waviness_amplitude(W_over_A):
     # a node pressed with a given mean pressure settles where the contact carries it:
-    # the contact is so stiff that h stays within 0.1% of Omega (MODEL.md section 4)
+    # the contact is so stiff that h stays within 0.1% of Omega (docs/model.md section 4)
     h_eq = brentq(lambda h: johnson_pressure(np.array([h]), OM, LAM, E).P[0] - W_over_A, 0.5 * OM, OM,
                   xtol=1e-18)
     assert 0 < OM - h_eq < 1e-3 * OM

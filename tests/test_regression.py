@@ -11,7 +11,7 @@ from taichi_lube.engine.cycle import Simulation
 
 @pytest.mark.parametrize("om", [12, 14, 16])
 def test_ploughing_coefficient_is_the_papers_definition(om):
-    # regression: mu_p = 2 Omega/lambda at the paper's mean maximum (MODEL.md s. 5), the case's
+    # regression: mu_p = 2 Omega/lambda at the paper's mean maximum (docs/model.md s. 5), the case's
     # lambda = 250 um; a measured friction.contact_mu replaces it
     sim = Simulation(load_config(**{**COARSE, "surface.waviness_amplitude": f"{om} um"}), build_progress=False)
     assert sim.mu_p == pytest.approx(2 * om / 250, rel=1e-12)

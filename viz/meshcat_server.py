@@ -1,10 +1,10 @@
 """meshcat's server, bound where it is told: ``python -m viz.meshcat_server [--host H] [--port P]``.
 
-meshcat 0.3.2's own server binds its web port to every interface whatever URL it prints
-(``../shared/NOTES.md``), so anyone on the network could read the results. This one binds the
-web server to ``--host`` (default 127.0.0.1, this machine only) and the zmq command port to
-127.0.0.1 always (it drives the scene). It prints ``zmq_url=`` and ``web_url=`` lines, as
-meshcat's does, and serves until terminated.
+meshcat 0.3.2's own server binds its web port to every interface, whatever URL it prints, so
+anyone on the network could read the results. This one binds the web server to ``--host``
+(default 127.0.0.1, this machine only) and the zmq command port to 127.0.0.1 always (it drives
+the scene). It prints ``zmq_url=`` and ``web_url=`` lines, as meshcat's does, and serves until
+terminated.
 """
 
 from __future__ import annotations

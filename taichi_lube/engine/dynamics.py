@@ -1,4 +1,4 @@
-"""Secondary motion of a rigid piston with its wrist pin (MODEL.md section 7).
+"""Secondary motion of a rigid piston with its wrist pin (docs/model.md section 7).
 
 Unknowns: e_t, e_b [m], the lateral displacements of the skirt's top and bottom edges (+ toward
 the anti-thrust side). Depths below the skirt top: pin axis ``a``, piston CG ``b``; lateral
@@ -11,7 +11,7 @@ rod and moments about the pin axis (counter-clockwise in X-Z, + raises psi):
     [-I/L + m (b - a)(1 - b/L)] e_t'' + [I/L + m (b - a) b/L] e_b''
         = M_film + M_contact + M_f - C_p F_G - m (C_g - C_p) z''
 
-(-1 times the second row is MODEL.md's corrected eq. 2, with its moments of opposite sign).
+(-1 times the second row is the corrected eq. 2 of docs/model.md, with its moments of opposite sign).
 F_G [N] is the axial gas force (+ up, so negative when pressurised), z'' the piston's axial
 acceleration (+ up), phi the rod angle.
 """

@@ -1,4 +1,4 @@
-"""Crank-slider kinematics (MODEL.md section 5, eq. 16), exact.
+"""Crank-slider kinematics (docs/model.md section 5, eq. 16), exact.
 
 Crank angle ``beta`` [rad], 0 at TDC; ``omega`` [rad/s] constant; crank radius ``r`` and rod
 length ``l`` [m], ``lam = r/l``. ``s`` is the piston's distance below TDC (down positive);

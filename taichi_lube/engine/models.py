@@ -5,7 +5,7 @@ the contact pressure, the deformation) and ``loads(evaluation, crank) -> Loads``
 (``cycle.py``) turns these into the residual of the equations of motion. Units SI; ``e`` =
 (e_t, e_b) [m]; fields on the skirt grid.
 
-- :class:`RigidSkirt`: the film thickness of MODEL.md eq. 4, one transient film solve, the
+- :class:`RigidSkirt`: the film thickness of docs/model.md eq. 4, one transient film solve, the
   contact pressure of that film.
 - :class:`ElasticSkirt`: the film, the contact and the deformation solved together
   (``solid/coupling.py``). It owns what makes that fast from one evaluation to the next: the

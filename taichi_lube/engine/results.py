@@ -120,7 +120,7 @@ def energy_loss(force, velocity, dt):
 
 def energy_loss_paper(force, step_stroke):
     """The paper's eq. 17 read as printed [J]: sum |F| s(delta beta), every step's displacement
-    taken as the stroke from TDC over one crank step (a constant, MODEL.md section 5). Only to
+    taken as the stroke from TDC over one crank step (a constant, docs/model.md section 5). Only to
     compare with the paper's Table 3; ``energy_loss`` is the energy."""
     return float(np.sum(np.abs(force)) * step_stroke)
 

@@ -11,7 +11,7 @@ periodic axis the last node is one step short of the period. Coefficient arrays:
   c_old g_old h_old + c_older g_older h_older [m/s] (``problem.Transient.coefficients``);
 - ``fixed`` (nx, ny) int32: 1 where the pressure is prescribed (Dirichlet edges, masks).
 
-Mass balance at a free node, per unit area [m/s] (docs/derivations.md; MODEL.md eq. 3):
+Mass balance at a free node, per unit area [m/s] (docs/derivations.md; docs/model.md eq. 3a):
 
     R(p_P, g_P) = R0 - aP p_P - bP g_P = 0,
     R0 = sum_X aX p_X - sum_X cX g_X + rc      (X the neighbours E, W, N, S)

@@ -16,7 +16,7 @@ flow along x follows the ridges and flow along y (the sliding direction of a pis
 crosses them; the waviness sits on the stationary surface (the skirt, in the piston frame)
 and the moving surface (the liner) is smooth. With ``a = Omega/h``:
 
-``PaperWaviness`` (MODEL.md section 3, paper eq. 6):
+``PaperWaviness`` (docs/model.md section 3, paper eq. 6):
     phi_x = 1 + a^2,  phi_y = (1 - a^2)^2,  hc_y = h - Omega * (Omega/h) = h (1 - a^2)
 
 ``SinusoidalWaviness`` (exact averages of a sinusoidal gap h (1 + a sin(2 pi y'/lambda))):
@@ -26,8 +26,9 @@ and the moving surface (the liner) is smooth. With ``a = Omega/h``:
 
 The sign of the shear-flow term follows from the exact average above (a stationary wavy
 wall *reduces* the Couette flux across its ridges) and from Patir & Cheng for a rough
-stationary surface; MODEL.md's printed term ``-(U/2) Omega d(phi_s)/dy`` with the liner at
-``-U`` would increase it, and is read with the opposite sign here (docs/derivations.md).
+stationary surface; the term as first written for this project, ``-(U/2) Omega d(phi_s)/dy``
+with the liner at ``-U``, would increase it, and is read with the opposite sign here
+(docs/model.md section 3, docs/derivations.md).
 
 Near contact (a -> 1) ``phi_y -> 0`` closes the axial channels and ``hc_y -> 0``; beyond it
 (h <= Omega, a node in asperity contact) ``a`` is held at 1, so the factors stay bounded
@@ -49,7 +50,7 @@ which bounds phi_f at 7.1 and phi_f + phi_fs at 14.1.
 second-order phi_f = 1 + a^2/2: phi_f + phi_fs = 1 + 2 a^2 (the sinusoid's to second order),
 phi_fp = 1 - a^2. Bounded at contact.
 The force on the piston follows by the momentum balance of the film column,
-``tau_piston = -tau_l - h dp/dy``: see :func:`taichi_lube.film.skirt.film_loads`.
+``tau_piston = tau_l - h dp/dy``: see :func:`taichi_lube.film.skirt.film_loads`.
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ class Transient:
     (``h_older``, ``g_older``) the second-order BDF2,
     ``(3 g h - 4 g_old h_old + g_older h_older)/(2 dt)``. Both are conservative: successive
     solves conserve the fluid volume (BDF2 the volume ``(3 m_n - m_n-1)/2``, docs/derivations.md
-    section 3b)."""
+    section 2b)."""
 
     dt: float
     h_old: np.ndarray                   # film thickness at the previous step [m]

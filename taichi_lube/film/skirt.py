@@ -64,7 +64,7 @@ class SkirtGrid:
         return cls(theta, y, case.R, sk.length, geo.gap, relief | geo.windows, area, geo)
 
     def thickness(self, c, e_t, e_b):
-        """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(theta, y) (MODEL.md eq. 4,
+        """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(theta, y) (docs/model.md eq. 4,
         with the shape terms of ``taichi_lube.geometry``)."""
         e = e_t + (e_b - e_t) * self.y / self.L
         return c + np.outer(np.cos(self.theta), e) + self.f
@@ -190,7 +190,7 @@ def film_loads(grid: SkirtGrid, p, g, h, viscosity, v, a, pin_offset, shear=None
     ``v`` [m/s]: the barrel's velocity along +y in the piston frame (the piston's upward
     speed). ``shear``: the waviness model's :class:`~taichi_lube.film.flow_factors.ShearFactors`
     at ``h`` (None: smooth). The axial traction on the piston along +y is the momentum balance
-    of the film column, minus the liner's shear (eq. 14) minus ``h dp/dy``:
+    of the film column, the liner's shear stress (eq. 14) minus ``h dp/dy``:
 
         tau = g (mu v/h)(phi_f + phi_fs) - (h/2)(2 - phi_fp) dp/dy
 

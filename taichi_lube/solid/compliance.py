@@ -1,4 +1,4 @@
-"""Compliance (influence-coefficient) matrices of the skirt and the cylinder barrel (MODEL.md s. 6).
+"""Compliance (influence-coefficient) matrices of the skirt and the cylinder barrel (docs/model.md s. 6).
 
 A compliance matrix ``C`` [m/N] lives on the film grid, flattened in C order over
 ``(theta, y)`` (``n = nt * ny``, node ``k = i * ny + j``). It maps the nodal normal forces

@@ -1,4 +1,4 @@
-"""Wavy asperity contact (Johnson; paper eqs. 9-11, MODEL.md section 4) and ploughing friction.
+"""Wavy asperity contact (Johnson; paper eqs. 9-11, docs/model.md section 4) and ploughing friction.
 
 Where the local film ``h`` [m] falls below the waviness amplitude ``Omega`` [m], the approach
 ``delta = (Omega - h)/Omega`` in (0, 1] carries a contact pressure ``P_c`` [Pa] solving

@@ -1,4 +1,4 @@
-"""Elastic deformation of the skirt and the cylinder by influence sums (MODEL.md section 6).
+"""Elastic deformation of the skirt and the cylinder by influence sums (docs/model.md section 6).
 
 Vectors are film-grid fields flattened in C order over ``(theta, y)``; forces are nodal,
 ``F = p * A`` [N] with ``A`` the half-domain area weights; displacements [m] open the gap
