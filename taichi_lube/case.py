@@ -78,7 +78,7 @@ class Skirt:
                          "[[theta_1, theta_2, y_1, y_2], ...] with units")
 
     def drop(self, y):
-        """Axial profile f(y) [m] (the barrel), y [m] from the skirt top (MODEL.md eq. 4)."""
+        """Axial profile f(y) [m] (the barrel), y [m] from the skirt top (docs/model.md eq. 4)."""
         return profile(self.profile, self.profile_center, self.length, y)
 
 
@@ -159,9 +159,9 @@ class Numerics:
                                 "(the split of the paper's eqs. 5a-5b: the skirt under the film "
                                 "pressure, the barrel under the contact pressure)", ("total", "paper"))
     time_scheme: str = key("choice", "bdf2", "time differences of the squeeze term and the equations of "
-                           "motion: bdf2 (second order) or euler (backward Euler, MODEL.md's; first "
-                           "order: the contact's share of the load then moves by tens of percent "
-                           "between 1 and 0.5 deg steps, docs/cycle.md)", ("bdf2", "euler"))
+                           "motion: bdf2 (second order) or euler (backward Euler, docs/model.md's; first "
+                           "order: the contact's share of the load then depends on the crank step, "
+                           "docs/cycle.md)", ("bdf2", "euler"))
     reynolds_tol: float = key("ratio", 1e-7, "relative residual of each film solve")
     newton_tol: float = key("ratio", 1e-6, "normalised residual of the equations of motion (above the "
                             "film forces' noise, about reynolds_tol)")
@@ -170,14 +170,14 @@ class Numerics:
                         "Broyden-updated, measured afresh when it stops paying) or fresh (finite "
                         "differences at every step: two more film evaluations)", ("carry", "fresh"))
     predictor: str = key("choice", "quadratic", "extrapolation in time that starts each step (the piston "
-                         "position and the deformation): quadratic (about 17% fewer film solves than "
-                         "linear on the coarse rigid cycle) or linear", ("quadratic", "linear"))
+                         "position and the deformation): quadratic (fewer film solves than linear: "
+                         "a nearer start) or linear", ("quadratic", "linear"))
     preconditioner: str = key("choice", "film", "the elastic coupling's preconditioner: film (the film's "
                               "linearised response, a Newton step) or local (its local estimate -3 p/h, "
                               "the reference path of benchmarks/bench_elastic.py)", ("film", "local"))
     max_cycles: int = key("int", 20, "cycles before giving up on periodicity")
-    periodic_tol: float = key("ratio", 0.001, "periodicity: max |e(720) - e(0)| / clearance (0.01 left "
-                              "1 to 6% of E_c unsettled: README, the engine cycle)")
+    periodic_tol: float = key("ratio", 0.001, "periodicity: max |e(720) - e(0)| / clearance (looser, "
+                              "the friction loss E_c is not yet settled)")
     start_grid: str = key("str", "auto", "where the cycles start: auto (grids above 777 nodes start from "
                           "the periodic cycle of a coarser grid, interpolated: every second node's where "
                           "that grid is above 777 nodes, itself started so, else the finest subsampling "

@@ -1,20 +1,19 @@
 """The stepper's settings, each with the reason for its value (read at call time).
 
 The user-facing tolerances (``numerics.newton_tol``, ``elastic_tol``, ...) live in the case; these
-are the fixed choices of the method.
+are the fixed choices of the method. The measurements that chose them are in docs/tuning.md.
 """
 
 ELASTIC_REYNOLDS_FACTOR = 0.001
 """Film solves inside the deformation fixed point run this much tighter than
 ``numerics.reynolds_tol``: the fixed point's residual cannot fall below the noise the film
-solve leaves in p (3e-6 of the clearance left Newton stalled at 1e-5)."""
+solve leaves in p, and a looser film solve leaves it stalled short of its tolerance."""
 PREDICTION_FALLBACK = 1.0
 """A step's first coupled solve whose start, the deformation extrapolated in time, would close
 the gap or leaves a residual above this share of the clearance tries the last step's
-deformation too, and starts from the better: where the contact ends, the extrapolation put 19x11 at Omega = 12 um 0.1 to
-0.5 mm off (3 to 14 clearances) and its coupled solve failed at 418 deg. On the default case it
-is tried at 16 steps of 720 (11.28 film solves a step against 11.04); at 0.1 of the clearance,
-at 92, and 12.0 solves a step: a start with the lower residual is not always the nearer."""
+deformation too, and starts from the better: where the contact ends, the extrapolation can be
+clearances off and the solve fails. A smaller share tries it at many more steps and costs film
+solves: a start with the lower residual is not always the nearer."""
 REUSE_DECREASE = 0.5
 """A Jacobian carried over from the last step is kept while its Newton steps cut the residual
 by at least this factor; otherwise it is measured afresh."""
@@ -31,14 +30,14 @@ GIVE_UP_STEP = 1.0 / 1024
 """A line search that has to cut the step below this fails the crank step."""
 BLAS_THREADS = 1
 """BLAS threads while a cycle runs (threadpoolctl): the coupling's dense algebra is small
-(n ~ 800), and OpenBLAS's spinning threads slowed each elastic step 1.7-fold on 2 cores."""
+(n ~ 800), and OpenBLAS's spinning threads slowed each elastic step (tuned on 2 cores)."""
 PERIODIC_MAX_RHO = 0.75
 """The periodic extrapolation trusts a cycle-to-cycle contraction up to this (a step of at most
 rho/(1 - rho) = 3 times the last cycle's change); slower maps restart plainly."""
 PERIODIC_MIN_RHO = -1.0
-"""... and down to this: a mode alternating from cycle to cycle (the elastic mixed default under
-BDF2, 19x11 at 4 deg: rho -0.64 to -0.68, 8 plain cycles) is damped by a step of rho/(1 - rho)
-in [-0.5, 0) of the last change, back between the cycle's start and end (5 cycles)."""
+"""... and down to this: a mode alternating from cycle to cycle, which plain restarts settle
+slowly, is damped by a step of rho/(1 - rho) in [-0.5, 0) of the last change, back between the
+cycle's start and end."""
 START_MAX_NODES = 777
 """``numerics.start_grid = "auto"``: grids above this (the default 37x21) start from the periodic
 cycle of a subsampled grid within it."""

@@ -1,7 +1,8 @@
 """The film solvers' tolerances and numerical settings, each with the reason for its value.
 
 Everything here is read at call time (``from . import tolerances as T; T.NAME``), so a test or a
-benchmark may change a setting for one run.
+benchmark may change a setting for one run. The measurements that chose them are in
+docs/tuning.md.
 """
 
 # --------------------------------------------------------------------------- the residual
@@ -12,12 +13,12 @@ residual relative to it could never get below (``discretisation.assemble``)."""
 
 # --------------------------------------------------------------------------- single-grid SOR
 OMEGA_MAX_CAVITATION = 1.95
-"""Cap of the SOR factor under a cavitation model: at 512x512 the linear optimum 1.988 stalled
-the JFO journal at a residual of 3e-2 after 30000 sweeps, where 1.95 converged in 8304."""
+"""Cap of the SOR factor under a cavitation model: on fine grids the linear optimum, close to 2,
+stalls the cavitating iteration; this cap gives up a little of the linear rate and converges."""
 SERIAL_MAX_NODES = 70000
-"""Grids up to this many nodes are solved in one single-threaded launch: a launch costs about
-0.1 ms, more than a sweep of a small grid, and on 2 cores the parallel red-black sweep was no
-faster (4.2e7 node updates/s either way; README, performance)."""
+"""Grids up to this many nodes are solved in one single-threaded launch: a launch costs more than
+a sweep of a small grid, and on the 2 cores it was tuned on, the parallel red-black sweep was
+no faster."""
 PARALLEL_MIN_NODES = 16384
 """Smallest grid whose red-black sweeps are split over the threads (a multigrid level or a
 parallel SOR solve): below it, waking the threads costs more than the sweep."""
@@ -27,9 +28,10 @@ CHECK_EVERY = 8
 # --------------------------------------------------------------------------- multigrid
 MULTIGRID_MIN_NODES = 32768
 """``solver="auto"`` takes multigrid from this many nodes (and MIN_LEVELS levels) up, SOR below:
-the crossover measured by ``benchmarks/bench_reynolds.py`` lies between 128x129 and 256x257."""
+at the crossover of the two in ``benchmarks/bench_reynolds.py``."""
 MULTIGRID_MAX_CYCLES = 500
-"""Most V-cycles of one solve (a converging solve takes 11 to 17 on the benchmark's grids)."""
+"""Most V-cycles of one solve: far above what a converging solve takes, so only a stalled or
+diverging one reaches it."""
 MIN_LEVELS = 3
 """Grids with fewer levels than this are left to single-grid SOR by ``solver="auto"``."""
 COARSEST_NODES = 64
@@ -53,19 +55,18 @@ STALL_SWEEPS = 2000
 """SOR sweeps between stagnation checks under solver="auto" (the engine cycle's warm solves take
 a few hundred)."""
 STALL_CYCLES = 10
-"""V-cycles between stagnation checks (a converging solve takes 11 to 17 in all)."""
+"""V-cycles between stagnation checks (about as many as a converging solve takes in all)."""
 STALL_RATIO = 0.1
 """The iteration stagnates where the residual falls by less than this factor between checks;
 ``auto`` then finishes by the smoothing Newton (``newton.py``) from where it got to."""
 STEP_RATIO = 1.5
 """A film whose thickness changes by more than this factor between neighbouring nodes has a step
 or a pocket: ``auto`` solves it by the smoothing Newton where the grid allows a direct solve.
-The engine cycle's converged skirt films stay below 1.15 between nodes on the default grid and
-1.32 on the coarse 19x11 one; a few trial films inside the elastic coupling (14 of 17142
-solves of the coarse elastic cycle) exceed it and are solved so."""
+The engine cycle's converged skirt films stay below it; only a few trial films inside the
+elastic coupling exceed it and are solved so."""
 DIRECT_MAX_NODES = 100_000
 """The largest grid ``auto`` gives to the direct (host) path for a film with steps: its sparse
-factorisation grows as N^1.5 and takes about 0.5 s a step at 10^5 nodes."""
+factorisation grows as N^1.5, and beyond this a step takes too long."""
 STRIP_MAX_WIDTH = 3
 """A grid this narrow in one direction is a strip (a 1-D problem): ``auto`` solves it on the host
 (the direct solve costs O(n); SOR needs O(n^2) sweeps)."""
@@ -73,8 +74,8 @@ STRIP_MAX_WIDTH = 3
 # --------------------------------------------------------------------------- smoothing Newton
 NEWTON_ACTIVE_SET_STEPS = 300
 """Exact Newton steps without a line search tried before the continuation (a primal-dual
-active-set method): a few from a good start, about 80 for the 512x513 journal from the full
-film, whose cavity boundary moves about a node a step; it stops earlier where it cycles."""
+active-set method): a few from a good start, more where the cavity boundary has far to go, as
+it moves about a node a step; it stops earlier where it cycles."""
 NEWTON_TOL_FACTOR = 0.1
 """The Newton solve stops where every node's balance is below this share of the solve's
 tolerance (the kernels' residual, measured after, then meets it with room to spare)."""

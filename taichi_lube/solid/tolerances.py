@@ -1,5 +1,5 @@
 """The solid bodies' tolerances and numerical settings, each with the reason for its value
-(read at call time, ``T.NAME``)."""
+(read at call time, ``T.NAME``); the measurements that chose them are in docs/tuning.md."""
 
 # --------------------------------------------------------------------------- Johnson's contact law
 JOHNSON_TOL = 1e-13
@@ -23,43 +23,29 @@ STIFFNESS_EXPONENT = 3.0
 """The local preconditioner's film stiffness: p ~ h^-3 near a node (squeeze)."""
 PRECONDITIONER_RANK_TOL = 1e-3
 """The coupling's Newton preconditioner in its low-rank form keeps the compliance's eigenpairs
-above this share of the largest (``coupling.Preconditioner``). On the default case (37x21, 4
-cycles) it takes 12.05 film solves a step against the exact form's 11.99, in 29.3 ms against
-32.2 ms; at 1e-2, 13.4 solves. It needs no dense matrix of the grid's size squared."""
+above this share of the largest (``coupling.Preconditioner``): no dense matrix of the grid's size
+squared, and about the exact form's film solves in less time; a larger share costs film solves."""
 RETRY_RANK_TOL = 1e-5
 """A coupled solve that fails with the low-rank preconditioner is tried again with one keeping
-the compliance's eigenpairs down to this share of the largest (19x11: 154 of 209 against 108
-at 1e-3). Where the contact ends on 19x11 at Omega = 12 um (416 deg of the 7th cycle), in a run
-with the film's linearisation taken from the balance's terms (the same matrix to 1e-9), the
-solve at 1e-3 held its residual near 1e-5 m for 200 film solves and the run failed; at 3e-4
-and below, and in the exact form, it converged (128 solves), and with this retry the run
-converges (8 cycles). The captured solve (``tests/data/contact_end_19x11_omega12_416deg.npz``)
-converges at 1e-3 in 22 solves with the coloured linearisation of before, at 0.1 it stalls, and
-its retry converges in 55."""
+the compliance's eigenpairs down to this share of the largest: the truncation drops the local
+response at the contact nodes, on which a solve where the contact starts or ends can turn."""
 REBUILD_AFTER = 6
 """Film solves of one coupled solve beyond which its preconditioner is built afresh for the next:
-the film has moved on from the one it was linearised at. With the film's linearisation taken
-from the balance's terms (1.5 ms instead of 5), 6 pays: on the default case, one periodic cycle,
-10.43 film solves a step against 11.27 at 8 and 11.03 at 7, and 5 to 6% less time a step in
-units of the cycle's own film solve (alternate runs); at 5, more builds than solves saved."""
+the film has moved on from the one it was linearised at. Fewer, and the builds cost more than
+the film solves they save; more, and the solves run on a stale linearisation."""
 REFRESH_AFTER = 8
 """Film solves of the Anderson mixing after which, still unconverged, a coupled solve builds its
 preconditioner afresh at its current iterate (and drops its secant pairs, measured with the old
-one). A solve inherits the last solve's preconditioner; in the contact steps the first coupled
-solve then ran up to 63 film solves on it, converging linearly. On the default case, one periodic
-cycle from its periodic state: 9.85 film solves a step against 10.53 without (571 builds against
-436; the contact steps 17.7 against 22.0), the same E_c to 1e-4; at 10, 10.14; at 6, 10.23, one
-solve running to max_elastic and retried; at 4, 9.08 with 1054 builds. On 19x11 at 4 deg, 14 and
-16 um: 15.58 and 14.38 against 17.33 and 15.58. The gain is the cycle's: started with a stale
-preconditioner, some captured solves take more film solves with the refresh than without."""
+one): on the inherited one a contact step's solve converges only linearly. Fewer, and the builds
+multiply; more, and the solve runs longer on the stale one. The gain is the cycle's, not every
+solve's."""
 STALL_WINDOW = 20
 """A coupled solve that fails after at least twice this many film solves is judged stalled or
 not from the two halves of its film solves (``coupling._why_unsettled``)."""
 STALL_GAIN = 0.1
 """... stalled where the second half's best residual is no better than this share of the
-first half's: more film solves would not reach the tolerance (the elastic half-Sommerfeld
-default at 429 deg: 5e5 tolerances after 200 solves, its trials' contact from 0 to 59 nodes;
-where the contact ends on 19x11 at Omega = 12 um, in some runs: residuals held near 1e-5 m)."""
+first half's: more film solves would not reach the tolerance, so the error says so rather than
+asking for a larger ``numerics.max_elastic``."""
 ANDERSON_MEMORY = 5
 """Secant pairs kept by the Anderson mixing."""
 RESTART_GROWTH = 10.0
