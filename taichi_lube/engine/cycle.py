@@ -2,9 +2,10 @@
 
 Lifecycle (``Simulation``, as pyro2's): initialise once per analysis (grid, piston, kinematics,
 gas, the film problem, the residual model of ``models.py``), then ``run``: cycles of crank
-steps, each a Newton solve of the equations of motion with backward differences
-(e'' = (e_n - 2 e_{n-1} + e_{n-2})/dt^2; squeeze by backward Euler in the film solver; the
-JFO state g and h carried across steps in a ``StepState``), recorded by a ``CycleResult``,
+steps, each a Newton solve of the equations of motion in one time scheme for the motion and
+the film's squeeze (``numerics.time_scheme``: BDF2 by default, backward Euler as the option and
+as the retake of a failed BDF2 step; docs/model.md s. 7), the JFO state g and h carried across
+steps in a ``StepState``, recorded by a ``CycleResult``,
 until e(720) and e(0) of a cycle agree to ``numerics.periodic_tol`` of the clearance.
 ``simulate(case)`` runs it and returns the :class:`~taichi_lube.engine.results.CycleResult`.
 
