@@ -3,6 +3,9 @@ import os
 import sys
 
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
+# the tests' own ``python -m taichi_lube.cli`` and ``python -c`` subprocesses must not put their
+# working folder (the checkout) first on sys.path either (Python >= 3.11)
+os.environ["PYTHONSAFEPATH"] = "1"
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 

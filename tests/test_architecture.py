@@ -107,6 +107,11 @@ def test_tests_import_the_installed_package():
     if editable:
         assert os.environ.get("CI") != "true", "CI must test a non-editable install"
         return
+    # the tests' CLI subprocesses, started from the checkout, see the installed package too
+    import subprocess
+    seen = subprocess.run([sys.executable, "-c", "import taichi_lube; print(taichi_lube.__file__)"],
+                          cwd=checkout, capture_output=True, text=True, check=True).stdout.strip()
+    assert os.path.abspath(seen) == os.path.abspath(taichi_lube.__file__), seen
     shipped = {os.path.abspath(str(dist.locate_file(f))) for f in dist.files}
     for module in (taichi_lube, viz):
         assert os.path.abspath(module.__file__) in shipped, \

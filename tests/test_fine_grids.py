@@ -129,6 +129,7 @@ def interpolated_run():
     return sim, sim.run()
 
 
+@pytest.mark.slow
 def test_cycle_on_an_interpolated_compliance_is_its_influence_sum(interpolated_run):
     """The reported deformation is (C_s + C_c) interpolated, applied to (p + P_c) A: recomputed
     from the FE grid's matrices with scipy's interpolation."""
@@ -152,6 +153,7 @@ def test_cycle_on_an_interpolated_compliance_is_its_influence_sum(interpolated_r
         assert np.abs(d - f["d"][k].ravel()).max() <= 1e-6 * sim.c + 1e-4 * np.abs(d).max()
 
 
+@pytest.mark.slow
 def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles(monkeypatch):
     """Elastic coarse case from rest against the same started by levels (``auto`` with the
     level threshold lowered so that 19x11 starts from 10x6, whose own level, 6x4, would be below
@@ -182,6 +184,7 @@ def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles(monkeypatc
     assert warm["E_f_J"] == pytest.approx(rest["E_f_J"], rel=0.02)
 
 
+@pytest.mark.slow
 def test_periodic_extrapolation_shortens_a_slow_cycle(shared_simulate):
     """The rigid calibration converges slowly (periodicity errors falling by about 0.4 a cycle):
     the secant extrapolation reaches periodic_tol in fewer cycles, at the same periodic state."""
@@ -198,6 +201,7 @@ def test_periodic_extrapolation_shortens_a_slow_cycle(shared_simulate):
         assert np.allclose(extra[k], plain[k], atol=0.02 * c), k
 
 
+@pytest.mark.slow
 def test_a_cycle_that_fails_from_an_extrapolated_start_reruns_from_the_plain_one(monkeypatch, shared_simulate):
     """The first cycle run from an extrapolated start is made to fail at its first step: the run
     reruns that cycle from the plain restart (the last cycle's end), extrapolates no more, and

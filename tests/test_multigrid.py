@@ -17,8 +17,15 @@ SHAPES = {"x-periodic": (64, 33), "mixed-symmetry": (65, 33), "y-periodic": (65,
           "all-fixed": (65, 33)}
 
 
-@pytest.mark.parametrize("model", MODELS)
-@pytest.mark.parametrize("bcname", list(BCS))
+# the combinations whose hierarchy takes tens of seconds run with the long studies (--full);
+# every model and every boundary type stays in the default run
+_SLOW_MG = {("reynolds", "x-periodic"), ("reynolds", "y-periodic"), ("reynolds", "mixed-symmetry"),
+            ("jfo", "x-periodic"), ("jfo", "y-periodic")}
+
+
+@pytest.mark.parametrize("model, bcname", [
+    pytest.param(m, b, id=f"{b}-{m}", marks=[pytest.mark.slow] if (m, b) in _SLOW_MG else [])
+    for b in BCS for m in MODELS])
 def test_multigrid_agrees_with_the_direct_path(model, bcname):
     rng = np.random.default_rng(zlib.crc32(f"mg {model} {bcname}".encode()))
     nx, ny = SHAPES[bcname]

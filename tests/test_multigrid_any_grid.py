@@ -31,8 +31,14 @@ def _agree(a, b, scale=0.0):
             and np.abs(a.g - b.g).max() <= 1e-6)
 
 
-@pytest.mark.parametrize("nx, ny, bc", [(100, 100, FIXED), (97, 89, FIXED), (64, 50, FIXED), (101, 60, PERIODIC),
-                                        (63, 41, PERIODIC), (200, 3, FIXED), (3, 150, FIXED)])
+# the two largest grids take 25-50 s a model: they run with the long studies (--full); the
+# smaller ones keep every boundary type and both odd and even counts in the default run
+_LONG = pytest.mark.slow
+
+
+@pytest.mark.parametrize("nx, ny, bc", [pytest.param(100, 100, FIXED, marks=_LONG), (97, 89, FIXED), (64, 50, FIXED),
+                                        pytest.param(101, 60, PERIODIC, marks=_LONG), (63, 41, PERIODIC),
+                                        (200, 3, FIXED), (3, 150, FIXED)])
 @pytest.mark.parametrize("model", ["none", "jfo", "reynolds"])
 def test_any_node_count_coarsens_and_agrees_with_the_host_path(nx, ny, bc, model):
     ax, ay = parse_bc(bc, nx, ny, 1e-4, 1e-4)

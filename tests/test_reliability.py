@@ -15,7 +15,7 @@ import pytest
 from conftest import ROOT
 from taichi_lube.cli import main
 
-ENV = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON", "PYTHONPATH": ROOT}
+ENV = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON"}
 # the rigid calibration at coarse settings, as command-line settings
 QUICK = ["--grid", "19x11", "--set", "numerics.crank_step=4", "--set", "numerics.elastic=false",
          "--set", 'skirt.profile=["0 um", "0 um", "20 um"]', "--set", 'surface.waviness_amplitude="0 um"']
@@ -115,6 +115,7 @@ def test_view_listens_on_loopback_only(converged):
 
 # ----------------------------------------------------------------------------- 2. no stale sweep results
 
+@pytest.mark.slow
 def test_sweep_reruns_a_case_whose_input_file_changed(tmp_path):
     from taichi_lube import load_config
     from taichi_lube.engine.gas import wiebe_trace
@@ -211,6 +212,7 @@ res.write(sys.argv[1])
 """
 
 
+@pytest.mark.slow
 def test_kill_9_between_the_files_leaves_a_set_that_is_refused(capsys, converged, tmp_path):
     out = _copy_set(converged, tmp_path / "out")
     old_summary = (out / "summary.json").read_text()

@@ -27,6 +27,7 @@ def write(tmp_path, body, name="sweep.toml"):
     return p
 
 
+@pytest.mark.slow
 def test_local_cluster_gives_the_numbers_of_one_by_one_runs(tmp_path):
     sw = load_sweep(write(tmp_path, "[sweep]\n" + FIXED + '"operating.rpm" = [800, 1200]\n'))
     r = run_sweep(sw, tmp_path / "out", dask="local", workers=2, progress=False)

@@ -23,7 +23,10 @@ ENV = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON"}
 @pytest.fixture(scope="module")
 def result_nc(tmp_path_factory, shared_simulate):
     out = tmp_path_factory.mktemp("res")
-    r = shared_simulate(load_config(**{**COARSE, "surface.waviness_amplitude": "12 um"}))
+    # the rigid calibration with contact, periodic to 0.05 of the clearance: the views need a
+    # whole cycle with contact in it, not the tight periodicity (5 cycles instead of 12)
+    r = shared_simulate(load_config(**{**COARSE, "surface.waviness_amplitude": "12 um",
+                                       "numerics.periodic_tol": 0.05}))
     assert r.converged
     return r, r.write(str(out))["results.nc"]
 
@@ -291,6 +294,7 @@ def _free_port():
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_run_streams_every_step_live_to_a_rerun_server_on_loopback(tmp_path):
     """`run --rerun ADDRESS` against Rerun's own gRPC server (the `rerun` executable, bound to
     127.0.0.1, saving what it receives): one row per converged step of every cycle, the
