@@ -64,8 +64,34 @@ CASES = [
 ]
 
 
+def _cli_in_process(capsys, argv):
+    """(exit code, stderr) of ``taichi-lube ARGV`` run through ``cli.main`` in this process."""
+    from taichi_lube.cli import main
+
+    capsys.readouterr()
+    try:
+        rc = main(argv)
+    except SystemExit as exc:           # argparse's refusals
+        rc = exc.code
+    return rc, capsys.readouterr().err
+
+
 @pytest.mark.parametrize("spec, message", CASES)
-def test_bad_case_files_through_the_cli(tmp_path, spec, message):
+def test_bad_case_files_through_the_cli(capsys, tmp_path, spec, message):
+    case = write_case(tmp_path, **spec)
+    out = tmp_path / "out"
+    for cmd in (["check", str(case)], ["run", str(case), "--out", str(out), "--quiet"]):
+        rc, err = _cli_in_process(capsys, cmd)
+        assert rc == 2
+        assert message in err, err
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not out.exists()                       # nothing written from a failed validation
+
+
+@pytest.mark.parametrize("spec, message", [CASES[0], CASES[-1]])
+def test_bad_case_files_through_the_console_script(tmp_path, spec, message):
+    """The same refusals from a process of its own, as a shell sees them: the exit status of
+    the process, one line on stderr, no traceback."""
     case = write_case(tmp_path, **spec)
     out = tmp_path / "out"
     for cmd in (["check", str(case)], ["run", str(case), "--out", str(out), "--quiet"]):
@@ -74,7 +100,7 @@ def test_bad_case_files_through_the_cli(tmp_path, spec, message):
         assert r.returncode == 2
         assert message in r.stderr, r.stderr
         assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
-    assert not out.exists()                       # nothing written from a failed validation
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("body, message", [

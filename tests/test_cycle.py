@@ -138,6 +138,7 @@ def test_speed_study_minimum_film_rises_with_speed(shared_simulate, monkeypatch)
     assert "paper h_min" in speed_study.table(rows)
 
 
+@pytest.mark.slow
 def test_carried_jacobian_gives_the_fresh_jacobian_cycle_with_fewer_solves(coarse_run):
     # numerics.jacobian: "carry" (default) against finite differences at every step. Both
     # solve the same equations to newton_tol, so the motions agree to well below the

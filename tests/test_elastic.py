@@ -188,6 +188,7 @@ def stall():
     return _captured("stall_omega16_409deg", **{"surface.waviness_amplitude": "16 um"})
 
 
+@pytest.mark.slow
 def test_coupled_solve_converges_where_the_contact_ends(stall):
     """A coupled solve captured where the old monotone descent stalled: the default case at
     Omega = 16 um, 409 deg, the contact ending (15 nodes), stalled at max |G(d) - d| = 4.4e-11 m
@@ -230,6 +231,7 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     assert np.abs(predicted - solved).max() < 0.1 * change
 
 
+@pytest.mark.slow
 def test_a_failed_coupled_solve_says_whether_more_solves_would_help(stall):
     """The report of a coupled solve that fails: cut off while still converging, it advises more
     film solves; on a film that cannot settle (its pressure with 1% random noise: a floor far
@@ -278,6 +280,7 @@ def test_a_stalled_coupled_solve_is_retried_with_a_fuller_preconditioner(monkeyp
     assert 1 <= (es.P_c > 0).sum() <= 10
 
 
+@pytest.mark.slow
 def test_a_start_far_off_falls_back_to_the_last_deformation(stall):
     """A step's first coupled solve starts from the deformation extrapolated in time; where the
     contact ends that start can be clearances off (19x11, Omega = 12 um: 0.1 to 0.5 mm, and the

@@ -17,14 +17,15 @@ SHAPES = {"x-periodic": (64, 33), "mixed-symmetry": (65, 33), "y-periodic": (65,
           "all-fixed": (65, 33)}
 
 
-# the combinations whose hierarchy takes tens of seconds run with the long studies (--full);
-# every model and every boundary type stays in the default run
-_SLOW_MG = {("reynolds", "x-periodic"), ("reynolds", "y-periodic"), ("reynolds", "mixed-symmetry"),
-            ("jfo", "x-periodic"), ("jfo", "y-periodic")}
+# the default run keeps every model (on the all-fixed film) and every boundary type (under
+# JFO, or the linear model where JFO's hierarchy takes tens of seconds); the other
+# combinations run with the long studies (--full)
+_DEFAULT_MG = {(m, "all-fixed") for m in MODELS} | {("jfo", "mixed-symmetry"), ("none", "x-periodic"),
+                                                     ("none", "y-periodic")}
 
 
 @pytest.mark.parametrize("model, bcname", [
-    pytest.param(m, b, id=f"{b}-{m}", marks=[pytest.mark.slow] if (m, b) in _SLOW_MG else [])
+    pytest.param(m, b, id=f"{b}-{m}", marks=[] if (m, b) in _DEFAULT_MG else [pytest.mark.slow])
     for b in BCS for m in MODELS])
 def test_multigrid_agrees_with_the_direct_path(model, bcname):
     rng = np.random.default_rng(zlib.crc32(f"mg {model} {bcname}".encode()))

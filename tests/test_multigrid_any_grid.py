@@ -31,16 +31,20 @@ def _agree(a, b, scale=0.0):
             and np.abs(a.g - b.g).max() <= 1e-6)
 
 
-# the two largest grids take 25-50 s a model: they run with the long studies (--full); the
-# smaller ones keep every boundary type and both odd and even counts in the default run
-_LONG = pytest.mark.slow
+# the default run keeps each model on one grid that does not halve, both boundary types, odd
+# and even counts, and the degenerate strips; the rest (the largest grids take 25-50 s a model)
+# run with the long studies (--full)
+_GRIDS = [(100, 100, FIXED), (97, 89, FIXED), (64, 50, FIXED), (101, 60, PERIODIC), (63, 41, PERIODIC),
+          (200, 3, FIXED), (3, 150, FIXED)]
+_DEFAULT_GRIDS = {("jfo", 64, 50), ("none", 64, 50), ("reynolds", 64, 50), ("jfo", 63, 41), ("jfo", 200, 3),
+                  ("jfo", 3, 150)}
 
 
-@pytest.mark.parametrize("nx, ny, bc", [pytest.param(100, 100, FIXED, marks=_LONG), (97, 89, FIXED), (64, 50, FIXED),
-                                        pytest.param(101, 60, PERIODIC, marks=_LONG), (63, 41, PERIODIC),
-                                        (200, 3, FIXED), (3, 150, FIXED)])
-@pytest.mark.parametrize("model", ["none", "jfo", "reynolds"])
-def test_any_node_count_coarsens_and_agrees_with_the_host_path(nx, ny, bc, model):
+@pytest.mark.parametrize("model, nx, ny, bc", [
+    pytest.param(m, nx, ny, bc, id=f"{m}-{nx}-{ny}-bc{k}",
+                 marks=[] if (m, nx, ny) in _DEFAULT_GRIDS else [pytest.mark.slow])
+    for k, (nx, ny, bc) in enumerate(_GRIDS) for m in ["none", "jfo", "reynolds"]])
+def test_any_node_count_coarsens_and_agrees_with_the_host_path(model, nx, ny, bc):
     ax, ay = parse_bc(bc, nx, ny, 1e-4, 1e-4)
     assert len(multigrid.level_shapes(ax, ay)) >= 3
     h = _gap(nx, ny, zlib.crc32(f"{nx} {ny} {model}".encode()))

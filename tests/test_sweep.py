@@ -53,6 +53,7 @@ def test_local_cluster_gives_the_numbers_of_one_by_one_runs(tmp_path):
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
 
 
+@pytest.mark.slow
 def test_a_killed_sweep_resumes_without_recomputing_and_reports_a_failing_case(tmp_path):
     # four cases; the two with max_cycles = 1 cannot become periodic and must be reported
     body = "[sweep]\n" + FIXED + '"operating.rpm" = [900, 1100]\n"numerics.max_cycles" = [20, 1]\n'
