@@ -40,12 +40,16 @@ def one_line_error(err, *words):
 
 
 @pytest.fixture(scope="module")
-def converged(tmp_path_factory):
-    """A converged result set written by `taichi-lube run` (rigid, coarse)."""
+def converged(tmp_path_factory, shared_simulate):
+    """A converged result set of the QUICK case (rigid, coarse), written as `taichi-lube run`
+    writes it (``CycleResult.write``); the cycle is the session's shared one of that case."""
+    from taichi_lube import load_config
+    from taichi_lube.cli import _overrides, _parser
+
     out = tmp_path_factory.mktemp("converged")
-    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "run", *QUICK, "--out", str(out), "--quiet"],
-                       env=ENV, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr
+    res = shared_simulate(load_config(**_overrides(_parser().parse_args(["run", *QUICK]))))
+    assert res.converged
+    res.write(str(out))
     return out
 
 

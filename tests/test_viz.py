@@ -61,6 +61,7 @@ def test_rrd_reads_back_with_rerun_and_equals_the_result(result_nc, tmp_path):
     assert {"/world/bore", "/summary", "/world/piston/skirt", "/maps/scale"} <= static
 
 
+@pytest.mark.slow
 def test_run_records_while_it_runs(tmp_path):
     rrd = tmp_path / "run.rrd"
     args = ["run", "--set", "numerics.crank_step=4", "--set", "numerics.grid_theta=19", "--set",
@@ -236,6 +237,7 @@ def _dom(html, fragment="", budget=4000):
     return p.stdout
 
 
+@pytest.mark.slow
 def test_static_page_reads_at_a_glance(result_nc, tmp_path):
     """The page in Chromium: it opens on the cycle's peak film pressure, its legend gives the
     colour scale's top in MPa and the exaggeration, the readout follows the frame on screen
