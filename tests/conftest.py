@@ -89,9 +89,19 @@ def pytest_addoption(parser):
                      help="also run the long studies (tests marked slow); with -m slow, only them")
 
 
+# the files whose tests take longest (their shared cycles, the browser, the multigrid
+# hierarchies' kernels) go first, so that under xdist's loadfile no long file starts last and
+# leaves one core idle at the end
+_LONG_FILES = ("test_viz.py", "test_multigrid.py", "test_reliability.py", "test_discontinuous_films.py",
+               "test_backends.py", "test_multigrid_any_grid.py", "test_cycle.py", "test_mixed.py",
+               "test_fine_grids.py", "test_elastic.py", "test_geometry.py")
+
+
 def pytest_collection_modifyitems(config, items):
     """The default run leaves out the tests marked ``slow`` (deselected, and counted so);
-    ``--full`` keeps them."""
+    ``--full`` keeps them. The long files run first (the order within a file is kept)."""
+    rank = {name: k for k, name in enumerate(_LONG_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
     if config.getoption("--full"):
         return
     slow = [item for item in items if item.get_closest_marker("slow")]

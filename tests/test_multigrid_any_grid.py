@@ -31,12 +31,12 @@ def _agree(a, b, scale=0.0):
             and np.abs(a.g - b.g).max() <= 1e-6)
 
 
-# the default run keeps JFO on grids that do not halve, both boundary types, odd and even
-# counts and the degenerate strips (test_multigrid has every model); the rest (the largest grids
-# take 25-50 s a model) run with the long studies (--full)
+# the default run keeps JFO on a periodic grid that does not halve along either axis and on the
+# degenerate strips (test_multigrid has every model); the rest (the largest grids take 25-50 s
+# a model) run with the long studies (--full)
 _GRIDS = [(100, 100, FIXED), (97, 89, FIXED), (64, 50, FIXED), (101, 60, PERIODIC), (63, 41, PERIODIC),
           (200, 3, FIXED), (3, 150, FIXED)]
-_DEFAULT_GRIDS = {("jfo", 64, 50), ("jfo", 63, 41), ("jfo", 200, 3), ("jfo", 3, 150)}
+_DEFAULT_GRIDS = {("jfo", 63, 41), ("jfo", 200, 3), ("jfo", 3, 150)}
 
 
 @pytest.mark.parametrize("model, nx, ny, bc", [
