@@ -17,10 +17,11 @@ SHAPES = {"x-periodic": (64, 33), "mixed-symmetry": (65, 33), "y-periodic": (65,
           "all-fixed": (65, 33)}
 
 
-# the default run keeps every model (on the all-fixed film) and the symmetry edges under JFO
-# (the periodic edges are in test_multigrid_any_grid's default grids); the other combinations,
-# whose hierarchies take up to tens of seconds, run with the long studies (--full)
-_DEFAULT_MG = {(m, "all-fixed") for m in MODELS} | {("jfo", "mixed-symmetry")}
+# the default run keeps JFO, the linear and the half-Sommerfeld models on the all-fixed film and
+# the symmetry edges under JFO (the periodic edges are in test_multigrid_any_grid's default
+# grids); the other combinations, the projected (Reynolds) model's among them, whose kernels and
+# hierarchies take tens of seconds, run with the long studies (--full)
+_DEFAULT_MG = {(m, "all-fixed") for m in MODELS if m != "reynolds"} | {("jfo", "mixed-symmetry")}
 
 
 @pytest.mark.parametrize("model, bcname", [

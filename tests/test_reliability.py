@@ -42,12 +42,14 @@ def one_line_error(err, *words):
 @pytest.fixture(scope="module")
 def converged(tmp_path_factory, shared_simulate):
     """A converged result set of the QUICK case (rigid, coarse), written as `taichi-lube run`
-    writes it (``CycleResult.write``); the cycle is the session's shared one of that case."""
+    writes it (``CycleResult.write``). Periodic to 0.05 of the clearance: these checks need a
+    converged set, not the tight periodicity (3 cycles fewer)."""
     from taichi_lube import load_config
     from taichi_lube.cli import _overrides, _parser
 
     out = tmp_path_factory.mktemp("converged")
-    res = shared_simulate(load_config(**_overrides(_parser().parse_args(["run", *QUICK]))))
+    args = _parser().parse_args(["run", *QUICK, "--set", "numerics.periodic_tol=0.05"])
+    res = shared_simulate(load_config(**_overrides(args)))
     assert res.converged
     res.write(str(out))
     return out
