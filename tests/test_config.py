@@ -10,6 +10,8 @@ import pytest
 from taichi_lube import ConfigError, load_config
 from taichi_lube.config import default_case_path
 
+from test_reliability import cli
+
 ENV = {**os.environ, "TI_SKIP_VERSION_CHECK": "ON"}
 
 
@@ -64,24 +66,13 @@ CASES = [
 ]
 
 
-def _cli_in_process(capsys, argv):
-    """(exit code, stderr) of ``taichi-lube ARGV`` run through ``cli.main`` in this process."""
-    from taichi_lube.cli import main
-
-    capsys.readouterr()
-    try:
-        rc = main(argv)
-    except SystemExit as exc:           # argparse's refusals
-        rc = exc.code
-    return rc, capsys.readouterr().err
-
-
 @pytest.mark.parametrize("spec, message", CASES)
 def test_bad_case_files_through_the_cli(capsys, tmp_path, spec, message):
     case = write_case(tmp_path, **spec)
     out = tmp_path / "out"
     for cmd in (["check", str(case)], ["run", str(case), "--out", str(out), "--quiet"]):
-        rc, err = _cli_in_process(capsys, cmd)
+        capsys.readouterr()
+        rc, _, err = cli(capsys, *cmd)
         assert rc == 2
         assert message in err, err
         assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
