@@ -102,7 +102,7 @@ def record_skirt_film(out):
     c = sim.c
     state = StepState.at_rest(sim.grid.thickness(c, 0.0, 0.0))
     crank = sim.crank(380.0)
-    ev = sim.model.evaluate(np.array([0.6 * c, -0.7 * c]), state, crank)
+    ev, _ = sim.model.evaluate(np.array([0.6 * c, -0.7 * c]), state, crank, sim.model.initial_memory())
     out["film/skirt/p"], out["film/skirt/g"], out["film/skirt/P_c"] = ev.sol.p, ev.sol.g, ev.P_c
     lin = linearise(sim.model.problem, ev.sol)
     out["film/skirt/lin_M"] = lin.M.toarray()

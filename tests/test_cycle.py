@@ -22,13 +22,13 @@ def test_default_cycle_converges_and_is_periodic(coarse_run):
     # run one more cycle from the final state: it must retrace the last one
     e = np.c_[res.array("e_t"), res.array("e_b")]
     z = np.zeros_like(res.fields["h"][-1])            # rigid: no deformation
-    state = StepState(e[-1], e[-2], e[-3], res.fields["h"][-1], res.fields["g"][-1], res.fields["p"][-1], z, None,
-                      None, z, res.fields["P_c"][-1])
+    state = StepState(e1=e[-1], e2=e[-2], e3=e[-3], h=res.fields["h"][-1], g=res.fields["g"][-1],
+                      p=res.fields["p"][-1], d_s=z, d_s2=None, d_s3=None, d_c=z, P_c=res.fields["P_c"][-1])
     again = []
     for n in range(1, sim.n_steps + 1):
-        x, ev, loads, info = sim.step(n * sim.step_deg, state)
-        again.append(x)
-        state = state.advance(x, ev.h, ev.sol.g, ev.sol.p, z, z, ev.P_c)
+        out = sim.step(n * sim.step_deg, state)
+        again.append(out.e)
+        state = state.advance(out.e, out.ev.h, out.ev.sol.g, out.ev.sol.p, z, z, out.ev.P_c)
     assert np.abs(np.array(again) - e).max() <= 2 * sim.case.numerics.periodic_tol * sim.c
 
 

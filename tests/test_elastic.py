@@ -155,7 +155,7 @@ def _captured(name, **overrides):
     from dataclasses import replace
 
     from taichi_lube.film import Transient, linearise, solve
-    from taichi_lube.solid.coupling import solve_elastic
+    from taichi_lube.solid.coupling import CoupledProblem, CoupledSettings, CoupledStart, solve_elastic
 
     D = np.load(os.path.join(os.path.dirname(__file__), "data", f"{name}.npz"))
     sim = Simulation(load_config(**overrides), build_progress=False)
@@ -173,8 +173,10 @@ def _captured(name, **overrides):
             last[:] = [sol.p, sol.g]
             return replace(sol, p=sol.p * (1.0 + noise * rng.standard_normal(sol.p.shape))) if noise else sol
 
-        return solver(D["h0"], film, m.law, m.loading, start, D["P0"], ~sim.grid.relief, tol=tol,
-                      sensitivity=lambda h, sol: linearise(m.problem, sol), fallback=fallback, **kw)
+        problem = CoupledProblem(D["h0"], film, m.law, m.loading, ~sim.grid.relief,
+                                 lambda h, sol: linearise(m.problem, sol))
+        settings = CoupledSettings(tol=tol, **{k: kw.pop(k) for k in ("max_iter", "hint", "rank_tol") if k in kw})
+        return solver(problem, CoupledStart(start, D["P0"], fallback), settings, **kw)
 
     coupled.d_s0 = D["d_s0"]
     coupled.fallback = (D["fallback_d_s"], float(D["fallback_threshold"])) if "fallback_d_s" in D else None
@@ -215,17 +217,18 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     prediction errs by less than a tenth of the deformation's change between the two."""
     from taichi_lube.engine.models import extrapolate
 
+    from taichi_lube.engine.state import SkirtMemory
+
     sim, r, _ = runs
     m, state = sim.model, sim.final_state
     crank = sim.crank(sim.step_deg)
     e1 = extrapolate(state.e1, state.e2, state.e3, sim.case.numerics.predictor)
-    m.begin_step(state)
-    m.evaluate(e1, state, crank)
-    d1 = m._warm.d_s.copy()
+    _, memory = m.evaluate(e1, state, crank, SkirtMemory(first=True))
+    d1 = memory.warm.d_s.copy()
     e2 = e1 + 1e-3 * sim.c * np.array([1.0, -0.5])
-    predicted = m._predicted_deformation(e2, state, d1)
-    m.evaluate(e2, state, crank)
-    solved = m._warm.d_s
+    predicted = m.predicted_deformation(e2, state, d1, memory)
+    _, memory = m.evaluate(e2, state, crank, memory)
+    solved = memory.warm.d_s
     change = np.abs(solved - d1).max()
     assert change > 1e-10                   # the trial does move the deformation
     assert np.abs(predicted - solved).max() < 0.1 * change
@@ -271,7 +274,8 @@ def test_a_stalled_coupled_solve_is_retried_with_a_fuller_preconditioner(monkeyp
         return coupled(coupled.d_s0, coupled.fallback, solver=solver, **kw)
 
     with pytest.raises(ConvergenceError, match="stalled") as low_rank:
-        run(coupling._solve_elastic, rank_tol=ST.PRECONDITIONER_RANK_TOL, history=coupling.AndersonHistory())
+        run(lambda problem, start, settings: coupling.CoupledSolver(
+            problem, settings, ST.PRECONDITIONER_RANK_TOL, coupling.AndersonHistory()).solve(start))
     assert low_rank.value.residual > 1e3 * tol
     es = run(coupling.solve_elastic)
     assert es.residual <= tol and es.iterations > low_rank.value.iterations

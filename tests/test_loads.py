@@ -12,7 +12,7 @@ from scipy.integrate import quad
 from conftest import COARSE
 from taichi_lube import load_config
 from taichi_lube.engine.cycle import Simulation
-from taichi_lube.engine.results import energy_loss
+from taichi_lube.engine.analysis import energy_loss
 from taichi_lube.engine.state import StepState
 from taichi_lube.film.skirt import SkirtGrid, film_loads
 from taichi_lube.solid.contact import contact_loads
@@ -132,7 +132,7 @@ def test_concentric_skirt_friction_energy_is_the_couette_closed_form():
     F, v = [], []
     for deg in np.arange(0.0, 720.0, case.numerics.crank_step):
         cr = sim.crank(deg)
-        ev = sim.model.evaluate(np.zeros(2), state, cr)
+        ev, _ = sim.model.evaluate(np.zeros(2), state, cr, sim.model.initial_memory())
         F.append(sim.model.loads(ev, cr).film.F_f)
         v.append(cr.v)
     F, v = np.array(F), np.array(v)

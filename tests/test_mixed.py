@@ -153,7 +153,7 @@ def test_the_patch_mean_contact_pressure_converges_where_the_nodal_peak_does_not
 
 
 def test_contact_ranges_follow_the_load_threshold():
-    from taichi_lube.engine.results import contact_ranges, in_contact
+    from taichi_lube.engine.analysis import contact_ranges, in_contact
 
     crank = np.arange(0.0, 20.0)
     F = np.zeros(20)

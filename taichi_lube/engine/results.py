@@ -86,45 +86,6 @@ class RunInfo:
     patch: object = None        # skirt.PatchMean of numerics.contact_patch (None: no p_c_patch)
 
 
-def in_contact(F_c, nodes, threshold):
-    """The steps counted in contact: |F_c| above ``threshold`` x its largest over the cycle, or,
-    with ``threshold`` = 0, any node in contact (``nodes`` > 0). A load threshold keeps a
-    node grazing Omega, whose share of the load is nil and depends on the grid, out of the
-    ranges; the load is an integral, so the ranges it gives converge with the grid."""
-    F = np.abs(np.asarray(F_c, float))
-    if threshold == 0.0 or F.size == 0:
-        return np.asarray(nodes) > 0
-    return F > threshold * F.max() if F.max() > 0 else np.zeros(F.shape, bool)
-
-
-def contact_ranges(crank, on, step):
-    """[[start, end], ...] crank-angle intervals [deg] of the steps where ``on`` holds."""
-    out = []
-    start = None
-    for d, c in zip(crank, on):
-        if c and start is None:
-            start = d
-        if not c and start is not None:
-            out.append([float(start), float(d - step)])
-            start = None
-    if start is not None:
-        out.append([float(start), float(crank[-1])])
-    return out
-
-
-def energy_loss(force, velocity, dt):
-    """Energy dissipated over a periodic series [J]: sum |F| |v| dt (periodic rectangle rule),
-    the integral of eq. 15, int |F| |ds|."""
-    return float(np.sum(np.abs(force) * np.abs(velocity)) * dt)
-
-
-def energy_loss_paper(force, step_stroke):
-    """The paper's eq. 17 read as printed [J]: sum |F| s(delta beta), every step's displacement
-    taken as the stroke from TDC over one crank step (a constant, docs/model.md section 5). Only to
-    compare with the paper's Table 3; ``energy_loss`` is the energy."""
-    return float(np.sum(np.abs(force)) * step_stroke)
-
-
 class CycleResult:
     """The recorder of a run (``Simulation.run`` drives its lifecycle: ``begin_cycle``,
     ``record`` at every step, ``end_cycle``, then ``finish`` or ``fail``) and what a user
@@ -143,7 +104,7 @@ class CycleResult:
 
     def _reset(self):
         self.crank: list[float] = []
-        self.euler_steps: list[float] = []      # crank angles [deg] a failed BDF2 step was retaken by Euler
+        self.euler_steps: list[float] = []      # crank angles [deg] where a failed BDF2 step was retaken by Euler
         self.series = {k: [] for k in self.names}
         self.fields = {"p": [], "g": [], "h": [], "P_c": [], "d": []}
 
@@ -171,6 +132,8 @@ class CycleResult:
                     d_max=float(np.max(np.where(wet, ev.d, -np.inf))), elastic_iters=ev.elastic_iters,
                     newton_iters=step.newton_iters, solves=step.solves, residual=step.residual)
         self.crank.append(kin.deg)
+        if step.euler:
+            self.euler_steps.append(float(kin.deg))
         for name in self.names:
             self.series[name].append(float(vals[name]))
         if self.keep_fields:
@@ -201,58 +164,10 @@ class CycleResult:
         return np.asarray(self.series[name])
 
     def summary(self) -> dict:
-        s = {k: self.array(k) for k in self.names}
-        crank = np.asarray(self.crank)
-        out = dict(converged=bool(self.converged), failed=bool(self.failed), message=self.message,
-                   cycles=int(self.cycle), periodicity_errors=[float(x) for x in self.cycle_errors],
-                   steps=int(len(crank)), crank_step_deg=float(self.info.crank_step_deg), rpm=float(self.info.rpm),
-                   euler_steps_deg=list(self.euler_steps))
-        if len(crank):
-            i = int(np.argmin(s["h_min"]))
-            out.update(
-                h_min_um=float(s["h_min"][i] * 1e6), h_min_crank_deg=float(crank[i]),
-                h_min_theta_deg=float(np.degrees(s["h_min_theta"][i])), h_min_y_mm=float(s["h_min_y"][i] * 1e3),
-                e_t_range_um=[float(s["e_t"].min() * 1e6), float(s["e_t"].max() * 1e6)],
-                e_b_range_um=[float(s["e_b"].min() * 1e6), float(s["e_b"].max() * 1e6)],
-                p_h_max_MPa=float(s["p_max"].max() / 1e6),
-                p_h_max_crank_deg=float(crank[int(np.argmax(s["p_max"]))]),
-                F_h_max_N=float(s["F_h"][int(np.argmax(np.abs(s["F_h"])))]),
-                F_h_max_crank_deg=float(crank[int(np.argmax(np.abs(s["F_h"])))]),
-                F_fh_max_N=float(np.max(np.abs(s["F_f"]))),
-                E_h_J=energy_loss(s["F_f"], s["v"], self.info.dt) if self.converged else float("nan"),
-                p_c_max_MPa=float(s["p_c_max"].max() / 1e6),
-                p_c_max_crank_deg=float(crank[int(np.argmax(s["p_c_max"]))]),
-                p_c_patch_max_MPa=float(s["p_c_patch"].max() / 1e6),
-                p_c_patch_crank_deg=float(crank[int(np.argmax(s["p_c_patch"]))]),
-                contact_patch_mm=float(self.info.patch.size * 1e3) if self.info.patch is not None else float("nan"),
-                F_c_max_N=float(s["F_c"][int(np.argmax(np.abs(s["F_c"])))]),
-                F_fc_max_N=float(np.max(np.abs(s["F_fc"]))),
-                mu_p=float(self.info.mu_p),
-                E_c_J=energy_loss(s["F_fc"], s["v"], self.info.dt) if self.converged else float("nan"),
-                contact_ranges_deg=contact_ranges(
-                    crank, in_contact(s["F_c"], s["contact_nodes"], self.info.contact_threshold),
-                    self.info.crank_step_deg),
-                contact_threshold=float(self.info.contact_threshold),
-                solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])),
-                d_max_um=float(s["d_max"].max() * 1e6))
-        geo = self.info.geometry
-        if geo is not None:
-            hot = geo.hot_clearance(self.info.clearance)
-            out.update(clearance_cold_um=float(self.info.clearance * 1e6), clearance_hot_um=float(hot.mean() * 1e6),
-                       clearance_hot_range_um=[float(hot.min() * 1e6), float(hot.max() * 1e6)])
-        out["elastic"] = self.info.compliance is not None
-        if self.info.compliance is not None:
-            out["compliance"] = self.info.compliance
-        if "E_h_J" in out:
-            out["E_f_J"] = out["E_h_J"] + out["E_c_J"]
-            out["E_c_over_E_f"] = out["E_c_J"] / out["E_f_J"] if out["E_f_J"] > 0 else float("nan")
-            ok = self.converged
-            out["E_h_paper_J"] = energy_loss_paper(s["F_f"], self.info.step_stroke) if ok else float("nan")
-            out["E_c_paper_J"] = energy_loss_paper(s["F_fc"], self.info.step_stroke) if ok else float("nan")
-            out["E_f_paper_J"] = out["E_h_paper_J"] + out["E_c_paper_J"]
-        out["start"] = self.info.start
-        out["case"] = self.info.case
-        return out
+        """The run's summary (``analysis.summary``: what the series say)."""
+        from .analysis import summary
+
+        return summary(self)
 
     def to_dataset(self):
         import xarray as xr

@@ -25,7 +25,7 @@ class Crank:
     F_G: float          # axial gas force on the crown [N], + up
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class StepState:
     """What a step needs from the last ones: the motion for the backward differences and the
     predictor, the film for the squeeze term and the JFO mass, and warm starts."""
@@ -48,11 +48,13 @@ class StepState:
     def at_rest(cls, h0) -> "StepState":
         """The piston centred and at rest, a full film ``h0`` without pressure or deformation."""
         z = np.zeros_like(h0)
-        return cls(np.zeros(2), np.zeros(2), None, h0, np.ones_like(h0), z, z, None, None, z, z)
+        return cls(e1=np.zeros(2), e2=np.zeros(2), e3=None, h=h0, g=np.ones_like(h0), p=z, d_s=z, d_s2=None,
+                   d_s3=None, d_c=z, P_c=z)
 
     def advance(self, e, h, g, p, d_s, d_c, P_c) -> "StepState":
         """The state after a step that ended at ``e`` with this film and deformation."""
-        return StepState(e, self.e1, self.e2, h, g, p, d_s, self.d_s, self.d_s2, d_c, P_c, self.h, self.g)
+        return StepState(e1=e, e2=self.e1, e3=self.e2, h=h, g=g, p=p, d_s=d_s, d_s2=self.d_s, d_s3=self.d_s2, d_c=d_c,
+                         P_c=P_c, h2=self.h, g2=self.g)
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,24 @@ class CoupledState:
 
 
 @dataclass(frozen=True)
+class SkirtMemory:
+    """What the skirt model carries from one evaluation to the next, as a value: each
+    evaluation takes one and returns the next, and the stepper keeps the one it may go back to
+    (the position a line search started from, a step's start). Empty for a rigid skirt.
+
+    ``warm``: the last evaluation's coupled solution (the next one's warm start); ``anchor``:
+    the last evaluated position and its skirt opening (where the deformation's predictions
+    start); ``sens``: d(d_s)/de (n, 2) [m/m], measured by the Jacobian's differences, secant-
+    updated between; ``first``: the next evaluation is its step's first (its prediction is
+    extrapolated in time, and it does not secant-update ``sens``)."""
+
+    warm: CoupledState | None = None
+    anchor: Anchor | None = None
+    sens: np.ndarray | None = None
+    first: bool = False
+
+
+@dataclass(frozen=True)
 class Anchor:
     """A solved position ``e`` [m] and the skirt opening ``d_s`` [m] there: where the
     deformation's predictions start from."""
@@ -109,3 +129,18 @@ class StepInfo:
     newton_iters: int
     solves: int             # film solves
     residual: float         # normalised residual of the equations of motion reached
+    euler: bool = False     # a failed BDF2 step retaken by backward Euler
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """A solved step: the eccentricities ``e`` [m] at its end, the evaluation and loads there,
+    how it was solved, and what the next step starts from besides the StepState: the skirt
+    model's memory and the Jacobian of the equations of motion (carried, Broyden-updated)."""
+
+    e: np.ndarray
+    ev: Evaluation
+    loads: Loads
+    info: StepInfo
+    memory: SkirtMemory
+    J: np.ndarray | None

@@ -36,6 +36,7 @@ Converged when ``max |G(d_s) - d_s| <= tol`` [m] and the contact residual is bel
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -370,234 +371,307 @@ class AndersonHistory:
         self.pre = None
 
 
-def solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, relax=1.0, max_iter=200, history=None,
-                  where="", sensitivity=None, rank_tol="default", fallback=None, hint=""):
-    """Solve the coupled film-contact-deformation problem (module docstring): ``_solve_elastic``,
-    and where its low-rank preconditioner fails, again from the same start with one at
-    ``tolerances.RETRY_RANK_TOL`` (the truncated compliance loses the local response at the
-    contact nodes, which is what a contact starting or ending turns on). The answer's
-    ``iterations`` count both tries; a failure of both reports the first and what the retry
-    reached."""
-    rank_tol = T.PRECONDITIONER_RANK_TOL if rank_tol == "default" else rank_tol
+@dataclass(frozen=True)
+class CoupledProblem:
+    """What one coupled solve solves (module docstring): the rigid film ``h0`` [m] of one trial
+    position; ``film(h) -> ReynoldsSolution``, the film solve (warm-started by the caller);
+    ``law`` the contact law (:class:`~taichi_lube.solid.contact.Johnson`); ``loading`` the
+    compliances (a :class:`Loading`, or an Elasticity read as the paper's split); ``mask`` where
+    the surfaces can touch; ``sensitivity(h, sol) -> FilmLinearisation``, the film's response
+    for the preconditioner (None: its local estimate)."""
+
+    h0: np.ndarray
+    film: Callable
+    law: object
+    loading: object
+    mask: np.ndarray
+    sensitivity: Callable | None = None
+
+
+@dataclass(frozen=True)
+class CoupledStart:
+    """Where a coupled solve starts: the skirt opening ``d_s`` [m] and the contact pressure
+    ``P_c`` [Pa]; ``fallback`` (d_s [m], threshold [m]), a second start tried where ``d_s``
+    closes the gap or leaves a residual above the threshold."""
+
+    d_s: np.ndarray
+    P_c: np.ndarray
+    fallback: tuple | None = None
+
+
+@dataclass(frozen=True)
+class CoupledSettings:
+    """How a coupled solve converges: ``max |G(d_s) - d_s| <= tol`` [m] within ``max_iter``
+    film solves, Anderson step ``relax``; ``rank_tol`` the preconditioner's low-rank tolerance
+    (``Preconditioner``; None: exact; "default": ``tolerances.PRECONDITIONER_RANK_TOL``);
+    ``where`` and ``hint`` go into a failure's message."""
+
+    tol: float
+    relax: float = 1.0
+    max_iter: int = 200
+    rank_tol: float | None | str = "default"
+    where: str = ""
+    hint: str = ""
+
+
+@dataclass(frozen=True)
+class Iterate:
+    """The fixed-point map evaluated at ``x`` (the skirt opening, flat [m]): ``f = G(x) - x``
+    [m], ``res = max |f|``, and the film ``h`` [m], its solution, the contact pressure ``P_c``
+    [Pa] and barrel opening ``d_c`` [m] there."""
+
+    res: float
+    x: np.ndarray
+    f: np.ndarray
+    h: np.ndarray
+    sol: object
+    P_c: np.ndarray
+    d_c: np.ndarray
+
+
+def solve_elastic(problem: CoupledProblem, start: CoupledStart, settings: CoupledSettings,
+                  history: AndersonHistory | None = None) -> ElasticSolution:
+    """Solve the coupled film-contact-deformation problem (module docstring) by a
+    :class:`CoupledSolver`, and where its low-rank preconditioner fails, again from the same
+    start with one at ``tolerances.RETRY_RANK_TOL`` (the truncated compliance loses the local
+    response at the contact nodes, which is what a contact starting or ending turns on).
+    ``history``: the Anderson pairs kept across solves (the caller's workspace; a fresh one if
+    None). The answer's ``iterations`` count both tries; a failure of both reports the first
+    and what the retry reached."""
+    rank_tol = T.PRECONDITIONER_RANK_TOL if settings.rank_tol == "default" else settings.rank_tol
     hist = history if history is not None else AndersonHistory()
-    args = (h0, film, law, elasticity, d_s0, P0, mask)
-    kw = dict(tol=tol, relax=relax, max_iter=max_iter, history=hist, where=where, sensitivity=sensitivity,
-              fallback=fallback, hint=hint)
     try:
-        return _solve_elastic(*args, rank_tol=rank_tol, **kw)
+        return CoupledSolver(problem, settings, rank_tol, hist).solve(start)
     except ConvergenceError as first:
-        if (sensitivity is None or rank_tol is None or rank_tol <= T.RETRY_RANK_TOL
+        if (problem.sensitivity is None or rank_tol is None or rank_tol <= T.RETRY_RANK_TOL
                 or not np.isfinite(first.residual)):
             raise
         hist.clear()
         try:
-            es = _solve_elastic(*args, rank_tol=T.RETRY_RANK_TOL, **kw)
+            es = CoupledSolver(problem, settings, T.RETRY_RANK_TOL, hist).solve(start)
         except ConvergenceError as second:
             raise ConvergenceError(
                 f"{first}; retried with the preconditioner at rank_tol {T.RETRY_RANK_TOL:g}: max |G(d) - d| = "
                 f"{second.residual:.3g} m after {second.iterations} film solves",
-                iterations=first.iterations + second.iterations, residual=first.residual, tol=tol) from None
+                iterations=first.iterations + second.iterations, residual=first.residual, tol=settings.tol) from None
         finally:
             hist.clear()        # the next solves go back to the usual preconditioner
         return replace(es, iterations=es.iterations + first.iterations)
 
 
-def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, rank_tol, history, relax=1.0, max_iter=200,
-                   where="", sensitivity=None, fallback=None, hint=""):
-    """One try of ``solve_elastic``, with its ``rank_tol`` and ``history`` resolved.
+class CoupledSolver:
+    """One try of :func:`solve_elastic` at the preconditioner's ``rank_tol``, with the
+    Anderson ``history`` (kept across solves). Built per solve: it holds the solve's counters,
+    the contact solve's warm start (the last admissible trial's pressure) and the trace of
+    residuals a failure reports. The preconditioner is kept in ``history`` and built afresh
+    once a solve needs more than ``tolerances.REBUILD_AFTER`` film solves, and within a solve
+    whose mixing has run ``tolerances.REFRESH_AFTER`` film solves on one.
 
-    ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
-    (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
-    ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: the AndersonHistory to use (kept across solves);
-    ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
-    (None: its local estimate); ``fallback``: (d_s [m], threshold [m]), a second start tried
-    where ``d_s0`` closes the gap or leaves a residual above the threshold; ``rank_tol``: the
-    preconditioner's low-rank tolerance (``Preconditioner``; None: exact). The preconditioner is kept in ``history`` and built
-    afresh once a solve needs more than ``tolerances.REBUILD_AFTER`` film solves, and within a solve
-    whose mixing has run ``tolerances.REFRESH_AFTER`` film solves on one. Raises
-    ConvergenceError naming ``where``, and saying whether the iteration was still converging or
-    had stalled (and then the range of its trials' contact; ``hint``: the caller's advice).
+    Rounds of two phases (``solve``). First the preconditioned Anderson mixing (``mix``), fast
+    where the map is smooth. Where it goes astray (a residual ``RESTART_GROWTH`` times the
+    best), or makes no new best in ``STAGNATION`` solves, a descent from the best iterate
+    (``descend``): each iteration tries the preconditioned (Newton) step, then the Newton step
+    of the piece of the map where the nodes at the contact onset have left the contact
+    (``ONSET_SHARE``), each halved until the residual falls. This is for the map's kinks,
+    where the mixing cycles: a node at the contact onset h = Omega, where the waviness flow
+    factors stop changing and the contact takes over. The descent takes up to ``NONMONOTONE``
+    Newton steps in a row that do not decrease the residual (near the solution the film's
+    stiff response at the contact nodes makes it rise before it falls), and the plain step only
+    after them. Where the descent finds no decrease (the film solves' noise, or a kink), the
+    mixing starts again from the best iterate with a fresh preconditioner.
 
-    Two phases. First the preconditioned Anderson mixing, fast where the map is smooth. Where it
-    goes astray (a residual ``RESTART_GROWTH`` times the best), or makes no new best in
-    ``STAGNATION`` solves, the solve turns to a descent from the best iterate: each iteration
-    tries the preconditioned (Newton) step, then the Newton step of the piece of the map where
-    the nodes at the contact onset have left the contact (``ONSET_SHARE``), each halved until the
-    residual falls. This is for the map's kinks, where the mixing cycles: a node at the contact
-    onset h = Omega, where the waviness flow factors stop changing and the contact takes over.
+    Raises ConvergenceError naming ``settings.where``, and saying whether the iteration was
+    still converging or had stalled (and then the range of its trials' contact, and
+    ``settings.hint``)."""
 
-    The descent takes up to ``NONMONOTONE`` Newton steps in a row that do not decrease the
-    residual (near the solution the film's stiff response at the contact nodes makes it rise
-    before it falls), and the plain step only after them.
-    """
-    shape = h0.shape
-    hist = history
-    count = [0]
-    trace = []              # (residual [m], nodes in contact) of each film solve: the failure's report
-    loading = _loading(elasticity)
-    area = loading.elasticity.area
+    def __init__(self, problem: CoupledProblem, settings: CoupledSettings, rank_tol, history: AndersonHistory):
+        self.problem, self.settings, self.rank_tol, self.history = problem, settings, rank_tol, history
+        self.loading = _loading(problem.loading)
+        self.area = self.loading.elasticity.area
+        self.solves = 0             # film solves so far
+        self.P_warm = None          # the contact solve's warm start
+        self.trace = []             # (residual [m], nodes in contact) of each film solve
+        self.built_at = 0           # the film solve at which the preconditioner in use was built
 
-    def trial(x, P_warm=None):
-        """(res, f, state) at the iterate x, or None where its film would close; the contact
-        solve starts from ``P_warm``, or else from the last trial's."""
-        h1 = h0 + x.reshape(shape)
-        P_try, d_c = barrel_contact(h1, trial.P_c if P_warm is None else P_warm, law, loading,
-                                    T.CONTACT_TOL_FACTOR * tol, mask)
+    def trial(self, x, P_warm=None) -> Iterate | None:
+        """The map at ``x``, or None where its film would close; the contact solve starts from
+        ``P_warm``, or else from the last admissible trial's pressure."""
+        pb, tol = self.problem, self.settings.tol
+        h1 = pb.h0 + x.reshape(pb.h0.shape)
+        P_try, d_c = barrel_contact(h1, self.P_warm if P_warm is None else P_warm, pb.law, self.loading,
+                                    T.CONTACT_TOL_FACTOR * tol, pb.mask)
         h = h1 + d_c
         if h.min() <= 0.0:
             return None
-        count[0] += 1
-        sol = film(h)
-        f = loading.film(sol.p.ravel() * area) - x
+        self.solves += 1
+        sol = pb.film(h)
+        f = self.loading.film(sol.p.ravel() * self.area) - x
         res = float(np.max(np.abs(f)))
         if not np.isfinite(res):
-            raise ConvergenceError(f"elastic coupling{where}: non-finite deformation after {count[0]} film solves",
-                                   iterations=count[0], residual=res, tol=tol)
-        trial.P_c = P_try
-        trace.append((res, int((P_try > 0).sum())))
-        return res, f, (h, sol, P_try, d_c)
+            raise ConvergenceError(f"elastic coupling{self.settings.where}: non-finite deformation after "
+                                   f"{self.solves} film solves", iterations=self.solves, residual=res, tol=tol)
+        self.P_warm = P_try
+        self.trace.append((res, int((P_try > 0).sum())))
+        return Iterate(res, x, f, h, sol, P_try, d_c)
 
-    trial.P_c = P0
+    def solve(self, start: CoupledStart) -> ElasticSolution:
+        tol = self.settings.tol
+        it = best = self.begin(start)
+        for round_ in range(T.ROUNDS):
+            if round_:
+                it = best
+                self.P_warm = best.P_c
+            it, best = self.mix(it, best)
+            if it.res <= tol:
+                return self.done(it)
+            self.history.clear()
+            it, best = self.descend(best)
+            if it.res <= tol:
+                return self.done(it)
+        raise self.failure(best)
 
-    def done(x, res, state):
-        h, sol, P_c, d_c = state
-        if count[0] > T.REBUILD_AFTER:
-            hist.clear()        # the film has moved on from the preconditioner's
-        return ElasticSolution(h, sol, P_c, x.reshape(shape), d_c, count[0], res)
+    def begin(self, start: CoupledStart) -> Iterate:
+        """The first iterate: ``start.d_s``, or its fallback where that is admissible with a
+        lower residual (a start that closes the gap, or this far off: a contact change
+        extrapolated in time, whose film would open the gap by more than the clearance, is
+        worse than none)."""
+        self.P_warm = start.P_c
+        it = self.trial(start.d_s.ravel().copy())
+        fb = start.fallback
+        if fb is not None and (it is None or it.res > fb[1]):
+            alt = self.trial(np.ravel(fb[0]).copy(), start.P_c)
+            if alt is not None and (it is None or alt.res < it.res):
+                it = alt
+            elif it is not None:
+                self.P_warm = it.P_c
+        if it is None:
+            raise ConvergenceError(f"elastic coupling{self.settings.where}: the warm-start deformation closes the gap",
+                                   iterations=max(self.solves, 1), residual=np.inf, tol=self.settings.tol)
+        return it
 
-    built_at = 0            # the film solve at which the preconditioner in use was built
-    x = d_s0.ravel().copy()
-    out = trial(x)
-    if fallback is not None and (out is None or out[0] > fallback[1]):
-        # a start that closes the gap, or this far off (a contact change extrapolated in time:
-        # its film would open the gap by more than the clearance), is worse than none; where
-        # the fallback is admissible with a lower residual, the solve starts there instead
-        alt = np.ravel(fallback[0]).copy()
-        out_alt = trial(alt, P0)
-        if out_alt is not None and (out is None or out_alt[0] < out[0]):
-            x, out = alt, out_alt
-        elif out is not None:
-            trial.P_c = out[2][2]
-    if out is None:
-        raise ConvergenceError(f"elastic coupling{where}: the warm-start deformation closes the gap",
-                               iterations=max(count[0], 1), residual=np.inf, tol=tol)
-    res, f, state = out
-    best = (res, x.copy(), f.copy(), state)
-    since_best = 0
-    x_prev = f_prev = None
-    beta = relax
-    # Rounds of the two phases: where the descent finds no decrease (the film solves' noise, or
-    # a kink), the mixing starts again from the best iterate with a fresh preconditioner.
-    for _round in range(T.ROUNDS):
-        if _round:
-            res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
-            trial.P_c = state[2]
-            since_best, x_prev, f_prev = 0, None, None
-        # ---- phase 1: preconditioned Anderson mixing
-        while res > tol and count[0] < max_iter:
-            if res > T.RESTART_GROWTH * best[0] or since_best >= T.STAGNATION:
+    def linearisation(self, it: Iterate):
+        """The film's response at the iterate ``it``, or None (the preconditioner's local estimate)."""
+        return None if self.problem.sensitivity is None else self.problem.sensitivity(it.h, it.sol)
+
+    def preconditioner(self, it: Iterate, lin, floor=0.0) -> Preconditioner:
+        """M^-1 at the iterate ``it`` with the film's linearisation ``lin`` there
+        (``Preconditioner``; ``floor``: ``contact_response``'s)."""
+        pb = self.problem
+        return Preconditioner(self.loading, it.h, it.sol, lin, contact_response(it.P_c, pb.law, self.loading, floor),
+                              self.rank_tol)
+
+    def mix(self, it: Iterate, best: Iterate) -> tuple[Iterate, Iterate]:
+        """Phase 1, the preconditioned Anderson mixing from ``it``: (last iterate, best)."""
+        s, hist = self.settings, self.history
+        since_best = 0
+        x_prev = f_prev = None
+        while it.res > s.tol and self.solves < s.max_iter:
+            if it.res > T.RESTART_GROWTH * best.res or since_best >= T.STAGNATION:
                 break
-            if hist.pre is not None and count[0] - built_at >= T.REFRESH_AFTER:
+            if hist.pre is not None and self.solves - self.built_at >= T.REFRESH_AFTER:
                 # a long solve: the film has moved on from the preconditioner's linearisation
                 # (its pairs were measured with that one, so they go too)
                 hist.clear()
                 x_prev = f_prev = None
             if hist.pre is None:
-                built_at = count[0]
-                h_pre, sol_pre = state[0], state[1]
-                lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
-                hist.pre = Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading),
-                                          rank_tol)
-            fp = hist.pre(f)                     # preconditioned: a Newton step of the film's response
+                self.built_at = self.solves
+                hist.pre = self.preconditioner(it, self.linearisation(it))
+            fp = hist.pre(it.f)                  # preconditioned: a Newton step of the film's response
             if x_prev is not None:
-                hist.push(x - x_prev, fp - f_prev)
-            x_prev, f_prev = x.copy(), fp.copy()
-            step = beta * fp
+                hist.push(it.x - x_prev, fp - f_prev)
+            x_prev, f_prev = it.x.copy(), fp.copy()
+            step = s.relax * fp
             if hist.dF:
                 Fm = np.column_stack(hist.dF)
                 gamma = np.linalg.lstsq(Fm, fp, rcond=None)[0]
-                step = step - (np.column_stack(hist.dX) + beta * Fm) @ gamma
-            out = trial(x + step)
-            while out is None and count[0] < max_iter:
+                step = step - (np.column_stack(hist.dX) + s.relax * Fm) @ gamma
+            out = self.trial(it.x + step)
+            while out is None and self.solves < s.max_iter:
                 step = 0.5 * step                # backtrack toward the last admissible iterate
                 hist.clear()
                 x_prev = f_prev = None
-                out = trial(x + step)
+                out = self.trial(it.x + step)
             if out is None:
                 break
-            x = x + step
-            res, f, state = out
-            if res < best[0]:
-                best, since_best = (res, x.copy(), f.copy(), state), 0
+            it = out
+            if it.res < best.res:
+                best, since_best = it, 0
             else:
                 since_best += 1
-        if res <= tol:
-            return done(x, res, state)
-        hist.clear()
-        # ---- phase 2: descent from the best iterate
-        res, x, f, state = best[0], best[1].copy(), best[2].copy(), best[3]
-        trial.P_c = state[2]
+        return it, best
+
+    def descend(self, best: Iterate) -> tuple[Iterate, Iterate]:
+        """Phase 2, the descent from ``best`` (class docstring): (last iterate, best)."""
+        s = self.settings
+        it = best
+        self.P_warm = it.P_c
         uphill = 0
-        while res > tol and count[0] < max_iter:
-            h_pre, sol_pre = state[0], state[1]
-            lin = None if sensitivity is None else sensitivity(h_pre, sol_pre)
-
-            def newton(floor):
-                return Preconditioner(loading, h_pre, sol_pre, lin, contact_response(state[2], law, loading, floor),
-                                      rank_tol)(f)
-
+        while it.res > s.tol and self.solves < s.max_iter:
             # the Newton step of this piece of the map; then, only if it fails, that of the piece
             # where the nodes at the contact onset have left it (where the contact ends the map
             # has a kink); after NONMONOTONE uphill steps, the plain fixed-point step. Each is
             # built when its turn comes: a preconditioner is a dense factorisation.
-            P_now = np.ravel(state[2])
-            directions = [(lambda: newton(0.0), T.NEWTON_MIN_STEP)]
+            lin = self.linearisation(it)
+            P_now = np.ravel(it.P_c)
+            directions = [(0.0, T.NEWTON_MIN_STEP)]
             if np.any((P_now > 0) & (P_now <= T.ONSET_SHARE * P_now.max())):
-                directions.append((lambda: newton(T.ONSET_SHARE), T.NEWTON_MIN_STEP))
+                directions.append((T.ONSET_SHARE, T.NEWTON_MIN_STEP))
             if uphill >= T.NONMONOTONE:
-                directions.append((lambda: f, T.DESCENT_MIN_STEP))
-            moved = False
-            tried = []          # the first Newton direction's trials: (res, t, out)
-            newton_step = None
-            for k, (make, t_min) in enumerate(directions):
-                direction = make()
+                directions.append((None, T.DESCENT_MIN_STEP))
+            tried = []          # the first Newton direction's trials: (res, t, iterate)
+            newton_step = moved = None
+            for k, (floor, t_min) in enumerate(directions):
+                direction = it.f if floor is None else self.preconditioner(it, lin, floor)(it.f)
                 if k == 0:
                     newton_step = direction
-                t = 1.0
-                while t >= t_min and count[0] < max_iter:
-                    out = trial(x + t * direction)
-                    if out is not None and k == 0:
-                        tried.append((out[0], t, out))
-                    if out is not None and out[0] < (1.0 - T.ARMIJO * t) * res:
-                        x = x + t * direction
-                        res, f, state = out
-                        best = (res, x.copy(), f.copy(), state)
-                        moved, uphill = True, 0
-                        break
-                    t *= 0.5
-                if moved:
+                moved = self._backtrack(it, direction, t_min, tried if k == 0 else None)
+                if moved is not None:
                     break
-                trial.P_c = state[2]
-            if not moved:
-                # no decrease: near the solution the map's stiff response to the contact nodes
-                # (the film holds them near Omega) makes the residual rise before it falls, so a
-                # few Newton steps are taken uphill; ``best`` keeps the lowest
-                if uphill >= T.NONMONOTONE or not tried or count[0] >= max_iter:
-                    break
-                _, t, out = min(tried, key=lambda z: z[0])
-                x = x + t * newton_step
-                res, f, state = out
-                trial.P_c = state[2]
-                uphill += 1
-        if res <= tol:
-            return done(x, res, state)
-    res, _, f, (h, sol, P_c, _) = best          # report the best iterate, not the last
-    node = np.unravel_index(int(np.argmax(np.abs(f))), shape)
-    raise ConvergenceError(
-        f"elastic coupling{where} did not converge: max |G(d) - d| = {res:.3g} m > numerics.elastic_tol "
-        f"({tol:.3g} m) after {count[0]} film solves, worst at film node {tuple(int(i) for i in node)} "
-        f"(h - Omega = {1e9 * (h[node] - law.amplitude):.3g} nm, {int((P_c > 0).sum())} nodes in contact); "
-        + _why_unsettled(trace, tol, hint), iterations=count[0], residual=res, tol=tol)
+                self.P_warm = it.P_c
+            if moved is not None:
+                it = best = moved
+                uphill = 0
+                continue
+            # no decrease: near the solution the map's stiff response to the contact nodes
+            # (the film holds them near Omega) makes the residual rise before it falls, so a
+            # few Newton steps are taken uphill; ``best`` keeps the lowest
+            if uphill >= T.NONMONOTONE or not tried or self.solves >= s.max_iter:
+                break
+            it = min(tried, key=lambda z: z[0])[2]
+            self.P_warm = it.P_c
+            uphill += 1
+        return it, best
+
+    def _backtrack(self, it: Iterate, direction, t_min, tried):
+        """The first trial ``it.x + t direction``, t = 1, 1/2, ... down to ``t_min``, with an
+        Armijo decrease of the residual, or None; ``tried`` (a list, or None) collects
+        (res, t, iterate) of every admissible trial."""
+        t = 1.0
+        while t >= t_min and self.solves < self.settings.max_iter:
+            out = self.trial(it.x + t * direction)
+            if out is not None and tried is not None:
+                tried.append((out.res, t, out))
+            if out is not None and out.res < (1.0 - T.ARMIJO * t) * it.res:
+                return out
+            t *= 0.5
+        return None
+
+    def done(self, it: Iterate) -> ElasticSolution:
+        if self.solves > T.REBUILD_AFTER:
+            self.history.clear()        # the film has moved on from the preconditioner's
+        return ElasticSolution(it.h, it.sol, it.P_c, it.x.reshape(self.problem.h0.shape), it.d_c, self.solves,
+                               it.res)
+
+    def failure(self, best: Iterate) -> ConvergenceError:
+        """The error of a solve that did not converge: the best iterate, not the last."""
+        s, law = self.settings, self.problem.law
+        node = np.unravel_index(int(np.argmax(np.abs(best.f))), best.h.shape)
+        return ConvergenceError(
+            f"elastic coupling{s.where} did not converge: max |G(d) - d| = {best.res:.3g} m > numerics.elastic_tol "
+            f"({s.tol:.3g} m) after {self.solves} film solves, worst at film node {tuple(int(i) for i in node)} "
+            f"(h - Omega = {1e9 * (best.h[node] - law.amplitude):.3g} nm, {int((best.P_c > 0).sum())} nodes in "
+            "contact); " + _why_unsettled(self.trace, s.tol, s.hint),
+            iterations=self.solves, residual=best.res, tol=s.tol)
 
 
 def _why_unsettled(trace, tol, hint=""):

@@ -9,7 +9,7 @@ from scipy import integrate
 
 from taichi_lube.engine.dynamics import RigidPiston
 from taichi_lube.engine.kinematics import CrankSlider
-from taichi_lube.engine.results import energy_loss
+from taichi_lube.engine.analysis import energy_loss
 
 
 def direct_rigid_body(pis: RigidPiston, lateral_forces, axial_forces, F_G, z_ddot, phi):
