@@ -332,6 +332,75 @@ def _warnings_shown_as(shown):
     return show
 
 
+def _tribometer(args):
+    import json
+
+    from .tribometer import read_csv
+
+    r = read_csv(args.data, args.angle, args.angle_std)
+    if args.json:
+        print(json.dumps(r.as_dict()))
+    else:
+        print(f"mu_s = {r.mu_s:.4f} +/- {r.mu_s_std:.4f}   (tan of {args.angle:g} deg)")
+        print(f"mu_d = {r.mu_d:.4f} +/- {r.mu_d_std:.4f}   (a = {r.acceleration:.4f} +/- "
+              f"{r.acceleration_std:.4f} m/s^2 from {r.samples} samples)")
+    return 0
+
+
+def _record(args):
+    from viz.rerun_rec import record, serve_web
+
+    print(record(args.results, args.rrd, exaggeration=args.exaggeration, spawn=args.spawn))
+    if args.serve:
+        _warn_if_exposed(args.host, "this recording")
+        proc, url = serve_web(args.rrd, host=args.host)
+        _serve_until_stopped(lambda: proc.poll() is None, lambda: (proc.terminate(), proc.wait(10)),
+                             f"taichi-lube: serving the recording at {url} (Ctrl-C to stop)")
+    return 0
+
+
+def _report(args):
+    from viz.report import report
+
+    for path in report(args.results, args.out, angles=args.angles):
+        print(path)
+    return 0
+
+
+def _sweep(args):
+    from .sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.sweep, progress=not args.quiet)
+    r = run_sweep(sweep, args.out, dask=args.dask, workers=args.workers, progress=not args.quiet)
+    print(f"taichi-lube: {r['cases']} cases: {r['ran']} run, {r['skipped']} already done, "
+          f"{r['failed']} failed; table in {args.out}/summary.csv")
+    for k, err in r["failures"].items():
+        print(f"taichi-lube: case {k} failed: {err}", file=sys.stderr)
+    return 1 if r["failed"] else 0
+
+
+def _sweep_report(args):
+    from viz.sweep_report import DEFAULT_METRICS, sweep_report
+
+    for path in sweep_report(args.dir, metrics=args.metrics or DEFAULT_METRICS):
+        print(path)
+    return 0
+
+
+def _demo(args):
+    from . import demo
+
+    if not args.quiet:
+        print("Film-solver demo (the engine cycle is `taichi-lube run`).")
+    demo.main(*args.grid)
+    return 0
+
+
+COMMANDS = {"run": _run, "check": _check, "tribometer": _tribometer, "record": _record, "view": _view,
+            "report": _report, "sweep": _sweep, "sweep-report": _sweep_report, "demo": _demo}
+"""Each subcommand's function of the parsed arguments, returning the exit status."""
+
+
 def main(argv=None) -> int:
     import warnings
 
@@ -343,64 +412,8 @@ def main(argv=None) -> int:
 
         if getattr(args, "arch", None) is not None or getattr(args, "threads", None) is not None:
             runtime.configure(arch=args.arch, threads=args.threads)
-        if args.command == "run":
-            return _run(args)
-        if args.command == "check":
-            return _check(args)
-        if args.command == "tribometer":
-            import json
-
-            from .tribometer import read_csv
-
-            r = read_csv(args.data, args.angle, args.angle_std)
-            if args.json:
-                print(json.dumps(r.as_dict()))
-            else:
-                print(f"mu_s = {r.mu_s:.4f} +/- {r.mu_s_std:.4f}   (tan of {args.angle:g} deg)")
-                print(f"mu_d = {r.mu_d:.4f} +/- {r.mu_d_std:.4f}   (a = {r.acceleration:.4f} +/- "
-                      f"{r.acceleration_std:.4f} m/s^2 from {r.samples} samples)")
-            return 0
-        if args.command == "record":
-            from viz.rerun_rec import record, serve_web
-
-            print(record(args.results, args.rrd, exaggeration=args.exaggeration, spawn=args.spawn))
-            if args.serve:
-                _warn_if_exposed(args.host, "this recording")
-                proc, url = serve_web(args.rrd, host=args.host)
-                _serve_until_stopped(lambda: proc.poll() is None, lambda: (proc.terminate(), proc.wait(10)),
-                                     f"taichi-lube: serving the recording at {url} (Ctrl-C to stop)")
-            return 0
-        if args.command == "view":
-            return _view(args)
-        if args.command == "report":
-            from viz.report import report
-
-            for path in report(args.results, args.out, angles=args.angles):
-                print(path)
-            return 0
-        if args.command == "sweep":
-            from .sweep import load_sweep, run_sweep
-
-            sweep = load_sweep(args.sweep, progress=not args.quiet)
-            r = run_sweep(sweep, args.out, dask=args.dask, workers=args.workers, progress=not args.quiet)
-            print(f"taichi-lube: {r['cases']} cases: {r['ran']} run, {r['skipped']} already done, "
-                  f"{r['failed']} failed; table in {args.out}/summary.csv")
-            for k, err in r["failures"].items():
-                print(f"taichi-lube: case {k} failed: {err}", file=sys.stderr)
-            return 1 if r["failed"] else 0
-        if args.command == "sweep-report":
-            from viz.sweep_report import DEFAULT_METRICS, sweep_report
-
-            for path in sweep_report(args.dir, metrics=args.metrics or DEFAULT_METRICS):
-                print(path)
-            return 0
-        if args.command == "demo":
-            from . import demo
-
-            if not args.quiet:
-                print("Film-solver demo (the engine cycle is `taichi-lube run`).")
-            demo.main(*args.grid)
-            return 0
+        command = COMMANDS.get(args.command)
+        return command(args) if command is not None else 0
     except (ValueError, RuntimeError, OSError) as exc:
         print(f"taichi-lube: error: {exc}", file=sys.stderr)
         return 2
@@ -413,7 +426,6 @@ def main(argv=None) -> int:
         return 3
     finally:
         warnings.showwarning = shown
-    return 0
 
 
 if __name__ == "__main__":

@@ -282,7 +282,18 @@ def _positive(out, raw, dotted, allow_zero=False):
 
 
 def _check_physics(out, raw):
-    e, pi, sk, nu = out["engine"], out["piston"], out["skirt"], out["numerics"]
+    """What the schema cannot say: ranges, and the relations between keys (each check names
+    its key, the value and what is allowed)."""
+    _check_engine(out, raw)
+    _check_operation(out, raw)
+    _check_tolerances(out, raw)
+    _check_compliance(out, raw)
+    _check_combustion(out, raw)
+
+
+def _check_engine(out, raw):
+    """The engine, piston, materials and skirt: the lengths and moduli positive, the geometry possible."""
+    e, pi, sk = out["engine"], out["piston"], out["skirt"]
     if (e["stroke"] is None) == (e["crank_radius"] is None):
         raise ConfigError("engine.stroke / engine.crank_radius: give exactly one of them")
     if e["crank_radius"] is None:
@@ -309,6 +320,11 @@ def _check_physics(out, raw):
     if not 0.0 <= sk["relief_start"] < sk["relief_end"] <= 180.0:
         raise ConfigError(f"skirt.relief_start/relief_end=({sk['relief_start']:g}, {sk['relief_end']:g}) deg: "
                           "expected 0 <= start < end <= 180")
+
+
+def _check_operation(out, raw):
+    """The grid, the crank step, the speed and the surface the contact model can take."""
+    sk, nu = out["skirt"], out["numerics"]
     for k in ("grid_theta", "grid_axial"):
         if not MIN_GRID <= nu[k] <= MAX_GRID:
             raise ConfigError(f"numerics.{k}={nu[k]}: expected {MIN_GRID} to {MAX_GRID} nodes")
@@ -333,6 +349,11 @@ def _check_physics(out, raw):
     if su["waviness_amplitude"] > sk["clearance"]:
         _warn(f"surface.waviness_amplitude={su['waviness_amplitude'] * 1e6:g} um exceeds the clearance "
               f"{sk['clearance'] * 1e6:g} um: the skirt is in contact all round")
+
+
+def _check_tolerances(out, raw):
+    """The numerics' tolerances and fractions."""
+    sk, nu = out["skirt"], out["numerics"]
     for k in ("reynolds_tol", "newton_tol", "periodic_tol", "elastic_tol"):
         if not 0 < nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]!r}: expected a number in (0, 1)")
@@ -343,6 +364,11 @@ def _check_physics(out, raw):
                           f"(0, skirt.length = {sk['length'] * 1e3:g} mm]")
     if not 0 < nu["elastic_relax"] <= 1:
         raise ConfigError(f"numerics.elastic_relax={nu['elastic_relax']!r}: expected a number in (0, 1]")
+
+
+def _check_compliance(out, raw):
+    """The elastic bodies' model."""
+    nu = out["numerics"]
     co = out["compliance"]
     for k in ("skirt_thickness", "liner_thickness", "boss_radius"):
         _positive(out, raw, f"compliance.{k}")
@@ -362,6 +388,10 @@ def _check_physics(out, raw):
     for k in ("max_newton", "max_cycles", "max_elastic"):
         if nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]}: expected at least 1")
+
+
+def _check_combustion(out, raw):
+    """The gas-pressure model."""
     c = out["combustion"]
     if not GAMMA_RANGE[0] < c["gamma"] <= GAMMA_RANGE[1]:
         raise ConfigError(f"combustion.gamma={c['gamma']:g}: expected a ratio of specific heats in "
@@ -370,7 +400,6 @@ def _check_physics(out, raw):
         raise ConfigError(f"combustion.ivc/evo=({c['ivc']:g}, {c['evo']:g}) deg: expected 180 < ivc < 360 < evo < 540")
     if not 0 <= c["premixed_fraction"] <= 1:
         raise ConfigError(f"combustion.premixed_fraction={c['premixed_fraction']:g}: expected a value in [0, 1]")
-
 
 _P_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5}
 

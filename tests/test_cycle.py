@@ -167,16 +167,16 @@ def test_a_failed_bdf2_step_is_retaken_by_euler_and_reported(monkeypatch):
     case = load_config(**{**COARSE, "numerics.max_cycles": 1})
     ref = simulate(case, build_progress=False)
     sim = Simulation(case, build_progress=False)
-    real = sim.step
+    real = sim.stepper.step
     failed = []
 
-    def step(deg, state):
-        if deg == 100 and state.h2 is not None and not failed:
-            failed.append(deg)
+    def step(crank, state, warm):
+        if crank.deg == 100 and state.h2 is not None and not failed:
+            failed.append(crank.deg)
             raise ConvergenceError("injected failure", iterations=1, residual=1.0, tol=0.0)
-        return real(deg, state)
+        return real(crank, state, warm)
 
-    monkeypatch.setattr(sim, "step", step)
+    monkeypatch.setattr(sim.stepper, "step", step)
     res = sim.run()
     assert failed == [100] and not res.failed, res.message
     assert res.summary()["euler_steps_deg"] == [100.0]

@@ -619,11 +619,9 @@ class CoupledSolver:
             if uphill >= T.NONMONOTONE:
                 directions.append((None, T.DESCENT_MIN_STEP))
             tried = []          # the first Newton direction's trials: (res, t, iterate)
-            newton_step = moved = None
+            moved = None
             for k, (floor, t_min) in enumerate(directions):
                 direction = it.f if floor is None else self.preconditioner(it, lin, floor)(it.f)
-                if k == 0:
-                    newton_step = direction
                 moved = self._backtrack(it, direction, t_min, tried if k == 0 else None)
                 if moved is not None:
                     break
