@@ -90,8 +90,10 @@ class Stepper:
 
     def jacobian(self, x, at: Point, state, crank):
         """(J, memory): the forward-difference Jacobian of the normalised residual [1/m] at
-        ``x`` (evaluated as ``at``), and the skirt model's memory after it (the elastic model
-        measures its deformation's sensitivity from the same evaluations).
+        ``x`` (evaluated as ``at``), and the skirt model's memory after it. Where the memory has
+        an anchor (the elastic skirt's last solved position), the same evaluations measure the
+        deformation's sensitivity d(d_s)/de, a column each, from that anchor, which stays the
+        predictions' base.
 
         The rigid skirt's contact part is differentiated analytically instead (Johnson's
         dP_c/dh at the nodes in contact, through the loads, which are linear in P_c), and the
@@ -105,8 +107,8 @@ class Stepper:
         model, grid = self.model, self.setup.grid
         J = np.empty((2, 2))
         du = T.JACOBIAN_STEP * self.c
-        R, ev, before = at.R, at.ev, at.memory
-        memory, columns = before, []
+        R, ev, memory = at.R, at.ev, at.memory
+        anchor, columns = memory.anchor, []
         analytic = not model.elastic and bool((ev.P_c > 0).any())
         if analytic:
             base = self.contact_part(ev.P_c, crank)
@@ -122,9 +124,11 @@ class Stepper:
                 J[:, k] = (Rp - R) / du + self.contact_part(dPdh * dh, crank)
             else:
                 J[:, k] = (Rp - R) / du
-            memory, col = model.probed(before, pt.memory, du)
-            columns.append(col)
-        return J, model.measured(memory, columns)
+            memory = pt.memory
+            if anchor is not None:
+                columns.append((memory.anchor.d_s - anchor.d_s).ravel() / du)
+                memory = replace(memory, anchor=anchor)
+        return J, memory if anchor is None else replace(memory, sens=np.column_stack(columns))
 
     def contact_part(self, P, crank):
         """The contact pressure field ``P`` [Pa]'s part of the normalised residual: linear in
@@ -140,7 +144,7 @@ class Stepper:
         solves0 = model.solves
         x = extrapolate(state.e1, state.e2, state.e3, nu.predictor)
         memory = replace(warm.memory, first=True)
-        opening = model.opening(memory)       # the last evaluation's deformation: what a trial sees
+        opening = memory.opening            # the last evaluation's deformation: what a trial sees
 
         def admissible(e):
             return float((self.setup.grid.thickness(self.c, e[0], e[1]) + opening).min()) > T.MIN_GAP * self.c
@@ -364,7 +368,7 @@ class Simulation:
                           self.side_force(out.loads, out.info.crank))
             if on_step is not None:
                 on_step(cycle, n, result.last(), (out.ev.sol.p, out.ev.sol.g, out.ev.P_c))
-            state = at.advance(out.e, out.ev.h, out.ev.sol.g, out.ev.sol.p, *self.model.end_step(at, out.memory),
+            state = at.advance(out.e, out.ev.h, out.ev.sol.g, out.ev.sol.p, *out.memory.openings(at),
                                out.ev.P_c)
             if progress is not None:
                 progress(cycle, n, self.n_steps)

@@ -13,7 +13,7 @@ built once per analysis from its :class:`~.setup.RunSetup`.
   (``solid/coupling.py``). Its memory holds what makes that fast from one evaluation to the
   next: the warm start of the last evaluation, the deformation's predictor (in time at a
   step's first evaluation, then by the sensitivity d(d_s)/de from the last solved position)
-  and the sensitivity itself (finite differences during the Jacobian, ``probed``, secant
+  and the sensitivity itself (finite differences during the stepper's Jacobian, secant
   updates between). The coupled solve's Anderson pairs and preconditioner are its workspace,
   ``history``, kept across solves and cleared where a solve fails.
 """
@@ -92,10 +92,6 @@ class RigidSkirt:
         """The memory a run starts with: nothing evaluated yet."""
         return SkirtMemory()
 
-    def opening(self, memory: SkirtMemory):
-        """The gap opening [m] of the last evaluation (a trial position's admissibility)."""
-        return 0.0
-
     def recovered(self, memory: SkirtMemory) -> SkirtMemory | None:
         """After a failed first evaluation: the memory to retry from the last position with,
         or None where a retry cannot succeed."""
@@ -105,18 +101,6 @@ class RigidSkirt:
         """After a failed line-search trial: True if a shorter step may succeed."""
         return False
 
-    def probed(self, before: SkirtMemory, after: SkirtMemory, du) -> tuple[SkirtMemory, np.ndarray | None]:
-        """After one of the Jacobian's perturbed evaluations (by ``du`` [m]), from ``before`` to
-        ``after``: (the memory the next one starts from, the column of d(d_s)/de it measured)."""
-        return after, None
-
-    def measured(self, memory: SkirtMemory, columns) -> SkirtMemory:
-        """The memory after the Jacobian, with the sensitivity its differences measured."""
-        return memory
-
-    def end_step(self, state: StepState, memory: SkirtMemory):
-        """(d_s, d_c) [m] to carry into the next step's state."""
-        return state.d_s, state.d_c
 
 
 class ElasticSkirt(RigidSkirt):
@@ -131,10 +115,6 @@ class ElasticSkirt(RigidSkirt):
         self.loading = Loading(setup.elasticity, self.numerics.deformation_load)
         self.history = AndersonHistory()        # the coupled solve's workspace, kept across solves
 
-    def opening(self, memory):
-        w = memory.warm
-        return 0.0 if w is None else w.d_s + w.d_c
-
     def recovered(self, memory):
         # the predictor can ask the elastic film for a state it cannot reach; start over from
         # the last converged position
@@ -145,23 +125,6 @@ class ElasticSkirt(RigidSkirt):
         # a trial the elastic film cannot settle is too far: shorten the step
         self.history.clear()
         return True
-
-    def probed(self, before, after, du):
-        # each perturbed evaluation gives a column of d(d_s)/de, measured from the position
-        # solved before the Jacobian, which stays the predictions' anchor
-        base = before.anchor
-        if base is None:
-            return after, None
-        return replace(after, anchor=base), (after.anchor.d_s - base.d_s).ravel() / du
-
-    def measured(self, memory, columns):
-        if any(c is None for c in columns):
-            return memory
-        return replace(memory, sens=np.column_stack(columns))
-
-    def end_step(self, state, memory):
-        w = memory.warm
-        return (w.d_s, w.d_c) if w is not None else (state.d_s, state.d_c)
 
     def predicted_deformation(self, e, state: StepState, d_s0, memory: SkirtMemory):
         """The deformation d_s [m] to start the coupled solve at ``e`` from: at a step's first

@@ -103,6 +103,16 @@ class SkirtMemory:
     sens: np.ndarray | None = None
     first: bool = False
 
+    @property
+    def opening(self):
+        """The gap opening d_s + d_c [m] of the last evaluation (0: none, or a rigid skirt)."""
+        return 0.0 if self.warm is None else self.warm.d_s + self.warm.d_c
+
+    def openings(self, state: StepState):
+        """(d_s, d_c) [m] the next step's state carries: the last evaluation's, else ``state``'s."""
+        w = self.warm
+        return (w.d_s, w.d_c) if w is not None else (state.d_s, state.d_c)
+
 
 @dataclass(frozen=True)
 class Anchor:
