@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
+from .film.flow_factors import MODELS as FLOW_FACTOR_MODELS
 from .film.problem import CAVITATION_MODELS
 
 REQUIRED = object()
@@ -37,7 +38,7 @@ def key(kind, default=REQUIRED, doc="", choices=()):
 
 
 CAVITATION = CAVITATION_MODELS
-FLOW_FACTORS = ("paper", "sinusoidal", "smooth")
+FLOW_FACTORS = tuple(FLOW_FACTOR_MODELS)
 
 
 @dataclass(frozen=True)

@@ -19,13 +19,8 @@ import numpy as np
 
 from .state import Evaluation, Loads, StepInfo
 
-SERIES = ("e_t", "e_b", "e_t_dot", "e_b_dot", "h_min", "h_min_theta", "h_min_y", "p_max", "F_h",
-          "M_h", "F_f", "M_f", "F_c", "M_c", "F_fc", "M_fc", "p_c_max", "p_c_patch", "contact_nodes", "F_side",
-          "F_G", "p_gas", "s", "v", "d_max", "elastic_iters", "newton_iters", "solves", "residual")
-"""The series recorded at every crank step, in this order."""
-
-# (units, long_name) of every variable of results.nc, CF-style
-VARIABLES = {
+# (units, long_name) of every series recorded at each crank step, in their order, CF-style
+SERIES_VARIABLES = {
     "e_t": ("m", "lateral eccentricity of the skirt top, + toward anti-thrust"),
     "e_b": ("m", "lateral eccentricity of the skirt bottom, + toward anti-thrust"),
     "e_t_dot": ("m/s", "rate of the skirt-top eccentricity"),
@@ -55,12 +50,18 @@ VARIABLES = {
     "newton_iters": ("1", "Newton iterations of the step"),
     "solves": ("1", "film solves of the step"),
     "residual": ("1", "normalised residual of the equations of motion reached"),
+}
+# and of the fields kept of the last cycle (output.fields)
+FIELD_VARIABLES = {
     "p": ("Pa", "film pressure"),
     "g": ("1", "fill fraction of the film (1: full film)"),
     "h": ("m", "film thickness"),
     "P_c": ("Pa", "asperity-contact pressure"),
     "d": ("m", "gap opening by the skirt and barrel deformation"),
 }
+SERIES = tuple(SERIES_VARIABLES)
+"""The series recorded at every crank step, in this order."""
+VARIABLES = {**SERIES_VARIABLES, **FIELD_VARIABLES}
 UNITS = {k: v[0] for k, v in VARIABLES.items()}
 
 

@@ -145,4 +145,5 @@ class SinusoidalWaviness(_Waviness):
         return 1.0 / root, 3.0 * a2 / ((2.0 + a2) * root), 2.0 * (1.0 - a2) / (2.0 + a2)
 
 
-MODELS = {"smooth": Smooth, "paper": PaperWaviness, "sinusoidal": SinusoidalWaviness}
+MODELS = {"paper": PaperWaviness, "sinusoidal": SinusoidalWaviness, "smooth": Smooth}
+"""The models by the name ``surface.flow_factors`` takes (the case offers these names, in this order)."""
