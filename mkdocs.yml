@@ -14,6 +14,7 @@ nav:
   - Command line: cli.md
   - Studies: studies.md
   - Architecture: architecture.md
+  - Extending the model: extending.md
   - The engine cycle: cycle.md
   - The elastic skirt: elastic.md
   - Derivations: derivations.md

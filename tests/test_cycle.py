@@ -80,11 +80,14 @@ def test_energy_loss_is_the_integral_of_friction_power(coarse_run):
 def test_result_files_read_back(coarse_run, tmp_path):
     import xarray as xr
 
+    from taichi_lube.engine.results import SERIES_VARIABLES
+
     sim, res = coarse_run
     paths = res.write(tmp_path)
     with xr.open_dataset(paths["results.nc"], engine="h5netcdf") as ds:
         assert ds.sizes == {"crank": sim.n_steps, "theta": 19, "y": 11}
-        assert np.array_equal(ds["e_t"].values, res.array("e_t"))
+        for name, (units, _) in SERIES_VARIABLES.items():     # every declared series, with its units
+            assert np.array_equal(ds[name].values, res.array(name)) and ds[name].attrs["units"] == units
         assert np.array_equal(ds["p"].values[-1], res.fields["p"][-1])
         assert ds["h"].attrs["units"] == "m" and ds["crank"].values[-1] == 720.0
         assert json.loads(ds.attrs["summary"])["h_min_um"] == pytest.approx(res.summary()["h_min_um"])
