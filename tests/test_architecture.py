@@ -1,6 +1,7 @@
 """The layout's rules, read from the source (docs/architecture.md): imports run one way between
-the film, the solid bodies and the engine, nothing imports in a circle, and the physics never
-imports the visual output."""
+the film, the solid bodies and the engine, the film and the solid bodies import neither each
+other (what both need of a grid is in ``taichi_lube.grid``, which imports nothing of the
+package), nothing imports in a circle, and the physics never imports the visual output."""
 
 import ast
 import os
@@ -47,14 +48,17 @@ GRAPH = {m: _imports(m, p, MODULES) for m, p in MODULES.items()}
 def test_the_graph_is_read():
     assert {"taichi_lube.film", "taichi_lube.film.skirt"} <= GRAPH["taichi_lube.engine.models"]
     assert "taichi_lube.film.discretisation" in GRAPH["taichi_lube.film.kernels"]
+    # a function-level relative import of a top-level module, as the rules below must see it
+    assert "taichi_lube.grid" in GRAPH["taichi_lube.solid.deformation"]
 
 
 @pytest.mark.parametrize("package, forbidden", [
     ("taichi_lube.film", ("taichi_lube.solid", "taichi_lube.engine", "taichi_lube.config", "taichi_lube.case",
                           "taichi_lube.cli", "taichi_lube.sweep")),
-    ("taichi_lube.solid", ("taichi_lube.engine", "taichi_lube.config", "taichi_lube.case", "taichi_lube.cli",
-                           "taichi_lube.sweep")),
+    ("taichi_lube.solid", ("taichi_lube.film", "taichi_lube.engine", "taichi_lube.config", "taichi_lube.case",
+                           "taichi_lube.cli", "taichi_lube.sweep")),
     ("taichi_lube.engine", ("taichi_lube.cli", "taichi_lube.sweep")),
+    ("taichi_lube.grid", ("taichi_lube",)),     # the shared grid utilities import nothing of the package
 ])
 def test_imports_run_one_way(package, forbidden):
     bad = [(m, t) for m, ts in GRAPH.items() if m == package or m.startswith(package + ".")

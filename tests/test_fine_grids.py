@@ -8,7 +8,7 @@ from scipy.interpolate import RegularGridInterpolator
 from examples.presets import COARSE
 from taichi_lube import load_config, simulate
 from taichi_lube.config import ConfigError
-from taichi_lube.film.skirt import coarsened, tensor_interpolation
+from taichi_lube.grid import coarsened, tensor_interpolation
 from taichi_lube.solid import compliance as cp
 from taichi_lube.solid.deformation import InfluenceSum, InterpolatedSum, fe_grid
 

@@ -152,7 +152,7 @@ def test_concentric_skirt_friction_energy_is_the_couette_closed_form():
 def test_window_means_integrate_the_piecewise_linear_field_exactly():
     """Against np.interp integrated on a fine sampling (an independent quadrature), on a
     non-uniform grid, inside it and across its ends with the field continued evenly."""
-    from taichi_lube.film.skirt import window_means
+    from taichi_lube.grid import window_means
 
     rng = np.random.default_rng(3)
     nodes = np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0, 1, 9)]))

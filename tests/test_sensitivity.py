@@ -85,7 +85,8 @@ def test_woodbury_preconditioner_is_the_inverse_of_the_film_jacobian(operator, r
 
     from taichi_lube.film import film_linearisation
     from taichi_lube.solid.coupling import Preconditioner
-    from taichi_lube.solid.deformation import InfluenceSum, InterpolatedSum, tensor_interpolation
+    from taichi_lube.grid import tensor_interpolation
+    from taichi_lube.solid.deformation import InfluenceSum, InterpolatedSum
 
     h, dx, dy, kw, _, _ = _squeeze_film("jfo")
     s = solve_reynolds(h, dx, dy, tol=1e-12, **kw)

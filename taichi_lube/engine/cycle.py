@@ -409,7 +409,7 @@ class Simulation:
         its time; a start grid that fails to become periodic leaves the run to start from rest."""
         import time
 
-        from ..film.skirt import parse_grid, tensor_interpolation
+        from ..grid import parse_grid, tensor_interpolation
 
         nu = self.case.numerics
         nt, ny = self.grid.theta.size, self.grid.y.size
@@ -499,7 +499,7 @@ def auto_start_grid(nt, ny):
     would (145x81 from 37x21: 2 cycles on 145x81). A level with fewer than ``MIN_GRID`` nodes
     along an axis is none: the grid itself is returned (it starts from rest)."""
     from ..config import MIN_GRID
-    from ..film.skirt import coarsened
+    from ..grid import coarsened
 
     half = (-(-(nt - 1) // 2) + 1, -(-(ny - 1) // 2) + 1)
     start = coarsened(nt, ny, half[0] * half[1] if half[0] * half[1] > T.START_MAX_NODES else T.START_MAX_NODES)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..film.skirt import tensor_interpolation
+from ..grid import tensor_interpolation
 
 METHODS = ("auto", "numpy", "taichi", "lowrank")
 AUTO_LOWRANK_NODES = 2000
@@ -264,8 +264,8 @@ its build time and memory, and its error against the film grid's own)."""
 
 def fe_grid(case):
     """``(nt_fe, ny_fe)``, the FE model's surface grid for ``compliance.fe_grid``: "film" (the film
-    grid), "auto" (``film.skirt.coarsened`` to FE_MAX_NODES: the film grid where it fits) or "NTxNY"."""
-    from ..film.skirt import coarsened, parse_grid
+    grid), "auto" (``grid.coarsened`` to FE_MAX_NODES: the film grid where it fits) or "NTxNY"."""
+    from ..grid import coarsened, parse_grid
 
     nu, spec = case.numerics, case.compliance.fe_grid
     if spec == "film":
