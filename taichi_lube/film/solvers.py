@@ -174,7 +174,7 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
         The film a step before ``h_old`` (``g_older`` defaults to 1): the squeeze term is then
         BDF2, ``(3 g h - 4 g_old h_old + g_older h_older)/(2 dt)``, second order in ``dt``.
     flow_factors : callable, optional
-        A model from :mod:`taichi_lube.flow_factors` (h -> FlowFactors); None is smooth.
+        A model from :mod:`taichi_lube.film.flow_factors` (h -> FlowFactors); None is smooth.
     p0, g0 : arrays, optional
         Warm start [Pa], [-].
     tol : float

@@ -2,7 +2,7 @@
 
 A compliance matrix ``C`` [m/N] lives on the film grid, flattened in C order over
 ``(theta, y)`` (``n = nt * ny``, node ``k = i * ny + j``). It maps the nodal normal forces
-``F_j = p_j A_j`` [N] (``A_j`` the half-domain area weights of ``film.SkirtGrid``) to the gap
+``F_j = p_j A_j`` [N] (``A_j`` the half-domain area weights of ``film.skirt.SkirtGrid``) to the gap
 opening ``d_i = sum_j C_ij F_j`` [m], positive where the loaded surface moves away from the
 film. The half domain carries the thrust-plane symmetry, so a column is the response to a
 unit load at node ``j`` and at its mirror image.

@@ -137,7 +137,7 @@ def _loading(elasticity):
 
 def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
     """Contact pressure ``P`` [Pa] and its opening ``d_c = C_k (P A)`` [m] for the film
-    ``h1 + d_c`` (module docstring), with ``law`` a :class:`~taichi_lube.contact.Johnson`.
+    ``h1 + d_c`` (module docstring), with ``law`` a :class:`~taichi_lube.solid.contact.Johnson`.
 
     In the pressure, where eq. 10 is explicit, the conditions are: on contact nodes
     ``R(P) = h1 + C_k A P - Omega (1 - delta(P)) = 0``, elsewhere ``P = 0`` and ``R >= 0``.
@@ -256,7 +256,7 @@ class Preconditioner:
     response at the film ``h``, solution ``sol``, and S = dh/dx the contact's
     (``contact_response``: the identity away from contact).
 
-    With the film's linearisation ``lin`` (``reynolds.film_linearisation``: M_f z = -B dh, p = E z)
+    With the film's linearisation ``lin`` (``film.linearise``: M_f z = -B dh, p = E z)
     M = I + U M_f^-1 B S with U = C_s A E. Two ways to invert it by Woodbury:
 
     - exact (``rank_tol`` None): M^-1 = I - U (M_f + B S U)^-1 B S, one dense LU of the active
@@ -407,7 +407,7 @@ def _solve_elastic(h0, film, law, elasticity, d_s0, P0, mask, *, tol, rank_tol, 
     """One try of ``solve_elastic``, with its ``rank_tol`` and ``history`` resolved.
 
     ``film(h) -> ReynoldsSolution`` (warm-started by the caller); ``law``: the contact law
-    (:class:`~taichi_lube.contact.Johnson`); ``mask``: where the surfaces can touch.
+    (:class:`~taichi_lube.solid.contact.Johnson`); ``mask``: where the surfaces can touch.
     ``d_s0`` [m], ``P0`` [Pa]: warm starts; ``history``: the AndersonHistory to use (kept across solves);
     ``sensitivity(h, sol) -> FilmLinearisation``: the film's response for the preconditioner
     (None: its local estimate); ``fallback``: (d_s [m], threshold [m]), a second start tried
