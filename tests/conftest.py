@@ -25,12 +25,29 @@ def _load_examples():
 
 _load_examples()
 
+import numpy as np
 import pytest
 
 from examples.presets import COARSE as _COARSE, RIGID  # noqa: E402
 
 # the cycle tests run the rigid calibration at coarse settings; test_elastic.py the elastic case
 COARSE = {**_COARSE, **RIGID}
+
+
+def johnson_approach(P, E, amplitude, wavelength):
+    """The approach ``delta = (Omega - h)/Omega`` that Johnson's law, the paper's eq. 10 as
+    docs/model.md prints it with its constants k_1 = 0.635 and k_2 = 1.0556, gives a contact
+    pressure ``P`` [Pa]: ``(P/E) [-k_1 ln((P/E) lambda/(4 Omega)) + k_2]``, 0 where P = 0. An
+    explicit evaluation written here, to check the code's roots of the law against."""
+    u = np.asarray(P, float) / E
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(u > 0, u * (-0.635 * np.log(u * wavelength / (4 * amplitude)) + 1.0556), 0.0)
+
+
+def stroke(beta, r, l):
+    """The piston's distance below TDC [m] at crank angle ``beta`` [rad], crank radius ``r`` and
+    rod length ``l`` [m]: the crank slider's closed form, written here."""
+    return r * (1 - np.cos(beta)) + l - np.sqrt(l ** 2 - (r * np.sin(beta)) ** 2)
 
 
 @pytest.fixture(scope="session")

@@ -1,12 +1,13 @@
 """Johnson's wavy contact (eq. 10) and ploughing friction, node by node."""
 
-import math
-
 import numpy as np
 import pytest
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
-from taichi_lube.solid.contact import K1, K2, composite_modulus, eq10, johnson_pressure, ploughing_mu, u_max
+from conftest import COARSE, johnson_approach
+from taichi_lube import load_config
+from taichi_lube.engine.cycle import Simulation
+from taichi_lube.solid.contact import K1, composite_modulus, johnson_pressure, u_max
 
 OM, LAM = 12e-6, 250e-6
 E = composite_modulus(70e9, 0.33, 120e9, 0.26)
@@ -24,23 +25,27 @@ def test_composite_modulus():
     assert composite_modulus(70e9, 0.33, 70e9, 0.33) < E < composite_modulus(120e9, 0.26, 120e9, 0.26)
 
 
-def test_residual_vanishes_and_branch_is_monotonic():
-    fmax = K1 * u_max(OM, LAM)
+def test_roots_are_those_of_the_printed_law_on_its_rising_branch():
+    """The code's roots of eq. 10 against the law as docs/model.md prints it, evaluated in the
+    test (``conftest.johnson_approach``): the rising branch ends at the law's maximum, found
+    here by a bounded search, and every root is the one a bracketing solve finds below it."""
+    peak = minimize_scalar(lambda u: -johnson_approach(u * E, E, OM, LAM), bounds=(1e-6, 1.0), method="bounded",
+                           options=dict(xatol=1e-14))
+    assert u_max(OM, LAM) == pytest.approx(peak.x, rel=1e-6)
+    fmax = johnson_approach(peak.x * E, E, OM, LAM)
+    assert K1 * u_max(OM, LAM) == pytest.approx(fmax, rel=1e-10)     # the approach at the flattening
     delta = np.r_[np.logspace(-10, -1, 60), np.linspace(0.11, 0.99 * fmax, 40)]
     h = OM * (1 - delta)
     c = johnson_pressure(h, OM, LAM, E)
-    u = c.P / E
     assert c.saturated == 0
     seen = (OM - h) / OM                            # the approach as the solver sees it
-    assert np.all(np.abs(eq10(u, seen, OM, LAM)) <= 1e-12 * seen)
+    assert np.all(np.abs(johnson_approach(c.P, E, OM, LAM) - seen) <= 1e-12 * seen)
     assert np.all(np.diff(c.P) > 0)                 # stiffer contact, higher pressure
-    assert np.all(u <= u_max(OM, LAM))              # on the physical (rising) branch
-    # independent root by bracketing on [0, u_max] for a few values
-    for k in range(0, delta.size, 17):
-        d = seen[k]
-        ref = brentq(lambda x: x * (-K1 * math.log(x * LAM / (4 * OM)) + K2) - d, 1e-300, u_max(OM, LAM),
+    assert np.all(c.P <= E * peak.x * (1 + 1e-6))   # on the physical (rising) branch
+    for k in range(0, delta.size, 7):
+        ref = brentq(lambda x: float(johnson_approach(x * E, E, OM, LAM)) - seen[k], 1e-300, peak.x,
                      xtol=1e-300, rtol=1e-14)
-        assert johnson_pressure(h[k:k + 1], OM, LAM, E).P[0] == pytest.approx(E * ref, rel=1e-11)
+        assert c.P[k] == pytest.approx(E * ref, rel=1e-11)
 
 
 def test_limit_of_a_vanishing_approach():
@@ -65,9 +70,29 @@ def test_single_node_under_load_is_pinned_near_the_waviness_amplitude(W_over_A):
     assert 0 < OM - h_eq < 1e-3 * OM
 
 
-def test_ploughing_coefficients_of_the_paper():
-    for om, mu in ((12e-6, 0.096), (14e-6, 0.112), (16e-6, 0.128)):
-        assert ploughing_mu(om, 250e-6) == pytest.approx(mu, rel=1e-12)
+def bowden_tabor(amplitude, wavelength, approach, n=400000):
+    """Bowden and Tabor's ploughing coefficient A_t/A_n of the waviness ``Omega sin(2 pi y/lambda)``
+    (ridges across the sliding) indented by a flat surface to ``approach`` [m] below its crests,
+    per unit length of ridge over one wavelength, by quadrature: the tangential projection of
+    the indented section (its height) over its normal projection (the length of the wavelength
+    the flat covers)."""
+    y = (np.arange(n) + 0.5) * wavelength / n
+    z = amplitude * np.sin(2 * np.pi * y / wavelength)
+    inside = z > amplitude - approach
+    return (z[inside].max() - (amplitude - approach)) / (inside.sum() * wavelength / n)
+
+
+@pytest.mark.parametrize("om, printed", [(12, 0.096), (14, 0.112), (16, 0.128)])
+def test_ploughing_coefficient_is_the_bowden_tabor_ratio_of_the_waviness(om, printed):
+    """The case's contact friction (``friction.contact_mu = "ploughing"``) against the ratio of the
+    ploughed section to the normal one, computed from the waviness's shape at the paper's mean
+    maximum approach (the crests indented to the mean line, docs/model.md s. 5), and against the
+    paper's printed coefficients of its three amplitudes at the case's wavelength."""
+    sim = Simulation(load_config(**{**COARSE, "surface.waviness_amplitude": f"{om} um"}), build_progress=False)
+    surf = sim.case.surface
+    ratio = bowden_tabor(surf.waviness_amplitude, surf.waviness_wavelength, surf.waviness_amplitude)
+    assert sim.mu_p == pytest.approx(ratio, rel=1e-5)
+    assert sim.mu_p == pytest.approx(printed, rel=1e-12)
 
 
 def test_transient_squeeze_onto_the_waviness_pins_the_gap():

@@ -5,9 +5,10 @@ elastic and rigid skirts differ as the paper reports."""
 import numpy as np
 import pytest
 
+from conftest import johnson_approach
 from examples.presets import COARSE
 from taichi_lube import load_config
-from taichi_lube.solid.contact import Johnson, eq10
+from taichi_lube.solid.contact import Johnson
 from taichi_lube.solid.coupling import barrel_contact
 from taichi_lube.engine.cycle import Simulation
 
@@ -83,9 +84,10 @@ def test_barrel_contact_meets_its_complementarity_conditions():
     on = P > 0
     assert on.sum() >= 3 and not np.any(P[~mask])
     assert np.allclose(d_c.ravel(), sim.elastic.barrel.C @ (P.ravel() * sim.elastic.area), rtol=1e-12, atol=1e-18)
-    # in contact: eq. 10 holds at the deformed film; out of it: the film is at or above Omega
+    # in contact: eq. 10 as printed holds at the deformed film; out of it: the film is at or
+    # above Omega
     delta = (12e-6 - h[on]) / 12e-6
-    assert np.all(np.abs(eq10(P[on] / sim.E, delta, 12e-6, 250e-6)) <= 1e-13 / 12e-6)   # the gap tolerance
+    assert np.all(np.abs(johnson_approach(P[on], sim.E, 12e-6, 250e-6) - delta) <= 1e-13 / 12e-6)   # the gap tolerance
     assert np.all(h[mask & ~on] >= 12e-6 * (1 - 1e-8))
     # the barrel yields: less pressure than the rigid barrel would carry at the same h1
     assert P.max() < law.pressure(np.where(mask, h1, np.inf)).max()
@@ -110,7 +112,7 @@ def test_barrel_contact_closes_a_node_its_candidates_left_out():
     P, d_c = barrel_contact(h1, np.zeros_like(h1), law, el, tol, np.ones_like(h1, bool))
     P = P.ravel()
     assert P[0] > 0 and P[1] > 0 and P[2] == 0            # node 1 was closed by node 0's load
-    R = h1.ravel() - 12e-6 + C @ (area * P) + 12e-6 * law.approach(P)[0]
+    R = h1.ravel() - 12e-6 + C @ (area * P) + 12e-6 * johnson_approach(P, E, 12e-6, 250e-6)
     assert np.all(np.abs(R[P > 0]) <= tol) and np.all(R[P == 0] >= -tol)
     assert np.allclose(d_c.ravel(), C @ (area * P), rtol=1e-12, atol=0)
 
