@@ -5,7 +5,29 @@ import numpy as np
 import pytest
 
 from taichi_lube import solve_reynolds
-from taichi_lube.film.flow_factors import FlowFactors, PaperWaviness, SinusoidalWaviness, Smooth
+from taichi_lube.film.flow_factors import SHEAR_A_MAX, FlowFactors, PaperWaviness, SinusoidalWaviness, Smooth
+
+
+def gap(a, n=20000):
+    """h/h_mean of a sinusoidal gap, 1 + a sin, at n equally spaced points of one wavelength: their
+    means are the periodic rectangle rule, which converges exponentially."""
+    return 1 + a * np.sin(2 * np.pi * np.arange(n) / n)
+
+
+def resolved_liner_shear(a):
+    """``(phi_f, phi_f + phi_fs, phi_fp)`` of eq. 14 from the local 1-D flow across one wavelength
+    of a sinusoidal gap (h_mean = 1, mu = 1): constant flux ``q``, ``dp/dy = 12 (U h/2 - q)/h^3``
+    with the mean gradient ``G``, and the liner's shear ``U/h + (h/2) dp/dy`` averaged; its
+    Couette part (G = 0) is ``phi_f + phi_fs``, its Poiseuille part (U = 0) ``phi_fp G/2``."""
+    h = gap(a)
+
+    def shear(U, G):
+        q = 0.5 * U * np.mean(h ** -2.0) / np.mean(h ** -3.0) - G / (12 * np.mean(h ** -3.0))
+        dpdy = 12 * (0.5 * U * h - q) / h ** 3
+        assert np.mean(dpdy) == pytest.approx(G, rel=1e-9, abs=1e-12)
+        return np.mean(U / h + 0.5 * h * dpdy)
+
+    return np.mean(1 / h), shear(1.0, 0.0), 2 * shear(0.0, 1.0)
 
 
 @pytest.mark.parametrize("a", [0.0, 0.2, 0.5, 0.8])
@@ -68,40 +90,84 @@ def test_averaged_slider_matches_ridge_resolved_slider():
 
 @pytest.mark.parametrize("a", [0.0, 0.3, 0.6, 0.9])
 def test_sinusoidal_shear_factors_equal_direct_averages(a):
-    """Eq. 14 on the liner, averaged over one wavelength of the local 1-D flow (constant flux,
-    mean gradient G), against the closed-form factors."""
-    hbar, mu, U, G = 10e-6, 0.01, 5.0, -3e9
-    s = np.linspace(0, 2 * np.pi, 400001)[:-1]
-    hl = hbar * (1 + a * np.sin(s))
-    q = 0.5 * U * np.mean(hl ** -2.0) / np.mean(hl ** -3.0) - G / (12 * mu * np.mean(hl ** -3.0))
-    dpdy = 12 * mu * (0.5 * U * hl - q) / hl ** 3
-    assert np.mean(dpdy) == pytest.approx(G, rel=1e-9)
-    tau_liner = np.mean(mu * U / hl + 0.5 * hl * dpdy)
+    """Eq. 14 on the liner, averaged over one wavelength of the local 1-D flow, against the
+    closed-form factors."""
+    hbar = 10e-6
     sf = SinusoidalWaviness(a * hbar).shear(np.array([hbar]))
-    model = mu * U / hbar * (sf.phi_f[0] + sf.phi_fs[0]) + 0.5 * hbar * sf.phi_fp[0] * G
-    assert model == pytest.approx(tau_liner, rel=1e-8)
-    assert sf.phi_f[0] == pytest.approx(hbar * np.mean(1 / hl), rel=1e-8)
+    phi_f, couette, phi_fp = resolved_liner_shear(a)
+    assert sf.phi_f[0] == pytest.approx(phi_f, rel=1e-10)
+    assert sf.phi_f[0] + sf.phi_fs[0] == pytest.approx(couette, rel=1e-10)
+    assert sf.phi_fp[0] == pytest.approx(phi_fp, rel=1e-10)
 
 
-def test_paper_shear_factors_follow_its_flow_factors():
-    """The paper's eq. 6 has (hc_y/h)^2/phi_y = 1, so phi_f + phi_fs = 4 phi_f - 3 and
-    phi_fp = hc_y/h; to second order in a = Omega/h, phi_f + phi_fs is the sinusoid's (phi_fp
-    is eq. 6's hc_y/h, which differs from the sinusoid's at second order, as its flux does)."""
-    h = np.array([40e-6, 20e-6, 14e-6, 12e-6, 6e-6])
-    m = PaperWaviness(12e-6)
-    ff, sf = m(h), m.shear(h)
-    np.testing.assert_allclose(sf.phi_f + sf.phi_fs, 4 * sf.phi_f - 3, rtol=1e-12)
-    np.testing.assert_allclose(sf.phi_fp, ff.hc_y / h, rtol=1e-12)
-    assert np.all(np.isfinite(sf.phi_f + sf.phi_fs)) and (sf.phi_f + sf.phi_fs)[-1] == pytest.approx(3.0)
-    for a in (0.05, 0.1):
-        hh = np.array([1.0])
-        p, s = PaperWaviness(a).shear(hh), SinusoidalWaviness(a).shear(hh)
-        assert abs((p.phi_f + p.phi_fs - s.phi_f - s.phi_fs)[0]) < 2 * a ** 4
+def factors(model, h):
+    """The factors of ``model`` at ``h``, each a ratio that is 1 for a smooth film:
+    phi_x, phi_y, h_c/h, phi_f, phi_f + phi_fs, phi_fp."""
+    ff, sf = model(h), model.shear(h)
+    return {"phi_x": ff.phi_x, "phi_y": ff.phi_y, "hc_y/h": ff.hc_y / h, "phi_f": sf.phi_f,
+            "phi_f+phi_fs": sf.phi_f + sf.phi_fs, "phi_fp": sf.phi_fp}
 
 
-def test_sinusoidal_shear_bounded_at_contact():
-    sf = SinusoidalWaviness(12e-6).shear(np.array([12e-6, 8e-6]))
-    assert np.all(np.isfinite(sf.phi_f)) and sf.phi_f.max() == pytest.approx(1 / np.sqrt(1 - 0.99 ** 2))
+@pytest.mark.parametrize("model", [PaperWaviness, SinusoidalWaviness])
+def test_factors_tend_to_the_smooth_film_at_second_order_and_move_one_way_toward_contact(model):
+    """As a = Omega/h -> 0 every factor tends to the smooth film's 1, at second order: waviness
+    of amplitude -Omega is the same surface shifted by half a wavelength, so a factor is even in
+    a (its deviation from 1 falls fourfold as a halves). Toward contact (h from 20 Omega down
+    to Omega) the flow along the ridges grows, the flow across them and the Couette transport
+    shrink, and the liner's Couette shear grows, each monotonically."""
+    amp = 12e-6
+    for name, f in factors(model(amp), amp / np.array([0.04, 0.02, 0.01])).items():
+        dev = f - 1
+        assert np.all(dev != 0) and np.all(np.abs(dev) < 0.01), (name, dev)
+        assert dev[0] / dev[1] == pytest.approx(4, rel=0.01) and dev[1] / dev[2] == pytest.approx(4, rel=0.01), name
+    f = factors(model(amp), np.geomspace(20 * amp, amp, 60))
+    assert all(np.all(np.isfinite(v)) for v in f.values())
+    assert np.all(np.diff(f["phi_x"]) > 0) and np.all(f["phi_x"] > 1)
+    for name in ("phi_y", "hc_y/h"):
+        assert np.all(np.diff(f[name]) < 0) and np.all(f[name] < 1) and f[name][-1] == 0.0, name
+    assert np.all(np.diff(f["phi_f+phi_fs"]) > 0) and np.all(f["phi_f+phi_fs"] > 1)
+
+
+@pytest.mark.parametrize("model", [Smooth, PaperWaviness, SinusoidalWaviness])
+def test_the_poiseuille_shear_is_the_couette_transport_by_reciprocity(model):
+    """The liner's shear under a pressure gradient and the flux the sliding liner drags are the
+    two cross terms of one linear Stokes flow, equal by reciprocity: phi_fp = h_c/h, as the
+    resolved 1-D flow has it (checked here on the sinusoid), for every model, wherever the shear
+    factors are not held (a <= SHEAR_A_MAX)."""
+    for a in (0.3, 0.9):
+        _, _, phi_fp = resolved_liner_shear(a)
+        h = gap(a)
+        assert phi_fp == pytest.approx(np.mean(h ** -2.0) / np.mean(h ** -3.0), rel=1e-12)
+    h = np.geomspace(40e-6, 12e-6 / SHEAR_A_MAX, 9)
+    m = model() if model is Smooth else model(12e-6)
+    np.testing.assert_allclose(m.shear(h).phi_fp, m(h).hc_y / h, rtol=1e-12, atol=1e-15)
+
+
+def test_paper_couette_shear_is_the_sinusoids_to_second_order():
+    """Eq. 6's shear factors against the resolved sinusoid's: their sum phi_f + phi_fs, the
+    liner's Couette shear, agrees at second order in a = Omega/h (the difference falls as a^4,
+    16-fold as a halves), where eq. 6's flow factors themselves differ from the sinusoid's at
+    second order (phi_x 1 + a^2 against 1 + 3 a^2/2)."""
+    err = []
+    for a in (0.1, 0.05, 0.025):
+        paper = factors(PaperWaviness(a), np.array([1.0]))
+        err.append(paper["phi_f+phi_fs"][0] - resolved_liner_shear(a)[1])
+        assert abs(paper["phi_x"][0] - np.mean(gap(a) ** 3)) > 0.4 * a ** 2
+    assert err[0] / err[1] == pytest.approx(16, rel=0.02) and err[1] / err[2] == pytest.approx(16, rel=0.02)
+    assert abs(err[0]) < 2 * 0.1 ** 4
+
+
+def test_sinusoidal_shear_at_contact_is_that_of_a_crest_gap_of_one_percent():
+    """At and below h = Omega the sinusoidal shear factors are held at those of a gap whose crest
+    leaves 1% of h (a = 0.99, module docstring): the resolved flow's at that gap, bounded at 7.1
+    (phi_f) and 14.1 (phi_f + phi_fs)."""
+    assert SHEAR_A_MAX == pytest.approx(1 - 0.01)
+    phi_f, couette, phi_fp = resolved_liner_shear(1 - 0.01)
+    for h in (12e-6, 8e-6):
+        sf = SinusoidalWaviness(12e-6).shear(np.array([h]))
+        assert sf.phi_f[0] == pytest.approx(phi_f, rel=1e-9) and sf.phi_fp[0] == pytest.approx(phi_fp, rel=1e-9)
+        assert sf.phi_f[0] + sf.phi_fs[0] == pytest.approx(couette, rel=1e-9)
+    assert phi_f == pytest.approx(7.1, abs=0.05) and couette == pytest.approx(14.1, abs=0.05)
 
 
 def test_shear_of_averaged_slider_matches_ridge_resolved_slider():
