@@ -50,6 +50,21 @@ def stroke(beta, r, l):
     return r * (1 - np.cos(beta)) + l - np.sqrt(l ** 2 - (r * np.sin(beta)) ** 2)
 
 
+def friction_work(F, crank_deg, step_deg, r, l):
+    """``(work, low, high)`` of a periodic friction force series ``F`` [N] at the crank angles
+    ``crank_deg``: the work of eq. 15, int |F| |ds|, by quadrature in the displacement (|F| times
+    the stroke each step covers between its half-angles, ``stroke``), not in time as the code
+    does (the two differ by (d beta)^2/24 of it, 2e-4 at 4 deg steps); and the bounds that the
+    paper's eq. 17 reading, sum |F| s(d beta), must lie within whatever the forces: the work
+    times s(d beta) over the longest step's travel below, n s(d beta) max |F| above."""
+    b, db = np.radians(np.asarray(crank_deg, float)), np.radians(step_deg)
+    travel = np.abs(stroke(b + db / 2, r, l) - stroke(b - db / 2, r, l))
+    F = np.abs(np.asarray(F, float))
+    work = float(np.sum(F * travel))
+    s_db = float(stroke(db, r, l))
+    return work, work * s_db / travel.max(), F.size * s_db * F.max()
+
+
 @pytest.fixture(scope="session")
 def shared_simulate(tmp_path_factory):
     """``simulate(case)`` whose CycleResult is computed once per test session, shared by every

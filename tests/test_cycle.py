@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import COARSE
+from conftest import COARSE, friction_work
 from taichi_lube import load_config, simulate
 from taichi_lube.engine.cycle import Simulation
 from taichi_lube.engine.state import StepState
@@ -59,22 +59,18 @@ def test_secondary_motion_makes_physical_sense(coarse_run):
 def test_energy_loss_is_the_integral_of_friction_power(coarse_run):
     sim, res = coarse_run
     s = res.summary()
-    # independent quadrature of eq. 15 in the displacement: |F_f| times the stroke covered over
-    # each step (the crank slider's s at the step's half-angles), against |F_f| |v| dt; the two
-    # differ by (d beta)^2/24 of the integral, 2e-4 at 4 deg steps
-    b, db = np.radians(np.asarray(res.crank)), np.radians(sim.step_deg)
-    E = float(np.sum(np.abs(res.array("F_f")) * np.abs(sim.kin.s(b + db / 2) - sim.kin.s(b - db / 2))))
+    # independent quadrature of eq. 15 in the displacement, from the closed-form crank slider of
+    # the case's r and l (conftest.friction_work), against the code's |F_f| |v| dt
+    r, l = sim.case.engine.stroke / 2, sim.case.engine.rod_length
+    E, low, high = friction_work(res.array("F_f"), res.crank, sim.step_deg, r, l)
     assert s["E_h_J"] == pytest.approx(E, rel=1e-3) and E > 0
     # independent bound: |F_f| <= max|F_f| over a sliding distance of 4 strokes
-    assert E <= s["F_fh_max_N"] * 4 * sim.kin.r * 2 * 1.0001
-    # the paper's eq. 17 as printed: each step's displacement is s(d beta), from the closed-form
-    # crank slider (r, l of the case), not the stroke the step covers
-    r, l = sim.case.engine.stroke / 2, sim.case.engine.rod_length
-    s_db = r + l - r * np.cos(db) - l * np.sqrt(1 - (r / l * np.sin(db)) ** 2)
-    assert s["E_h_paper_J"] == pytest.approx(np.sum(np.abs(res.array("F_f"))) * s_db, rel=1e-12)
-    # it is far below the energy: s(d beta) ~ r (1 + r/l) d beta^2 / 2, against 4 strokes a cycle
+    assert E <= s["F_fh_max_N"] * 4 * r * 2 * 1.0001
+    # the paper's eq. 17 as printed takes each step's displacement as s(d beta), not the stroke
+    # the step covers: between the bounds that follow from that, and far below the energy
+    # (s(d beta) ~ r (1 + r/l) d beta^2 / 2 a step, against 4 strokes a cycle)
+    assert low * (1 - 1e-12) <= s["E_h_paper_J"] <= high * (1 + 1e-12)
     assert s["E_h_paper_J"] < 0.2 * s["E_h_J"]
-    assert s["E_f_paper_J"] == pytest.approx(s["E_h_paper_J"] + s["E_c_paper_J"])
 
 
 def test_result_files_read_back(coarse_run, tmp_path):

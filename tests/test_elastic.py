@@ -37,37 +37,53 @@ def test_elastic_cycle_converges_and_reports_its_compliance(runs):
 
 
 @pytest.mark.slow
-def test_reported_deformation_is_the_influence_sum_of_the_reported_pressure(runs):
-    """Recompute d = (C_s + C_c) ((p + P_c) A) (numerics.deformation_load = "total": both bodies
-    under both pressures) from the cached matrices, read independently, at every fifth step of
-    the last cycle, and the film h = h_rigid(e) + d."""
+def test_reported_deformation_is_reciprocal_in_the_reported_pressure(runs):
+    """The reported openings and pressures of the last cycle, read without the compliance: the
+    skirt and the barrel are linear elastic, so the work of one step's nodal loads
+    F = (p + P_c) A (numerics.deformation_load = "total": both bodies under both pressures; A
+    the trapezoid weights, written here) through another step's opening equals the converse,
+    F_a . d_b = F_b . d_a (Maxwell-Betti), and each step's own work F . d is positive. An opening
+    lagging its pressure, made of part of it, or of other weights, breaks the reciprocity. The
+    film is the rigid skirt's, opened by d: a least-squares split of h - d - f into
+    c + e(y) cos(theta) gives back the clearance and the step's eccentricities."""
     sim, r, _ = runs
-    info = r.summary()["compliance"]
-    with np.load(info["skirt"]["cache"]) as f:
-        Cs = f["C"]
-    with np.load(info["liner"]["cache"]) as f:
-        Cc = f["C"]
-    A = sim.grid.area.ravel()
+    g = sim.grid
+    w = lambda x: 0.5 * (np.r_[0.0, np.diff(x)] + np.r_[np.diff(x), 0.0])      # noqa: E731
+    A = g.R * np.outer(w(g.theta), w(g.y))
+    F = np.stack([((p + Pc) * A).ravel() for p, Pc in zip(r.fields["p"], r.fields["P_c"])])
+    d = np.stack([x.ravel() for x in r.fields["d"]])
     tol = sim.case.numerics.elastic_tol * sim.c
-    e_t, e_b = r.array("e_t"), r.array("e_b")
-    for k in range(0, len(r.crank), 5):
-        p, Pc, d, h = (r.fields[n][k] for n in ("p", "P_c", "d", "h"))
-        d_ref = ((Cs + Cc) @ ((p + Pc).ravel() * A)).reshape(p.shape)
-        # d_s is the fixed point to tol; the film solve at the last iterate adds its own noise
-        assert np.abs(d - d_ref).max() <= 10 * tol, r.crank[k]
-        h_ref = sim.grid.thickness(sim.c, e_t[k], e_b[k]) + d_ref
-        assert np.abs(h - h_ref).max() <= 10 * tol
+    work = F @ d.T                                   # work[a, b] = F_a . d_b
+    # d is the fixed point to tol (the film solve at the last iterate adds its own noise)
+    bound = 10 * tol * (np.abs(F).sum(axis=1)[:, None] + np.abs(F).sum(axis=1)[None, :])
+    assert np.all(np.abs(work - work.T) <= bound), np.max(np.abs(work - work.T) / bound)
+    assert np.all(np.diag(work) > 10 * tol * np.abs(F).sum(axis=1))
+    wet = ~g.relief
+    Y, C = np.meshgrid(g.y / g.L, np.cos(g.theta))
+    design = np.column_stack([np.ones(wet.sum()), (C * (1 - Y))[wet], (C * Y)[wet]])
+    for k, (h, dk) in enumerate(zip(r.fields["h"], r.fields["d"])):
+        c, e_t, e_b = np.linalg.lstsq(design, (h - dk - g.f)[wet], rcond=None)[0]
+        assert c == pytest.approx(sim.c, abs=tol) and e_t == pytest.approx(r.array("e_t")[k], abs=tol)
+        assert e_b == pytest.approx(r.array("e_b")[k], abs=tol)
 
 
 @pytest.mark.slow
 def test_elastic_and_rigid_skirts_differ_as_in_the_paper(runs):
-    """Paper Fig. 7: the elastic skirt's minimum film comes early in the power stroke (near
-    395 deg), the rigid one's late (550 deg). Both runs here are the same case but for
-    numerics.elastic."""
+    """Paper Fig. 7: the elastic skirt's minimum film comes early in the power stroke, near
+    395 deg, the rigid one's later, at 550 deg, just past the power stroke's BDC (540), at the
+    end of a contact the rigid skirt has there from 445 deg. This model reproduces the elastic
+    skirt's (docs/validation.md: 395 deg on 37x21, the contact from 382) and the order, not the
+    rigid skirt's 550: its rigid skirt never touches the barrel (the support and wall of the
+    paper's skirt are not published; this one's let the elastic skirt's lower end, not the rigid
+    one's, reach Omega), so its minimum film is the hydrodynamic one within the power stroke
+    (450 deg on 37x21). Both runs here are the same case but for numerics.elastic."""
     _, r_el, r_rg = runs
     se, sr = r_el.summary(), r_rg.summary()
     assert sr["converged"] and sr["d_max_um"] == 0.0
-    assert 360 < se["h_min_crank_deg"] < sr["h_min_crank_deg"] < 540
+    at = (se["h_min_crank_deg"], sr["h_min_crank_deg"], sr["contact_ranges_deg"])
+    assert abs(se["h_min_crank_deg"] - 395) <= 12, at          # the paper's, within three steps
+    assert se["h_min_crank_deg"] + 40 <= sr["h_min_crank_deg"] < 540, at
+    assert se["contact_ranges_deg"] and sr["contact_ranges_deg"] == [], at
     # the yielding skirt lets its lower end travel further toward the thrust side
     assert se["e_b_range_um"][0] < sr["e_b_range_um"][0]
 

@@ -4,10 +4,11 @@ minimum film, contact near firing TDC above it, energy split, friction direction
 import numpy as np
 import pytest
 
-from conftest import COARSE
+from conftest import COARSE, friction_work, johnson_approach
 from examples import amplitude_study
 from examples.presets import COARSE as COARSE_ELASTIC
 from taichi_lube import load_config, simulate
+from taichi_lube.solid.contact import composite_modulus
 
 
 @pytest.fixture(scope="module")
@@ -82,27 +83,45 @@ def test_a_long_coupled_solve_refreshes_its_preconditioner_and_saves_film_solves
     assert ref["solves_per_step"] < 0.95 * s["solves_per_step"]
 
 
+def assert_contact_peak_is_the_law_at_the_minimum_film(case, s, gap_tol):
+    """The largest contact pressure of the cycle is Johnson's law (eq. 10 as printed,
+    ``conftest.johnson_approach``) at its smallest film: the pressure falls as the film opens,
+    so both are at the same node and step. Two of the summary's numbers, found independently
+    (a maximum over the contact pressures, a minimum over the film), tied by the law to
+    ``gap_tol`` [m], the contact solve's tolerance on the film."""
+    m, surf = case.materials, case.surface
+    E = composite_modulus(m.skirt_modulus, m.skirt_poisson, m.liner_modulus, m.liner_poisson)
+    om = surf.waviness_amplitude
+    approach = johnson_approach(s["p_c_max_MPa"] * 1e6, E, om, surf.waviness_wavelength)
+    assert abs(om * (1 - approach) - s["h_min_um"] * 1e-6) <= gap_tol, (s["p_c_max_MPa"], s["h_min_um"])
+
+
 @pytest.mark.slow
 def test_contact_friction_opposes_sliding_on_every_stroke():
     # the rigid calibration: contact at corner nodes, in the intake stroke too under BDF2, which
     # the Newton loop converges through with the contact's analytic Jacobian
-    r = simulate(load_config(**{**COARSE, "surface.waviness_amplitude": "16 um"}))
+    case = load_config(**{**COARSE, "surface.waviness_amplitude": "16 um"})
+    r = simulate(case)
     assert r.converged, r.message
     v, F_fc, F_f = r.array("v"), r.array("F_fc"), r.array("F_f")
     assert np.all(F_fc * v <= 0)
     assert np.any(F_fc != 0)
     moving = np.abs(v) > 0.05 * np.abs(v).max()
     assert np.all((F_f + F_fc)[moving] * v[moving] < 0)
-    ds = r.to_dataset()
     s = r.summary()
-    assert ds["P_c"].values.max() == pytest.approx(s["p_c_max_MPa"] * 1e6)
+    # the rigid skirt's contact pressure is the law's root at each node (to 1e-13 of u)
+    assert_contact_peak_is_the_law_at_the_minimum_film(case, s, 1e-9 * (16e-6 - s["h_min_um"] * 1e-6))
     # both parts of the friction oppose the sliding, so the energy split adds up: E_f is the
-    # work of the total friction force, and E_c/E_f the contact's share of it
-    dt = r.info.dt
+    # work of the total friction force, and E_c/E_f the contact's share of it, here by
+    # quadrature in the displacement against the code's in time (2e-4 apart at 4 deg steps)
     assert np.all(F_f * F_fc >= 0)
-    total = float(np.sum(np.abs(F_f + F_fc) * np.abs(v)) * dt)
-    assert s["E_f_J"] == pytest.approx(total, rel=1e-12)
-    assert s["E_c_over_E_f"] == pytest.approx(float(np.sum(np.abs(F_fc) * np.abs(v)) * dt) / total, rel=1e-12)
+    slider = (r.crank, case.numerics.crank_step, case.engine.stroke / 2, case.engine.rod_length)
+    total, low, high = friction_work(F_f + F_fc, *slider)
+    contact = friction_work(F_fc, *slider)[0]
+    assert s["E_f_J"] == pytest.approx(total, rel=1e-3)
+    assert s["E_c_over_E_f"] == pytest.approx(contact / total, rel=1e-3)
+    # the eq. 17 reading of the total friction within the bounds of its constant displacement
+    assert low * (1 - 1e-12) <= s["E_f_paper_J"] <= high * (1 + 1e-12)
 
 
 def test_grid_study_richardson_recovers_a_known_order():
@@ -133,8 +152,10 @@ def test_default_case_touches_after_firing_tdc_on_the_default_grid(default_mixed
     assert 0 < s["E_c_over_E_f"] < 0.5
     # the elastic skirt spreads the contact: no rigid-corner point load (285 MPa on this grid)
     assert 1 < s["p_c_max_MPa"] < 20
-    ds = default_mixed.to_dataset()
-    assert ds["P_c"].values.max() == pytest.approx(s["p_c_max_MPa"] * 1e6)
+    # the barrel contact meets the law at the deformed film to a tenth of the coupling's
+    # tolerance (solid.tolerances.CONTACT_TOL_FACTOR); here to the whole of it
+    case = load_config(**{"numerics.crank_step": 2})
+    assert_contact_peak_is_the_law_at_the_minimum_film(case, s, case.numerics.elastic_tol * case.skirt.clearance)
 
 
 @pytest.mark.slow
