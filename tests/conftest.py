@@ -25,12 +25,44 @@ def _load_examples():
 
 _load_examples()
 
+import numpy as np
 import pytest
 
 from examples.presets import COARSE as _COARSE, RIGID  # noqa: E402
 
 # the cycle tests run the rigid calibration at coarse settings; test_elastic.py the elastic case
 COARSE = {**_COARSE, **RIGID}
+
+
+def johnson_approach(P, E, amplitude, wavelength):
+    """The approach ``delta = (Omega - h)/Omega`` that Johnson's law, the paper's eq. 10 as
+    docs/model.md prints it with its constants k_1 = 0.635 and k_2 = 1.0556, gives a contact
+    pressure ``P`` [Pa]: ``(P/E) [-k_1 ln((P/E) lambda/(4 Omega)) + k_2]``, 0 where P = 0. An
+    explicit evaluation written here, to check the code's roots of the law against."""
+    u = np.asarray(P, float) / E
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(u > 0, u * (-0.635 * np.log(u * wavelength / (4 * amplitude)) + 1.0556), 0.0)
+
+
+def stroke(beta, r, l):
+    """The piston's distance below TDC [m] at crank angle ``beta`` [rad], crank radius ``r`` and
+    rod length ``l`` [m]: the crank slider's closed form, written here."""
+    return r * (1 - np.cos(beta)) + l - np.sqrt(l ** 2 - (r * np.sin(beta)) ** 2)
+
+
+def friction_work(F, crank_deg, step_deg, r, l):
+    """``(work, low, high)`` of a periodic friction force series ``F`` [N] at the crank angles
+    ``crank_deg``: the work of eq. 15, int |F| |ds|, by quadrature in the displacement (|F| times
+    the stroke each step covers between its half-angles, ``stroke``), not in time as the code
+    does (the two differ by (d beta)^2/24 of it, 2e-4 at 4 deg steps); and the bounds that the
+    paper's eq. 17 reading, sum |F| s(d beta), must lie within whatever the forces: the work
+    times s(d beta) over the longest step's travel below, n s(d beta) max |F| above."""
+    b, db = np.radians(np.asarray(crank_deg, float)), np.radians(step_deg)
+    travel = np.abs(stroke(b + db / 2, r, l) - stroke(b - db / 2, r, l))
+    F = np.abs(np.asarray(F, float))
+    work = float(np.sum(F * travel))
+    s_db = float(stroke(db, r, l))
+    return work, work * s_db / travel.max(), F.size * s_db * F.max()
 
 
 @pytest.fixture(scope="session")

@@ -383,7 +383,7 @@ class Simulation:
         the fine cycles start near their periodic state. ``start`` reports the grid, its cycles
         and its time; a start grid that fails to become periodic leaves the run to start from
         rest."""
-        from ..film.skirt import parse_grid
+        from ..grid import parse_grid
 
         nu = self.case.numerics
         nt, ny = self.grid.theta.size, self.grid.y.size
@@ -437,7 +437,7 @@ def coarse_run(case, grid, build_progress=True):
     time."""
     import time
 
-    from ..film.skirt import parse_grid
+    from ..grid import parse_grid
 
     nu, co = case.numerics, case.compliance
     if co.fe_grid not in ("auto", "film") and any(a > b for a, b in zip(parse_grid(co.fe_grid), grid)):
@@ -457,7 +457,7 @@ def interpolated_state(coarse: Simulation, grid, c) -> StepState | None:
     """The final state of the ``coarse`` run on the finer ``grid`` (clearance ``c`` [m]): the
     eccentricities as they are, the fields (skirt and barrel openings, fill fraction,
     pressures) bilinearly, the film rebuilt from them; None where that film would close."""
-    from ..film.skirt import tensor_interpolation
+    from ..grid import tensor_interpolation
 
     cs = coarse.final_state
     shape = (grid.theta.size, grid.y.size)
@@ -487,14 +487,14 @@ def interpolated_state(coarse: Simulation, grid, c) -> StepState | None:
 
 def auto_start_grid(nt, ny):
     """The grid ``numerics.start_grid = "auto"`` starts an ``nt x ny`` grid from: every second
-    node (``film.skirt.coarsened``, 145x81 -> 73x41) where that grid is above
+    node (``grid.coarsened``, 145x81 -> 73x41) where that grid is above
     ``START_MAX_NODES`` (it then starts from its own coarser one), else the finest subsampled
     grid within it (73x41 -> 37x21). Each level's periodic cycle is a few of the next level's
     cycles' work (N^1.2 a step) and starts it closer to its own than a jump of two levels
     would (145x81 from 37x21: 2 cycles on 145x81). A level with fewer than ``MIN_GRID`` nodes
     along an axis is none: the grid itself is returned (it starts from rest)."""
     from ..config import MIN_GRID
-    from ..film.skirt import coarsened
+    from ..grid import coarsened
 
     half = (-(-(nt - 1) // 2) + 1, -(-(ny - 1) // 2) + 1)
     start = coarsened(nt, ny, half[0] * half[1] if half[0] * half[1] > T.START_MAX_NODES else T.START_MAX_NODES)

@@ -138,7 +138,7 @@ def _loading(elasticity):
 
 def barrel_contact(h1, P0, law, elasticity, tol, mask, max_iter=None):
     """Contact pressure ``P`` [Pa] and its opening ``d_c = C_k (P A)`` [m] for the film
-    ``h1 + d_c`` (module docstring), with ``law`` a :class:`~taichi_lube.contact.Johnson`.
+    ``h1 + d_c`` (module docstring), with ``law`` a :class:`~taichi_lube.solid.contact.Johnson`.
 
     In the pressure, where eq. 10 is explicit, the conditions are: on contact nodes
     ``R(P) = h1 + C_k A P - Omega (1 - delta(P)) = 0``, elsewhere ``P = 0`` and ``R >= 0``.
@@ -257,7 +257,7 @@ class Preconditioner:
     response at the film ``h``, solution ``sol``, and S = dh/dx the contact's
     (``contact_response``: the identity away from contact).
 
-    With the film's linearisation ``lin`` (``reynolds.film_linearisation``: M_f z = -B dh, p = E z)
+    With the film's linearisation ``lin`` (``film.linearise``: M_f z = -B dh, p = E z)
     M = I + U M_f^-1 B S with U = C_s A E. Two ways to invert it by Woodbury:
 
     - exact (``rank_tol`` None): M^-1 = I - U (M_f + B S U)^-1 B S, one dense LU of the active
