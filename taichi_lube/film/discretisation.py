@@ -90,7 +90,7 @@ class Discretisation:
     """The residual's scale [m/s]: the largest source term (see ``assemble``)."""
 
 
-# --------------------------------------------------------------------------- numpy forms
+# --------------------------------------------------------------------------- the host side
 
 def faces(k, hc, u, axis, periodic):
     """Face conductance and Couette coefficient along ``axis`` (length n+1 on that axis)."""
@@ -110,56 +110,33 @@ def faces(k, hc, u, axis, periodic):
     return np.ascontiguousarray(np.moveaxis(kf, 0, axis)), np.ascontiguousarray(np.moveaxis(hf, 0, axis))
 
 
-def assemble(h, U, transient, *, mu, ax, ay, cavitation, p_cav, g_in, flow_factors, fixed_mask,
-             p_fixed) -> tuple[Discretisation, "Stencil"]:
-    """The coefficients and stencil of the film ``h`` [m] (inputs already validated:
-    ``problem.FilmProblem`` does that once). ``U`` (Ux, Uy) [m/s]; ``transient`` a
+def assemble(problem, h, U, transient) -> tuple[Discretisation, "Stencil"]:
+    """The coefficients and stencil of ``problem`` (a ``problem.FilmProblem``, its inputs
+    validated once there) at the film ``h`` [m]; ``U`` (Ux, Uy) [m/s]; ``transient`` a
     ``problem.Transient``, None when steady.
 
     The residual's scale is the largest source term: the balance with p = 0 and g = 1 on the
     free nodes (Couette, squeeze and fixed-pressure contributions)."""
-    cav = cavitation
+    cav, ax, ay = problem.cavitation, problem.x, problem.y
     nx, ny = h.shape
-    ffv = flow_factors(h)
+    ffv = problem.flow_factors(h)
     if not isinstance(ffv, FlowFactors):
         raise ValueError(f"flow_factors: the model must return FlowFactors, got {type(ffv).__name__}")
     for name in ("phi_x", "phi_y", "hc_x", "hc_y"):
         arr = as_float_array(f"flow_factors.{name}", getattr(ffv, name), h.shape)
         if np.any(arr < 0.0):
             raise ValueError(f"flow_factors.{name}: negative values (min {arr.min():g})")
-    base = h ** 3 / (12.0 * mu)
+    base = h ** 3 / (12.0 * problem.mu)
     kx, hx = faces(ffv.phi_x * base, ffv.hc_x, U[0], 0, ax.periodic)
     ky, hy = faces(ffv.phi_y * base, ffv.hc_y, U[1], 1, ay.periodic)
-    if transient is None:
-        sq = np.zeros_like(h)
-        s0 = np.zeros_like(h)
-    else:
-        c_now, c_old, c_older = transient.coefficients
-        sq = c_now * h
-        s0 = c_old * transient.g_old * transient.h_old
-        if c_older:
-            s0 = s0 + c_older * transient.g_older * transient.h_older
-
-    fixed = np.zeros((nx, ny), dtype=np.int32)
-    pf = np.zeros((nx, ny))
-    if fixed_mask is not None:
-        fixed[fixed_mask] = 1
-        pf[fixed_mask] = np.broadcast_to(p_fixed, h.shape)[fixed_mask]
-    # edges in the order y then x, so a corner shared by two fixed edges takes x's value
-    for axis, a in ((1, ay), (0, ax)):
-        for idx, val in ((0, a.lo), (-1, a.hi)):
-            if val is None:
-                continue
-            sl = [slice(None), slice(None)]
-            sl[axis] = idx
-            fixed[tuple(sl)] = 1
-            pf[tuple(sl)] = val
-    d = Discretisation(kx, ky, hx, hy, sq, s0, fixed, pf, ax, ay, float(g_in), MODES[cav],
-                       float(p_cav), cav == "half-sommerfeld")
+    sq, s0 = _squeeze(h, transient)
+    fixed, pf = _fixed_nodes(h.shape, ax, ay, problem.fixed, problem.p_fixed)
+    d = Discretisation(kx, ky, hx, hy, sq, s0, fixed, pf, ax, ay, float(problem.g_in), MODES[cav],
+                       float(problem.p_cav), cav == "half-sommerfeld")
     st = stencil(d)
     free = fixed == 0
     p_src = np.where(free, 0.0, pf)
-    g_src = np.where(free, 1.0, g_in)
+    g_src = np.where(free, 1.0, problem.g_in)
     f = np.abs(balance(st, p_src, g_src))[free]
     # the net source can be a cancellation (a film that barely moves: h/dt - h_old/dt), whose
     # round-off a residual relative to it could never get below; floor it at GROSS_FLOOR of
@@ -169,53 +146,40 @@ def assemble(h, U, transient, *, mu, ax, ay, cavitation, p_cav, g_in, flow_facto
     return Discretisation(**{**d.__dict__, "scale": scale if scale > 0.0 else 1e-300}), st
 
 
-def neighbours(a: Axis):
-    """(low neighbours, high neighbours, inverse control-volume widths [1/m]) along one axis:
-    off a bounded edge the neighbour is the node itself and the cell half wide; an axis of
-    one node contributes nothing. Taichi form: ``axis_neighbours_ti``."""
-    idx = np.arange(a.n)
-    lo, hi = idx - 1, idx + 1
-    inv_w = np.full(a.n, 1.0 / a.d)
-    if a.periodic:
-        lo %= a.n
-        hi %= a.n
-    else:
-        lo[0] = 0
-        hi[-1] = a.n - 1
-        inv_w[0] = inv_w[-1] = 2.0 / a.d
-    if a.n == 1:
-        inv_w[:] = 0.0
-    return lo, hi, inv_w
+def _squeeze(h, transient):
+    """(sq, s0) of the module docstring: c_now h, and the older states' part."""
+    if transient is None:
+        return np.zeros_like(h), np.zeros_like(h)
+    c_now, c_old, c_older = transient.coefficients
+    s0 = c_old * transient.g_old * transient.h_old
+    if c_older:
+        s0 = s0 + c_older * transient.g_older * transient.h_older
+    return c_now * h, s0
 
 
-def couette_axis(bP, rc, hf_lo, hf_hi, w, axis, a: Axis, g_in):
-    """Couette terms of one axis: adds the node's own outflow to ``bP`` and the edge inflow
-    of ``g_in`` to ``rc`` (in place), and returns the neighbour coefficients (c_lo, c_hi).
-    ``hf_lo``/``hf_hi``: the low and high faces' U/2 hc (> 0: flow toward +); an outflow face
-    carries g_P, an inflow face the upwind neighbour's g, or g_in through a bounded edge.
-    Taichi form: ``couette_axis_ti``."""
-    edge_hi = np.zeros(hf_hi.shape, bool)
-    edge_lo = np.zeros(hf_lo.shape, bool)
-    if not a.periodic:
-        sl = [slice(None), slice(None)]
-        sl[axis] = -1
-        edge_hi[tuple(sl)] = True
-        sl[axis] = 0
-        edge_lo[tuple(sl)] = True
-    out_hi = hf_hi > 0.0
-    bP += np.where(out_hi, w * hf_hi, 0.0)
-    c_hi = np.where(~out_hi & ~edge_hi, w * hf_hi, 0.0)
-    rc -= np.where(~out_hi & edge_hi, w * hf_hi * g_in, 0.0)
-    in_lo = hf_lo > 0.0
-    c_lo = np.where(in_lo & ~edge_lo, -w * hf_lo, 0.0)
-    rc += np.where(in_lo & edge_lo, w * hf_lo * g_in, 0.0)
-    bP -= np.where(~in_lo, w * hf_lo, 0.0)
-    return c_lo, c_hi
+def _fixed_nodes(shape, ax: Axis, ay: Axis, mask, p_fixed):
+    """(fixed int32 mask, prescribed pressure [Pa]) of the fixed nodes and the fixed edges."""
+    fixed = np.zeros(shape, dtype=np.int32)
+    pf = np.zeros(shape)
+    if mask is not None:
+        fixed[mask] = 1
+        pf[mask] = np.broadcast_to(p_fixed, shape)[mask]
+    # edges in the order y then x, so a corner shared by two fixed edges takes x's value
+    for axis, a in ((1, ay), (0, ax)):
+        for idx, val in ((0, a.lo), (-1, a.hi)):
+            if val is None:
+                continue
+            sl = [slice(None), slice(None)]
+            sl[axis] = idx
+            fixed[tuple(sl)] = 1
+            pf[tuple(sl)] = val
+    return fixed, pf
 
 
 @dataclass(frozen=True)
 class Stencil:
-    """R(p, g) = sum aX p_X - aP p - sum cX g_X - bP g + rc at every node (X in E, W, N, S)."""
+    """R(p, g) = sum aX p_X - aP p - sum cX g_X - bP g + rc at every node (X in E, W, N, S);
+    iw, ie (js, jn) the neighbours along x (y). Filled by ``kernels.fill_stencil``."""
 
     iw: np.ndarray
     ie: np.ndarray
@@ -234,60 +198,46 @@ class Stencil:
     rc: np.ndarray
 
 
+def film_pack(d: Discretisation, p, g, s0=None, fixed=None):
+    """``d`` as the kernels' ``Film`` argument pack, on the state arrays ``p``, ``g`` (updated in
+    place); ``s0``, ``fixed``: another source or mask than ``d``'s (the multigrid's levels)."""
+    from .. import runtime
+
+    runtime.ensure_init()
+    return Film(p=p, g=g, kx=d.kx, ky=d.ky, hx=d.hx, hy=d.hy, sq=d.sq, s0=d.s0 if s0 is None else s0,
+                fixed=d.fixed if fixed is None else fixed, inv_dx=1.0 / d.x.d, inv_dy=1.0 / d.y.d,
+                g_in=d.g_in, p_cav=d.p_cav)
+
+
 def stencil(d: Discretisation) -> Stencil:
-    """Every node's terms of the balance: pressure conductances aX = k_face inv_w / d, aP their
-    sum, and the Couette and squeeze terms (``couette_axis``). Taichi form: ``node_terms_ti``,
-    which gives R0, aP, bP of one node from its neighbours' current values."""
-    ax, ay = d.x, d.y
-    iw, ie, wx = neighbours(ax)
-    js, jn, wy = neighbours(ay)
-    wx = wx[:, None]
-    wy = wy[None, :]
-    aW = wx / ax.d * d.kx[:-1]
-    aE = wx / ax.d * d.kx[1:]
-    aS = wy / ay.d * d.ky[:, :-1]
-    aN = wy / ay.d * d.ky[:, 1:]
-    aP = aE + aW + aN + aS
-    bP = d.sq.copy()
-    rc = d.s0.copy()
-    cW, cE = couette_axis(bP, rc, d.hx[:-1], d.hx[1:], wx, 0, ax, d.g_in)
-    cS, cN = couette_axis(bP, rc, d.hy[:, :-1], d.hy[:, 1:], wy, 1, ay, d.g_in)
-    return Stencil(iw, ie, js, jn, aE, aW, aN, aS, aP, cE, cW, cN, cS, bP, rc)
+    """Every node's terms of the balance, from the kernels' definition (``kernels.fill_stencil``)."""
+    from . import kernels
 
-
-def r0(st: Stencil, p, g):
-    """Everything in R except the node's own p and g terms."""
-    return (st.aE * p[st.ie, :] + st.aW * p[st.iw, :] + st.aN * p[:, st.jn] + st.aS * p[:, st.js]
-            - st.cE * g[st.ie, :] - st.cW * g[st.iw, :] - st.cN * g[:, st.jn] - st.cS * g[:, st.js]
-            + st.rc)
+    nx, ny = d.fixed.shape
+    z = np.zeros((nx, ny))
+    st = Stencil(*(np.zeros(n, np.int32) for n in (nx, nx, ny, ny)), *(np.zeros((nx, ny)) for _ in range(11)))
+    kernels.fill_stencil(film_pack(d, z, z), int(d.x.periodic), int(d.y.periodic),
+                         kernels.StencilArrays(**st.__dict__))
+    return st
 
 
 def balance(st: Stencil, p, g):
-    """R(p, g) [m/s] at every node (fixed nodes included: their rows are not equations)."""
-    return r0(st, p, g) - st.aP * p - st.bP * g
+    """R(p, g) [m/s] at every node from the assembled stencil (fixed nodes included: their rows
+    are not equations)."""
+    return (st.aE * p[st.ie, :] + st.aW * p[st.iw, :] + st.aN * p[:, st.jn] + st.aS * p[:, st.js]
+            - st.cE * g[st.ie, :] - st.cW * g[st.iw, :] - st.cN * g[:, st.jn] - st.cS * g[:, st.js]
+            + st.rc - st.aP * p - st.bP * g)
 
 
-def local_solution(R0, aP, bP, g, mode, p_cav):
-    """Unrelaxed solution (p_loc, g_loc) of each node's own balance with its neighbours frozen
-    (``mode`` 1 or 2; the Taichi form is ``local_solution_ti``)."""
-    p_ff = (R0 - bP) / aP              # full film, g = 1
-    if mode == MODE_PROJECTED:
-        return np.maximum(p_ff, p_cav), np.ones_like(p_ff)
-    cav = p_ff < p_cav
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g_cav = np.clip((R0 - aP * p_cav) / bP, 0.0, 1.0)
-    return np.where(cav, p_cav, p_ff), np.where(cav, np.where(bP > 0.0, g_cav, g), 1.0)
+def residual_field(d: Discretisation, p, g):
+    """Absolute residual [m/s] at each free node (0 on fixed ones), the kernels' definition
+    (``kernels.residual_magnitude``)."""
+    from . import kernels
 
-
-def residual_field(d: Discretisation, st: Stencil, p, g):
-    """Absolute residual [m/s] at each free node (0 on fixed ones), the kernels' definition."""
-    R0 = r0(st, p, g)
-    if d.mode == MODE_LINEAR:
-        r = np.abs(R0 - st.aP * p - st.bP * g)
-    else:
-        p_loc, g_loc = local_solution(R0, st.aP, st.bP, g, d.mode, d.p_cav)
-        r = np.abs(st.aP * (p_loc - p) + st.bP * (g_loc - g))
-    return np.where(d.fixed == 0, r, 0.0)
+    r = np.zeros(d.fixed.shape)
+    kernels.residual_magnitude(film_pack(d, np.ascontiguousarray(p, float), np.ascontiguousarray(g, float)),
+                               int(d.x.periodic), int(d.y.periodic), d.mode, r)
+    return r
 
 
 def sparse_operators(d: Discretisation, st: Stencil):
@@ -346,6 +296,27 @@ def omega_for(ax: Axis, ay: Axis, mode: int) -> float:
 
 # --------------------------------------------------------------------------- Taichi forms
 
+F64_1D = ti.types.ndarray(dtype=ti.f64, ndim=1)
+F64_2D = ti.types.ndarray(dtype=ti.f64, ndim=2)
+F64_3D = ti.types.ndarray(dtype=ti.f64, ndim=3)
+I32_1D = ti.types.ndarray(dtype=ti.i32, ndim=1)
+I32_2D = ti.types.ndarray(dtype=ti.i32, ndim=2)
+
+Film = ti.types.argpack(p=F64_2D, g=F64_2D, kx=F64_2D, ky=F64_2D, hx=F64_2D, hy=F64_2D, sq=F64_2D,
+                        s0=F64_2D, fixed=I32_2D, inv_dx=ti.f64, inv_dy=ti.f64, g_in=ti.f64, p_cav=ti.f64)
+"""One discretisation's arrays as one kernel argument (a Taichi argument pack; the layout of the
+module docstring; ``fixed`` the nodes the kernels leave alone, ``s0`` the source they see).
+Building one costs about two kernel launches, so whoever solves builds it once per solve
+(``workspace.py``). Taichi 1.7 cannot take two packs with the same member names in one kernel:
+a kernel takes one ``Film``, other arrays beside it."""
+
+OUTFLOW = 0
+INFLOW = 1
+EDGE = 2
+"""What carries the Couette flux through a face of a node: the node's own g (the flow leaves),
+the upwind neighbour's g (it enters), or ``g_in`` (it enters through a bounded edge)."""
+
+
 @ti.func
 def axis_neighbours_ti(i, n, periodic, inv_d):
     """(low neighbour, high neighbour, inverse control-volume width) along one axis.
@@ -374,55 +345,85 @@ def axis_neighbours_ti(i, n, periodic, inv_d):
 
 
 @ti.func
-def couette_axis_ti(g: ti.template(), i_lo, j_lo, i_hi, j_hi, h_lo, h_hi, k, n, periodic, inv_w, g_in):
-    """Couette terms of one axis: (part of R0, part of bP).
+def couette_face_ti(h, hi_face: ti.template(), inner, inv_w):
+    """(carrier, f) of one face of a node: the Couette coefficient ``h`` = U/2 hc of the face
+    (> 0: flow toward +) enters R as ``f`` times the carried g (``OUTFLOW``: the node's own,
+    ``INFLOW``: the neighbour's across the face, ``EDGE``: g_in), f = -inv_w h on the high face
+    (flux out), +inv_w h on the low one (flux in). ``inner``: the face has a neighbour (not a
+    bounded edge)."""
+    toward = h > 0.0
+    f = inv_w * h
+    if ti.static(hi_face):
+        toward = not toward
+        f = -f
+    kind = OUTFLOW
+    if toward:
+        kind = EDGE
+        if inner:
+            kind = INFLOW
+    return kind, f
 
-    ``h_lo``/``h_hi``: the low and high faces' coefficients U/2 hc (> 0: flow toward +); ``k`` is
-    the node's index along the axis of ``n`` nodes;
-    an outflow face carries g_P (into bP), an inflow face the upwind neighbour's g (read only
-    then: this kernel is load-bound), or g_in on a domain edge that is not periodic.
-    """
+
+@ti.func
+def couette_axis_ti(F: ti.template(), i, j, axis: ti.template(), lo, hi, inv_w, periodic):
+    """Couette terms of one axis of node (i, j): (part of R0, part of bP), the faces' carriers
+    by ``couette_face_ti``; ``lo``/``hi`` the neighbours along ``axis``. The neighbour's g is read
+    only where it carries the flux (the sweeps are load-bound)."""
+    k = i if ti.static(axis == 0) else j
+    n = F.p.shape[axis]
+    h_lo = F.hx[i, j] if ti.static(axis == 0) else F.hy[i, j]
+    h_hi = F.hx[i + 1, j] if ti.static(axis == 0) else F.hy[i, j + 1]
     dR = 0.0
     dB = 0.0
-    if h_hi > 0.0:
-        dB += inv_w * h_hi
+    kind, f = couette_face_ti(h_hi, True, periodic == 1 or k < n - 1, inv_w)
+    if kind == OUTFLOW:
+        dB -= f
     else:
-        gh = g_in
-        if periodic == 1 or k < n - 1:
-            gh = g[i_hi, j_hi]
-        dR -= inv_w * h_hi * gh
-    if h_lo > 0.0:
-        gl = g_in
-        if periodic == 1 or k > 0:
-            gl = g[i_lo, j_lo]
-        dR += inv_w * h_lo * gl
+        gh = F.g_in
+        if kind == INFLOW:
+            gh = F.g[hi, j] if ti.static(axis == 0) else F.g[i, hi]
+        dR += f * gh
+    kind, f = couette_face_ti(h_lo, False, periodic == 1 or k > 0, inv_w)
+    if kind == OUTFLOW:
+        dB -= f
     else:
-        dB -= inv_w * h_lo
+        gl = F.g_in
+        if kind == INFLOW:
+            gl = F.g[lo, j] if ti.static(axis == 0) else F.g[i, lo]
+        dR += f * gl
     return dR, dB
 
 
 @ti.func
-def node_terms_ti(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
-                hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
-                inv_dx, inv_dy, px, py, g_in):
-    """(R0, aP, bP) of node (i, j) from the current neighbour values."""
-    iw, ie, inv_wx = axis_neighbours_ti(i, p.shape[0], px, inv_dx)
-    js, jn, inv_wy = axis_neighbours_ti(j, p.shape[1], py, inv_dy)
-    kw = kx[i, j]
-    ke = kx[i + 1, j]
-    ks = ky[i, j]
-    kn = ky[i, j + 1]
-    sx = inv_wx * inv_dx
-    sy = inv_wy * inv_dy
-    aP = sx * (ke + kw) + sy * (kn + ks)
-    R0 = sx * (ke * p[ie, j] + kw * p[iw, j]) + sy * (kn * p[i, jn] + ks * p[i, js]) + s0[i, j]
-    bP = sq[i, j]
+def node_cell_ti(F: ti.template(), i, j, px, py):
+    """(iw, ie, js, jn, inv_wx, inv_wy) of node (i, j): its neighbours and control-volume widths."""
+    iw, ie, inv_wx = axis_neighbours_ti(i, F.p.shape[0], px, F.inv_dx)
+    js, jn, inv_wy = axis_neighbours_ti(j, F.p.shape[1], py, F.inv_dy)
+    return iw, ie, js, jn, inv_wx, inv_wy
 
+
+@ti.func
+def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template()):
+    """(R0, aP, bP) of node (i, j) from the current neighbour values: the pressure conductances
+    aX = k_face inv_w / d, aP their sum, the Couette terms (``couette_axis_ti``) and the squeeze
+    (bP += c_now h, R0 += the older states' part; ``source`` False: without ``s0``)."""
+    iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
+    kw = F.kx[i, j]
+    ke = F.kx[i + 1, j]
+    ks = F.ky[i, j]
+    kn = F.ky[i, j + 1]
+    sx = inv_wx * F.inv_dx
+    sy = inv_wy * F.inv_dy
+    aP = sx * (ke + kw) + sy * (kn + ks)
+    R0 = sx * (ke * F.p[ie, j] + kw * F.p[iw, j]) + sy * (kn * F.p[i, jn] + ks * F.p[i, js])
+    if ti.static(source):
+        R0 += F.s0[i, j]
+    bP = F.sq[i, j]
     # Couette fluxes F = H * g_upwind through each face; R gets -(F_out - F_in).
-    dR, dB = couette_axis_ti(g, iw, j, ie, j, hx[i, j], hx[i + 1, j], i, p.shape[0], px, inv_wx, g_in)
+    dR, dB = couette_axis_ti(F, i, j, 0, iw, ie, inv_wx, px)
     R0 += dR
     bP += dB
-    dR, dB = couette_axis_ti(g, i, js, i, jn, hy[i, j], hy[i, j + 1], j, p.shape[1], py, inv_wy, g_in)
+    dR, dB = couette_axis_ti(F, i, j, 1, js, jn, inv_wy, py)
     R0 += dR
     bP += dB
     return R0, aP, bP
@@ -443,4 +444,3 @@ def local_solution_ti(R0, aP, bP, p_old, g_old, mode, p_cav):
             if bP > 0.0:
                 g_loc = ti.min(ti.max((R0 - aP * p_cav) / bP, 0.0), 1.0)
     return p_loc, g_loc
-

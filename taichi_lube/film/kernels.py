@@ -1,69 +1,74 @@
 """The film's Taichi kernels, driven by thin Python in ``solvers.py`` and ``multigrid.py``.
 
 Reynolds / cavitation: the terms of the balance are ``discretisation.py``'s Taichi forms, inlined
-here; this module holds the sweeps, the residuals and the multigrid transfers.
+here; this module holds the sweeps, the residuals, the stencil the host paths assemble from and
+the multigrid transfers.
 
-Arrays (float64, C-ordered; ``fixed`` int32), their layout and the balance ``R0 - aP p - bP g``
-are those of ``discretisation.py``; ``p`` and ``g`` are updated in place.
+A kernel takes the discretisation as one ``discretisation.Film`` argument pack (float64,
+C-ordered arrays; ``fixed`` int32), the edges (``px``, ``py``: 1 periodic) and the cavitation
+``mode``, compiled in where the sweeps are hot; ``p`` and ``g`` are updated in place.
 """
 
+from typing import NamedTuple
 
 from .. import runtime  # noqa: F401  (sets Taichi's environment before the import below)
-from .discretisation import MODE_JFO, MODE_LINEAR
+from .discretisation import (F64_1D, F64_2D, F64_3D, I32_1D, I32_2D, INFLOW, MODE_JFO, MODE_LINEAR,
+                             OUTFLOW, Film, couette_face_ti, node_cell_ti)
 from .discretisation import local_solution_ti as _local_solution
 from .discretisation import node_terms_ti as _node_terms
 
 import taichi as ti  # noqa: E402
 
-F64_1D = ti.types.ndarray(dtype=ti.f64, ndim=1)
-F64_2D = ti.types.ndarray(dtype=ti.f64, ndim=2)
-I32_1D = ti.types.ndarray(dtype=ti.i32, ndim=1)
-I32_2D = ti.types.ndarray(dtype=ti.i32, ndim=2)
+Stop = ti.types.struct(tol_abs=ti.f64, max_sweeps=ti.i32, check_every=ti.i32)
+"""When ``reynolds_solve_serial`` stops: max |residual| [m/s] reached, or sweeps done (a
+residual check every ``check_every``)."""
+
+
+class Sweeps(NamedTuple):
+    """What one ``reynolds_smooth`` launch does (compiled in): ``n`` sweeps, then the signed
+    residual field if ``residual``; ``stream``: the streamed sweep (CPU), else a parallel loop
+    per colour (GPU)."""
+
+    n: int
+    residual: bool
+    stream: bool
 
 
 @ti.func
-def _update(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
-            hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
-            inv_dx, inv_dy, px, py, g_in, mode, omega, p_cav):
-    R0, aP, bP = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in)
-    p_loc, g_loc = _local_solution(R0, aP, bP, p[i, j], g[i, j], mode, p_cav)
+def _update(F: ti.template(), i, j, px, py, mode, omega):
+    R0, aP, bP = _node_terms(F, i, j, px, py, True)
+    p_loc, g_loc = _local_solution(R0, aP, bP, F.p[i, j], F.g[i, j], mode, F.p_cav)
     if mode == MODE_LINEAR:
-        p[i, j] = p[i, j] + omega * (p_loc - p[i, j])
-    elif g_loc < 1.0 or p_loc <= p_cav:
+        F.p[i, j] = F.p[i, j] + omega * (p_loc - F.p[i, j])
+    elif g_loc < 1.0 or p_loc <= F.p_cav:
         # cavitated (JFO) or held at p_cav (projection): no over-relaxation of the switch
-        p[i, j] = p_loc
-        g[i, j] = g_loc
+        F.p[i, j] = p_loc
+        F.g[i, j] = g_loc
     else:
-        p[i, j] = ti.max(p[i, j] + omega * (p_loc - p[i, j]), p_cav)
-        g[i, j] = 1.0
+        F.p[i, j] = ti.max(F.p[i, j] + omega * (p_loc - F.p[i, j]), F.p_cav)
+        F.g[i, j] = 1.0
 
 
 @ti.func
-def _red_black(mx, my, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
-               hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
-               fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, omega, p_cav):
+def _red_black(F: ti.template(), mx, my, px, py, mode, omega):
     """One red-black sweep of the first mx x my nodes, each colour a parallel loop (inlined at
     a kernel's top level)."""
     for colour in ti.static(range(2)):
         for i, jj in ti.ndrange(mx, (my + 1) // 2):
             j = 2 * jj + (i + colour) % 2
-            if j < my and fixed[i, j] == 0:
-                _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
-                        mode, omega, p_cav)
+            if j < my and F.fixed[i, j] == 0:
+                _update(F, i, j, px, py, mode, omega)
 
 
 @ti.func
-def _row(i, colour, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
-         hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
-         fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, omega, p_cav):
+def _row(F: ti.template(), i, colour, px, py, mode, omega):
     """The nodes of one colour ((i + j) % 2 == colour) of row i, in order along j (serial)."""
-    ny = p.shape[1]
+    ny = F.p.shape[1]
     j0 = (i + colour) % 2
     for jj in range((ny - j0 + 1) // 2):
         j = j0 + 2 * jj
-        if fixed[i, j] == 0:
-            _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
-                    mode, omega, p_cav)
+        if F.fixed[i, j] == 0:
+            _update(F, i, j, px, py, mode, omega)
 
 
 _TASK = 512
@@ -76,9 +81,7 @@ def _rows_of(c, n_chunk, nx):
 
 
 @ti.func
-def _streamed(n_chunk, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
-              hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
-              fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, omega, p_cav):
+def _streamed(F: ti.template(), n_chunk, px, py, mode, omega):
     """One red-black sweep streamed through memory once, the rows cut into ``n_chunk`` blocks
     run in parallel (inlined at a kernel's top level).
 
@@ -89,7 +92,7 @@ def _streamed(n_chunk, p: ti.template(), g: ti.template(), kx: ti.template(), ky
     black node only new red ones: the iterates of the two-pass sweep, bit for bit. Needs a
     consistent colouring (no periodic axis with an odd node count).
     """
-    nx = p.shape[0]
+    nx = F.p.shape[0]
     # Taichi's CPU range-for hands each thread at least 512 iterations (block_dim is for
     # GPUs), so a loop over a few blocks would run on one thread: one block per 512 iterations.
     for q in range(n_chunk * _TASK):
@@ -97,11 +100,9 @@ def _streamed(n_chunk, p: ti.template(), g: ti.template(), kx: ti.template(), ky
             continue
         a, b = _rows_of(q // _TASK, n_chunk, nx)
         for i in range(a, b):
-            _row(i, 0, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
-                 mode, omega, p_cav)
+            _row(F, i, 0, px, py, mode, omega)
             if i - 1 > a:
-                _row(i - 1, 1, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
-                     g_in, mode, omega, p_cav)
+                _row(F, i - 1, 1, px, py, mode, omega)
     for q in range(2 * n_chunk * _TASK):
         if q % _TASK != 0:
             continue
@@ -109,36 +110,28 @@ def _streamed(n_chunk, p: ti.template(), g: ti.template(), kx: ti.template(), ky
         a, b = _rows_of(k // 2, n_chunk, nx)
         i = a if k % 2 == 0 else b - 1
         if k % 2 == 0 or b - 1 > a:
-            _row(i, 1, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
-                 mode, omega, p_cav)
+            _row(F, i, 1, px, py, mode, omega)
 
 
 @ti.kernel
-def reynolds_sweep(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
-                   sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                   px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(), omega: ti.f64,
-                   p_cav: ti.f64):
+def reynolds_sweep(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64):
     """One parallel red-black sweep.
 
     On a periodic axis with an odd node count the last column (row) would meet its own
     colour across the wrap: it is left out here and updated by ``reynolds_sweep_leftover``.
     """
-    nx = p.shape[0]
-    ny = p.shape[1]
+    nx = F.p.shape[0]
+    ny = F.p.shape[1]
     mx = nx - 1 if (px == 1 and nx % 2 == 1) else nx
     my = ny - 1 if (py == 1 and ny % 2 == 1) else ny
-    _red_black(mx, my, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in, mode,
-               omega, p_cav)
+    _red_black(F, mx, my, px, py, mode, omega)
 
 
 @ti.kernel
-def reynolds_sweep_leftover(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
-                            hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
-                            inv_dy: ti.f64, px: ti.template(), py: ti.template(), g_in: ti.f64,
-                            mode: ti.template(), omega: ti.f64, p_cav: ti.f64):
+def reynolds_sweep_leftover(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64):
     """Serial update of the last column/row that ``reynolds_sweep`` leaves out."""
-    nx = p.shape[0]
-    ny = p.shape[1]
+    nx = F.p.shape[0]
+    ny = F.p.shape[1]
     odd_x = px == 1 and nx % 2 == 1
     odd_y = py == 1 and ny % 2 == 1
     ti.loop_config(serialize=True)
@@ -150,23 +143,19 @@ def reynolds_sweep_leftover(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F6
             i = k - ny
             j = ny - 1
             ok = odd_y and i < (nx - 1 if odd_x else nx)
-        if ok and fixed[i, j] == 0:
-            _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
-                    mode, omega, p_cav)
+        if ok and F.fixed[i, j] == 0:
+            _update(F, i, j, px, py, mode, omega)
 
 
 @ti.kernel
-def reynolds_sweep_downstream(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
-                              hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
-                              inv_dy: ti.f64, px: ti.template(), py: ti.template(), g_in: ti.f64,
-                              mode: ti.template(), omega: ti.f64, p_cav: ti.f64, axis: ti.i32,
-                              forward: ti.i32):
+def reynolds_sweep_downstream(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
+                              axis: ti.i32, forward: ti.i32):
     """One Gauss-Seidel sweep in the order of the Couette flow: lines across the flow in
     parallel, each marched downstream along ``axis`` (0: x, 1: y; ``forward``: toward +).
     The fill fraction of a cavitated zone is carried by the flow alone, so one such sweep
     carries it the zone's whole length, where a red-black sweep moves it two nodes."""
-    nx = p.shape[0]
-    ny = p.shape[1]
+    nx = F.p.shape[0]
+    ny = F.p.shape[1]
     n_line = ny if axis == 0 else nx
     n_march = nx if axis == 0 else ny
     for line in range(n_line):
@@ -174,33 +163,34 @@ def reynolds_sweep_downstream(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: 
             k = s if forward == 1 else n_march - 1 - s
             i = k if axis == 0 else line
             j = line if axis == 0 else k
-            if fixed[i, j] == 0:
-                _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in,
-                        mode, omega, p_cav)
+            if F.fixed[i, j] == 0:
+                _update(F, i, j, px, py, mode, omega)
 
 
 @ti.func
-def _residual_max(p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
-                  hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
-                  fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, p_cav):
-    """(max |residual| [m/s], non-finite count) over free nodes.
+def _residual_at(F: ti.template(), i, j, px, py, mode):
+    """|residual| [m/s] of free node (i, j): aP (p_loc - p) + bP (g_loc - g), which equals
+    R(p, g) where the local complementarity solution is interior and measures the violation
+    otherwise (|R| itself under the linear model)."""
+    R0, aP, bP = _node_terms(F, i, j, px, py, True)
+    r = 0.0
+    if mode == MODE_LINEAR:
+        r = ti.abs(R0 - aP * F.p[i, j] - bP * F.g[i, j])
+    else:
+        p_loc, g_loc = _local_solution(R0, aP, bP, F.p[i, j], F.g[i, j], mode, F.p_cav)
+        r = ti.abs(aP * (p_loc - F.p[i, j]) + bP * (g_loc - F.g[i, j]))
+    return r
 
-    The residual of a node is aP (p_loc - p) + bP (g_loc - g), which equals R(p, g) where
-    the local complementarity solution is interior and measures the violation otherwise.
-    Parallel where inlined at a kernel's top level, serial inside a loop.
-    """
+
+@ti.func
+def _residual_max(F: ti.template(), px, py, mode):
+    """(max |residual| [m/s], non-finite count) over free nodes (``_residual_at``).
+    Parallel where inlined at a kernel's top level, serial inside a loop."""
     rmax = 0.0
     nbad = 0.0
-    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
-        if fixed[i, j] == 0:
-            R0, aP, bP = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy,
-                                     px, py, g_in)
-            r = 0.0
-            if mode == MODE_LINEAR:
-                r = ti.abs(R0 - aP * p[i, j] - bP * g[i, j])
-            else:
-                p_loc, g_loc = _local_solution(R0, aP, bP, p[i, j], g[i, j], mode, p_cav)
-                r = ti.abs(aP * (p_loc - p[i, j]) + bP * (g_loc - g[i, j]))
+    for i, j in ti.ndrange(F.p.shape[0], F.p.shape[1]):
+        if F.fixed[i, j] == 0:
+            r = _residual_at(F, i, j, px, py, mode)
             if r == r and r < 1e300:
                 ti.atomic_max(rmax, r)
             else:
@@ -209,23 +199,26 @@ def _residual_max(p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.
 
 
 @ti.kernel
-def reynolds_residual(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
-                      sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                      px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(),
-                      p_cav: ti.f64) -> ti.types.vector(2, ti.f64):
+def reynolds_residual(F: Film, px: ti.template(), py: ti.template(), mode: ti.template()) -> ti.types.vector(2, ti.f64):
     """Parallel residual: (max |residual| [m/s], count of non-finite nodes)."""
-    rmax, nbad = _residual_max(p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
-                               g_in, mode, p_cav)
+    rmax, nbad = _residual_max(F, px, py, mode)
     return ti.Vector([rmax, nbad])
 
 
 @ti.kernel
-def reynolds_solve_serial(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
-                          hy: F64_2D, sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64,
-                          inv_dy: ti.f64, px: ti.template(), py: ti.template(), g_in: ti.f64,
-                          mode: ti.template(), omega: ti.f64, p_cav: ti.f64, tol_abs: ti.f64,
-                          max_sweeps: ti.i32, check_every: ti.i32,
-                          streamed: ti.template()) -> ti.types.vector(3, ti.f64):
+def residual_magnitude(F: Film, px: ti.i32, py: ti.i32, mode: ti.i32, r: F64_2D):
+    """|residual| [m/s] at each free node, 0 on fixed ones (``_residual_at``): the host paths'
+    residual, the kernels' definition."""
+    for i, j in ti.ndrange(F.p.shape[0], F.p.shape[1]):
+        v = 0.0
+        if F.fixed[i, j] == 0:
+            v = _residual_at(F, i, j, px, py, mode)
+        r[i, j] = v
+
+
+@ti.kernel
+def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
+                          stop: Stop, streamed: ti.template()) -> ti.types.vector(3, ti.f64):
     """A whole solve in one launch, single-threaded: for small grids, where launch costs
     dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``.
     The edges (``px``, ``py``) and the cavitation model (``mode``) are compiled in (one kernel
@@ -234,30 +227,27 @@ def reynolds_solve_serial(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_
 
     Returns (sweeps done, max |residual| [m/s], non-finite count).
     """
-    nx = p.shape[0]
-    ny = p.shape[1]
+    nx = F.p.shape[0]
+    ny = F.p.shape[1]
     it = 0
     rmax = 1e300
     nbad = 0.0
     first = 1
-    while first == 1 or (rmax > tol_abs and nbad == 0.0 and it < max_sweeps):
+    while first == 1 or (rmax > stop.tol_abs and nbad == 0.0 and it < stop.max_sweeps):
         if first == 0:
-            for _s in range(check_every):
+            for _s in range(stop.check_every):
                 if ti.static(streamed):
-                    _streamed(1, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
-                              g_in, mode, omega, p_cav)
+                    _streamed(F, 1, px, py, mode, omega)
                 else:
                     for colour in range(2):
                         for i in range(nx):
                             for jj in range((ny + 1) // 2):
                                 j = 2 * jj + (i + colour) % 2
-                                if j < ny and fixed[i, j] == 0:
-                                    _update(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy,
-                                            px, py, g_in, mode, omega, p_cav)
-            it += check_every
+                                if j < ny and F.fixed[i, j] == 0:
+                                    _update(F, i, j, px, py, mode, omega)
+            it += stop.check_every
         first = 0
-        rmax, nbad = _residual_max(p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px,
-                                   py, g_in, mode, p_cav)
+        rmax, nbad = _residual_max(F, px, py, mode)
     return ti.Vector([ti.cast(it, ti.f64), rmax, nbad])
 
 
@@ -295,52 +285,41 @@ def _coarse_pair(i, nc, periodic, c):
 
 
 @ti.kernel
-def reynolds_residual_field(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
-                            sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                            px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(), p_cav: ti.f64,
-                            r: F64_2D):
+def reynolds_residual_field(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), r: F64_2D):
     """Signed residual [m/s] at each free node (0 on fixed ones): aP (p_loc - p) + bP (g_loc - g),
     the balance R(p, g) wherever the node's local complementarity solution is interior."""
-    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
-        r[i, j] = _signed_residual(i, j, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px,
-                                   py, g_in, mode, p_cav)
+    for i, j in ti.ndrange(F.p.shape[0], F.p.shape[1]):
+        r[i, j] = _signed_residual(F, i, j, px, py, mode)
 
 
 @ti.func
-def _signed_residual(i, j, p: ti.template(), g: ti.template(), kx: ti.template(), ky: ti.template(),
-                     hx: ti.template(), hy: ti.template(), sq: ti.template(), s0: ti.template(),
-                     fixed: ti.template(), inv_dx, inv_dy, px, py, g_in, mode, p_cav):
+def _signed_residual(F: ti.template(), i, j, px, py, mode):
     v = 0.0
-    if fixed[i, j] == 0:
-        R0, aP, bP = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in)
-        p_loc, g_loc = _local_solution(R0, aP, bP, p[i, j], g[i, j], mode, p_cav)
-        v = aP * (p_loc - p[i, j]) + bP * (g_loc - g[i, j])
+    if F.fixed[i, j] == 0:
+        R0, aP, bP = _node_terms(F, i, j, px, py, True)
+        p_loc, g_loc = _local_solution(R0, aP, bP, F.p[i, j], F.g[i, j], mode, F.p_cav)
+        v = aP * (p_loc - F.p[i, j]) + bP * (g_loc - F.g[i, j])
     return v
 
 
 @ti.kernel
-def reynolds_smooth(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D,
-                    sq: F64_2D, s0: F64_2D, fixed: I32_2D, inv_dx: ti.f64, inv_dy: ti.f64,
-                    px: ti.template(), py: ti.template(), g_in: ti.f64, mode: ti.template(), omega: ti.f64,
-                    p_cav: ti.f64, r: F64_2D, n: ti.template(), residual: ti.template(),
-                    n_chunk: ti.i32, stream: ti.template()):
-    """``n`` red-black sweeps in one launch (launches cost more than a coarse level's sweep),
-    then, if ``residual``, the signed residual field into r. For grids whose periodic axes have
-    even node counts (every multigrid level that is smoothed this way). ``stream``: the
-    streamed sweep in ``n_chunk`` blocks of rows (CPU); else a parallel loop per colour (GPU)."""
-    nx = p.shape[0]
-    ny = p.shape[1]
-    for _s in ti.static(range(n)):
-        if ti.static(stream):
-            _streamed(n_chunk, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py, g_in,
-                      mode, omega, p_cav)
+def reynolds_smooth(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
+                    r: F64_2D, sweeps: ti.template(), n_chunk: ti.i32):
+    """``sweeps.n`` red-black sweeps in one launch (launches cost more than a coarse level's
+    sweep), then, if ``sweeps.residual``, the signed residual field into r. For grids whose
+    periodic axes have even node counts (every multigrid level that is smoothed this way).
+    ``sweeps.stream``: the streamed sweep in ``n_chunk`` blocks of rows (CPU); else a parallel
+    loop per colour (GPU)."""
+    nx = F.p.shape[0]
+    ny = F.p.shape[1]
+    for _s in ti.static(range(sweeps.n)):
+        if ti.static(sweeps.stream):
+            _streamed(F, n_chunk, px, py, mode, omega)
         else:
-            _red_black(nx, ny, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy, px, py,
-                       g_in, mode, omega, p_cav)
-    if ti.static(residual):
+            _red_black(F, nx, ny, px, py, mode, omega)
+    if ti.static(sweeps.residual):
         for i, j in ti.ndrange(nx, ny):
-            r[i, j] = _signed_residual(i, j, p, g, kx, ky, hx, hy, sq, s0, fixed, inv_dx, inv_dy,
-                                       px, py, g_in, mode, p_cav)
+            r[i, j] = _signed_residual(F, i, j, px, py, mode)
 
 
 @ti.func
@@ -354,46 +333,54 @@ def _blocked(p: ti.template(), g: ti.template(), fm: ti.template(), i, j, mode, 
 
 
 @ti.func
-def _inject(p: ti.template(), g: ti.template(), fm: ti.template(), fixed: ti.template(), pc: ti.template(),
-            gc: ti.template(), pc0: ti.template(), gc0: ti.template(), mask: ti.template(), I, J, i0, j0, mode,
-            p_cav):
+def _inject(C: ti.template(), fine: ti.template(), I, J, i0, j0, mode):
     """Coarse node (I, J) from fine node (i0, j0): p and g (and their copies), and whether the
     coarse problem holds it (fixed there, or its fine node blocked)."""
-    pc[I, J] = p[i0, j0]
-    pc0[I, J] = p[i0, j0]
-    gc[I, J] = g[i0, j0]
-    gc0[I, J] = g[i0, j0]
-    held = fixed[I, J]
-    if _blocked(p, g, fm, i0, j0, mode, p_cav):
+    C.p[I, J] = fine.pf[i0, j0]
+    fine.pc0[I, J] = fine.pf[i0, j0]
+    C.g[I, J] = fine.gf[i0, j0]
+    fine.gc0[I, J] = fine.gf[i0, j0]
+    held = C.fixed[I, J]
+    if _blocked(fine.pf, fine.gf, fine.fm, i0, j0, mode, C.p_cav):
         held = 1
-    mask[I, J] = held
+    fine.mask[I, J] = held
+
+
+Restriction = ti.types.argpack(r=F64_2D, pf=F64_2D, gf=F64_2D, fm=I32_2D, pc0=F64_2D, gc0=F64_2D, mask=I32_2D,
+                               s0c=F64_2D)
+"""The fine level's side of a restriction (beside the coarse level's ``Film``): its residual
+field r, its p and g, the nodes it holds (fm); and the coarse arrays the restriction writes
+(the copies pc0, gc0 of the injected state, the coarse mask and FAS source s0c)."""
+
+
+@ti.func
+def _restricted_source(C: ti.template(), fine: ti.template(), I, J, s, px, py):
+    """The FAS source of coarse node (I, J): the restricted fine residual ``s`` less the coarse
+    balance at the injected state, without a source."""
+    R0, aP, bP = _node_terms(C, I, J, px, py, False)
+    return s - (R0 - aP * C.p[I, J] - bP * C.g[I, J])
 
 
 @ti.kernel
-def fas_restrict(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i32, p_cav: ti.f64,
-                 pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
-                 hy: F64_2D, sq: F64_2D, zero: F64_2D, fixed: I32_2D, mask: I32_2D, s0c: F64_2D,
-                 inv_dx: ti.f64, inv_dy: ti.f64, px: ti.i32, py: ti.i32, cx: ti.i32, cy: ti.i32,
-                 g_in: ti.f64):
-    """One launch from a fine level to the next coarser one (coefficients ``kx``... coarse):
+def fas_restrict(C: Film, fine: Restriction, mode: ti.i32, px: ti.i32, py: ti.i32, cx: ti.i32, cy: ti.i32):
+    """One launch from a fine level to the next coarser one ``C`` (its ``Film`` of the cycle's
+    finest role: own fixed nodes):
 
     mask <- the coarse nodes held (fixed, or with a blocked fine node among the fine nodes
     they stand for: see ``_blocked``; the coarse problem is linear on the rest);
     pc, gc (and the copy pc0) <- injection of p, g; then on the coarse nodes not held the
-    FAS source s0c <- FW(r) - Rc(pc, gc), with Rc the coarse balance without a source
-    (``zero``) and FW full weighting of the fine residual r.
+    FAS source s0c <- FW(r) - Rc(pc, gc), with Rc the coarse balance without a source and FW
+    full weighting of the fine residual r.
     """
-    nxf, nyf = p.shape[0], p.shape[1]
-    for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
-        _inject(p, g, fm, fixed, pc, gc, pc0, gc0, mask, I, J, I * (1 + cx), J * (1 + cy), mode, p_cav)
-    for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
+    nxf, nyf = fine.pf.shape[0], fine.pf.shape[1]
+    for I, J in ti.ndrange(C.p.shape[0], C.p.shape[1]):
+        _inject(C, fine, I, J, I * (1 + cx), J * (1 + cy), mode)
+    for I, J in ti.ndrange(C.p.shape[0], C.p.shape[1]):
         v = 0.0
-        if mask[I, J] == 0:
-            R0, aP, bP = _node_terms(I, J, pc, gc, kx, ky, hx, hy, sq, zero, inv_dx, inv_dy, px,
-                                     py, g_in)
+        if fine.mask[I, J] == 0:
             i0 = I * (1 + cx)
             j0 = J * (1 + cy)
-            s = 0.0
+            acc = 0.0
             for a in ti.static(range(-1, 2)):
                 for b in ti.static(range(-1, 2)):
                     wa = 1.0 if a == 0 else 0.0
@@ -403,9 +390,9 @@ def fas_restrict(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i32, p_ca
                     if cy == 1:
                         wb = 0.5 if b == 0 else 0.25
                     if wa * wb > 0.0:
-                        s += wa * wb * r[_wrap(i0 + a, nxf, px), _wrap(j0 + b, nyf, py)]
-            v = s - (R0 - aP * pc[I, J] - bP * gc[I, J])
-        s0c[I, J] = v
+                        acc += wa * wb * fine.r[_wrap(i0 + a, nxf, px), _wrap(j0 + b, nyf, py)]
+            v = _restricted_source(C, fine, I, J, acc, px, py)
+        fine.s0c[I, J] = v
 
 
 @ti.func
@@ -528,29 +515,30 @@ def _fmg_set(p: ti.template(), g: ti.template(), i, j, v, w, mode, p_cav):
 # (multigrid.AxisMap); a tensor product of the two axes' maps.
 
 
+Maps = ti.types.argpack(jx=I32_1D, jy=I32_1D, rxi=I32_2D, rxw=F64_2D, ryi=I32_2D, ryw=F64_2D, xlo=I32_1D,
+                       xhi=I32_1D, xw=F64_1D, ylo=I32_1D, yhi=I32_1D, yw=F64_1D)
+"""The transfers of two levels that do not nest, per axis (``multigrid.AxisMap``): injection
+nodes (jx, jy), restriction nodes and weights (rxi, rxw; ryi, ryw), interpolation neighbours
+and weights (xlo, xhi, xw; ylo, yhi, yw)."""
+
+
 @ti.kernel
-def fas_restrict_mapped(r: F64_2D, p: F64_2D, g: F64_2D, fm: I32_2D, mode: ti.i32, p_cav: ti.f64,
-                        pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D,
-                        hy: F64_2D, sq: F64_2D, zero: F64_2D, fixed: I32_2D, mask: I32_2D, s0c: F64_2D,
-                        inv_dx: ti.f64, inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64,
-                        jx: I32_1D, jy: I32_1D, rxi: I32_2D, rxw: F64_2D, ryi: I32_2D, ryw: F64_2D):
+def fas_restrict_mapped(C: Film, fine: Restriction, maps: Maps, mode: ti.i32, px: ti.i32, py: ti.i32):
     """``fas_restrict`` through the axes' maps: injection from the nodes (jx, jy), the residual
     restricted by the maps' weights."""
-    for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
-        _inject(p, g, fm, fixed, pc, gc, pc0, gc0, mask, I, J, jx[I], jy[J], mode, p_cav)
-    for I, J in ti.ndrange(pc.shape[0], pc.shape[1]):
+    for I, J in ti.ndrange(C.p.shape[0], C.p.shape[1]):
+        _inject(C, fine, I, J, maps.jx[I], maps.jy[J], mode)
+    for I, J in ti.ndrange(C.p.shape[0], C.p.shape[1]):
         v = 0.0
-        if mask[I, J] == 0:
-            R0, aP, bP = _node_terms(I, J, pc, gc, kx, ky, hx, hy, sq, zero, inv_dx, inv_dy, px,
-                                     py, g_in)
-            s = 0.0
+        if fine.mask[I, J] == 0:
+            acc = 0.0
             for a in ti.static(range(4)):
                 for b in ti.static(range(4)):
-                    w = rxw[I, a] * ryw[J, b]
+                    w = maps.rxw[I, a] * maps.ryw[J, b]
                     if w > 0.0:
-                        s += w * r[rxi[I, a], ryi[J, b]]
-            v = s - (R0 - aP * pc[I, J] - bP * gc[I, J])
-        s0c[I, J] = v
+                        acc += w * fine.r[maps.rxi[I, a], maps.ryi[J, b]]
+            v = _restricted_source(C, fine, I, J, acc, px, py)
+        fine.s0c[I, J] = v
 
 
 @ti.func
@@ -561,13 +549,12 @@ def _bilinear(q: ti.template(), q0: ti.template(), I0, I1, J0, J1, wx, wy):
 
 
 @ti.kernel
-def fas_correct_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D,
-                       fm: I32_2D, mode: ti.i32, p_cav: ti.f64, coarse_mode: ti.i32, xlo: I32_1D, xhi: I32_1D,
-                       xw: F64_1D, ylo: I32_1D, yhi: I32_1D, yw: F64_1D):
+def fas_correct_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, pc0: F64_2D, gc0: F64_2D, fm: I32_2D,
+                       maps: Maps, mode: ti.i32, p_cav: ti.f64, coarse_mode: ti.i32):
     """``fas_correct`` through the axes' maps (linear interpolation of the correction)."""
     for i, j in ti.ndrange(p.shape[0], p.shape[1]):
-        I0, I1, wx = xlo[i], xhi[i], xw[i]
-        J0, J1, wy = ylo[j], yhi[j], yw[j]
+        I0, I1, wx = maps.xlo[i], maps.xhi[i], maps.xw[i]
+        J0, J1, wy = maps.ylo[j], maps.yhi[j], maps.yw[j]
         if not _blocked(p, g, fm, i, j, mode, p_cav):
             v = p[i, j] + _bilinear(pc, pc0, I0, I1, J0, J1, wx, wy)
             if mode != MODE_LINEAR:
@@ -578,14 +565,13 @@ def fas_correct_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, pc0: F64_2D
 
 
 @ti.kernel
-def fmg_interpolate_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: I32_2D, mode: ti.i32,
-                           p_cav: ti.f64, xlo: I32_1D, xhi: I32_1D, xw: F64_1D, ylo: I32_1D, yhi: I32_1D,
-                           yw: F64_1D):
+def fmg_interpolate_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: I32_2D, maps: Maps, mode: ti.i32,
+                           p_cav: ti.f64):
     """``fmg_interpolate`` through the axes' maps."""
     for i, j in ti.ndrange(p.shape[0], p.shape[1]):
         if fixed[i, j] == 0:
-            I0, I1, wx = xlo[i], xhi[i], xw[i]
-            J0, J1, wy = ylo[j], yhi[j], yw[j]
+            I0, I1, wx = maps.xlo[i], maps.xhi[i], maps.xw[i]
+            J0, J1, wy = maps.ylo[j], maps.yhi[j], maps.yw[j]
             v = ((1.0 - wx) * (1.0 - wy) * pc[I0, J0] + wx * (1.0 - wy) * pc[I1, J0]
                  + (1.0 - wx) * wy * pc[I0, J1] + wx * wy * pc[I1, J1])
             w = ((1.0 - wx) * (1.0 - wy) * gc[I0, J0] + wx * (1.0 - wy) * gc[I1, J0]
@@ -593,14 +579,105 @@ def fmg_interpolate_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: 
             _fmg_set(p, g, i, j, v, w, mode, p_cav)
 
 
+# --------------------------------------------------------------------------- the host paths' stencil
+# The direct solver, the Newton path and the linearisation assemble the balance from the same
+# per-node functions the sweeps use: these kernels lay them out as arrays.
+
+StencilArrays = ti.types.argpack(iw=I32_1D, ie=I32_1D, js=I32_1D, jn=I32_1D, aE=F64_2D, aW=F64_2D, aN=F64_2D,
+                                 aS=F64_2D, aP=F64_2D, cE=F64_2D, cW=F64_2D, cN=F64_2D, cS=F64_2D, bP=F64_2D,
+                                 rc=F64_2D)
+"""``discretisation.Stencil``'s arrays, written by ``fill_stencil``."""
+
+
+@ti.func
+def _couette_into(S: ti.template(), i, j, kind, f, g_in, lo_side: ti.template(), axis: ti.template()):
+    """One face's Couette term (``couette_face_ti``) into the stencil: f times the carried g,
+    the node's own (bP -= f), the neighbour's (its c = -f) or g_in (rc += f g_in)."""
+    if kind == OUTFLOW:
+        S.bP[i, j] -= f
+    elif kind == INFLOW:
+        if ti.static(axis == 0 and lo_side):
+            S.cW[i, j] = -f
+        elif ti.static(axis == 0):
+            S.cE[i, j] = -f
+        elif ti.static(lo_side):
+            S.cS[i, j] = -f
+        else:
+            S.cN[i, j] = -f
+    else:
+        S.rc[i, j] += f * g_in
+
+
 @ti.kernel
-def node_terms_field(p: F64_2D, g: F64_2D, kx: F64_2D, ky: F64_2D, hx: F64_2D, hy: F64_2D, sq: F64_2D,
-                     s0: F64_2D, inv_dx: ti.f64, inv_dy: ti.f64, px: ti.i32, py: ti.i32, g_in: ti.f64,
-                     R0: F64_2D, aP: F64_2D, bP: F64_2D):
-    """(R0, aP, bP) of every node from ``discretisation.node_terms_ti``: the Taichi form of the
-    balance, laid out for comparison with the numpy form (``tests/test_discretisation.py``)."""
-    for i, j in ti.ndrange(p.shape[0], p.shape[1]):
-        r, a, b = _node_terms(i, j, p, g, kx, ky, hx, hy, sq, s0, inv_dx, inv_dy, px, py, g_in)
-        R0[i, j] = r
-        aP[i, j] = a
-        bP[i, j] = b
+def fill_stencil(F: Film, px: ti.i32, py: ti.i32, S: StencilArrays):
+    """Every node's terms of the balance from ``node_cell_ti`` and ``couette_face_ti`` (the
+    sweeps' definition): aX = inv_w/d k_face, aP their sum as the sweeps form it, the Couette
+    coefficients cX of the neighbours' g, bP and rc (module docstring of ``discretisation.py``)."""
+    nx, ny = F.p.shape[0], F.p.shape[1]
+    for i, j in ti.ndrange(nx, ny):
+        nb_w, nb_e, nb_s, nb_n, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
+        if j == 0:
+            S.iw[i] = nb_w
+            S.ie[i] = nb_e
+        if i == 0:
+            S.js[j] = nb_s
+            S.jn[j] = nb_n
+        kw, ke, ks, kn = F.kx[i, j], F.kx[i + 1, j], F.ky[i, j], F.ky[i, j + 1]
+        sx = inv_wx * F.inv_dx
+        sy = inv_wy * F.inv_dy
+        S.aW[i, j] = sx * kw
+        S.aE[i, j] = sx * ke
+        S.aS[i, j] = sy * ks
+        S.aN[i, j] = sy * kn
+        S.aP[i, j] = sx * (ke + kw) + sy * (kn + ks)
+        S.bP[i, j] = F.sq[i, j]
+        S.rc[i, j] = F.s0[i, j]
+        S.cE[i, j] = 0.0
+        S.cW[i, j] = 0.0
+        S.cN[i, j] = 0.0
+        S.cS[i, j] = 0.0
+        kind, f = couette_face_ti(F.hx[i + 1, j], True, px == 1 or i < nx - 1, inv_wx)
+        _couette_into(S, i, j, kind, f, F.g_in, False, 0)
+        kind, f = couette_face_ti(F.hx[i, j], False, px == 1 or i > 0, inv_wx)
+        _couette_into(S, i, j, kind, f, F.g_in, True, 0)
+        kind, f = couette_face_ti(F.hy[i, j + 1], True, py == 1 or j < ny - 1, inv_wy)
+        _couette_into(S, i, j, kind, f, F.g_in, False, 1)
+        kind, f = couette_face_ti(F.hy[i, j], False, py == 1 or j > 0, inv_wy)
+        _couette_into(S, i, j, kind, f, F.g_in, True, 1)
+
+
+@ti.func
+def _carried(F: ti.template(), kind, own, nb):
+    """The fill fraction a face carries: the node's own, the neighbour's, or g_in."""
+    v = F.g_in
+    if kind == OUTFLOW:
+        v = own
+    elif kind == INFLOW:
+        v = nb
+    return v
+
+
+@ti.kernel
+def face_sensitivities(F: Film, px: ti.i32, py: ti.i32, dk: F64_3D, dh: F64_3D):
+    """dR/d(face coefficient) of every node at (p, g), faces in the order W, E, S, N: R is
+    linear in the face conductances k (aX = inv_w/d k) and Couette coefficients h (f = -+inv_w
+    h times the carried g, ``couette_face_ti``), so dR/dk = inv_w/d (p_X - p) and
+    dR/dh = (f/h) g_carried, with the carriers of the solution's flow."""
+    nx, ny = F.p.shape[0], F.p.shape[1]
+    for i, j in ti.ndrange(nx, ny):
+        iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
+        sx = inv_wx * F.inv_dx
+        sy = inv_wy * F.inv_dy
+        pp, gg = F.p[i, j], F.g[i, j]
+        dk[i, j, 0] = sx * (F.p[iw, j] - pp)
+        dk[i, j, 1] = sx * (F.p[ie, j] - pp)
+        dk[i, j, 2] = sy * (F.p[i, js] - pp)
+        dk[i, j, 3] = sy * (F.p[i, jn] - pp)
+        kind, _f = couette_face_ti(F.hx[i, j], False, px == 1 or i > 0, inv_wx)
+        dh[i, j, 0] = inv_wx * _carried(F, kind, gg, F.g[iw, j])
+        kind, _f = couette_face_ti(F.hx[i + 1, j], True, px == 1 or i < nx - 1, inv_wx)
+        dh[i, j, 1] = -inv_wx * _carried(F, kind, gg, F.g[ie, j])
+        kind, _f = couette_face_ti(F.hy[i, j], False, py == 1 or j > 0, inv_wy)
+        dh[i, j, 2] = inv_wy * _carried(F, kind, gg, F.g[i, js])
+        kind, _f = couette_face_ti(F.hy[i, j + 1], True, py == 1 or j < ny - 1, inv_wy)
+        dh[i, j, 3] = -inv_wy * _carried(F, kind, gg, F.g[i, jn])

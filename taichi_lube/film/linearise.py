@@ -14,75 +14,68 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import tolerances as T
-from .discretisation import MODE_JFO, MODE_PROJECTED, balance, neighbours, sparse_operators
+from .discretisation import MODE_JFO, MODE_PROJECTED, balance, faces, film_pack, sparse_operators
 from .inputs import film_thickness
 from .problem import FilmProblem
 
 
-def _axis_terms(dK, Hc, dHc, p, g, a, u, g_in, inv_w):
-    """One axis's part of dR/dh (the axis first: arrays (n, m)), as three fields of
-    coefficients: of the node's own h, its low neighbour's and its high neighbour's.
+def _colours(a) -> np.ndarray:
+    """A colour per node along axis ``a`` such that the two nodes beside any face differ: every
+    other node, and on a periodic axis of odd count the last node a third colour."""
+    c = np.arange(a.n) % 2
+    if a.periodic and a.n % 2 == 1 and a.n > 1:
+        c[-1] = 2
+    return c
 
-    R is linear in the nodal conductances K = phi h^3/(12 mu) and Couette heights Hc (faces
-    average them: ``discretisation.faces``), so dR/dh = dR/dK dK/dh + dR/dHc dHc/dh with
-    dR/dK and dR/dHc read off the balance at the solution's (p, g):
 
-    - pressure: R_i += w_i/d [k_hi (p_hi - p_i) + k_lo (p_lo - p_i)], k_face = (K_a + K_b)/2;
-    - Couette: R_i += w_i [f_lo g_up,lo - f_hi g_up,hi], f_face = u (Hc_a + Hc_b)/4, or
-      u Hc_i/2 through a bounded edge, g upwind of the face (g_in entering through an edge).
-    """
-    n = dK.shape[0]
+def _face_derivatives(dK, dHc, u, axis, a):
+    """Per colour of ``_colours``: (the low faces' and the high faces' d(k, h)/dh of each node,
+    the node they come from), from ``discretisation.faces`` itself: it is linear in the nodal
+    values and each face depends on the two nodes beside it, so applied to the derivatives on
+    the nodes of one colour it gives each face's derivative by its one node of that colour."""
+    colour = _colours(a)
+    n = a.n
     idx = np.arange(n)
     lo, hi = (idx - 1) % n, (idx + 1) % n
-    has_lo = np.ones(n, bool)
-    has_hi = np.ones(n, bool)
-    if not a.periodic:
-        lo[0], hi[-1] = 0, n - 1
-        has_lo[0] = has_hi[-1] = False
-    w = inv_w[:, None]
-    wl, wh = has_lo[:, None], has_hi[:, None]
-    dp_lo = np.where(wl, p[lo] - p, 0.0)
-    dp_hi = np.where(wh, p[hi] - p, 0.0)
-    c = 0.5 * w / a.d
-    own = c * (dp_lo + dp_hi) * dK
-    low = c * dp_lo * dK[lo]
-    high = c * dp_hi * dK[hi]
-    if u != 0.0:
-        # face heights' derivatives: interior faces share u/4 between their nodes, a bounded
-        # edge's face is u/2 of its one node's
-        f_lo = np.where(wl, 0.25 * u * (Hc[lo] + Hc), 0.5 * u * Hc)
-        f_hi = np.where(wh, 0.25 * u * (Hc + Hc[hi]), 0.5 * u * Hc)
-        g_lo = np.where(f_lo > 0.0, np.where(wl, g[lo], g_in), g)
-        g_hi = np.where(f_hi > 0.0, g, np.where(wh, g[hi], g_in))
-        s_lo = np.where(wl, 0.25 * u, 0.5 * u)
-        s_hi = np.where(wh, 0.25 * u, 0.5 * u)
-        own = own + w * (s_lo * g_lo - s_hi * g_hi) * dHc
-        low = low + w * np.where(wl, 0.25 * u * g_lo, 0.0) * dHc[lo]
-        high = high - w * np.where(wh, 0.25 * u * g_hi, 0.0) * dHc[hi]
-    return own, low, high, lo, hi
+    shape = [1, 1]
+    shape[axis] = n
+    for c in np.unique(colour):
+        m = (colour == c).reshape(shape)
+        kf, hf = faces(dK * m, dHc * m, u, axis, a.periodic)
+        kf, hf = np.moveaxis(kf, axis, 0), np.moveaxis(hf, axis, 0)
+        own = colour == c
+        yield (kf[:-1], hf[:-1], np.where(own, idx, lo)), (kf[1:], hf[1:], np.where(own, idx, hi))
 
 
 def thickness_jacobian(problem: FilmProblem, d, h, U, p, g, transient):
     """dR/dh [1/s] (n, n, sparse CSR, C order) of the balance at (p, g), the film ``h`` [m]
-    sliding at ``U`` (Ux, Uy) [m/s] and its discretisation ``d`` (``_axis_terms``; the squeeze
-    adds -c_now g on the diagonal). The flow factors are differentiated pointwise, one-sided by
+    sliding at ``U`` (Ux, Uy) [m/s] and its discretisation ``d``: the kernels' derivatives of
+    each node's R by its face coefficients (``kernels.face_sensitivities``) times the faces'
+    derivatives by the nodal film (``_face_derivatives``); the squeeze adds -c_now g on the
+    diagonal. The flow factors are differentiated pointwise, one-sided by
     ``LINEARISATION_STEP``: the differences coloured re-assemblies would take, from one more
     evaluation of the flow factors."""
+    from . import kernels
+
     eps = T.LINEARISATION_STEP * h
     f0, f1 = problem.flow_factors(h), problem.flow_factors(h + eps)
     base0 = h ** 3 / (12.0 * problem.mu)
     base1 = (h + eps) ** 3 / (12.0 * problem.mu)
+    p, g = np.ascontiguousarray(p, float), np.ascontiguousarray(g, float)
+    dRdk, dRdh = np.zeros(h.shape + (4,)), np.zeros(h.shape + (4,))
+    kernels.face_sensitivities(film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), dRdk, dRdh)
     k = np.arange(h.size).reshape(h.shape)
     rows, cols, vals = [], [], []
     for axis, a, u, phi, hc in ((0, d.x, U[0], "phi_x", "hc_x"), (1, d.y, U[1], "phi_y", "hc_y")):
         dK = (getattr(f1, phi) * base1 - getattr(f0, phi) * base0) / eps
-        H0, H1 = getattr(f0, hc), getattr(f1, hc)
-        dK, Hc, dHc, pa, ga, ka = (np.moveaxis(x, axis, 0) for x in (dK, H0, (H1 - H0) / eps, p, g, k))
-        own, low, high, lo, hi = _axis_terms(dK, Hc, dHc, pa, ga, a, float(u), d.g_in, neighbours(a)[2])
-        for coef, col in ((own, ka), (low, ka[lo]), (high, ka[hi])):
-            rows.append(ka.ravel())
-            cols.append(col.ravel())
-            vals.append(coef.ravel())
+        dHc = (getattr(f1, hc) - getattr(f0, hc)) / eps
+        sk, sh, ka = (np.moveaxis(x, axis, 0) for x in (dRdk, dRdh, k))
+        for sides in _face_derivatives(dK, dHc, float(u), axis, a):
+            for side, (kf, hf, node) in zip((0, 1), sides):
+                f = 2 * axis + side          # W, E, S, N
+                rows.append(ka.ravel())
+                cols.append(ka[node].ravel())
+                vals.append((sk[..., f] * kf + sh[..., f] * hf).ravel())
     if transient is not None:
         rows.append(k.ravel())
         cols.append(k.ravel())

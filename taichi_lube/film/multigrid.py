@@ -36,7 +36,7 @@ since a point smoother leaves the weakly coupled direction rough.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -70,6 +70,8 @@ class Level:
     cy: int = 0
     maps: tuple | None = None   # (AxisMap x, AxisMap y) to the next level where one is not nested
     od: int = 0             # 1: interpolate corrections by the operator (rough coefficients)
+    packs: dict = field(default_factory=dict, repr=False, compare=False)
+    """The kernels' argument packs of this level, built on first use (``_film``)."""
 
 
 @dataclass(frozen=True)
@@ -308,11 +310,42 @@ def _held(L: Level, d, top):
     return (L.fixed, d.mode) if keep else (L.mask, 0)
 
 
-def _common(L: Level, s0, d, top=True):
-    """The kernels' arguments for level L (see ``_held``)."""
-    mask, mode = _held(L, d, top)
-    return (L.p, L.g, L.kx, L.ky, L.hx, L.hy, L.sq, s0, mask, 1.0 / L.x.d, 1.0 / L.y.d,
-            int(L.x.periodic), int(L.y.periodic), d.g_in, mode)
+def _film(L: Level, d, top=True):
+    """Level L's ``Film`` pack: its own source and fixed nodes on the cycle's finest level
+    (``top``), below it the FAS source and the nodes of ``_held``; built once per solve."""
+    pack = L.packs.get(top)
+    if pack is None:
+        mask, _ = _held(L, d, top)
+        pack = L.packs[top] = kernels.Film(p=L.p, g=L.g, kx=L.kx, ky=L.ky, hx=L.hx, hy=L.hy, sq=L.sq,
+                                           s0=L.src if top else L.s0, fixed=mask, inv_dx=1.0 / L.x.d,
+                                           inv_dy=1.0 / L.y.d, g_in=d.g_in, p_cav=d.p_cav)
+    return pack
+
+
+def _edges(L: Level, d, top=True):
+    """The kernels' (px, py, mode) for level L (see ``_held``)."""
+    return int(L.x.periodic), int(L.y.periodic), _held(L, d, top)[1]
+
+
+def _restriction(L: Level, C: Level, d, top):
+    """The fine side of the restriction from L to C (``kernels.Restriction``), built once."""
+    key = ("restriction", top)
+    pack = L.packs.get(key)
+    if pack is None:
+        pack = L.packs[key] = kernels.Restriction(r=L.r, pf=L.p, gf=L.g, fm=_held(L, d, top)[0], pc0=C.p0,
+                                                  gc0=C.g0, mask=C.mask, s0c=C.s0)
+    return pack
+
+
+def _maps(L: Level):
+    """The transfers to the next level where it does not nest (``kernels.Maps``), built once."""
+    pack = L.packs.get("maps")
+    if pack is None:
+        mx, my = L.maps
+        pack = L.packs["maps"] = kernels.Maps(jx=mx.inject, jy=my.inject, rxi=mx.r_idx, rxw=mx.r_w, ryi=my.r_idx,
+                                              ryw=my.r_w, xlo=mx.lo, xhi=mx.hi, xw=mx.w, ylo=my.lo, yhi=my.hi,
+                                              yw=my.w)
+    return pack
 
 
 def _blocks(nodes, rows):
@@ -323,26 +356,26 @@ def _blocks(nodes, rows):
     return (min(runtime.cpu_threads(), rows) if nodes >= T.PARALLEL_MIN_NODES else 1), True
 
 
-def _smooth(L: Level, s0, d, n, omega, top=True, residual=False):
+def _smooth(L: Level, d, n, omega, top=True, residual=False):
     """n sweeps, then (``residual``) the signed residual into L.r: one launch where the
     periodic axes have even node counts."""
-    c = _common(L, s0, d, top)
+    film, edges = _film(L, d, top), _edges(L, d, top)
     leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
     if not leftover:
         chunks, stream = _blocks(L.x.n * L.y.n, L.x.n)
-        kernels.reynolds_smooth(*c, omega, d.p_cav, L.r, n, residual, chunks, stream)
+        kernels.reynolds_smooth(film, *edges, omega, L.r, kernels.Sweeps(n, residual, stream), chunks)
         return
     for _ in range(n):
-        kernels.reynolds_sweep(*c, omega, d.p_cav)
-        kernels.reynolds_sweep_leftover(*c, omega, d.p_cav)
+        kernels.reynolds_sweep(film, *edges, omega)
+        kernels.reynolds_sweep_leftover(film, *edges, omega)
     if residual:
-        kernels.reynolds_residual_field(*c, d.p_cav, L.r)
+        kernels.reynolds_residual_field(film, *edges, L.r)
 
 
-def _coarsest(L: Level, s0, d, tol_abs, counts, k, top=True):
+def _coarsest(L: Level, d, tol_abs, counts, k, top=True):
     w = omega_for(L.x, L.y, _held(L, d, top)[1])
-    it, _, _ = kernels.reynolds_solve_serial(*_common(L, s0, d, top), w, d.p_cav, tol_abs,
-                                             4 * max(L.x.n, L.y.n) + 40, T.CHECK_EVERY, False)
+    stop = kernels.Stop(tol_abs=tol_abs, max_sweeps=4 * max(L.x.n, L.y.n) + 40, check_every=T.CHECK_EVERY)
+    it, _, _ = kernels.reynolds_solve_serial(_film(L, d, top), *_edges(L, d, top), w, stop, False)
     counts[k] += int(it)
 
 
@@ -353,35 +386,31 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow):
     ``flow`` (``flow_direction``), which carries the fill fraction across cavitated zones."""
     L = levels[k]
     is_top = k == top
-    s0 = L.src if is_top else L.s0
     if k == len(levels) - 1:
-        _coarsest(L, s0, d, coarse_tol, counts, k, is_top)
+        _coarsest(L, d, coarse_tol, counts, k, is_top)
         return
-    _smooth(L, s0, d, T.NU_PRE, omega, is_top, residual=True)
+    _smooth(L, d, T.NU_PRE, omega, is_top, residual=True)
     C = levels[k + 1]
     fm, mode = _held(L, d, is_top)
     # the nodes the coarse problem holds: the fixed ones, and under a linear coarse problem
     # those whose fine node is not in full film
     block_mode = 0 if _keeps_model(d) else mode
-    coarse = (C.p, C.g, C.p0, C.g0, C.kx, C.ky, C.hx, C.hy, C.sq, C.zero, C.fixed, C.mask, C.s0,
-              1.0 / C.x.d, 1.0 / C.y.d, int(C.x.periodic), int(C.y.periodic))
+    px, py = int(C.x.periodic), int(C.y.periodic)
     if L.maps is None:
-        kernels.fas_restrict(L.r, L.p, L.g, fm, block_mode, d.p_cav, *coarse, L.cx, L.cy, d.g_in)
+        kernels.fas_restrict(_film(C, d), _restriction(L, C, d, is_top), block_mode, px, py, L.cx, L.cy)
     else:
-        mx, my = L.maps
-        kernels.fas_restrict_mapped(L.r, L.p, L.g, fm, block_mode, d.p_cav, *coarse, d.g_in, mx.inject, my.inject,
-                                    mx.r_idx, mx.r_w, my.r_idx, my.r_w)
+        kernels.fas_restrict_mapped(_film(C, d), _restriction(L, C, d, is_top), _maps(L), block_mode, px, py)
     _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts, flow)
     if L.maps is None:
         kernels.fas_correct(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, int(L.x.periodic), int(L.y.periodic),
                             L.cx, L.cy, mode, d.p_cav, _held(C, d, False)[1], L.kx, L.ky, L.od)
     else:
-        kernels.fas_correct_mapped(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, mode, d.p_cav, _held(C, d, False)[1],
-                                   mx.lo, mx.hi, mx.w, my.lo, my.hi, my.w)
-    _smooth(L, s0, d, T.NU_POST, omega, is_top)
+        kernels.fas_correct_mapped(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, _maps(L), mode, d.p_cav,
+                                   _held(C, d, False)[1])
+    _smooth(L, d, T.NU_POST, omega, is_top)
     counts[k] += T.NU_PRE + T.NU_POST
     if is_top and d.mode == 2:
-        kernels.reynolds_sweep_downstream(*_common(L, s0, d), 1.0, d.p_cav, *flow)
+        kernels.reynolds_sweep_downstream(_film(L, d), *_edges(L, d), 1.0, *flow)
         counts[k] += 1
 
 
@@ -396,16 +425,14 @@ def _fmg(levels, d, omega, counts, flow, cycles=T.FMG_CYCLES):
     V-cycles on each level, so the finest level starts with its free boundary nearly in place."""
     K = len(levels) - 1
     C = levels[K]
-    _coarsest(C, C.src, d, 0.0, counts, K)
+    _coarsest(C, d, 0.0, counts, K)
     for k in range(K - 1, -1, -1):
         L, C = levels[k], levels[k + 1]
         if L.maps is None:
             kernels.fmg_interpolate(L.p, L.g, C.p, C.g, L.fixed, int(L.x.periodic), int(L.y.periodic),
                                     L.cx, L.cy, d.mode, d.p_cav)
         else:
-            mx, my = L.maps
-            kernels.fmg_interpolate_mapped(L.p, L.g, C.p, C.g, L.fixed, d.mode, d.p_cav, mx.lo, mx.hi, mx.w,
-                                           my.lo, my.hi, my.w)
+            kernels.fmg_interpolate_mapped(L.p, L.g, C.p, C.g, L.fixed, _maps(L), d.mode, d.p_cav)
         for _ in range(cycles if k > 0 else 0):
             _vcycle(levels, k, k, d, omega, 0.0, counts, flow)
 
@@ -434,6 +461,7 @@ def _to_device(L: Level) -> Level:
         return out
 
     out = {k: (dev(v) if isinstance(v, np.ndarray) else v) for k, v in L.__dict__.items()}
+    out["packs"] = {}
     if L.maps is not None:
         out["maps"] = tuple(AxisMap(**{k: dev(v) for k, v in m.__dict__.items()}) for m in L.maps)
     return Level(**out)
@@ -457,7 +485,7 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
     fine = levels[0]
 
     def residual():
-        r, nbad = kernels.reynolds_residual(*_common(fine, fine.src, d), d.p_cav)
+        r, nbad = kernels.reynolds_residual(_film(fine, d), *_edges(fine, d))
         return float(r), int(nbad)
 
     flow = flow_direction(d)

@@ -185,7 +185,7 @@ def solve_newton(d: Discretisation, st: Stencil, p, g, tol, cold=True):
         pf, gf = sysm.fields(u, p, g, dry)
         went_dry = sysm.gnode & (gf.ravel()[sysm.free] < 0.0)
         if not went_dry.any():
-            res = float(residual_field(d, st, pf, np.clip(gf, 0.0, 1.0)).max() / d.scale)
+            res = float(residual_field(d, pf, np.clip(gf, 0.0, 1.0)).max() / d.scale)
             if res <= tol:
                 return pf, np.clip(gf, 0.0, 1.0), counts[0], res
             break

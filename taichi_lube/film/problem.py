@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -64,6 +64,9 @@ class FilmProblem:
     flow_factors: object        # callable h -> FlowFactors
     fixed: np.ndarray | None    # (nx, ny) bool: extra nodes held at p_fixed
     p_fixed: np.ndarray         # [Pa], a scalar or (nx, ny)
+    workspaces: dict = field(default_factory=dict, repr=False, compare=False)
+    """The single-grid solver's arrays, per runtime configuration (``workspace.py``): owned here,
+    so the solves of one problem reuse them and nothing is shared between problems."""
 
     @property
     def mode(self) -> int:
@@ -153,9 +156,7 @@ class FilmProblem:
 
     def discretise(self, h, U, transient: Transient | None = None) -> tuple[Discretisation, Stencil]:
         """The coefficients and stencil at the film ``h`` (checked already)."""
-        return assemble(h, U, transient, mu=self.mu, ax=self.x, ay=self.y, cavitation=self.cavitation,
-                        p_cav=self.p_cav, g_in=self.g_in, flow_factors=self.flow_factors,
-                        fixed_mask=self.fixed, p_fixed=self.p_fixed)
+        return assemble(self, h, U, transient)
 
 
 def parse_bc(bc, nx, ny, dx, dy) -> tuple[Axis, Axis]:

@@ -29,6 +29,7 @@ from . import kernels
 from . import tolerances as T
 from .discretisation import MODE_JFO, MODE_LINEAR, Discretisation, Stencil, omega_auto, residual_field, sparse_operators
 from .multigrid import level_shapes, solve_multigrid
+from .workspace import workspace_of
 from .newton import solve_newton
 from .inputs import as_float_array, film_thickness, positive_scalar
 from .problem import FilmProblem, Transient
@@ -106,7 +107,7 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
         else:
             start, diverged = (p.copy(), g.copy()), False
             try:
-                p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=p0 is None,
+                p, g, it, res, work = _solve_taichi(problem, d, p, g, tol, n_it, w, kind, cold=p0 is None,
                                                     stall=solver == "auto")
             except ConvergenceError:
                 if solver != "auto":
@@ -225,7 +226,7 @@ def _solve_direct(d: Discretisation, st: Stencil, p, g, tol, cold):
     ``newton.py`` for a cavitation model. Returns (p, g, iterations, residual, work)."""
     if d.mode == MODE_LINEAR:
         p, g, it = _solve_linear(d, st, p, g)
-        return p, g, it, float(residual_field(d, st, p, g).max() / d.scale), float("nan")
+        return p, g, it, float(residual_field(d, p, g).max() / d.scale), float("nan")
     p, g, it, res = solve_newton(d, st, p, g, tol, cold=cold)
     return p, g, it, res, float("nan")
 
@@ -262,33 +263,11 @@ def _choose_solver(d: Discretisation, solver: str, h=None) -> str:
     return "sor"
 
 
-class _Workspace:
-    """Device arrays reused across solves of one grid shape (one copy in, one copy out)."""
-
-    _cache: dict = {}
-
-    @classmethod
-    def get(cls, nx, ny):
-        import taichi as ti
-
-        key = (nx, ny)
-        ws = cls._cache.get(key)
-        if ws is None:
-            f = lambda *s: ti.ndarray(ti.f64, shape=s)  # noqa: E731
-            ws = dict(p=f(nx, ny), g=f(nx, ny), kx=f(nx + 1, ny), ky=f(nx, ny + 1),
-                      hx=f(nx + 1, ny), hy=f(nx, ny + 1), sq=f(nx, ny), s0=f(nx, ny),
-                      fixed=ti.ndarray(ti.i32, shape=(nx, ny)))
-            cls._cache[key] = ws
-        return ws
-
-    @classmethod
-    def clear(cls):
-        cls._cache.clear()
-
-
-def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", cold=True, stall=False):
+def _solve_taichi(problem: FilmProblem, d: Discretisation, p, g, tol, max_iter, omega, solver="sor", cold=True,
+                  stall=False):
     """The Taichi iteration; with ``stall``, it stops early where it stagnates: the residual
-    falls less than ``STALL_RATIO`` over ``STALL_SWEEPS`` sweeps (``STALL_CYCLES`` V-cycles)."""
+    falls less than ``STALL_RATIO`` over ``STALL_SWEEPS`` sweeps (``STALL_CYCLES`` V-cycles).
+    The single-grid solve runs on ``problem``'s workspace for this runtime."""
     cfg = runtime.ensure_init()
     if solver == "multigrid":
         # the hierarchy is built from host arrays and moved to the device level by level
@@ -296,68 +275,62 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
             d, np.ascontiguousarray(p), np.ascontiguousarray(g), tol, max_iter, omega,
             device=cfg.arch != "cpu", fmg=cold, stall=stall)
         return _checked(p_out, g_out, it, res, nbad, stats.fine_sweep_equivalents, omega, solver, tol)
+    ws = workspace_of(problem.workspaces, problem.shape, cfg)
+    film = ws.load(d, p, g)
     nx, ny = p.shape
-    arrays = (("p", p), ("g", g), ("kx", d.kx), ("ky", d.ky), ("hx", d.hx), ("hy", d.hy),
-              ("sq", d.sq), ("s0", d.s0), ("fixed", d.fixed))
-    if cfg.arch == "cpu":
-        # kernels take C-contiguous numpy arrays in place on the CPU: no copies, and no
-        # extra launches (each ti.ndarray.from_numpy is one)
-        ws = {name: np.ascontiguousarray(arr) for name, arr in arrays}
-    else:
-        if _Workspace._cache and getattr(_Workspace, "_arch", None) != cfg:
-            _Workspace.clear()
-        _Workspace._arch = cfg
-        ws = _Workspace.get(nx, ny)
-        for name, arr in arrays:
-            ws[name].from_numpy(np.ascontiguousarray(arr))
-    common = (ws["p"], ws["g"], ws["kx"], ws["ky"], ws["hx"], ws["hy"], ws["sq"], ws["s0"],
-              ws["fixed"], 1.0 / d.x.d, 1.0 / d.y.d, int(d.x.periodic), int(d.y.periodic), d.g_in,
-              d.mode)
-
+    edges = (int(d.x.periodic), int(d.y.periodic), d.mode)
     leftover = (d.x.periodic and nx % 2 == 1) or (d.y.periodic and ny % 2 == 1)
-    serial = cfg.arch == "cpu" and nx * ny <= T.SERIAL_MAX_NODES
-    if serial:
-        it, prev = 0, np.inf
-        chunk = int(max_iter) if not stall else T.STALL_SWEEPS
-        while True:
-            # a relaunch continues the same red-black sequence (chunks are whole checks)
-            n, r, nbad = kernels.reynolds_solve_serial(*common, omega, d.p_cav, tol * d.scale,
-                                                       min(chunk, int(max_iter) - it), T.CHECK_EVERY,
-                                                       not leftover)
-            it, res, nbad = it + int(n), r / d.scale, int(nbad)
-            if res <= tol or nbad or it >= max_iter or res > T.STALL_RATIO * prev:
-                break
-            prev = res
-        work = float(it)
+    if cfg.arch == "cpu" and nx * ny <= T.SERIAL_MAX_NODES:
+        it, res, nbad = _serial(film, edges, d, tol, max_iter, omega, stall, leftover)
     else:
-        chunks = min(runtime.cpu_threads(), nx)
+        it, res, nbad = _parallel(film, edges, d, tol, max_iter, omega, stall, leftover, cfg.arch == "cpu")
+    p_out, g_out = ws.result()
+    return _checked(p_out, g_out, it, res, nbad, float(it), omega, solver, tol)
 
-        def residual():
-            r, nbad = kernels.reynolds_residual(*common, d.p_cav)
-            return r / d.scale, int(nbad)
 
-        it = 0
+def _serial(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftover):
+    """The whole solve in single-threaded launches: (sweeps, relative residual, non-finite count)."""
+    it, prev = 0, np.inf
+    chunk = int(max_iter) if not stall else T.STALL_SWEEPS
+    while True:
+        # a relaunch continues the same red-black sequence (chunks are whole checks)
+        stop = kernels.Stop(tol_abs=tol * d.scale, max_sweeps=min(chunk, int(max_iter) - it),
+                            check_every=T.CHECK_EVERY)
+        n, r, nbad = kernels.reynolds_solve_serial(film, *edges, omega, stop, not leftover)
+        it, res, nbad = it + int(n), r / d.scale, int(nbad)
+        if res <= tol or nbad or it >= max_iter or res > T.STALL_RATIO * prev:
+            return it, res, nbad
+        prev = res
+
+
+def _parallel(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftover, cpu):
+    """Parallel sweeps, a residual check every ``CHECK_EVERY``: (sweeps, relative residual,
+    non-finite count)."""
+    chunks = min(runtime.cpu_threads(), d.x.n)
+    sweeps = kernels.Sweeps(T.CHECK_EVERY, False, cpu)
+
+    def residual():
+        r, nbad = kernels.reynolds_residual(film, *edges)
+        return r / d.scale, int(nbad)
+
+    it = 0
+    res, nbad = residual()
+    mark = res
+    while res > tol and nbad == 0 and it < max_iter:
+        if leftover:
+            for _ in range(T.CHECK_EVERY):
+                kernels.reynolds_sweep(film, *edges, omega)
+                kernels.reynolds_sweep_leftover(film, *edges, omega)
+        else:
+            # no residual field: the field argument (here p) is not written
+            kernels.reynolds_smooth(film, *edges, omega, film.p, sweeps, chunks)
+        it += T.CHECK_EVERY
         res, nbad = residual()
-        mark = res
-        while res > tol and nbad == 0 and it < max_iter:
-            if leftover:
-                for _ in range(T.CHECK_EVERY):
-                    kernels.reynolds_sweep(*common, omega, d.p_cav)
-                    kernels.reynolds_sweep_leftover(*common, omega, d.p_cav)
-            else:
-                # residual=False: the residual field argument (here p) is not written
-                kernels.reynolds_smooth(*common, omega, d.p_cav, ws["p"], T.CHECK_EVERY, False, chunks,
-                                        cfg.arch == "cpu")
-            it += T.CHECK_EVERY
-            res, nbad = residual()
-            if stall and it % T.STALL_SWEEPS == 0:
-                if res > T.STALL_RATIO * mark:
-                    break
-                mark = res
-        work = float(it)
-    p_out = ws["p"] if cfg.arch == "cpu" else ws["p"].to_numpy()
-    g_out = ws["g"] if cfg.arch == "cpu" else ws["g"].to_numpy()
-    return _checked(p_out, g_out, it, res, nbad, work, omega, solver, tol)
+        if stall and it % T.STALL_SWEEPS == 0:
+            if res > T.STALL_RATIO * mark:
+                break
+            mark = res
+    return it, res, nbad
 
 
 def _checked(p_out, g_out, it, res, nbad, work, omega, solver, tol):
