@@ -109,6 +109,7 @@ def smoother(grids, bw):
     """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
     per colour) against the streamed sweep in one block of rows and in one block per thread."""
     from taichi_lube.film import kernels
+    from taichi_lube.film.discretisation import film_pack
     from taichi_lube.film.problem import FilmProblem
 
     threads = runtime.cpu_threads()
@@ -122,14 +123,14 @@ def smoother(grids, bw):
         d, _ = problem.discretise(h, kw["U"], None)
         s = solve_reynolds(h, dx, dy, tol=1e-6, **kw)       # a realistic state: film and cavity
         p, g, r = s.p.copy(), s.g.copy(), np.zeros_like(s.p)
-        a = (p, g, d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, 1 / d.x.d, 1 / d.y.d, int(d.x.periodic),
-             int(d.y.periodic), d.g_in, d.mode, 1.0, d.p_cav, r, 2, False)
+        a = (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0, r)
         nodes = n * (n + 1)
         reps = max(5, int(4e7 / nodes))
         t = []
         for blocks, stream in ((1, False), (1, True), (threads, True)):
-            kernels.reynolds_smooth(*a, blocks, stream)
-            t.append(timed(lambda: kernels.reynolds_smooth(*a, blocks, stream), reps)[0] / 2)
+            sweeps = kernels.Sweeps(2, False, stream)
+            kernels.reynolds_smooth(*a, sweeps, blocks)
+            t.append(timed(lambda: kernels.reynolds_smooth(*a, sweeps, blocks), reps)[0] / 2)
         ups = nodes / t[2]
         print(f"| {n}x{n + 1} | {1e3 * t[0]:.3f} | {1e3 * t[1]:.3f} | {1e3 * t[2]:.3f} | {t[1] / t[2]:.2f} | "
               f"{ups:.3g} | {ups * BYTES_PER_NODE_SWEEP / 1e9 / bw:.3f} |", flush=True)

@@ -1,42 +1,22 @@
-"""The mass balance's numpy and Taichi forms (film/discretisation.py) agree term by term.
+"""The mass balance (film/discretisation.py: one definition, the Taichi node functions) against
+closed forms and conservation.
 
-The numpy form assembles every node's coefficients (``stencil``) for the direct solver and the
-linearisation; the Taichi form (``node_terms_ti``) computes a node's R0, aP, bP on the fly from
-its neighbours. Evaluated at the same random fields, with the pressure terms alone (g = 0), the
-Couette and squeeze terms alone (p = 0), and both, they must agree to round-off; the local
-complementarity solution is compared through the residual field of each form.
+The host paths assemble from the stencil the kernels fill (``kernels.fill_stencil``); the sweeps
+and the residual evaluate the same per-node functions on the fly. The checks: a linear pressure
+on uniform conductances leaves no Poiseuille residual; a uniform film carries Couette flow
+through without residual; the residuals of a bounded domain sum to the flux through its edges
+and the squeeze (the fluxes between nodes cancel); the discrete slider converges to the analytic
+one at second order; and the assembled stencil gives the residual the sweeps see.
 """
-
-import zlib
 
 import numpy as np
 import pytest
 
 from taichi_lube import runtime
-from taichi_lube.film import FilmProblem, kernels
-from taichi_lube.film.discretisation import MODE_LINEAR, r0, residual_field
+from taichi_lube.film import FilmProblem
+from taichi_lube.film.discretisation import balance, residual_field
 
-BCS = {
-    "bounded": {"x-": 1e5, "x+": 0.0, "y-": "symmetry", "y+": 2e4},
-    "periodic-x": {"x-": "periodic", "x+": "periodic", "y-": 0.0, "y+": 0.0},
-    "periodic-both": {"x-": "periodic", "x+": "periodic", "y-": "periodic", "y+": "periodic"},
-    "symmetry-x": {"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 3e4},
-}
-
-
-def _problem(bc, cavitation, seed, transient):
-    rng = np.random.default_rng(seed)
-    nx, ny = 17, 12
-    h = 1e-5 * (1 + 0.5 * rng.random((nx, ny)))
-    fixed = np.zeros((nx, ny), bool)
-    fixed[5:7, 4:6] = True
-    problem = FilmProblem.build((nx, ny), 1e-3, 0.6e-3, mu=0.01 * (1 + rng.random((nx, ny))), bc=BCS[bc],
-                                cavitation=cavitation, fixed=fixed, p_fixed=5e4, g_in=0.8)
-    tr = problem.transient(1e-4, h * (1 + 0.1 * rng.random((nx, ny))), rng.random((nx, ny))) if transient else None
-    # a velocity with both signs of each component over the cases
-    U = (rng.choice([-1, 1]) * 3.0, rng.choice([-1, 1]) * 1.5)
-    d, st = problem.discretise(h, U, tr)
-    return problem, d, st, rng
+SYM = "symmetry"
 
 
 @pytest.fixture(autouse=True)
@@ -44,43 +24,116 @@ def _taichi():
     runtime.ensure_init()
 
 
-def _taichi_terms(d, p, g):
-    out = [np.zeros_like(p) for _ in range(3)]
-    kernels.node_terms_field(p, g, d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, 1.0 / d.x.d, 1.0 / d.y.d,
-                             int(d.x.periodic), int(d.y.periodic), d.g_in, *out)
-    return out
+def test_linear_pressure_on_uniform_conductance_leaves_no_poiseuille_residual():
+    nx, ny, dx, dy = 21, 8, 1e-3, 0.5e-3
+    problem = FilmProblem.build((nx, ny), dx, dy, mu=0.01, cavitation="none",
+                                bc={"x-": 2e5, "x+": 0.0, "y-": "periodic", "y+": "periodic"})
+    h = np.full((nx, ny), 1e-5)
+    d, st = problem.discretise(h, (0.0, 0.0))
+    p = np.outer(np.linspace(2e5, 0.0, nx), np.ones(ny))
+    g = np.ones((nx, ny))
+    R = balance(st, p, g)
+    # one conductance's share of the flux through a cell: the scale the residual is zero against
+    flux = h[0, 0] ** 3 / (12 * 0.01) * 2e5 / ((nx - 1) * dx) / dx
+    assert np.abs(R[1:-1]).max() <= 1e-12 * flux
+    assert np.abs(residual_field(d, p, g)).max() <= 1e-12 * flux     # the kernels agree (free nodes)
+    # a parabola is not in the kernel of the operator: the check can fail
+    assert np.abs(balance(st, p * np.linspace(0, 1, nx)[:, None], g)[1:-1]).min() > 1e-3 * flux
+
+
+@pytest.mark.parametrize("U", [(2.0, 0.0), (-2.0, 1.5), (0.0, -3.0)])
+def test_uniform_film_carries_couette_flow_without_residual(U):
+    nx, ny = 12, 10
+    problem = FilmProblem.build((nx, ny), 1e-3, 0.7e-3, mu=0.01, bc={e: "periodic" for e in ("x-", "x+", "y-", "y+")})
+    h = np.full((nx, ny), 2e-5)
+    d, st = problem.discretise(h, U)
+    p, g = np.zeros((nx, ny)), np.ones((nx, ny))
+    couette = max(abs(U[0]) / 1e-3, abs(U[1]) / 0.7e-3) * 0.5 * h[0, 0]
+    assert np.abs(balance(st, p, g)).max() <= 1e-13 * couette
+    assert residual_field(d, p, g).max() <= 1e-13 * couette
+    # a fill fraction that varies along the flow is transported: a residual where it changes
+    if U[0]:
+        g[nx // 2:, :] = 0.5
+    else:
+        g[:, ny // 2:] = 0.5
+    assert np.abs(balance(st, p, g)).max() > 0.1 * couette
 
 
 @pytest.mark.parametrize("transient", [False, True])
-@pytest.mark.parametrize("bc", list(BCS))
-def test_node_terms_agree_term_by_term(bc, transient):
-    _, d, st, rng = _problem(bc, "jfo", zlib.crc32(bc.encode()) + transient, transient)
-    p = 1e5 * rng.random(d.sq.shape)
-    g = rng.random(d.sq.shape)
-    free = d.fixed == 0
-    for name, pp, gg in (("pressure terms", p, 0 * g), ("Couette and squeeze terms", 0 * p, g), ("all", p, g)):
-        R0, aP, bP = _taichi_terms(d, np.ascontiguousarray(pp), np.ascontiguousarray(gg))
-        ref = r0(st, pp, gg)
-        scale = np.abs(st.aP * pp).max() + np.abs(st.bP).max() + np.abs(st.rc).max()
-        assert np.abs(R0 - ref)[free].max() <= 1e-13 * scale, name
-    assert np.allclose(aP, st.aP, rtol=1e-14, atol=0)
-    assert np.allclose(bP, st.bP, rtol=1e-14, atol=1e-14 * np.abs(st.bP).max())
+@pytest.mark.parametrize("U", [(3.0, 1.5), (-3.0, -1.5)])
+def test_residuals_sum_to_the_flux_through_the_edges_and_the_squeeze(U, transient):
+    """Sum over the control volumes of A_i R_i: the fluxes between nodes cancel pairwise, so what
+    remains is the Couette flux through the bounded edges (g_in entering, the edge node's g
+    leaving) and the squeeze term, whatever the film, pressure and fill fraction."""
+    rng = np.random.default_rng(11)
+    nx, ny, dx, dy, g_in = 15, 9, 1e-3, 0.6e-3, 0.8
+    problem = FilmProblem.build((nx, ny), dx, dy, mu=0.01 * (1 + rng.random((nx, ny))), g_in=g_in,
+                                bc={"x-": SYM, "x+": SYM, "y-": SYM, "y+": SYM})
+    h = 1e-5 * (1 + 0.6 * rng.random((nx, ny)))
+    tr = problem.transient(1e-4, h * (1 + 0.2 * rng.random((nx, ny))), rng.random((nx, ny))) if transient else None
+    d, st = problem.discretise(h, U, tr)
+    p, g = 1e5 * rng.random((nx, ny)), rng.random((nx, ny))
+    wx = np.full(nx, dx)
+    wx[[0, -1]] /= 2
+    wy = np.full(ny, dy)
+    wy[[0, -1]] /= 2
+    area = np.outer(wx, wy)
+    total = float(np.sum(area * balance(st, p, g)))
+
+    def through(hf_lo, hf_hi, g_lo, g_hi):
+        """Net inflow per unit edge length [m^2/s] through the low and high edges."""
+        inflow = np.where(hf_lo > 0, hf_lo * g_in, hf_lo * g_lo)
+        outflow = np.where(hf_hi > 0, hf_hi * g_hi, hf_hi * g_in)
+        return inflow - outflow
+
+    edges = np.sum(wy * through(d.hx[0], d.hx[-1], g[0], g[-1])) + np.sum(wx * through(d.hy[:, 0], d.hy[:, -1],
+                                                                                          g[:, 0], g[:, -1]))
+    squeeze = float(np.sum(area * (d.s0 - d.sq * g)))
+    gross = float(np.sum(area * (np.abs(st.aP * p) + np.abs(st.bP) + np.abs(st.rc))))
+    assert abs(edges) > 1e-3 * gross                 # the edges carry flux: the sum is not trivially 0
+    assert abs(total - (edges + squeeze)) <= 1e-12 * gross
 
 
-@pytest.mark.parametrize("cavitation", ["jfo", "reynolds", "none"])
-@pytest.mark.parametrize("bc", ["bounded", "periodic-x"])
-def test_local_solution_and_residual_agree(bc, cavitation):
-    problem, d, st, rng = _problem(bc, cavitation, 7, True)
-    # a state with full-film, cavitated and dry nodes
-    p = np.where(rng.random(d.sq.shape) < 0.5, 0.0, 1e5 * rng.random(d.sq.shape))
-    g = np.where(p > 0, 1.0, rng.random(d.sq.shape)) if problem.mode == 2 else np.ones_like(p)
-    r = np.zeros_like(p)
-    kernels.reynolds_residual_field(p, g, d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, 1.0 / d.x.d, 1.0 / d.y.d,
-                                    int(d.x.periodic), int(d.y.periodic), d.g_in, d.mode, d.p_cav, r)
-    ref = residual_field(d, st, p, g)          # |aP (p_loc - p) + bP (g_loc - g)|, or |R| if linear
-    assert np.abs(np.abs(r) - ref).max() <= 1e-12 * ref.max()
-    assert (ref > 0).mean() > 0.25           # the comparison is not between zeros
-    if d.mode != MODE_LINEAR:
-        # the local solution is interior somewhere and at its bound elsewhere
-        R0 = r0(st, p, g)
-        assert ((R0 - st.bP) / st.aP < d.p_cav)[d.fixed == 0].any() and ((R0 - st.bP) / st.aP > d.p_cav).any()
+def _slider(nx, solver):
+    L, h0, h1, mu, U = 0.02, 3e-6, 1e-6, 0.01, 1.0
+    x = np.linspace(0.0, L, nx)
+    h = h0 - (h0 - h1) * x / L
+    from taichi_lube import solve_reynolds
+
+    s = solve_reynolds(h[:, None], L / (nx - 1), 1e-3, mu=mu, U=(U, 0.0), cavitation="none", tol=1e-10,
+                       bc={"x-": 0.0, "x+": 0.0, "y-": SYM, "y+": SYM}, **solver)
+    # d/dx(h^3/(12 mu) dp/dx) = U/2 dh/dx, p(0) = p(L) = 0: p' = 6 mu U (h - h*)/h^3, h* = 2 h0 h1/(h0 + h1)
+    m = (h0 - h1) / L
+    hs = 2 * h0 * h1 / (h0 + h1)
+    F = lambda hh: 1 / hh - hs / (2 * hh ** 2)  # noqa: E731
+    exact = 6 * mu * U / m * (F(h) - F(h0))
+    return np.abs(s.p[:, 0] - exact).max() / exact.max()
+
+
+@pytest.mark.parametrize("solver", [dict(backend="scipy"), dict(backend="taichi", solver="sor")])
+def test_slider_converges_to_the_analytic_pressure_at_second_order(solver):
+    e1, e2 = _slider(41, solver), _slider(81, solver)
+    assert e2 < 1e-3
+    assert 3.5 < e1 / e2 < 4.5
+
+
+@pytest.mark.parametrize("bc", [{"x-": 1e5, "x+": 0.0, "y-": SYM, "y+": 2e4},
+                                {"x-": "periodic", "x+": "periodic", "y-": 0.0, "y+": 0.0}])
+def test_the_assembled_stencil_gives_the_sweeps_residual(bc):
+    """The host paths' stencil (scattered by ``fill_stencil``) against the residual the sweeps
+    evaluate (gathered by ``node_terms_ti``), under the linear model where the residual is |R|:
+    the two layouts of the one definition, at random coefficients and both flow directions."""
+    rng = np.random.default_rng(5)
+    nx, ny = 17, 12
+    fixed = np.zeros((nx, ny), bool)
+    fixed[5:7, 4:6] = True
+    problem = FilmProblem.build((nx, ny), 1e-3, 0.6e-3, mu=0.01 * (1 + rng.random((nx, ny))), bc=bc,
+                                cavitation="none", fixed=fixed, p_fixed=5e4, g_in=0.8)
+    h = 1e-5 * (1 + 0.5 * rng.random((nx, ny)))
+    tr = problem.transient(1e-4, h * (1 + 0.1 * rng.random((nx, ny))), rng.random((nx, ny)))
+    d, st = problem.discretise(h, (-3.0, 1.5), tr)
+    p, g = 1e5 * rng.random((nx, ny)), rng.random((nx, ny))
+    R = np.where(d.fixed == 0, np.abs(balance(st, p, g)), 0.0)
+    scale = np.abs(st.aP * p).max() + np.abs(st.bP).max() + np.abs(st.rc).max()
+    assert np.abs(residual_field(d, p, g) - R).max() <= 1e-13 * scale
+    assert (R > 1e-6 * scale).mean() > 0.5

@@ -8,6 +8,7 @@ import pytest
 
 from taichi_lube import runtime
 from taichi_lube.film import FilmProblem, kernels
+from taichi_lube.film.discretisation import film_pack
 
 BCS = {
     "bounded": {"x-": 1e5, "x+": 0.0, "y-": "symmetry", "y+": 2e4},
@@ -31,8 +32,7 @@ def _case(bc, cavitation, nx, ny, seed=3):
 
 
 def _args(d, p, g):
-    return (p, g, d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, 1.0 / d.x.d, 1.0 / d.y.d,
-            int(d.x.periodic), int(d.y.periodic), d.g_in, d.mode)
+    return (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode)
 
 
 @pytest.fixture(autouse=True)
@@ -52,12 +52,12 @@ def test_streamed_sweep_gives_the_two_pass_iterates(bc, cavitation, nx, ny):
     d, p0, g0 = _case(bc, cavitation, nx, ny)
     ref_p, ref_g = p0.copy(), g0.copy()
     for _ in range(5):
-        kernels.reynolds_sweep(*_args(d, ref_p, ref_g), 1.7, d.p_cav)
+        kernels.reynolds_sweep(*_args(d, ref_p, ref_g), 1.7)
     assert not np.array_equal(ref_p, p0)
     for chunks in sorted({1, 2, 3, nx // 2, nx}):
         p, g = p0.copy(), g0.copy()
         for _ in range(5):
-            kernels.reynolds_smooth(*_args(d, p, g), 1.7, d.p_cav, p, 1, False, chunks, True)
+            kernels.reynolds_smooth(*_args(d, p, g), 1.7, p, kernels.Sweeps(1, False, True), chunks)
         np.testing.assert_array_equal(p, ref_p, err_msg=f"{chunks} blocks")
         np.testing.assert_array_equal(g, ref_g, err_msg=f"{chunks} blocks")
 
@@ -68,7 +68,7 @@ def test_smoother_streamed_and_two_pass_agree(chunks):
     out = []
     for stream in (False, True):
         p, g, r = p0.copy(), g0.copy(), np.zeros_like(p0)
-        kernels.reynolds_smooth(*_args(d, p, g), 1.6, d.p_cav, r, 2, True, chunks, stream)
+        kernels.reynolds_smooth(*_args(d, p, g), 1.6, r, kernels.Sweeps(2, True, stream), chunks)
         out.append((p, g, r))
     for a, b in zip(*out):
         np.testing.assert_array_equal(a, b)
