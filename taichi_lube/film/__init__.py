@@ -1,7 +1,10 @@
 """The lubricant film: the average Reynolds equation with cavitation on the skirt.
 
-- ``problem``: :class:`FilmProblem` (built and validated once) and :class:`Transient`;
-- ``discretisation``: the finite-volume balance, each term in numpy and Taichi side by side;
+- ``problem``: :class:`FilmProblem` (built and validated once), its edges (:class:`Edges` of
+  :class:`Periodic`, :class:`Symmetry`, :class:`Pressure`) and :class:`Transient`;
+- ``discretisation``: the finite-volume balance, defined once by Taichi node functions, and the
+  host's stencil laid out from them; ``workspace``: the single-grid solver's arrays, which the
+  problem owns;
 - ``solvers``: :func:`solve` (single-grid SOR, multigrid, or the scipy reference) and
   :func:`solve_reynolds`; ``multigrid``: the FAS hierarchy; ``kernels``: the Taichi kernels;
 - ``linearise``: the solution's response to the film thickness;
@@ -10,8 +13,8 @@
 """
 
 from .linearise import FilmLinearisation, film_linearisation, linearise
-from .problem import FilmProblem, Transient
+from .problem import Edges, FilmProblem, Periodic, Pressure, Symmetry, Transient
 from .solvers import ReynoldsSolution, solve, solve_reynolds
 
-__all__ = ["FilmLinearisation", "FilmProblem", "ReynoldsSolution", "Transient", "film_linearisation",
-           "linearise", "solve", "solve_reynolds"]
+__all__ = ["Edges", "FilmLinearisation", "FilmProblem", "Periodic", "Pressure", "ReynoldsSolution", "Symmetry",
+           "Transient", "film_linearisation", "linearise", "solve", "solve_reynolds"]

@@ -16,7 +16,7 @@ import scipy.sparse.linalg as spla
 from . import tolerances as T
 from .discretisation import MODE_JFO, MODE_PROJECTED, balance, faces, film_pack, sparse_operators
 from .inputs import film_thickness
-from .problem import FilmProblem
+from .problem import FilmProblem, one_call
 
 
 def _colours(a) -> np.ndarray:
@@ -147,12 +147,11 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
     return FilmLinearisation(M.tocsc(), B[rowset].tocsr(), resp, n)
 
 
-def film_linearisation(sol, h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, dt=None,
-                       h_old=None, g_old=None, h_older=None, g_older=None, flow_factors=None, fixed=None,
-                       p_fixed=0.0) -> FilmLinearisation:
-    """:func:`linearise` with the arguments of ``solve_reynolds`` (the one-call convenience)."""
+def film_linearisation(sol, h, dx, dy, *, mu, U, bc, **options) -> FilmLinearisation:
+    """:func:`linearise` with the arguments of ``solve_reynolds`` (the one-call convenience):
+    the problem's and the transient state's keywords; ``sol`` the solution of that call."""
     h = film_thickness("h", h)
-    problem = FilmProblem.build(h.shape, dx, dy, mu=mu, bc=bc, cavitation=cavitation, p_cav=p_cav, g_in=g_in,
-                                flow_factors=flow_factors, fixed=fixed, p_fixed=p_fixed)
-    transient = None if dt is None else problem.transient(dt, h_old, g_old, h_older, g_older)
+    problem, transient, rest = one_call(h, dx, dy, mu, bc, dict(options))
+    if rest:
+        raise TypeError(f"film_linearisation: unexpected keyword arguments {sorted(rest)}")
     return linearise(problem, replace(sol, h=h, U=problem.velocity(U), transient=transient))

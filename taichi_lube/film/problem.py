@@ -77,8 +77,9 @@ class FilmProblem:
               fixed=None, p_fixed=0.0) -> "FilmProblem":
         """Check every input (a ValueError names the argument) and build the problem.
 
-        ``bc``: keys ``"x-", "x+", "y-", "y+"``, each ``"periodic"`` (both edges of the axis),
-        ``"symmetry"`` or a fixed pressure [Pa]. ``cavitation``: ``"jfo"``, ``"reynolds"``,
+        ``bc``: :class:`Edges` of ``Periodic()`` (both edges of the axis), ``Symmetry()`` or
+        ``Pressure(p)`` [Pa]; or the configuration's dict (keys ``"x-", "x+", "y-", "y+"``, each
+        ``"periodic"``, ``"symmetry"`` or a number), converted here. ``cavitation``: ``"jfo"``, ``"reynolds"``,
         ``"half-sommerfeld"`` or ``"none"``. The other arguments as in ``solve_reynolds``.
         """
         shape = tuple(int(n) for n in shape)
@@ -96,7 +97,7 @@ class FilmProblem:
             raise ValueError(f"p_cav={p_cav!r}: expected a finite pressure [Pa]")
         if not (isinstance(g_in, numbers.Real) and 0.0 <= g_in <= 1.0):
             raise ValueError(f"g_in={g_in!r}: expected a fill fraction in [0, 1]")
-        ax, ay = parse_bc(bc, shape[0], shape[1], dx, dy)
+        ax, ay = Edges.of(bc).axes(shape[0], shape[1], dx, dy)
         if fixed is not None:
             fixed = np.asarray(fixed)
             if fixed.shape != shape or fixed.dtype != bool:
@@ -159,37 +160,104 @@ class FilmProblem:
         return assemble(self, h, U, transient)
 
 
+@dataclass(frozen=True)
+class Periodic:
+    """The axis wraps: given on both of its edges."""
+
+
+@dataclass(frozen=True)
+class Symmetry:
+    """Zero normal pressure gradient; fluid entering by Couette flow carries ``g_in``."""
+
+
+@dataclass(frozen=True)
+class Pressure:
+    """A fixed pressure [Pa]; fluid entering there carries ``g_in``."""
+
+    value: float
+
+
+@dataclass(frozen=True)
+class Edges:
+    """The four edges' conditions (``Periodic()``, ``Symmetry()`` or ``Pressure(p)``), x- x+ y- y+."""
+
+    x_lo: object
+    x_hi: object
+    y_lo: object
+    y_hi: object
+
+    @classmethod
+    def of(cls, bc) -> "Edges":
+        """``bc`` as Edges: Edges themselves, or the dict of the configuration and the one-call
+        convenience (keys ``"x-", "x+", "y-", "y+"``; ``"periodic"``, ``"symmetry"`` or a number)."""
+        if isinstance(bc, Edges):
+            return bc
+        if not isinstance(bc, dict):
+            raise ValueError(f"bc: expected Edges or a dict with keys {BC_KEYS}, got {type(bc).__name__}")
+        unknown = sorted(set(bc) - set(BC_KEYS))
+        missing = [k for k in BC_KEYS if k not in bc]
+        if unknown or missing:
+            raise ValueError(f"bc: keys must be exactly {list(BC_KEYS)}; missing {missing}, unknown {unknown}")
+        return cls(*(_edge(key, bc[key]) for key in BC_KEYS))
+
+    def axes(self, nx, ny, dx, dy) -> tuple[Axis, Axis]:
+        """The two axes of these edges on an (nx, ny) grid of spacing (dx, dy) [m]."""
+        axes = []
+        for ax, n, d, lo, hi in (("x", nx, dx, self.x_lo, self.x_hi), ("y", ny, dy, self.y_lo, self.y_hi)):
+            lo, hi = _edge(ax + "-", lo), _edge(ax + "+", hi)
+            if isinstance(lo, Periodic) != isinstance(hi, Periodic):
+                raise ValueError(
+                    f"bc: axis {ax} is periodic on one edge only ({ax}-={_name(lo)!r}, {ax}+={_name(hi)!r}); "
+                    "periodic must be given on both edges of an axis"
+                )
+            fixed_lo = lo.value if isinstance(lo, Pressure) else None
+            fixed_hi = hi.value if isinstance(hi, Pressure) else None
+            if n == 1 and (fixed_lo is not None or fixed_hi is not None):
+                raise ValueError(f"bc: axis {ax} has one node; its edges must be 'symmetry' or 'periodic'")
+            axes.append(Axis(n, d, isinstance(lo, Periodic), fixed_lo, fixed_hi))
+        return axes[0], axes[1]
+
+
+def _name(e):
+    """An edge as the configuration writes it."""
+    return e.value if isinstance(e, Pressure) else type(e).__name__.lower()
+
+
+def _edge(key, v):
+    """One edge's condition, checked; the configuration's strings and numbers converted."""
+    if isinstance(v, (Periodic, Symmetry)):
+        return v
+    if isinstance(v, Pressure):
+        v = v.value
+    elif isinstance(v, str):
+        if v not in ("periodic", "symmetry"):
+            raise ValueError(f"bc[{key!r}]={v!r}: expected 'periodic', 'symmetry' or a pressure [Pa]")
+        return Periodic() if v == "periodic" else Symmetry()
+    if isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(float(v)):
+        return Pressure(float(v))
+    raise ValueError(f"bc[{key!r}]={v!r}: expected 'periodic', 'symmetry' or a finite pressure [Pa]")
+
+
 def parse_bc(bc, nx, ny, dx, dy) -> tuple[Axis, Axis]:
-    """The two axes of a ``bc`` dict (see :meth:`FilmProblem.build`)."""
-    if not isinstance(bc, dict):
-        raise ValueError(f"bc: expected a dict with keys {BC_KEYS}, got {type(bc).__name__}")
-    unknown = sorted(set(bc) - set(BC_KEYS))
-    missing = [k for k in BC_KEYS if k not in bc]
-    if unknown or missing:
-        raise ValueError(f"bc: keys must be exactly {list(BC_KEYS)}; missing {missing}, unknown {unknown}")
-    kinds = {}
-    for key in BC_KEYS:
-        v = bc[key]
-        if isinstance(v, str):
-            if v not in ("periodic", "symmetry"):
-                raise ValueError(f"bc[{key!r}]={v!r}: expected 'periodic', 'symmetry' or a pressure [Pa]")
-            kinds[key] = v
-        elif isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(float(v)):
-            kinds[key] = float(v)
-        else:
-            raise ValueError(f"bc[{key!r}]={v!r}: expected 'periodic', 'symmetry' or a finite pressure [Pa]")
-    axes = []
-    for ax, n, d in (("x", nx, dx), ("y", ny, dy)):
-        lo, hi = kinds[ax + "-"], kinds[ax + "+"]
-        per = lo == "periodic", hi == "periodic"
-        if per[0] != per[1]:
-            raise ValueError(
-                f"bc: axis {ax} is periodic on one edge only ({ax}-={lo!r}, {ax}+={hi!r}); "
-                "periodic must be given on both edges of an axis"
-            )
-        fixed_lo = lo if isinstance(lo, float) else None
-        fixed_hi = hi if isinstance(hi, float) else None
-        if n == 1 and (fixed_lo is not None or fixed_hi is not None):
-            raise ValueError(f"bc: axis {ax} has one node; its edges must be 'symmetry' or 'periodic'")
-        axes.append(Axis(n, d, per[0], fixed_lo, fixed_hi))
-    return axes[0], axes[1]
+    """The two axes of ``bc`` (:class:`Edges` or the configuration's dict)."""
+    return Edges.of(bc).axes(nx, ny, dx, dy)
+
+
+PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed")
+TRANSIENT_OPTIONS = ("dt", "h_old", "g_old", "h_older", "g_older")
+
+
+def one_call(h, dx, dy, mu, bc, options: dict):
+    """(problem, transient, the options left) of the one-call conveniences (``solve_reynolds``,
+    ``film_linearisation``): the problem's and the transient state's keywords taken out of
+    ``options``."""
+    problem = FilmProblem.build(h.shape, dx, dy, mu=mu, bc=bc,
+                                **{k: options.pop(k) for k in PROBLEM_OPTIONS if k in options})
+    state = {k: options.pop(k) for k in TRANSIENT_OPTIONS if k in options}
+    dt = state.pop("dt", None)
+    if dt is not None:
+        return problem, problem.transient(dt, *(state.get(k) for k in TRANSIENT_OPTIONS[1:])), options
+    given = [k for k in TRANSIENT_OPTIONS[1:] if state.get(k) is not None]
+    if given:
+        raise ValueError(f"{'/'.join(given)}: given without dt; pass dt [s] for a transient solve")
+    return problem, None, options

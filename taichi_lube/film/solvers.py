@@ -32,7 +32,7 @@ from .multigrid import level_shapes, solve_multigrid
 from .workspace import workspace_of
 from .newton import solve_newton
 from .inputs import as_float_array, film_thickness, positive_scalar
-from .problem import FilmProblem, Transient
+from .problem import FilmProblem, Transient, one_call
 
 BACKENDS = ("taichi", "scipy")
 SOLVERS = ("auto", "sor", "multigrid", "newton")
@@ -63,69 +63,53 @@ class ReynoldsSolution:
     transient: Transient | None = field(default=None, repr=False)     # its previous state
 
 
-def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=None, g0=None, tol=1e-8,
-          max_iter=200_000, backend="taichi", solver="auto", omega=None,
-          raise_on_failure=True) -> ReynoldsSolution:
+@dataclass(frozen=True)
+class Settings:
+    """How :func:`solve` solves (checked): ``tol``, ``max_iter``, ``backend``, ``solver``,
+    ``omega``, ``raise_on_failure`` as in :func:`solve_reynolds`."""
+
+    tol: float = 1e-8
+    max_iter: int = 200_000
+    backend: str = "taichi"
+    solver: str = "auto"
+    omega: float | None = None
+    raise_on_failure: bool = True
+
+    def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend={self.backend!r}: expected one of {', '.join(BACKENDS)}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver={self.solver!r}: expected one of {', '.join(SOLVERS)}")
+        object.__setattr__(self, "tol", positive_scalar("tol", self.tol))
+        m = self.max_iter
+        if isinstance(m, bool) or not isinstance(m, numbers.Integral) or m < 1:
+            raise ValueError(f"max_iter={m!r}: expected a whole number >= 1")
+        w = self.omega
+        if w is not None and not (isinstance(w, numbers.Real) and 0.0 < w < 2.0):
+            raise ValueError(f"omega={w!r}: expected a number in (0, 2)")
+
+
+def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=None, g0=None,
+          **settings) -> ReynoldsSolution:
     """Solve ``problem`` at the film ``h`` [m] with the sliding velocity ``U`` (Ux, Uy) [m/s];
     ``transient``: the previous state (``problem.transient(dt, h_old, g_old)``), None when
-    steady; ``p0``, ``g0``: a warm start. The other arguments as in :func:`solve_reynolds`."""
-    if backend not in BACKENDS:
-        raise ValueError(f"backend={backend!r}: expected one of {', '.join(BACKENDS)}")
-    if solver not in SOLVERS:
-        raise ValueError(f"solver={solver!r}: expected one of {', '.join(SOLVERS)}")
-    tol = positive_scalar("tol", tol)
-    if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) or max_iter < 1:
-        raise ValueError(f"max_iter={max_iter!r}: expected a whole number >= 1")
-    if omega is not None and not (isinstance(omega, numbers.Real) and 0.0 < omega < 2.0):
-        raise ValueError(f"omega={omega!r}: expected a number in (0, 2)")
+    steady; ``p0``, ``g0``: a warm start; ``settings``: those of :class:`Settings`."""
+    cfg = Settings(**settings)
     h = problem.thickness(h)
     U = problem.velocity(U)
     d, st = problem.discretise(h, U, transient)
-    shape = problem.shape
-
-    p = np.zeros(shape) if p0 is None else as_float_array("p0", p0, shape).copy()
-    g = np.ones(shape) if g0 is None else as_float_array("g0", g0, shape).copy()
-    if d.mode != MODE_LINEAR:
-        p = np.maximum(p, d.p_cav)
-    if d.mode != MODE_JFO:
-        g[:] = 1.0
-    g = np.clip(g, 0.0, 1.0)
-    fx = d.fixed == 1
-    p[fx] = d.p_fixed[fx]
-    g[fx] = d.g_in
-
-    if backend == "taichi":
-        kind = _choose_solver(d, solver, h)
-        if kind == "multigrid":
-            w = 1.0 if omega is None else float(omega)
-            n_it = min(int(max_iter), T.MULTIGRID_MAX_CYCLES)
-        else:
-            w = omega_auto(d) if omega is None else float(omega)
-            n_it = int(max_iter)
-        if kind == "newton":
-            p, g, it, res, work, kind = *_solve_direct(d, st, p, g, tol, cold=p0 is None), "newton"
-        else:
-            start, diverged = (p.copy(), g.copy()), False
-            try:
-                p, g, it, res, work = _solve_taichi(problem, d, p, g, tol, n_it, w, kind, cold=p0 is None,
-                                                    stall=solver == "auto")
-            except ConvergenceError:
-                if solver != "auto":
-                    raise
-                # the iteration diverged: the host path from where the solve started
-                (p, g), it, res, work, diverged = start, 0, np.inf, float("nan"), True
-            if res > tol and solver == "auto":
-                # the point-wise iteration stagnates (films with steps and pockets): finish by
-                # the smoothing Newton, from where it got to
-                p, g, it2, res, _ = _solve_direct(d, st, p, g, tol, cold=diverged and p0 is None)
-                it, kind = it + it2, f"{kind}+newton"
+    p, g = _start(d, problem.shape, p0, g0)
+    tol, solver, cold = cfg.tol, cfg.solver, p0 is None
+    if cfg.backend == "taichi":
+        p, g, it, res, work, w, kind = _taichi_path(problem, d, st, h, p, g, cfg, cold)
     else:
         w, kind = float("nan"), "direct"
-        p, g, it, res, work = _solve_direct(d, st, p, g, tol, cold=p0 is None)
+        p, g, it, res, work = _solve_direct(d, st, p, g, tol, cold=cold)
+    backend, max_iter, shape = cfg.backend, cfg.max_iter, problem.shape
     if d.clip:
         p = np.maximum(p, d.p_cav)
     converged = bool(res <= tol)
-    if not converged and raise_on_failure:
+    if not converged and cfg.raise_on_failure:
         raise ConvergenceError(
             f"Reynolds solve ({backend}, {kind}, cavitation={problem.cavitation!r}, grid {shape[0]}x{shape[1]}) "
             f"did not converge: relative residual {res:.3e} > tol {tol:.1e} after {it} "
@@ -140,10 +124,54 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
                             sweep_equivalents=work, h=h, U=U, transient=transient)
 
 
-def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.0,
-                   dt=None, h_old=None, g_old=None, h_older=None, g_older=None, flow_factors=None,
-                   p0=None, g0=None, tol=1e-8, max_iter=200_000, backend="taichi",
-                   fixed=None, p_fixed=0.0, omega=None, raise_on_failure=True, solver="auto"):
+def _start(d: Discretisation, shape, p0, g0):
+    """The start (p, g): the warm start or p = 0, g = 1, projected on the model's bounds, the
+    fixed nodes at their pressure and g_in."""
+    p = np.zeros(shape) if p0 is None else as_float_array("p0", p0, shape).copy()
+    g = np.ones(shape) if g0 is None else as_float_array("g0", g0, shape).copy()
+    if d.mode != MODE_LINEAR:
+        p = np.maximum(p, d.p_cav)
+    if d.mode != MODE_JFO:
+        g[:] = 1.0
+    g = np.clip(g, 0.0, 1.0)
+    fx = d.fixed == 1
+    p[fx] = d.p_fixed[fx]
+    g[fx] = d.g_in
+    return p, g
+
+
+def _taichi_path(problem, d: Discretisation, st: Stencil, h, p, g, cfg: Settings, cold):
+    """The taichi backend: the solver ``_choose_solver`` picks, finished (``solver="auto"``) by
+    the smoothing Newton where the iteration diverges or stagnates. Returns (p, g, iterations,
+    residual, work, omega, solver)."""
+    tol, solver, omega = cfg.tol, cfg.solver, cfg.omega
+    kind = _choose_solver(d, solver, h)
+    if kind == "multigrid":
+        w = 1.0 if omega is None else float(omega)
+        n_it = min(int(cfg.max_iter), T.MULTIGRID_MAX_CYCLES)
+    else:
+        w = omega_auto(d) if omega is None else float(omega)
+        n_it = int(cfg.max_iter)
+    if kind == "newton":
+        return (*_solve_direct(d, st, p, g, tol, cold=cold), w, "newton")
+    start, diverged = (p.copy(), g.copy()), False
+    try:
+        p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=cold, stall=solver == "auto",
+                                            workspaces=problem.workspaces)
+    except ConvergenceError:
+        if solver != "auto":
+            raise
+        # the iteration diverged: the host path from where the solve started
+        (p, g), it, res, work, diverged = start, 0, np.inf, float("nan"), True
+    if res > tol and solver == "auto":
+        # the point-wise iteration stagnates (films with steps and pockets): finish by
+        # the smoothing Newton, from where it got to
+        p, g, it2, res, _ = _solve_direct(d, st, p, g, tol, cold=diverged and cold)
+        it, kind = it + it2, f"{kind}+newton"
+    return p, g, it, res, work, w, kind
+
+
+def solve_reynolds(h, dx, dy, *, mu, U, bc, **options):
     """Solve the (average) Reynolds equation with cavitation on a uniform grid.
 
     Parameters
@@ -157,10 +185,11 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
     U : (float, float)
         Velocity (Ux, Uy) [m/s] of the moving surface against the stationary one; the
         Couette flux is U h / 2.
-    bc : dict
-        Keys ``"x-", "x+", "y-", "y+"``; each ``"periodic"`` (both edges of the axis),
-        ``"symmetry"`` (zero normal pressure gradient) or a number: a fixed pressure [Pa],
-        fluid entering there with fill fraction ``g_in``.
+    bc : problem.Edges or dict
+        ``Edges(x_lo, x_hi, y_lo, y_hi)`` of ``Periodic()`` (both edges of the axis),
+        ``Symmetry()`` (zero normal pressure gradient) or ``Pressure(p)``: a fixed pressure [Pa],
+        fluid entering there with fill fraction ``g_in``; or the dict with keys ``"x-", "x+",
+        "y-", "y+"``, each ``"periodic"``, ``"symmetry"`` or a number.
     cavitation : {"jfo", "reynolds", "half-sommerfeld", "none"}
         Mass-conserving JFO (p-g complementarity), Swift-Stieber projection p >= p_cav,
         linear solve then clip below p_cav, or full Sommerfeld.
@@ -205,20 +234,13 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, cavitation="jfo", p_cav=0.0, g_in=1.
     -------
     ReynoldsSolution
         Fields ``p``, ``g``, ``iterations``, ``residual``, ``converged``.
+
+    A convenience over ``FilmProblem.build(...)`` and :func:`solve`, for one solve: an analysis
+    of many solves builds the problem once (it owns the solver's arrays).
     """
     h = film_thickness("h", h)
-    problem = FilmProblem.build(h.shape, dx, dy, mu=mu, bc=bc, cavitation=cavitation, p_cav=p_cav, g_in=g_in,
-                                flow_factors=flow_factors, fixed=fixed, p_fixed=p_fixed)
-    transient = None
-    if dt is not None:
-        transient = problem.transient(dt, h_old, g_old, h_older, g_older)
-    else:
-        given = [k for k, a in (("h_old", h_old), ("g_old", g_old), ("h_older", h_older), ("g_older", g_older))
-                 if a is not None]
-        if given:
-            raise ValueError(f"{'/'.join(given)}: given without dt; pass dt [s] for a transient solve")
-    return solve(problem, h, U, transient=transient, p0=p0, g0=g0, tol=tol, max_iter=max_iter,
-                 backend=backend, solver=solver, omega=omega, raise_on_failure=raise_on_failure)
+    problem, transient, options = one_call(h, dx, dy, mu, bc, dict(options))
+    return solve(problem, h, U, transient=transient, **options)
 
 
 def _solve_direct(d: Discretisation, st: Stencil, p, g, tol, cold):
@@ -263,11 +285,12 @@ def _choose_solver(d: Discretisation, solver: str, h=None) -> str:
     return "sor"
 
 
-def _solve_taichi(problem: FilmProblem, d: Discretisation, p, g, tol, max_iter, omega, solver="sor", cold=True,
-                  stall=False):
+def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", cold=True, stall=False,
+                  workspaces=None):
     """The Taichi iteration; with ``stall``, it stops early where it stagnates: the residual
     falls less than ``STALL_RATIO`` over ``STALL_SWEEPS`` sweeps (``STALL_CYCLES`` V-cycles).
-    The single-grid solve runs on ``problem``'s workspace for this runtime."""
+    The single-grid solve runs on the workspace for this runtime in ``workspaces`` (the
+    problem's; None: arrays for this solve alone)."""
     cfg = runtime.ensure_init()
     if solver == "multigrid":
         # the hierarchy is built from host arrays and moved to the device level by level
@@ -275,7 +298,7 @@ def _solve_taichi(problem: FilmProblem, d: Discretisation, p, g, tol, max_iter, 
             d, np.ascontiguousarray(p), np.ascontiguousarray(g), tol, max_iter, omega,
             device=cfg.arch != "cpu", fmg=cold, stall=stall)
         return _checked(p_out, g_out, it, res, nbad, stats.fine_sweep_equivalents, omega, solver, tol)
-    ws = workspace_of(problem.workspaces, problem.shape, cfg)
+    ws = workspace_of({} if workspaces is None else workspaces, p.shape, cfg)
     film = ws.load(d, p, g)
     nx, ny = p.shape
     edges = (int(d.x.periodic), int(d.y.periodic), d.mode)
