@@ -1,4 +1,4 @@
-"""The finite-volume mass balance of the film, each term once, in numpy and Taichi side by side.
+"""The finite-volume mass balance of the film, defined once: the Taichi node functions.
 
 Units SI (m, s, Pa, Pa s). Node (i, j) of an (nx, ny) array sits at x = i dx, y = j dy; on a
 periodic axis the last node is one step short of the period. Coefficient arrays:
@@ -28,11 +28,13 @@ The local problem of one node with its neighbours frozen (``local_solution``), u
 p-g complementarity (Elrod-Adams/Ausas), defines the residual aP (p_loc - p) + bP (g_loc - g):
 R itself where the local solution is interior, the violation otherwise.
 
-Numpy forms (``faces``, ``neighbours``, ``stencil``, ``balance``, ``local_solution``,
-``residual_field``) serve the direct solver, the linearisation and the tests; the Taichi forms
-(``axis_neighbours_ti``, ``couette_axis_ti``, ``node_terms_ti``, ``local_solution_ti``) are
-inlined by the kernels of ``kernels.py``. ``tests/test_discretisation.py`` checks each pair
-term by term.
+The Taichi functions (``axis_neighbours_ti``, ``couette_face_ti``, ``couette_axis_ti``,
+``node_terms_ti``, ``local_solution_ti``) are the definition: the sweeps of ``kernels.py`` inline
+them, and ``kernels.fill_stencil``, ``kernels.residual_magnitude`` and
+``kernels.face_sensitivities`` lay them out for the host paths (``stencil``, ``residual_field``,
+``sparse_operators``, ``linearise.thickness_jacobian``). On the host only the face averaging
+(``faces``) and the edges and fixed nodes are built. ``tests/test_discretisation.py`` checks the
+balance against closed forms and conservation.
 """
 
 # no "from __future__ import annotations": Taichi reads the ti.func annotations at definition
