@@ -39,6 +39,7 @@ class RuntimeConfig:
 
 _config: RuntimeConfig | None = None
 _started: RuntimeConfig | None = None
+_starts = 0
 
 
 def _user_cache() -> str:
@@ -104,7 +105,7 @@ def configure(arch: str | None = None, threads: int | None = None, cache_dir: st
 
 
 def _start(cfg: RuntimeConfig) -> None:
-    global _started
+    global _started, _starts
     kwargs = dict(
         arch=getattr(ti, cfg.arch),
         default_fp=ti.f64,
@@ -128,6 +129,7 @@ def _start(cfg: RuntimeConfig) -> None:
                 "use arch='cpu' or a machine that has this backend"
             ) from exc
     _started = cfg
+    _starts += 1
 
 
 def cpu_threads() -> int:
@@ -149,6 +151,13 @@ def ensure_init() -> RuntimeConfig:
         _validate(cfg)
         _start(cfg)
     return _started  # type: ignore[return-value]
+
+
+def generation() -> tuple:
+    """(configuration, start count) of the runtime in force, starting it if need be: what a cache
+    of Taichi objects (ndarrays, argument packs) is keyed by, since a restart, even with the same
+    configuration, invalidates them."""
+    return ensure_init(), _starts
 
 
 def current() -> RuntimeConfig | None:

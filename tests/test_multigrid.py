@@ -114,7 +114,7 @@ def test_multigrid_refuses_a_grid_it_cannot_coarsen():
 
 @pytest.mark.parametrize("shape, all_fixed", [((64, 65), False), ((100, 100), True)])
 def test_the_device_path_of_the_hierarchy_gives_the_host_path_answer(shape, all_fixed):
-    # on a GPU arch the levels live in Taichi ndarrays (multigrid._to_device); the CPU runs the
+    # on a GPU arch the levels live in Taichi ndarrays (multigrid._kept); the CPU runs the
     # same code path here, and it must give the host arrays' answer bit for bit; 100x100 with
     # every edge fixed does not halve, so its levels carry AxisMaps to the device too
     from taichi_lube.film import FilmProblem, multigrid

@@ -90,6 +90,9 @@ class Discretisation:
     clip: bool             # half-Sommerfeld: clip after the linear solve
     scale: float = field(default=1.0)
     """The residual's scale [m/s]: the largest source term (see ``assemble``)."""
+    workspaces: dict | None = field(default=None, repr=False, compare=False)
+    """The owning problem's workspaces (``workspace.py``), whose arrays and packs the host paths'
+    kernels run on; None: arrays built for each call."""
 
 
 # --------------------------------------------------------------------------- the host side
@@ -134,7 +137,7 @@ def assemble(problem, h, U, transient) -> tuple[Discretisation, "Stencil"]:
     sq, s0 = _squeeze(h, transient)
     fixed, pf = _fixed_nodes(h.shape, ax, ay, problem.fixed, problem.p_fixed)
     d = Discretisation(kx, ky, hx, hy, sq, s0, fixed, pf, ax, ay, float(problem.g_in), MODES[cav],
-                       float(problem.p_cav), cav == "half-sommerfeld")
+                       float(problem.p_cav), cav == "half-sommerfeld", workspaces=problem.workspaces)
     st = stencil(d)
     free = fixed == 0
     p_src = np.where(free, 0.0, pf)
@@ -212,15 +215,13 @@ def film_pack(d: Discretisation, p, g, s0=None, fixed=None):
 
 
 def stencil(d: Discretisation) -> Stencil:
-    """Every node's terms of the balance, from the kernels' definition (``kernels.fill_stencil``)."""
-    from . import kernels
+    """Every node's terms of the balance, from the kernels' definition (``kernels.fill_stencil``),
+    filled on the workspace's arrays and copied out."""
+    from .workspace import workspace_of
 
     nx, ny = d.fixed.shape
-    z = np.zeros((nx, ny))
-    st = Stencil(*(np.zeros(n, np.int32) for n in (nx, nx, ny, ny)), *(np.zeros((nx, ny)) for _ in range(11)))
-    kernels.fill_stencil(film_pack(d, z, z), int(d.x.periodic), int(d.y.periodic),
-                         kernels.StencilArrays(**st.__dict__))
-    return st
+    terms, nb = workspace_of(d.workspaces, (nx, ny)).fill_stencil(d)
+    return Stencil(nb[0, :nx], nb[1, :nx], nb[2, :ny], nb[3, :ny], *terms)
 
 
 def balance(st: Stencil, p, g):
@@ -235,10 +236,11 @@ def residual_field(d: Discretisation, p, g):
     """Absolute residual [m/s] at each free node (0 on fixed ones), the kernels' definition
     (``kernels.residual_magnitude``)."""
     from . import kernels
+    from .workspace import workspace_of
 
     r = np.zeros(d.fixed.shape)
-    kernels.residual_magnitude(film_pack(d, np.ascontiguousarray(p, float), np.ascontiguousarray(g, float)),
-                               int(d.x.periodic), int(d.y.periodic), d.mode, r)
+    ws = workspace_of(d.workspaces, d.fixed.shape)
+    kernels.residual_magnitude(ws.host_film(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, r, ws.serial)
     return r
 
 

@@ -13,15 +13,19 @@ from typing import NamedTuple
 
 from .. import runtime  # noqa: F401  (sets Taichi's environment before the import below)
 from .discretisation import (F64_1D, F64_2D, F64_3D, I32_1D, I32_2D, INFLOW, MODE_JFO, MODE_LINEAR,
-                             OUTFLOW, Film, couette_face_ti, node_cell_ti)
+                             OUTFLOW, Film, axis_neighbours_ti, couette_face_ti, node_cell_ti)
 from .discretisation import local_solution_ti as _local_solution
 from .discretisation import node_terms_ti as _node_terms
 
 import taichi as ti  # noqa: E402
 
-Stop = ti.types.struct(tol_abs=ti.f64, max_sweeps=ti.i32, check_every=ti.i32)
-"""When ``reynolds_solve_serial`` stops: max |residual| [m/s] reached, or sweeps done (a
-residual check every ``check_every``)."""
+
+class Serial(NamedTuple):
+    """How ``reynolds_solve_serial`` runs (compiled in): a residual check every ``check_every``
+    sweeps; ``streamed``: the streamed sweep (needs a consistent colouring)."""
+
+    check_every: int
+    streamed: bool
 
 
 class Sweeps(NamedTuple):
@@ -206,9 +210,10 @@ def reynolds_residual(F: Film, px: ti.template(), py: ti.template(), mode: ti.te
 
 
 @ti.kernel
-def residual_magnitude(F: Film, px: ti.i32, py: ti.i32, mode: ti.i32, r: F64_2D):
+def residual_magnitude(F: Film, px: ti.i32, py: ti.i32, mode: ti.i32, r: F64_2D, serial: ti.template()):
     """|residual| [m/s] at each free node, 0 on fixed ones (``_residual_at``): the host paths'
-    residual, the kernels' definition."""
+    residual, the kernels' definition (``serial`` as in ``fill_stencil``)."""
+    ti.loop_config(serialize=serial)
     for i, j in ti.ndrange(F.p.shape[0], F.p.shape[1]):
         v = 0.0
         if F.fixed[i, j] == 0:
@@ -218,12 +223,14 @@ def residual_magnitude(F: Film, px: ti.i32, py: ti.i32, mode: ti.i32, r: F64_2D)
 
 @ti.kernel
 def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
-                          stop: Stop, streamed: ti.template()) -> ti.types.vector(3, ti.f64):
+                          tol_abs: ti.f64, max_sweeps: ti.i32, serial: ti.template()) -> ti.types.vector(3, ti.f64):
     """A whole solve in one launch, single-threaded: for small grids, where launch costs
     dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``.
     The edges (``px``, ``py``) and the cavitation model (``mode``) are compiled in (one kernel
     per combination), which takes their branches out of the node update: 13 to 60% more node
-    updates per second on this CPU.
+    updates per second on this CPU. It stops where max |residual| [m/s] <= ``tol_abs`` or after
+    ``max_sweeps`` (checked every ``serial.check_every``); scalars, not a struct, which would
+    cost a tenth of a 19x11 solve to build and pass.
 
     Returns (sweeps done, max |residual| [m/s], non-finite count).
     """
@@ -233,10 +240,10 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
     rmax = 1e300
     nbad = 0.0
     first = 1
-    while first == 1 or (rmax > stop.tol_abs and nbad == 0.0 and it < stop.max_sweeps):
+    while first == 1 or (rmax > tol_abs and nbad == 0.0 and it < max_sweeps):
         if first == 0:
-            for _s in range(stop.check_every):
-                if ti.static(streamed):
+            for _s in range(serial.check_every):
+                if ti.static(serial.streamed):
                     _streamed(F, 1, px, py, mode, omega)
                 else:
                     for colour in range(2):
@@ -245,7 +252,7 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
                                 j = 2 * jj + (i + colour) % 2
                                 if j < ny and F.fixed[i, j] == 0:
                                     _update(F, i, j, px, py, mode, omega)
-            it += stop.check_every
+            it += serial.check_every
         first = 0
         rmax, nbad = _residual_max(F, px, py, mode)
     return ti.Vector([ti.cast(it, ti.f64), rmax, nbad])
@@ -583,10 +590,12 @@ def fmg_interpolate_mapped(p: F64_2D, g: F64_2D, pc: F64_2D, gc: F64_2D, fixed: 
 # The direct solver, the Newton path and the linearisation assemble the balance from the same
 # per-node functions the sweeps use: these kernels lay them out as arrays.
 
-StencilArrays = ti.types.argpack(iw=I32_1D, ie=I32_1D, js=I32_1D, jn=I32_1D, aE=F64_2D, aW=F64_2D, aN=F64_2D,
-                                 aS=F64_2D, aP=F64_2D, cE=F64_2D, cW=F64_2D, cN=F64_2D, cS=F64_2D, bP=F64_2D,
-                                 rc=F64_2D)
-"""``discretisation.Stencil``'s arrays, written by ``fill_stencil``."""
+STENCIL_TERMS = ("aE", "aW", "aN", "aS", "aP", "cE", "cW", "cN", "cS", "bP", "rc")
+"""The stencil's planes of ``fill_stencil``'s array, in order (``discretisation.Stencil``'s fields)."""
+STENCIL_INPUTS = ("kx", "hx", "ky", "hy", "sq", "s0")
+"""The coefficients' planes of ``fill_stencil``'s array, before the stencil's."""
+_KX, _HX, _KY, _HY, _SQ, _S0 = range(6)
+_AE, _AW, _AN, _AS, _AP, _CE, _CW, _CN, _CS, _BP, _RC = range(6, 17)
 
 
 @ti.func
@@ -594,56 +603,65 @@ def _couette_into(S: ti.template(), i, j, kind, f, g_in, lo_side: ti.template(),
     """One face's Couette term (``couette_face_ti``) into the stencil: f times the carried g,
     the node's own (bP -= f), the neighbour's (its c = -f) or g_in (rc += f g_in)."""
     if kind == OUTFLOW:
-        S.bP[i, j] -= f
+        S[_BP, i, j] -= f
     elif kind == INFLOW:
         if ti.static(axis == 0 and lo_side):
-            S.cW[i, j] = -f
+            S[_CW, i, j] = -f
         elif ti.static(axis == 0):
-            S.cE[i, j] = -f
+            S[_CE, i, j] = -f
         elif ti.static(lo_side):
-            S.cS[i, j] = -f
+            S[_CS, i, j] = -f
         else:
-            S.cN[i, j] = -f
+            S[_CN, i, j] = -f
     else:
-        S.rc[i, j] += f * g_in
+        S[_RC, i, j] += f * g_in
 
 
 @ti.kernel
-def fill_stencil(F: Film, px: ti.i32, py: ti.i32, S: StencilArrays):
-    """Every node's terms of the balance from ``node_cell_ti`` and ``couette_face_ti`` (the
-    sweeps' definition): aX = inv_w/d k_face, aP their sum as the sweeps form it, the Couette
-    coefficients cX of the neighbours' g, bP and rc (module docstring of ``discretisation.py``)."""
-    nx, ny = F.p.shape[0], F.p.shape[1]
+def fill_stencil(A: F64_3D, nb: I32_2D, px: ti.i32, py: ti.i32, inv_dx: ti.f64, inv_dy: ti.f64, g_in: ti.f64,
+                 serial: ti.template()):
+    """Every node's terms of the balance from ``axis_neighbours_ti`` and ``couette_face_ti``
+    (the sweeps' definition, as ``node_cell_ti`` and ``node_terms_ti`` form them): aX = inv_w/d
+    k_face, aP their sum as the sweeps form it, the Couette coefficients cX of the neighbours'
+    g, bP and rc (module docstring of ``discretisation.py``); the neighbours iw, ie, js, jn into
+    the rows of nb. ``A`` (17, nx+1, ny+1) holds the coefficients (``STENCIL_INPUTS``, each in
+    its own shape from the corner) and receives the stencil (``STENCIL_TERMS``, (nx, ny) each):
+    one array rather than seventeen, since a launch costs about 20 us per array and this one is
+    made at every solve. ``serial``: one thread (a small grid, where waking the threads costs
+    more than the loop; ``workspace.Workspace.serial``)."""
+    nx, ny = A.shape[1] - 1, A.shape[2] - 1
+    ti.loop_config(serialize=serial)
     for i, j in ti.ndrange(nx, ny):
-        nb_w, nb_e, nb_s, nb_n, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
+        nb_w, nb_e, inv_wx = axis_neighbours_ti(i, nx, px, inv_dx)
+        nb_s, nb_n, inv_wy = axis_neighbours_ti(j, ny, py, inv_dy)
         if j == 0:
-            S.iw[i] = nb_w
-            S.ie[i] = nb_e
+            nb[0, i] = nb_w
+            nb[1, i] = nb_e
         if i == 0:
-            S.js[j] = nb_s
-            S.jn[j] = nb_n
-        kw, ke, ks, kn = F.kx[i, j], F.kx[i + 1, j], F.ky[i, j], F.ky[i, j + 1]
-        sx = inv_wx * F.inv_dx
-        sy = inv_wy * F.inv_dy
-        S.aW[i, j] = sx * kw
-        S.aE[i, j] = sx * ke
-        S.aS[i, j] = sy * ks
-        S.aN[i, j] = sy * kn
-        S.aP[i, j] = sx * (ke + kw) + sy * (kn + ks)
-        S.bP[i, j] = F.sq[i, j]
-        S.rc[i, j] = F.s0[i, j]
-        S.cE[i, j] = 0.0
-        S.cW[i, j] = 0.0
-        S.cN[i, j] = 0.0
-        S.cS[i, j] = 0.0
-        kind, f = couette_face_ti(F.hx[i + 1, j], True, px == 1 or i < nx - 1, inv_wx)
-        _couette_into(S, i, j, kind, f, F.g_in, False, 0)
-        kind, f = couette_face_ti(F.hx[i, j], False, px == 1 or i > 0, inv_wx)
-        _couette_into(S, i, j, kind, f, F.g_in, True, 0)
-        kind, f = couette_face_ti(F.hy[i, j + 1], True, py == 1 or j < ny - 1, inv_wy)
-        _couette_into(S, i, j, kind, f, F.g_in, False, 1)
-        kind, f = couette_face_ti(F.hy[i, j], False, py == 1 or j > 0, inv_wy)
-        _couette_into(S, i, j, kind, f, F.g_in, True, 1)
+            nb[2, j] = nb_s
+            nb[3, j] = nb_n
+        kw, ke, ks, kn = A[_KX, i, j], A[_KX, i + 1, j], A[_KY, i, j], A[_KY, i, j + 1]
+        sx = inv_wx * inv_dx
+        sy = inv_wy * inv_dy
+        A[_AW, i, j] = sx * kw
+        A[_AE, i, j] = sx * ke
+        A[_AS, i, j] = sy * ks
+        A[_AN, i, j] = sy * kn
+        A[_AP, i, j] = sx * (ke + kw) + sy * (kn + ks)
+        A[_BP, i, j] = A[_SQ, i, j]
+        A[_RC, i, j] = A[_S0, i, j]
+        A[_CE, i, j] = 0.0
+        A[_CW, i, j] = 0.0
+        A[_CN, i, j] = 0.0
+        A[_CS, i, j] = 0.0
+        kind, f = couette_face_ti(A[_HX, i + 1, j], True, px == 1 or i < nx - 1, inv_wx)
+        _couette_into(A, i, j, kind, f, g_in, False, 0)
+        kind, f = couette_face_ti(A[_HX, i, j], False, px == 1 or i > 0, inv_wx)
+        _couette_into(A, i, j, kind, f, g_in, True, 0)
+        kind, f = couette_face_ti(A[_HY, i, j + 1], True, py == 1 or j < ny - 1, inv_wy)
+        _couette_into(A, i, j, kind, f, g_in, False, 1)
+        kind, f = couette_face_ti(A[_HY, i, j], False, py == 1 or j > 0, inv_wy)
+        _couette_into(A, i, j, kind, f, g_in, True, 1)
 
 
 @ti.func
@@ -658,12 +676,14 @@ def _carried(F: ti.template(), kind, own, nb):
 
 
 @ti.kernel
-def face_sensitivities(F: Film, px: ti.i32, py: ti.i32, dk: F64_3D, dh: F64_3D):
+def face_sensitivities(F: Film, px: ti.i32, py: ti.i32, dk: F64_3D, dh: F64_3D, serial: ti.template()):
     """dR/d(face coefficient) of every node at (p, g), faces in the order W, E, S, N: R is
     linear in the face conductances k (aX = inv_w/d k) and Couette coefficients h (f = -+inv_w
     h times the carried g, ``couette_face_ti``), so dR/dk = inv_w/d (p_X - p) and
-    dR/dh = (f/h) g_carried, with the carriers of the solution's flow."""
+    dR/dh = (f/h) g_carried, with the carriers of the solution's flow (``serial`` as in
+    ``fill_stencil``)."""
     nx, ny = F.p.shape[0], F.p.shape[1]
+    ti.loop_config(serialize=serial)
     for i, j in ti.ndrange(nx, ny):
         iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
         sx = inv_wx * F.inv_dx

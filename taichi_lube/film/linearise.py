@@ -14,8 +14,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import tolerances as T
-from .discretisation import MODE_JFO, MODE_PROJECTED, balance, faces, film_pack, sparse_operators
+from .discretisation import MODE_JFO, MODE_PROJECTED, balance, faces, sparse_operators
 from .inputs import film_thickness
+from .workspace import workspace_of
 from .problem import FilmProblem, one_call
 
 
@@ -61,9 +62,9 @@ def thickness_jacobian(problem: FilmProblem, d, h, U, p, g, transient):
     f0, f1 = problem.flow_factors(h), problem.flow_factors(h + eps)
     base0 = h ** 3 / (12.0 * problem.mu)
     base1 = (h + eps) ** 3 / (12.0 * problem.mu)
-    p, g = np.ascontiguousarray(p, float), np.ascontiguousarray(g, float)
     dRdk, dRdh = np.zeros(h.shape + (4,)), np.zeros(h.shape + (4,))
-    kernels.face_sensitivities(film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), dRdk, dRdh)
+    ws = workspace_of(d.workspaces, h.shape)
+    kernels.face_sensitivities(ws.host_film(d, p, g), int(d.x.periodic), int(d.y.periodic), dRdk, dRdh, ws.serial)
     k = np.arange(h.size).reshape(h.shape)
     rows, cols, vals = [], [], []
     for axis, a, u, phi, hc in ((0, d.x, U[0], "phi_x", "hc_x"), (1, d.y, U[1], "phi_y", "hc_y")):

@@ -44,10 +44,12 @@ from .. import runtime
 from . import kernels
 from . import tolerances as T
 from .discretisation import Axis, omega_for
+from .workspace import put
 
 @dataclass(frozen=True)
 class Level:
-    """One grid of the hierarchy: coefficients (built once per solve) and work arrays."""
+    """One grid of the hierarchy: coefficients and state (``INPUTS``, built at every solve) and
+    work arrays (written before they are read)."""
 
     kx: np.ndarray
     ky: np.ndarray
@@ -63,7 +65,6 @@ class Level:
     p0: np.ndarray          # the injected state, to form the correction
     g0: np.ndarray
     mask: np.ndarray        # int32: nodes held in the coarse (linear) problem of this cycle
-    zero: np.ndarray
     x: Axis
     y: Axis
     cx: int = 0             # 1 if the next coarser level halves this axis
@@ -71,7 +72,12 @@ class Level:
     maps: tuple | None = None   # (AxisMap x, AxisMap y) to the next level where one is not nested
     od: int = 0             # 1: interpolate corrections by the operator (rough coefficients)
     packs: dict = field(default_factory=dict, repr=False, compare=False)
-    """The kernels' argument packs of this level, built on first use (``_film``)."""
+    """The kernels' argument packs of this level, built on first use (``_film``) and kept with
+    the level's arrays (``solve_multigrid``'s ``store``)."""
+
+
+INPUTS = ("kx", "ky", "hx", "hy", "sq", "src", "fixed", "p", "g")
+"""The arrays of a level that a solve sets; the others are work arrays."""
 
 
 @dataclass(frozen=True)
@@ -222,7 +228,7 @@ def _coarse_axis(a):
 def _level(kx, ky, hx, hy, sq, src, fixed, p, g, ax, ay):
     z = lambda: np.zeros(p.shape)  # noqa: E731
     return Level(kx, ky, hx, hy, sq, z(), np.ascontiguousarray(src), fixed, p, g, z(), z(), z(),
-                 fixed.copy(), z(), ax, ay)
+                 fixed.copy(), ax, ay)
 
 
 def _plan(ax, ay, coarsest=T.COARSEST_NODES):
@@ -312,7 +318,7 @@ def _held(L: Level, d, top):
 
 def _film(L: Level, d, top=True):
     """Level L's ``Film`` pack: its own source and fixed nodes on the cycle's finest level
-    (``top``), below it the FAS source and the nodes of ``_held``; built once per solve."""
+    (``top``), below it the FAS source and the nodes of ``_held``; built once per level."""
     pack = L.packs.get(top)
     if pack is None:
         mask, _ = _held(L, d, top)
@@ -374,8 +380,8 @@ def _smooth(L: Level, d, n, omega, top=True, residual=False):
 
 def _coarsest(L: Level, d, tol_abs, counts, k, top=True):
     w = omega_for(L.x, L.y, _held(L, d, top)[1])
-    stop = kernels.Stop(tol_abs=tol_abs, max_sweeps=4 * max(L.x.n, L.y.n) + 40, check_every=T.CHECK_EVERY)
-    it, _, _ = kernels.reynolds_solve_serial(_film(L, d, top), *_edges(L, d, top), w, stop, False)
+    it, _, _ = kernels.reynolds_solve_serial(_film(L, d, top), *_edges(L, d, top), w, tol_abs,
+                                             4 * max(L.x.n, L.y.n) + 40, kernels.Serial(T.CHECK_EVERY, False))
     counts[k] += int(it)
 
 
@@ -452,35 +458,54 @@ class MultigridStats:
         return float(sum(s * a * b / n0 for s, (a, b) in zip(self.sweeps, self.shapes)))
 
 
-def _to_device(L: Level) -> Level:
+def _kept(L: Level, device: bool) -> Level:
+    """L on arrays of its own, Taichi ndarrays where ``device``: the level that is kept between
+    solves, with its packs."""
     import taichi as ti
 
-    def dev(a):
+    def own(a):
+        if not device:
+            return a.copy()
         out = ti.ndarray(ti.i32 if a.dtype == np.int32 else ti.f64, shape=a.shape)
         out.from_numpy(np.ascontiguousarray(a))
         return out
 
-    out = {k: (dev(v) if isinstance(v, np.ndarray) else v) for k, v in L.__dict__.items()}
+    out = {k: (own(v) if isinstance(v, np.ndarray) else v) for k, v in L.__dict__.items()}
     out["packs"] = {}
     if L.maps is not None:
-        out["maps"] = tuple(AxisMap(**{k: dev(v) for k, v in m.__dict__.items()}) for m in L.maps)
+        out["maps"] = tuple(AxisMap(**{k: own(v) for k, v in m.__dict__.items()}) for m in L.maps)
     return Level(**out)
 
 
-def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True, stall=False):
+def _reload(K: Level, L: Level) -> Level:
+    """The kept level K with this solve's coefficients and state from L (copied in place, so
+    K's packs see them); its transfers (the axes') stay."""
+    for name in INPUTS:
+        put(getattr(K, name), getattr(L, name))
+    return K if K.od == L.od else Level(**{**K.__dict__, "od": L.od})
+
+
+def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True, stall=False, store=None):
     """V(2,2) cycles until the relative residual of the finest level is <= ``tol``.
 
-    ``p``, ``g``: C-contiguous float64 arrays (updated in place on the CPU arch);
-    ``device``: move the levels to Taichi ndarrays (GPU arches); ``fmg``: start by full
-    multigrid from the coarsest level (for a cold start; a warm start passes False); ``stall``:
-    stop where the residual falls less than ``STALL_RATIO`` over ``STALL_CYCLES`` cycles.
-    Returns (p, g, cycles, residual, non-finite count, MultigridStats).
+    ``p``, ``g``: the start (not changed); ``device``: the levels in Taichi ndarrays (GPU
+    arches); ``fmg``: start by full multigrid from the coarsest level (for a cold start; a warm
+    start passes False); ``stall``: stop where the residual falls less than ``STALL_RATIO`` over
+    ``STALL_CYCLES`` cycles; ``store``: a dict (the problem's workspace's) that keeps the levels,
+    their arrays and argument packs, from one solve to the next, per ``device``.
+    Returns (p, g, cycles, residual, non-finite count, MultigridStats): p, g new arrays.
     """
     runtime.ensure_init()
-    levels = hierarchy(d, p, g)
-    shapes = tuple(L.p.shape for L in levels)
-    if device:
-        levels = [_to_device(L) for L in levels]
+    built = hierarchy(d, p, g)
+    shapes = tuple(L.p.shape for L in built)
+    kept = None if store is None else store.get(device)
+    if kept is None or tuple(K.p.shape for K in kept) != shapes:
+        kept = [_kept(L, device) for L in built]
+        if store is not None:
+            store[device] = kept
+        levels = kept
+    else:
+        levels = [_reload(K, L) for K, L in zip(kept, built)]
     counts = [0] * len(levels)
     fine = levels[0]
 
@@ -502,7 +527,7 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
         if stall and cycles >= T.STALL_CYCLES and r_abs > T.STALL_RATIO * history[-1 - T.STALL_CYCLES]:
             break       # stagnating: the caller finishes by another method
     stats = MultigridStats(cycles, tuple(counts), shapes)
-    p_out, g_out = (fine.p.to_numpy(), fine.g.to_numpy()) if device else (fine.p, fine.g)
+    p_out, g_out = (fine.p.to_numpy(), fine.g.to_numpy()) if device else (fine.p.copy(), fine.g.copy())
     return p_out, g_out, cycles, r_abs / d.scale, nbad, stats
 
 

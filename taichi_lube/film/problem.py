@@ -65,7 +65,7 @@ class FilmProblem:
     fixed: np.ndarray | None    # (nx, ny) bool: extra nodes held at p_fixed
     p_fixed: np.ndarray         # [Pa], a scalar or (nx, ny)
     workspaces: dict = field(default_factory=dict, repr=False, compare=False)
-    """The single-grid solver's arrays, per runtime configuration (``workspace.py``): owned here,
+    """The kernels' arrays and argument packs, per Taichi runtime (``workspace.py``): owned here,
     so the solves of one problem reuse them and nothing is shared between problems."""
 
     @property

@@ -289,16 +289,15 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
                   workspaces=None):
     """The Taichi iteration; with ``stall``, it stops early where it stagnates: the residual
     falls less than ``STALL_RATIO`` over ``STALL_SWEEPS`` sweeps (``STALL_CYCLES`` V-cycles).
-    The single-grid solve runs on the workspace for this runtime in ``workspaces`` (the
-    problem's; None: arrays for this solve alone)."""
+    It runs on the workspace for this runtime in ``workspaces`` (the problem's; None: arrays
+    for this solve alone)."""
     cfg = runtime.ensure_init()
+    ws = workspace_of(workspaces, p.shape)
     if solver == "multigrid":
-        # the hierarchy is built from host arrays and moved to the device level by level
-        p_out, g_out, it, res, nbad, stats = solve_multigrid(
-            d, np.ascontiguousarray(p), np.ascontiguousarray(g), tol, max_iter, omega,
-            device=cfg.arch != "cpu", fmg=cold, stall=stall)
+        # the hierarchy is built from host arrays and copied into the workspace's levels
+        p_out, g_out, it, res, nbad, stats = solve_multigrid(d, p, g, tol, max_iter, omega, device=cfg.arch != "cpu",
+                                                             fmg=cold, stall=stall, store=ws.levels)
         return _checked(p_out, g_out, it, res, nbad, stats.fine_sweep_equivalents, omega, solver, tol)
-    ws = workspace_of({} if workspaces is None else workspaces, p.shape, cfg)
     film = ws.load(d, p, g)
     nx, ny = p.shape
     edges = (int(d.x.periodic), int(d.y.periodic), d.mode)
@@ -315,11 +314,11 @@ def _serial(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftove
     """The whole solve in single-threaded launches: (sweeps, relative residual, non-finite count)."""
     it, prev = 0, np.inf
     chunk = int(max_iter) if not stall else T.STALL_SWEEPS
+    serial = kernels.Serial(T.CHECK_EVERY, not leftover)
     while True:
         # a relaunch continues the same red-black sequence (chunks are whole checks)
-        stop = kernels.Stop(tol_abs=tol * d.scale, max_sweeps=min(chunk, int(max_iter) - it),
-                            check_every=T.CHECK_EVERY)
-        n, r, nbad = kernels.reynolds_solve_serial(film, *edges, omega, stop, not leftover)
+        n, r, nbad = kernels.reynolds_solve_serial(film, *edges, omega, tol * d.scale, min(chunk, int(max_iter) - it),
+                                                   serial)
         it, res, nbad = it + int(n), r / d.scale, int(nbad)
         if res <= tol or nbad or it >= max_iter or res > T.STALL_RATIO * prev:
             return it, res, nbad

@@ -21,7 +21,9 @@ a sweep of a small grid, and on the 2 cores it was tuned on, the parallel red-bl
 no faster."""
 PARALLEL_MIN_NODES = 16384
 """Smallest grid whose red-black sweeps are split over the threads (a multigrid level or a
-parallel SOR solve): below it, waking the threads costs more than the sweep."""
+parallel SOR solve), and whose host-path kernels (the stencil, the residual field) run on them:
+below it, waking the threads costs more than the sweep (on a loaded machine, more than the
+stencil's whole launch at 19x11)."""
 CHECK_EVERY = 8
 """Sweeps between convergence checks (a check costs about one sweep)."""
 

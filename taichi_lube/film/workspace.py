@@ -1,69 +1,131 @@
-"""The arrays a single-grid Taichi solve runs on, owned by the problem that solves.
+"""The arrays the film's kernels run on, owned by the problem that solves.
 
-A ``FilmProblem`` keeps one :class:`Workspace` per runtime configuration (its grid is fixed), so
-the many solves of an analysis reuse one set of arrays and one kernel argument pack (building a
-pack costs about two kernel launches; the cycle's solves are a few launches each). On the CPU the
-arrays are numpy arrays the kernels take in place; on a GPU, Taichi ndarrays (one copy in, one
-copy out per solve). A Taichi runtime restarted with other settings invalidates both, so the
-key is the ``runtime.RuntimeConfig``, passed by the solver.
+Building a Taichi argument pack costs 0.4 to 0.8 ms in Taichi 1.7.4, as much as a whole solve
+on the engine cycle's grids, so a :class:`Workspace` builds its packs once, on arrays that live
+as long as it does, and each solve copies its coefficients into them: a pack refers to its
+arrays' memory, so an in-place copy is seen by the next launch, and what a kernel writes
+lands in the array. A ``FilmProblem`` keeps one workspace per Taichi runtime (its grid is
+fixed; ``workspace_of``); nothing is shared between problems. It holds
+
+- the single-grid solve's state and coefficients (``load``, ``result``): numpy arrays the
+  kernels take in place on the CPU, Taichi ndarrays on a GPU (one copy in, one out per solve);
+- the host paths' arrays, numpy on any arch (``host_film``): the coefficients they were last
+  given, a state (p, g), and the stencil ``kernels.fill_stencil`` writes (``terms``,
+  ``neighbours``);
+- the multigrid levels (``levels``, kept by ``multigrid.solve_multigrid``).
+
+Whatever leaves the workspace is copied out, since the next solve overwrites it.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from .. import runtime
+from . import tolerances as T
 from .discretisation import Discretisation, film_pack
 
-_NAMES = ("p", "g", "kx", "ky", "hx", "hy", "sq", "s0", "fixed")
+_COEFFICIENTS = ("kx", "ky", "hx", "hy", "sq", "s0", "fixed")
+
+
+def _arrays(shape, device: bool) -> dict:
+    import taichi as ti
+
+    nx, ny = shape
+    shapes = dict(p=(nx, ny), g=(nx, ny), kx=(nx + 1, ny), ky=(nx, ny + 1), hx=(nx + 1, ny), hy=(nx, ny + 1),
+                  sq=(nx, ny), s0=(nx, ny), fixed=(nx, ny))
+    if device:
+        return {k: ti.ndarray(ti.i32 if k == "fixed" else ti.f64, shape=s) for k, s in shapes.items()}
+    return {k: np.zeros(s, np.int32 if k == "fixed" else np.float64) for k, s in shapes.items()}
+
+
+def put(dst, src):
+    """Copy the host array ``src`` into ``dst`` in place: a numpy array or a Taichi ndarray."""
+    if isinstance(dst, np.ndarray):
+        np.copyto(dst, src)
+    else:
+        dst.from_numpy(np.ascontiguousarray(src))
 
 
 class Workspace:
-    """Device arrays (or, on the CPU, host arrays) of one grid shape and one runtime."""
+    """The kernels' arrays and argument packs of one grid shape and one Taichi runtime."""
 
     def __init__(self, shape, device: bool):
-        import taichi as ti
-
         nx, ny = shape
-        shapes = dict(p=(nx, ny), g=(nx, ny), kx=(nx + 1, ny), ky=(nx, ny + 1), hx=(nx + 1, ny),
-                      hy=(nx, ny + 1), sq=(nx, ny), s0=(nx, ny), fixed=(nx, ny))
         self.device = device
-        self.arrays = {}
-        for name, s in shapes.items():
-            dtype = np.int32 if name == "fixed" else np.float64
-            self.arrays[name] = (ti.ndarray(ti.i32 if name == "fixed" else ti.f64, shape=s) if device
-                                 else np.zeros(s, dtype))
-        self._pack = None
-        self._scalars = None
+        self.serial = not device and nx * ny < T.PARALLEL_MIN_NODES
+        """Whether the host paths' kernels run on one thread (the ``serial`` of ``fill_stencil``)."""
+        self.arrays = _arrays(shape, device)
+        self.host = _arrays(shape, False)
+        self.stencil = np.zeros((17, nx + 1, ny + 1))
+        """``kernels.fill_stencil``'s array: the coefficients in, the stencil out."""
+        self.neighbours = np.zeros((4, max(nx, ny)), np.int32)
+        """Its iw, ie (the first nx) and js, jn (the first ny)."""
+        self.levels = {}
+        """The multigrid levels, per ``device`` flag (``multigrid.solve_multigrid``)."""
+        self._packs = {}
+
+    def _film(self, which: str, d: Discretisation):
+        """The ``Film`` pack on the arrays ``which`` ("arrays" or "host"), built once for d's
+        scalars (the problem's: a pack keeps the scalars it was built with)."""
+        scalars = (d.x.d, d.y.d, d.g_in, d.p_cav)
+        got = self._packs.get(which)
+        if got is None or got[0] != scalars:
+            a = getattr(self, which)
+            view = replace(d, **{k: a[k] for k in _COEFFICIENTS})
+            got = self._packs[which] = (scalars, film_pack(view, a["p"], a["g"]))
+        return got[1]
 
     def load(self, d: Discretisation, p, g):
-        """Copy the discretisation and the start (p, g) in; returns the kernels' ``Film`` pack."""
-        values = dict(p=p, g=g, kx=d.kx, ky=d.ky, hx=d.hx, hy=d.hy, sq=d.sq, s0=d.s0, fixed=d.fixed)
-        for name in _NAMES:
-            if self.device:
-                self.arrays[name].from_numpy(np.ascontiguousarray(values[name]))
-            else:
-                np.copyto(self.arrays[name], values[name])
-        scalars = (d.x.d, d.y.d, d.g_in, d.p_cav)
-        if self._pack is None or scalars != self._scalars:
-            a = self.arrays
-            view = Discretisation(a["kx"], a["ky"], a["hx"], a["hy"], a["sq"], a["s0"], a["fixed"], d.p_fixed, d.x,
-                                  d.y, d.g_in, d.mode, d.p_cav, d.clip, d.scale)
-            self._pack, self._scalars = film_pack(view, a["p"], a["g"]), scalars
-        return self._pack
+        """Copy the discretisation and the start (p, g) in; returns the solve's ``Film`` pack."""
+        for k in _COEFFICIENTS:
+            put(self.arrays[k], getattr(d, k))
+        put(self.arrays["p"], p)
+        put(self.arrays["g"], g)
+        return self._film("arrays", d)
 
     def result(self):
-        """(p, g) of the last solve, as new host arrays (the workspace is reused)."""
+        """(p, g) of the last solve, as new host arrays."""
         p, g = self.arrays["p"], self.arrays["g"]
         if self.device:
             return p.to_numpy(), g.to_numpy()
         return p.copy(), g.copy()
 
+    def host_film(self, d: Discretisation, p, g):
+        """The host paths' ``Film`` pack, holding d's coefficients and the state (p, g)."""
+        a = self.host
+        for k in _COEFFICIENTS:
+            np.copyto(a[k], getattr(d, k))
+        np.copyto(a["p"], p)
+        np.copyto(a["g"], g)
+        return self._film("host", d)
 
-def workspace_of(cache: dict, shape, config) -> Workspace:
-    """The workspace in ``cache`` (a problem's) for ``config`` (a ``runtime.RuntimeConfig``);
-    one of another runtime is dropped, its arrays belonging to a Taichi program that is gone."""
-    ws = cache.get(config)
+    def fill_stencil(self, d: Discretisation):
+        """``kernels.fill_stencil`` on d's coefficients: (the stencil's planes (11, nx, ny), the
+        neighbours (4, max(nx, ny))), new arrays."""
+        from . import kernels
+
+        A = self.stencil
+        for k, name in enumerate(kernels.STENCIL_INPUTS):
+            v = getattr(d, name)
+            A[k, :v.shape[0], :v.shape[1]] = v
+        kernels.fill_stencil(A, self.neighbours, int(d.x.periodic), int(d.y.periodic), 1.0 / d.x.d, 1.0 / d.y.d,
+                             d.g_in, self.serial)
+        nx, ny = d.fixed.shape
+        return A[len(kernels.STENCIL_INPUTS):, :nx, :ny].copy(), self.neighbours.copy()
+
+
+def workspace_of(cache: dict | None, shape) -> Workspace:
+    """The workspace in ``cache`` (a problem's; None: one for this call alone) for the Taichi
+    runtime in force; one of an earlier runtime is dropped, its arrays and packs belonging to a
+    Taichi program that is gone."""
+    key = runtime.generation()
+    if cache is None:
+        return Workspace(shape, key[0].arch != "cpu")
+    ws = cache.get(key)
     if ws is None:
         cache.clear()
-        ws = cache[config] = Workspace(shape, config.arch != "cpu")
+        ws = cache[key] = Workspace(shape, key[0].arch != "cpu")
     return ws
