@@ -38,6 +38,7 @@ balance against closed forms and conservation.
 """
 
 # no "from __future__ import annotations": Taichi reads the ti.func annotations at definition
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -99,8 +100,10 @@ class Discretisation:
 
 def faces(k, hc, u, axis, periodic):
     """Face conductance and Couette coefficient along ``axis`` (length n+1 on that axis)."""
-    k = np.moveaxis(k, axis, 0)
-    hc = np.moveaxis(hc, axis, 0)
+    if axis != 0:
+        # the same along axis 0 of the swapped views (no moveaxis: every solve comes here twice)
+        kf, hf = faces(k.swapaxes(0, axis), hc.swapaxes(0, axis), u, 0, periodic)
+        return np.ascontiguousarray(kf.swapaxes(0, axis)), np.ascontiguousarray(hf.swapaxes(0, axis))
     n = k.shape[0]
     kf = np.zeros((n + 1,) + k.shape[1:])
     hf = np.zeros_like(kf)
@@ -112,7 +115,7 @@ def faces(k, hc, u, axis, periodic):
     else:
         hf[0] = 0.5 * u * hc[0]
         hf[n] = 0.5 * u * hc[-1]
-    return np.ascontiguousarray(np.moveaxis(kf, 0, axis)), np.ascontiguousarray(np.moveaxis(hf, 0, axis))
+    return kf, hf
 
 
 def assemble(problem, h, U, transient) -> tuple[Discretisation, "Stencil"]:
@@ -129,24 +132,21 @@ def assemble(problem, h, U, transient) -> tuple[Discretisation, "Stencil"]:
         raise ValueError(f"flow_factors: the model must return FlowFactors, got {type(ffv).__name__}")
     for name in ("phi_x", "phi_y", "hc_x", "hc_y"):
         arr = as_float_array(f"flow_factors.{name}", getattr(ffv, name), h.shape)
-        if np.any(arr < 0.0):
+        if (arr < 0.0).any():
             raise ValueError(f"flow_factors.{name}: negative values (min {arr.min():g})")
     base = h ** 3 / (12.0 * problem.mu)
     kx, hx = faces(ffv.phi_x * base, ffv.hc_x, U[0], 0, ax.periodic)
     ky, hy = faces(ffv.phi_y * base, ffv.hc_y, U[1], 1, ay.periodic)
     sq, s0 = _squeeze(h, transient)
-    fixed, pf = _fixed_nodes(h.shape, ax, ay, problem.fixed, problem.p_fixed)
-    d = Discretisation(kx, ky, hx, hy, sq, s0, fixed, pf, ax, ay, float(problem.g_in), MODES[cav],
+    nodes = problem.nodes
+    d = Discretisation(kx, ky, hx, hy, sq, s0, nodes.fixed, nodes.p_fixed, ax, ay, float(problem.g_in), MODES[cav],
                        float(problem.p_cav), cav == "half-sommerfeld", workspaces=problem.workspaces)
     st = stencil(d)
-    free = fixed == 0
-    p_src = np.where(free, 0.0, pf)
-    g_src = np.where(free, 1.0, problem.g_in)
-    f = np.abs(balance(st, p_src, g_src))[free]
+    f = np.abs(balance(st, nodes.p_src, nodes.g_src))[nodes.free]
     # the net source can be a cancellation (a film that barely moves: h/dt - h_old/dt), whose
     # round-off a residual relative to it could never get below; floor it at GROSS_FLOOR of
     # the gross accumulation and transport terms
-    gross = (np.abs(st.bP) + np.abs(st.rc))[free]
+    gross = (np.abs(st.bP) + np.abs(st.rc))[nodes.free]
     scale = max(float(f.max()), T.GROSS_FLOOR * float(gross.max())) if f.size else 0.0
     return Discretisation(**{**d.__dict__, "scale": scale if scale > 0.0 else 1e-300}), st
 
@@ -160,6 +160,29 @@ def _squeeze(h, transient):
     if c_older:
         s0 = s0 + c_older * transient.g_older * transient.h_older
     return c_now * h, s0
+
+
+@dataclass(frozen=True)
+class Nodes:
+    """The nodes held at a pressure (the edges' and the mask's) of a problem, and the state its
+    residual's scale is the balance at (p = 0, g = 1 on the free nodes, the fixed values on the
+    others): constants of the problem (``FilmProblem.nodes``), built once, read-only."""
+
+    fixed: np.ndarray       # int32 mask
+    p_fixed: np.ndarray     # prescribed pressure [Pa] where fixed (0 elsewhere)
+    free: np.ndarray        # bool, fixed == 0
+    p_src: np.ndarray
+    g_src: np.ndarray
+
+
+def fixed_nodes(shape, ax: Axis, ay: Axis, mask, p_fixed, g_in) -> Nodes:
+    """The :class:`Nodes` of a grid with these axes, fixed ``mask`` and ``p_fixed`` [Pa]."""
+    fixed, pf = _fixed_nodes(shape, ax, ay, mask, p_fixed)
+    free = fixed == 0
+    out = Nodes(fixed, pf, free, np.where(free, 0.0, pf), np.where(free, 1.0, g_in))
+    for a in out.__dict__.values():
+        a.flags.writeable = False
+    return out
 
 
 def _fixed_nodes(shape, ax: Axis, ay: Axis, mask, p_fixed):
@@ -269,6 +292,7 @@ def omega_auto(d: Discretisation) -> float:
     return omega_for(d.x, d.y, d.mode)
 
 
+@functools.lru_cache(maxsize=256)
 def omega_for(ax: Axis, ay: Axis, mode: int) -> float:
     """The optimal SOR factor of the constant-coefficient problem on these axes, capped at
     ``OMEGA_MAX_CAVITATION`` under a cavitation model."""

@@ -16,7 +16,7 @@ def as_float_array(name, value, shape=None):
         raise ValueError(f"{name}: expected an array of numbers, got {type(value).__name__}") from None
     if shape is not None and arr.shape != shape:
         raise ValueError(f"{name}: expected shape {shape} (the shape of h), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(f"{name}: non-finite value {arr[tuple(bad)]} at index {tuple(int(b) for b in bad)}")
     return arr
@@ -37,7 +37,7 @@ def film_thickness(name, h, shape=None):
     h = as_float_array(name, h, shape)
     if h.ndim != 2 or min(h.shape) < 1:
         raise ValueError(f"{name}: expected a 2-D array (nx, ny), got shape {h.shape}")
-    if np.any(h <= 0.0):
+    if (h <= 0.0).any():
         bad = np.argwhere(h <= 0.0)[0]
         raise ValueError(f"{name}: film thickness must be > 0, got {h[tuple(bad)]:g} m at index "
                          f"{tuple(int(b) for b in bad)}")

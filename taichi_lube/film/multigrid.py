@@ -36,6 +36,7 @@ since a point smoother leaves the weakly coupled direction rough.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -299,7 +300,13 @@ def hierarchy(d, p, g, coarsest=T.COARSEST_NODES):
 
 def level_shapes(ax, ay, coarsest=T.COARSEST_NODES) -> list:
     """The (nx, ny) of the levels :func:`hierarchy` builds on the axes (ax, ay), finest first."""
-    return [(ax.n, ay.n)] + [(cax.n, cay.n) for _, _, cax, cay in _plan(ax, ay, coarsest)]
+    return list(_level_shapes(ax, ay, coarsest))
+
+
+@functools.lru_cache(maxsize=256)
+def _level_shapes(ax, ay, coarsest):
+    # every solve asks (the solver's choice): the plan of a problem's axes, once
+    return ((ax.n, ay.n),) + tuple((cax.n, cay.n) for _, _, cax, cay in _plan(ax, ay, coarsest))
 
 
 def _keeps_model(d) -> bool:

@@ -13,10 +13,11 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from .discretisation import MODE_LINEAR, MODES, Axis, Discretisation, Stencil, assemble
+from .discretisation import MODE_LINEAR, MODES, Axis, Discretisation, Nodes, Stencil, assemble, fixed_nodes
 from .flow_factors import Smooth
 from .inputs import as_float_array, film_thickness, positive_scalar
 
@@ -71,6 +72,11 @@ class FilmProblem:
     @property
     def mode(self) -> int:
         return MODES[self.cavitation]
+
+    @cached_property
+    def nodes(self) -> Nodes:
+        """The fixed nodes and their pressure, built at the first solve (they stay fixed)."""
+        return fixed_nodes(self.shape, self.x, self.y, self.fixed, self.p_fixed, self.g_in)
 
     @classmethod
     def build(cls, shape, dx, dy, *, mu, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, flow_factors=None,
