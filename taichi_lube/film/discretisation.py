@@ -334,9 +334,10 @@ Film = ti.types.argpack(p=F64_2D, g=F64_2D, kx=F64_2D, ky=F64_2D, hx=F64_2D, hy=
                         s0=F64_2D, fixed=I32_2D, inv_dx=ti.f64, inv_dy=ti.f64, g_in=ti.f64, p_cav=ti.f64)
 """One discretisation's arrays as one kernel argument (a Taichi argument pack; the layout of the
 module docstring; ``fixed`` the nodes the kernels leave alone, ``s0`` the source they see).
-Building one costs about two kernel launches, so whoever solves builds it once per solve
-(``workspace.py``). Taichi 1.7 cannot take two packs with the same member names in one kernel:
-a kernel takes one ``Film``, other arrays beside it."""
+Building one costs 0.4 to 0.8 ms, as much as a whole solve of a small grid, so the solvers build
+theirs once per problem, on the persistent arrays of its workspace (``workspace.py``), and copy
+each solve's coefficients in. Taichi 1.7 cannot take two packs with the same member names in
+one kernel: a kernel takes one ``Film``, other arrays beside it."""
 
 OUTFLOW = 0
 INFLOW = 1

@@ -9,10 +9,10 @@ fixed; ``workspace_of``); nothing is shared between problems. It holds
 
 - the single-grid solve's state and coefficients (``load``, ``result``): numpy arrays the
   kernels take in place on the CPU, Taichi ndarrays on a GPU (one copy in, one out per solve);
-- the host paths' arrays, numpy on any arch (``host_film``): the coefficients they were last
-  given, a state (p, g), and the stencil ``kernels.fill_stencil`` writes (``terms``,
-  ``neighbours``);
-- the multigrid levels (``levels``, kept by ``multigrid.solve_multigrid``).
+- the host paths' arrays, numpy on any arch: the ``Film`` of the residual field and the
+  linearisation (``host_film``), and ``fill_stencil``'s one array, coefficients in and
+  stencil out (``fill_stencil``);
+- the multigrid levels with their packs (``levels``, kept by ``multigrid.solve_multigrid``).
 
 Whatever leaves the workspace is copied out, since the next solve overwrites it.
 """
