@@ -226,10 +226,11 @@ def _coarse_axis(a):
     return Axis(n, (a.n - 1) * a.d / (n - 1), False, a.lo, a.hi)
 
 
-def _level(kx, ky, hx, hy, sq, src, fixed, p, g, ax, ay):
+def _level(coefficients, src, fixed, p, g, axes):
+    """A level of the coefficients (kx, ky, hx, hy, sq), source, fixed mask and state p, g on
+    the axes (ax, ay), its work arrays zero."""
     z = lambda: np.zeros(p.shape)  # noqa: E731
-    return Level(kx, ky, hx, hy, sq, z(), np.ascontiguousarray(src), fixed, p, g, z(), z(), z(),
-                 fixed.copy(), ax, ay)
+    return Level(*coefficients, z(), np.ascontiguousarray(src), fixed, p, g, z(), z(), z(), fixed.copy(), *axes)
 
 
 def _plan(ax, ay, coarsest=T.COARSEST_NODES):
@@ -284,7 +285,7 @@ def _roughness(L: Level) -> float:
 
 def hierarchy(d, p, g, coarsest=T.COARSEST_NODES):
     """The levels, finest first, for the Discretisation ``d`` and the state arrays p, g."""
-    levels = [_level(d.kx, d.ky, d.hx, d.hy, d.sq, d.s0, d.fixed, p, g, d.x, d.y)]
+    levels = [_level((d.kx, d.ky, d.hx, d.hy, d.sq), d.s0, d.fixed, p, g, (d.x, d.y))]
     for cx, cy, ax, ay in _plan(d.x, d.y, coarsest):
         L = levels[-1]
         maps = (_axis_map(L.x, ax, cx), _axis_map(L.y, ay, cy))
@@ -293,8 +294,8 @@ def hierarchy(d, p, g, coarsest=T.COARSEST_NODES):
         levels[-1] = Level(**{**L.__dict__, "cx": cx, "cy": cy, "maps": None if nested else maps,
                               "od": int(_roughness(L) > T.OD_ROUGHNESS)})
         kx, ky, hx, hy, sq, fixed, src, s = _coarsen_general(L, ax, ay, *maps, cx, cy)
-        levels.append(_level(kx, ky, hx, hy, sq, src, fixed, np.ascontiguousarray(L.p[s]),
-                             np.ascontiguousarray(L.g[s]), ax, ay))
+        levels.append(_level((kx, ky, hx, hy, sq), src, fixed, np.ascontiguousarray(L.p[s]),
+                             np.ascontiguousarray(L.g[s]), (ax, ay)))
     return levels
 
 

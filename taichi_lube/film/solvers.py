@@ -99,7 +99,7 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
     U = problem.velocity(U)
     d, st = problem.discretise(h, U, transient)
     p, g = _start(d, problem.shape, p0, g0)
-    tol, solver, cold = cfg.tol, cfg.solver, p0 is None
+    tol, cold = cfg.tol, p0 is None
     if cfg.backend == "taichi":
         p, g, it, res, work, w, kind = _taichi_path(problem, d, st, h, p, g, cfg, cold)
     else:
@@ -297,7 +297,8 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
         # the hierarchy is built from host arrays and copied into the workspace's levels
         p_out, g_out, it, res, nbad, stats = solve_multigrid(d, p, g, tol, max_iter, omega, device=cfg.arch != "cpu",
                                                              fmg=cold, stall=stall, store=ws.levels)
-        return _checked(p_out, g_out, it, res, nbad, stats.fine_sweep_equivalents, omega, solver, tol)
+        _check_finite(p_out, g_out, nbad, it, omega, solver, tol)
+        return p_out, g_out, it, res, stats.fine_sweep_equivalents
     film = ws.load(d, p, g)
     nx, ny = p.shape
     edges = (int(d.x.periodic), int(d.y.periodic), d.mode)
@@ -307,7 +308,8 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
     else:
         it, res, nbad = _parallel(film, edges, d, tol, max_iter, omega, stall, leftover, cfg.arch == "cpu")
     p_out, g_out = ws.result()
-    return _checked(p_out, g_out, it, res, nbad, float(it), omega, solver, tol)
+    _check_finite(p_out, g_out, nbad, it, omega, solver, tol)
+    return p_out, g_out, it, res, float(it)
 
 
 def _serial(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftover):
@@ -355,7 +357,8 @@ def _parallel(film, edges, d: Discretisation, tol, max_iter, omega, stall, lefto
     return it, res, nbad
 
 
-def _checked(p_out, g_out, it, res, nbad, work, omega, solver, tol):
+def _check_finite(p_out, g_out, nbad, it, omega, solver, tol):
+    """Raise where the iteration left ``nbad`` non-finite nodes (it diverged), naming the first."""
     if nbad:
         bad = np.argwhere(~np.isfinite(p_out) | ~np.isfinite(g_out))
         where = tuple(int(b) for b in bad[0]) if bad.size else "?"
@@ -364,7 +367,6 @@ def _checked(p_out, g_out, it, res, nbad, work, omega, solver, tol):
             f"{it} {'V-cycles' if solver == 'multigrid' else 'sweeps'}; the {solver} iteration "
             f"diverged: lower omega (was {omega:.3f}) or check h and U for extreme values",
             iterations=it, residual=float("inf"), tol=tol)
-    return p_out, g_out, it, res, work
 
 
 def _solve_linear(d: Discretisation, st: Stencil, p, g):
