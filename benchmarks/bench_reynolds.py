@@ -109,7 +109,7 @@ def smoother(grids, bw):
     """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
     per colour) against the streamed sweep in one block of rows and in one block per thread."""
     from taichi_lube.film import kernels
-    from taichi_lube.film.discretisation import film_pack
+    from taichi_lube.film.balance import film_pack
     from taichi_lube.film.problem import FilmProblem
 
     threads = runtime.cpu_threads()

@@ -47,7 +47,7 @@ GRAPH = {m: _imports(m, p, MODULES) for m, p in MODULES.items()}
 
 def test_the_graph_is_read():
     assert {"taichi_lube.film", "taichi_lube.film.skirt"} <= GRAPH["taichi_lube.engine.models"]
-    assert "taichi_lube.film.discretisation" in GRAPH["taichi_lube.film.kernels"]
+    assert "taichi_lube.film.balance" in GRAPH["taichi_lube.film.kernels"]
     # a function-level relative import of a top-level module, as the rules below must see it
     assert "taichi_lube.grid" in GRAPH["taichi_lube.solid.deformation"]
 

@@ -1,4 +1,4 @@
-"""The mass balance (film/discretisation.py: one definition, the Taichi node functions) against
+"""The mass balance (film/balance.py: one definition, the Taichi node functions) against
 closed forms and conservation.
 
 The host paths assemble from the stencil the kernels fill (``kernels.fill_stencil``); the sweeps

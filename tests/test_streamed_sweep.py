@@ -8,7 +8,7 @@ import pytest
 
 from taichi_lube import runtime
 from taichi_lube.film import FilmProblem, kernels
-from taichi_lube.film.discretisation import film_pack
+from taichi_lube.film.balance import film_pack
 
 BCS = {
     "bounded": {"x-": 1e5, "x+": 0.0, "y-": "symmetry", "y+": 2e4},

@@ -2,8 +2,8 @@
 
 - ``problem``: :class:`FilmProblem` (built and validated once), its edges (:class:`Edges` of
   :class:`Periodic`, :class:`Symmetry`, :class:`Pressure`) and :class:`Transient`;
-- ``discretisation``: the finite-volume balance, defined once by Taichi node functions, and the
-  host's stencil laid out from them; ``workspace``: the single-grid solver's arrays, which the
+- ``balance``: the finite-volume balance, defined once by Taichi node functions;
+  ``discretisation``: the host side (face averages, edges) and the stencil laid out from them; ``workspace``: the single-grid solver's arrays, which the
   problem owns;
 - ``solvers``: :func:`solve` (single-grid SOR, multigrid, or the scipy reference) and
   :func:`solve_reynolds`; ``multigrid``: the FAS hierarchy; ``kernels``: the Taichi kernels;

@@ -1,6 +1,6 @@
 """The film's Taichi kernels, driven by thin Python in ``solvers.py`` and ``multigrid.py``.
 
-Reynolds / cavitation: the terms of the balance are ``discretisation.py``'s Taichi forms, inlined
+Reynolds / cavitation: the terms of the balance are ``balance.py``'s Taichi node functions, inlined
 here; this module holds the sweeps, the residuals, the stencil the host paths assemble from and
 the multigrid transfers.
 
@@ -12,10 +12,10 @@ C-ordered arrays; ``fixed`` int32), the edges (``px``, ``py``: 1 periodic) and t
 from typing import NamedTuple
 
 from .. import runtime  # noqa: F401  (sets Taichi's environment before the import below)
-from .discretisation import (F64_1D, F64_2D, F64_3D, I32_1D, I32_2D, INFLOW, MODE_JFO, MODE_LINEAR,
+from .balance import (F64_1D, F64_2D, F64_3D, I32_1D, I32_2D, INFLOW, MODE_JFO, MODE_LINEAR,
                              OUTFLOW, Film, axis_neighbours_ti, couette_face_ti, node_cell_ti)
-from .discretisation import local_solution_ti as _local_solution
-from .discretisation import node_terms_ti as _node_terms
+from .balance import local_solution_ti as _local_solution
+from .balance import node_terms_ti as _node_terms
 
 import taichi as ti  # noqa: E402
 

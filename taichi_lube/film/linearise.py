@@ -14,7 +14,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import tolerances as T
-from .discretisation import MODE_JFO, MODE_PROJECTED, balance, faces, sparse_operators
+from .balance import MODE_JFO, MODE_PROJECTED
+from .discretisation import balance, faces, sparse_operators
 from .inputs import film_thickness
 from .workspace import workspace_of
 from .problem import FilmProblem, one_call

@@ -31,7 +31,8 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError
 from . import tolerances as T
-from .discretisation import MODE_JFO, MODE_LINEAR, Discretisation, Stencil, residual_field, sparse_operators
+from .balance import MODE_JFO, MODE_LINEAR
+from .discretisation import Discretisation, Stencil, residual_field, sparse_operators
 
 
 class _System:

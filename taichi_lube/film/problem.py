@@ -17,7 +17,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .discretisation import MODE_LINEAR, MODES, Axis, Discretisation, Nodes, Stencil, assemble, fixed_nodes
+from .balance import MODE_LINEAR, MODES
+from .discretisation import Axis, Discretisation, Nodes, Stencil, assemble, fixed_nodes
 from .flow_factors import Smooth
 from .inputs import as_float_array, film_thickness, positive_scalar
 

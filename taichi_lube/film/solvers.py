@@ -27,7 +27,8 @@ from .. import runtime
 from ..errors import ConvergenceError
 from . import kernels
 from . import tolerances as T
-from .discretisation import MODE_JFO, MODE_LINEAR, Discretisation, Stencil, omega_auto, residual_field, sparse_operators
+from .balance import MODE_JFO, MODE_LINEAR
+from .discretisation import Discretisation, Stencil, omega_auto, residual_field, sparse_operators
 from .multigrid import level_shapes, solve_multigrid
 from .workspace import workspace_of
 from .newton import solve_newton

@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import runtime
 from . import tolerances as T
-from .discretisation import Discretisation, film_pack
+from .balance import film_pack
 
 _COEFFICIENTS = ("kx", "ky", "hx", "hy", "sq", "s0", "fixed")
 
@@ -67,7 +67,7 @@ class Workspace:
         """The multigrid levels, per ``device`` flag (``multigrid.solve_multigrid``)."""
         self._packs = {}
 
-    def _film(self, which: str, d: Discretisation):
+    def _film(self, which: str, d):
         """The ``Film`` pack on the arrays ``which`` ("arrays" or "host"), built once for d's
         scalars (the problem's: a pack keeps the scalars it was built with)."""
         scalars = (d.x.d, d.y.d, d.g_in, d.p_cav)
@@ -78,7 +78,7 @@ class Workspace:
             got = self._packs[which] = (scalars, film_pack(view, a["p"], a["g"]))
         return got[1]
 
-    def load(self, d: Discretisation, p, g):
+    def load(self, d, p, g):
         """Copy the discretisation and the start (p, g) in; returns the solve's ``Film`` pack."""
         for k in _COEFFICIENTS:
             put(self.arrays[k], getattr(d, k))
@@ -93,7 +93,7 @@ class Workspace:
             return p.to_numpy(), g.to_numpy()
         return p.copy(), g.copy()
 
-    def host_film(self, d: Discretisation, p, g):
+    def host_film(self, d, p, g):
         """The host paths' ``Film`` pack, holding d's coefficients and the state (p, g)."""
         a = self.host
         for k in _COEFFICIENTS:
@@ -102,7 +102,7 @@ class Workspace:
         np.copyto(a["g"], g)
         return self._film("host", d)
 
-    def fill_stencil(self, d: Discretisation):
+    def fill_stencil(self, d):
         """``kernels.fill_stencil`` on d's coefficients: (the stencil's planes (11, nx, ny), the
         neighbours (4, max(nx, ny))), new arrays."""
         from . import kernels
