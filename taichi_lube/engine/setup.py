@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..film import FilmProblem, Transient, flow_factors
+from ..film.problem import Edges, Pressure, Symmetry
 from ..film.skirt import SkirtGrid
 from ..solid import contact
 from .dynamics import RigidPiston
@@ -99,7 +100,7 @@ class RunSetup:
         E = contact.composite_modulus(m.skirt_modulus, m.skirt_poisson, m.liner_modulus, m.liner_poisson)
         mu_c = case.friction.contact_mu
         problem = FilmProblem.build(grid.theta.shape + grid.y.shape, grid.dx, grid.dy, mu=case.lubricant.viscosity,
-                                    bc={"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 0.0},
+                                    bc=Edges(Symmetry(), Symmetry(), Pressure(0.0), Pressure(0.0)),
                                     cavitation=nu.cavitation, fixed=grid.relief,
                                     flow_factors=None if amp == 0.0 or ff is flow_factors.Smooth else ff(amp))
         elasticity = None
