@@ -16,7 +16,7 @@ The runs (each a fixed case, so the two recordings solve the same problems):
 - ``contact``: the elastic default case with contact (Omega = 12 um) on its default grid;
 - ``mixed``: the default case on 73x41, two cycles from rest.
 
-``compare`` prints, for every array, whether it is the same to the last bit, else its largest
+``compare`` compares the runs both recordings hold and prints, for every array, whether it is the same to the last bit, else its largest
 difference relative to the array's largest magnitude, and exits 1 where one exceeds
 ``--rtol`` (default 0: bit for bit).
 """
@@ -132,8 +132,10 @@ def record(path, only):
 
 def compare(a_path, b_path, rtol):
     a, b = np.load(a_path), np.load(b_path)
+    runs = sorted({k.split("/")[0] for k in a.files} & {k.split("/")[0] for k in b.files})
+    print(f"runs in both recordings: {', '.join(runs)}")
     worst = 0.0
-    for k in sorted(set(a.files) | set(b.files)):
+    for k in sorted(k for k in set(a.files) | set(b.files) if k.split("/")[0] in runs):
         if k not in a.files or k not in b.files:
             print(f"{k}: only in {'the first' if k in a.files else 'the second'}")
             worst = np.inf
