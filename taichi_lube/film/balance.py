@@ -137,24 +137,27 @@ def couette_axis_ti(F: ti.template(), i, j, axis: ti.template(), lo, hi, inv_w, 
     n = F.p.shape[axis]
     h_lo = F.hx[i, j] if ti.static(axis == 0) else F.hy[i, j]
     h_hi = F.hx[i + 1, j] if ti.static(axis == 0) else F.hy[i, j + 1]
+    kind, f = couette_face_ti(h_hi, True, periodic == 1 or k < n - 1, inv_w)
+    dR_hi, dB_hi = _face_terms_ti(F, kind, f, i, j, axis, hi)
+    kind, f = couette_face_ti(h_lo, False, periodic == 1 or k > 0, inv_w)
+    dR_lo, dB_lo = _face_terms_ti(F, kind, f, i, j, axis, lo)
+    return dR_hi + dR_lo, dB_hi + dB_lo
+
+
+@ti.func
+def _face_terms_ti(F: ti.template(), kind, f, i, j, axis: ti.template(), nb):
+    """One face's (part of R0, part of bP) from its ``kind`` and signed coefficient ``f``
+    (``couette_face_ti``): the node's own g where the flow leaves (into bP), else the g it
+    carries in, the neighbour ``nb``'s along ``axis`` (read only then) or ``g_in``."""
     dR = 0.0
     dB = 0.0
-    kind, f = couette_face_ti(h_hi, True, periodic == 1 or k < n - 1, inv_w)
     if kind == OUTFLOW:
-        dB -= f
+        dB = -f
     else:
-        gh = F.g_in
+        g_up = F.g_in
         if kind == INFLOW:
-            gh = F.g[hi, j] if ti.static(axis == 0) else F.g[i, hi]
-        dR += f * gh
-    kind, f = couette_face_ti(h_lo, False, periodic == 1 or k > 0, inv_w)
-    if kind == OUTFLOW:
-        dB -= f
-    else:
-        gl = F.g_in
-        if kind == INFLOW:
-            gl = F.g[lo, j] if ti.static(axis == 0) else F.g[i, lo]
-        dR += f * gl
+            g_up = F.g[nb, j] if ti.static(axis == 0) else F.g[i, nb]
+        dR = f * g_up
     return dR, dB
 
 
