@@ -235,13 +235,14 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     prediction errs by less than a tenth of the deformation's change between the two."""
     from taichi_lube.engine.models import extrapolate
 
-    from taichi_lube.engine.state import SkirtMemory
+    from dataclasses import replace
 
     sim, r, _ = runs
     m, state = sim.model, sim.final_state
     crank = sim.crank(sim.step_deg)
     e1 = extrapolate(state.e1, state.e2, state.e3, sim.case.numerics.predictor)
-    _, memory = m.evaluate(e1, state, crank, SkirtMemory(first=True))
+    # the memory the run ended with (its sensitivity measured over the cycle), at a step's start
+    _, memory = m.evaluate(e1, state, crank, replace(sim.final_warm.memory, first=True))
     d1 = memory.warm.d_s.copy()
     e2 = e1 + 1e-3 * sim.c * np.array([1.0, -0.5])
     predicted = m.predicted_deformation(e2, state, d1, memory)

@@ -250,6 +250,7 @@ class Simulation:
         self.E, self.mu_p, self.rpm = su.E, su.mu_p, case.operating.rpm
         self.start = None           # the coarse-grid start of the last run (start_state)
         self.final_state = None     # the state after the last run's last step
+        self.final_warm = None      # and the solver's warm start there (SolverWarm)
         self.result = None          # the CycleResult of the run in progress, or of the last run
 
     @property
@@ -324,7 +325,7 @@ class Simulation:
             if on_cycle is not None:
                 on_cycle(cycle, periodic_err, periodic_err <= nu.periodic_tol)
             if periodic_err <= nu.periodic_tol:
-                self.final_state = state
+                self.final_state, self.final_warm = state, warm
                 result.finish(converged=True)
                 return result
             r = state.e1 - start.e1
