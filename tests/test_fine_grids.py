@@ -219,11 +219,11 @@ def test_a_cycle_that_fails_from_an_extrapolated_start_reruns_from_the_plain_one
             moved.append(out)
         return out
 
-    def failing(self, n, state, *args):
+    def failing(self, n, state, warm, *args):
         runs.append(any(state is m for m in moved))
         if runs[-1] and runs.count(True) == 1:
-            return state, "injected failure at the first step"
-        return cycle(self, n, state, *args)
+            return state, warm, "injected failure at the first step"
+        return cycle(self, n, state, warm, *args)
 
     monkeypatch.setattr(Simulation, "_extrapolate", recording)
     monkeypatch.setattr(Simulation, "_cycle", failing)
