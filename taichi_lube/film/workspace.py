@@ -119,13 +119,15 @@ class Workspace:
 
 def workspace_of(cache: dict | None, shape) -> Workspace:
     """The workspace in ``cache`` (a problem's; None: one for this call alone) for the Taichi
-    runtime in force; one of an earlier runtime is dropped, its arrays and packs belonging to a
+    runtime in force and this ``shape`` (a workspace's arrays have one); one of an earlier runtime is dropped, its arrays and packs belonging to a
     Taichi program that is gone."""
-    key = runtime.generation()
+    gen = runtime.generation()
     if cache is None:
-        return Workspace(shape, key[0].arch != "cpu")
+        return Workspace(shape, gen[0].arch != "cpu")
+    key = (gen, tuple(shape))
     ws = cache.get(key)
     if ws is None:
-        cache.clear()
-        ws = cache[key] = Workspace(shape, key[0].arch != "cpu")
+        for k in [k for k in cache if k[0] != gen]:
+            del cache[k]
+        ws = cache[key] = Workspace(shape, gen[0].arch != "cpu")
     return ws
