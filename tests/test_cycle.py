@@ -69,8 +69,8 @@ def test_energy_loss_is_the_integral_of_friction_power(coarse_run):
     # the paper's eq. 17 as printed takes each step's displacement as s(d beta), not the stroke
     # the step covers: between the bounds that follow from that, and far below the energy
     # (s(d beta) ~ r (1 + r/l) d beta^2 / 2 a step, against 4 strokes a cycle)
-    assert low * (1 - 1e-12) <= s["E_h_paper_J"] <= high * (1 + 1e-12)
-    assert s["E_h_paper_J"] < 0.2 * s["E_h_J"]
+    assert low * (1 - 1e-12) <= s["E_h_eq17_J"] <= high * (1 + 1e-12)
+    assert s["E_h_eq17_J"] < 0.2 * s["E_h_J"]
 
 
 def test_result_files_read_back(coarse_run, tmp_path):

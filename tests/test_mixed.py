@@ -121,7 +121,7 @@ def test_contact_friction_opposes_sliding_on_every_stroke():
     assert s["E_f_J"] == pytest.approx(total, rel=1e-3)
     assert s["E_c_over_E_f"] == pytest.approx(contact / total, rel=1e-3)
     # the eq. 17 reading of the total friction within the bounds of its constant displacement
-    assert low * (1 - 1e-12) <= s["E_f_paper_J"] <= high * (1 + 1e-12)
+    assert low * (1 - 1e-12) <= s["E_f_eq17_J"] <= high * (1 + 1e-12)
 
 
 def test_grid_study_richardson_recovers_a_known_order():

@@ -41,17 +41,18 @@ def energy_loss(force, velocity, dt):
     return float(np.sum(np.abs(force) * np.abs(velocity)) * dt)
 
 
-def energy_loss_paper(force, step_stroke):
+def energy_loss_eq17(force, step_stroke):
     """The paper's eq. 17 read as printed [J]: sum |F| s(delta beta), every step's displacement
-    taken as the stroke from TDC over one crank step (a constant, docs/model.md section 5). Only to
-    compare with the paper's Table 3; ``energy_loss`` is the energy."""
+    taken as the stroke from TDC over one crank step (a constant, docs/model.md section 5). It
+    grows in proportion to the step (N steps of s(delta beta) ~ delta beta^2 each), so it is not an
+    energy: only a comparison with the paper's Table 3. ``energy_loss`` is the energy."""
     return float(np.sum(np.abs(force)) * step_stroke)
 
 
 def summary(result) -> dict:
     """The summary of ``result`` (a CycleResult): convergence, the extremes of the film and
     the contact with their crank angles, the energies lost to film and contact friction (eq.
-    15 as ``energy_loss``; eq. 17 as printed, ``energy_loss_paper``), the contact ranges, and
+    15 as ``energy_loss``; eq. 17 as printed, ``energy_loss_eq17``), the contact ranges, and
     where the run's start, compliance and geometry came from."""
     s = {k: result.array(k) for k in result.names}
     crank = np.asarray(result.crank)
@@ -99,9 +100,9 @@ def summary(result) -> dict:
         out["E_f_J"] = out["E_h_J"] + out["E_c_J"]
         out["E_c_over_E_f"] = out["E_c_J"] / out["E_f_J"] if out["E_f_J"] > 0 else float("nan")
         ok = result.converged
-        out["E_h_paper_J"] = energy_loss_paper(s["F_f"], result.info.step_stroke) if ok else float("nan")
-        out["E_c_paper_J"] = energy_loss_paper(s["F_fc"], result.info.step_stroke) if ok else float("nan")
-        out["E_f_paper_J"] = out["E_h_paper_J"] + out["E_c_paper_J"]
+        out["E_h_eq17_J"] = energy_loss_eq17(s["F_f"], result.info.step_stroke) if ok else float("nan")
+        out["E_c_eq17_J"] = energy_loss_eq17(s["F_fc"], result.info.step_stroke) if ok else float("nan")
+        out["E_f_eq17_J"] = out["E_h_eq17_J"] + out["E_c_eq17_J"]
     out["start"] = result.info.start
     out["case"] = result.info.case
     return out

@@ -9,7 +9,7 @@ from scipy import integrate
 
 from taichi_lube.engine.dynamics import RigidPiston
 from taichi_lube.engine.kinematics import CrankSlider
-from taichi_lube.engine.analysis import energy_loss
+from taichi_lube.engine.analysis import energy_loss, energy_loss_eq17
 
 
 def direct_rigid_body(pis: RigidPiston, lateral_forces, axial_forces, F_G, z_ddot, phi):
@@ -101,3 +101,25 @@ def test_energy_integral_against_analytic_friction_laws():
         k = 3.0
         exact = k * integrate.quad(lambda b: ks.s_dot(b, omega) ** 2 / omega, 0, 4 * np.pi, limit=200)[0]
         assert energy_loss(-k * v, v, dt) == pytest.approx(exact, rel=1e-10)
+
+
+def test_the_papers_eq17_reading_grows_with_the_step_while_eq15_converges():
+    """Eq. 17 as printed, sum |F| s(delta beta), is N steps of s(delta beta) ~ r (1 + r/l)
+    delta beta^2 / 2: proportional to the step, so not an energy (docs/model.md section 5).
+    The same Coulomb friction at 0.5, 1 and 2 deg: eq. 15 stays at F0 x 4 strokes, eq. 17 follows
+    its closed form 720/delta beta x F0 x s(delta beta) and doubles with each doubling of the step."""
+    ks = CrankSlider(r=0.0625, l=0.225)
+    omega = 1000 * 2 * np.pi / 60
+    F0 = 25.0
+    eq15, eq17 = [], []
+    for step_deg in (0.5, 1.0, 2.0):
+        deg = np.arange(step_deg, 720 + step_deg / 2, step_deg)
+        v = ks.s_dot(np.radians(deg), omega)
+        F = -F0 * np.sign(v)
+        eq15.append(energy_loss(F, v, np.radians(step_deg) / omega))
+        s_step = float(ks.s(np.radians(step_deg)))
+        eq17.append(energy_loss_eq17(F, s_step))
+        assert eq17[-1] == pytest.approx(720 / step_deg * F0 * s_step, rel=1e-12)
+        assert s_step == pytest.approx(ks.r * (1 + ks.r / ks.l) * np.radians(step_deg) ** 2 / 2, rel=2e-3)
+    assert eq15 == pytest.approx([F0 * 8 * ks.r] * 3, rel=1e-3)
+    assert eq17[1] / eq17[0] == pytest.approx(2.0, rel=2e-3) and eq17[2] / eq17[1] == pytest.approx(2.0, rel=2e-3)
