@@ -10,6 +10,7 @@ nav:
   - Home: index.md
   - The model: model.md
   - Validation: validation.md
+  - The case's inputs: inputs.md
   - Performance: performance.md
   - Command line: cli.md
   - Studies: studies.md
