@@ -19,13 +19,12 @@ import sys
 from taichi_lube import load_config, simulate
 
 try:
-    from . import presets
+    from . import paper, presets
 except ImportError:                 # run as a script
+    import paper
     import presets
 
-# rpm: (h_min [um], crank angle [deg] or None where the paper gives none)
-PAPER_TABLE_1 = {600: (5.877, 395), 800: (7.887, None), 1000: (9.736, None), 1500: (13.843, 395),
-                 2000: (14.587, 480)}
+PAPER_TABLE_1 = paper.TABLE_1
 
 
 def run(rpms=tuple(PAPER_TABLE_1), **overrides):

@@ -99,7 +99,8 @@ class Surface:
     waviness_amplitude: float = key("length", 0.0, "Omega: machining waviness amplitude")
     waviness_wavelength: float = key("length", 250e-6, "lambda: waviness wavelength")
     flow_factors: str = key("choice", "paper", "waviness flow factors in the film: paper (eq. 6), "
-                            "sinusoidal (exact averages) or smooth", FLOW_FACTORS)
+                            "sinusoidal (exact averages), smooth, or paper-printed-sign (eq. 6 with "
+                            "the shear-flow term's sign as printed, for comparison)", FLOW_FACTORS)
 
 
 @dataclass(frozen=True)

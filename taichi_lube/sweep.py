@@ -303,6 +303,64 @@ def run_sweep(sweep: Sweep, out_dir, dask=None, workers=None, progress=True):
                 failures={k: failed[k] for k in failed}, table=table)
 
 
+class CaseRunner:
+    """Runs batches of cases on one Dask cluster, from a script or a notebook: each case (the
+    base case with a dict of overrides) runs once into ``out_dir/cases/<case_key>`` as a sweep's
+    cases do, and a later batch, or a later run of the script, reuses it. For studies whose next
+    cases depend on the last ones (a fit, a bisection); a fixed design is a sweep file.
+
+        with CaseRunner("out") as runner:
+            summaries = runner.summaries([{"operating.rpm": 600}, {"operating.rpm": 800}])
+    """
+
+    def __init__(self, out_dir, base=None, dask=None, workers=None):
+        self.out_dir = os.path.abspath(out_dir)
+        self.base = base
+        os.makedirs(os.path.join(self.out_dir, "cases"), exist_ok=True)
+        _clean_cases(os.path.join(self.out_dir, "cases"))
+        self._dask, self._workers = dask, workers
+        self._client = self._cluster = None
+
+    def summaries(self, batch, strict=True):
+        """The summary dicts of a list of override dicts, in order, running the unfinished ones
+        together. A case that fails raises a RuntimeError naming it and its error; with
+        ``strict=False`` its place holds ``{"failed": True, "error": ...}`` instead (a failure
+        is not kept: the case runs again next time)."""
+        keys = [case_key(load_config(self.base, **o)) for o in batch]
+        todo = {k: o for k, o in zip(keys, batch) if not _done(os.path.join(self.out_dir, "cases", k))}
+        if todo:
+            if self._client is None:
+                self._client, self._cluster = _client(self._dask, self._workers)
+            futures = {k: self._client.submit(run_case, self.base, o, self.out_dir, k, key=f"case-{k}", pure=False)
+                       for k, o in todo.items()}
+            errors = {k: r["error"] for k, r in ((k, f.result()) for k, f in futures.items()) if not r["ok"]}
+            if errors and strict:
+                raise RuntimeError("; ".join(f"case {k} ({todo[k]}) failed: {e}" for k, e in errors.items()))
+        else:
+            errors = {}
+        out = []
+        for k in keys:
+            if k in errors:
+                out.append({"failed": True, "error": errors[k]})
+                continue
+            with open(os.path.join(self.out_dir, "cases", k, "summary.json")) as f:
+                out.append(json.load(f))
+        return out
+
+    def close(self):
+        if self._client is not None:
+            self._client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+            self._client = self._cluster = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 def _keyed(sweep):
     names = sweep.names or tuple(case_key(load_config(sweep.base, **o)) for o in sweep.cases)
     return list(zip(names, sweep.cases))

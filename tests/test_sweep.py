@@ -128,3 +128,25 @@ def test_the_example_sweeps_are_valid(name):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     sw = load_sweep(os.path.join(root, "examples", "sweeps", f"{name}.toml"))
     assert sw.cases and len({json.dumps(c, sort_keys=True) for c in sw.cases}) == len(sw.cases)
+
+
+@pytest.mark.slow
+def test_case_runner_runs_each_case_once_in_order_and_names_a_failure(tmp_path):
+    from taichi_lube.sweep import CaseRunner
+
+    fixed = {"numerics.crank_step": 4, "numerics.grid_theta": 19, "numerics.grid_axial": 11, "numerics.elastic": False}
+    a, b = {**fixed, "operating.rpm": 1100}, {**fixed, "operating.rpm": 900}
+    bad = {**fixed, "operating.rpm": 900, "numerics.max_cycles": 1}     # cannot become periodic
+    with CaseRunner(tmp_path / "out", workers=2) as runner:
+        first = runner.summaries([a, b])
+        folders = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "out" / "cases").iterdir()}
+        again = runner.summaries([b, a, b])                  # finished cases are read, not rerun
+        assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "out" / "cases").iterdir()} == folders
+        with pytest.raises(RuntimeError, match="max_cycles"):
+            runner.summaries([a, bad])
+        mixed = runner.summaries([bad, a], strict=False)
+    direct = simulate(load_config(**a), build_progress=False).summary()
+    assert first[0]["h_min_um"] == direct["h_min_um"] and first[0]["E_h_J"] == direct["E_h_J"]
+    assert first[1]["h_min_um"] != first[0]["h_min_um"]
+    assert [s["h_min_um"] for s in again] == [first[1]["h_min_um"], first[0]["h_min_um"], first[1]["h_min_um"]]
+    assert mixed[0]["failed"] and "max_cycles" in mixed[0]["error"] and mixed[1]["h_min_um"] == direct["h_min_um"]

@@ -358,11 +358,11 @@ class Simulation:
                 # half-Sommerfeld one at 429 deg fails either way)
                 at = scheme.retake(state)
                 if at is None:
-                    return state, warm, str(exc)
+                    return state, warm, str(exc) + self._closure_hint(result)
                 try:
                     out = self.stepper.step(crank, at, replace(warm, J=None))
                 except (StepError, ConvergenceError):
-                    return state, warm, str(exc)
+                    return state, warm, str(exc) + self._closure_hint(result)
                 out = replace(out, info=replace(out.info, euler=True))
             warm = SolverWarm(out.memory, out.J)
             result.record(out.e, scheme.velocity(out.e, at), out.ev, out.loads, out.info,
@@ -374,6 +374,23 @@ class Simulation:
             if progress is not None:
                 progress(cycle, n, self.n_steps)
         return state, warm, None
+
+    def _closure_hint(self, result):
+        """What a step's failure means when the film had already closed on the step before: a
+        smooth skirt (Omega = 0) has no asperity contact, so nothing in the model can carry the
+        load once the gap shuts, and the coupled solve or Newton fails on a film of nanometres.
+        That is the skirt's geometry, not the solver (docs/validation.md, the calibrated
+        baseline); '' otherwise."""
+        if not result.crank or self.case.surface.waviness_amplitude > 0.0:
+            return ""
+        last = result.last()
+        if last["h_min"] >= T.CLOSED_FILM * self.c:
+            return ""
+        return (f"; the film had closed to {last['h_min'] * 1e6:.3g} um at theta = "
+                f"{np.degrees(last['h_min_theta']):.0f} deg, y = {last['h_min_y'] * 1e3:.1f} mm on the step "
+                f"at {last['crank']:g} deg: a smooth skirt has no asperity contact to carry the load "
+                "there; give the skirt more drop at that edge (skirt.profile) or a waviness amplitude "
+                "(surface.waviness_amplitude)")
 
     def start_state(self):
         """``(state, start)``: where the cycles start (``numerics.start_grid``). From rest, with

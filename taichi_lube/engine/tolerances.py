@@ -41,3 +41,7 @@ cycle's start and end."""
 START_MAX_NODES = 777
 """``numerics.start_grid = "auto"``: grids above this (the default 37x21) start from the periodic
 cycle of a subsampled grid within it."""
+
+CLOSED_FILM = 0.02
+"""A smooth skirt's film below this fraction of the clearance (0.7 um at 35 um, about a finished
+skirt's roughness) has closed: a step that fails after it is reported as the film's closure."""

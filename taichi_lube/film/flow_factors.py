@@ -130,6 +130,20 @@ class PaperWaviness(_Waviness):
 
 
 @dataclass(frozen=True)
+class PrintedSignWaviness(PaperWaviness):
+    """Eq. 6's factors with the shear-flow term's sign as the paper prints it: the stationary
+    ridges *add* Omega phi_s = Omega^2/h to the Couette transport, hc_y = h (1 + a^2), against the
+    exact average's reduction (module docstring). The wedge then lifts by (1 - a^2) dh/dy instead
+    of (1 + a^2) dh/dy, so the wavy film near contact carries less and closes further: one of the
+    readings that could make the paper's contact criterion hold (docs/validation.md, the
+    calibrated baseline). An option for comparison, not the default."""
+
+    @staticmethod
+    def _factors(a2):
+        return 1.0 + a2, (1.0 - a2) ** 2, 1.0 + a2
+
+
+@dataclass(frozen=True)
 class SinusoidalWaviness(_Waviness):
     """Exact sinusoidal-waviness averages."""
 
@@ -145,5 +159,6 @@ class SinusoidalWaviness(_Waviness):
         return 1.0 / root, 3.0 * a2 / ((2.0 + a2) * root), 2.0 * (1.0 - a2) / (2.0 + a2)
 
 
-MODELS = {"paper": PaperWaviness, "sinusoidal": SinusoidalWaviness, "smooth": Smooth}
+MODELS = {"paper": PaperWaviness, "sinusoidal": SinusoidalWaviness, "smooth": Smooth,
+          "paper-printed-sign": PrintedSignWaviness}
 """The models by the name ``surface.flow_factors`` takes (the case offers these names, in this order)."""

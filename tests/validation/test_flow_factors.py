@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from taichi_lube import solve_reynolds
-from taichi_lube.film.flow_factors import SHEAR_A_MAX, FlowFactors, PaperWaviness, SinusoidalWaviness, Smooth
+from taichi_lube.film.flow_factors import (SHEAR_A_MAX, FlowFactors, PaperWaviness, PrintedSignWaviness,
+                                          SinusoidalWaviness, Smooth)
 
 
 def gap(a, n=20000):
@@ -79,13 +80,18 @@ def test_averaged_slider_matches_ridge_resolved_slider():
     hc = h0 * (1 + K * (1 - yc / B))
     flipped = lambda h: FlowFactors(*(lambda f: (f.phi_x, f.phi_y, h, 2 * h - f.hc_y))(SinusoidalWaviness(amp)(h)))  # noqa: E731
     loads = {}
-    for name, ff in (("sinusoidal", SinusoidalWaviness(amp)), ("flipped", flipped), ("smooth", None)):
+    for name, ff in (("sinusoidal", SinusoidalWaviness(amp)), ("flipped", flipped), ("smooth", None),
+                     ("paper", PaperWaviness(amp)), ("printed sign", PrintedSignWaviness(amp))):
         s = solve_reynolds(hc[None, :], 1.0, B / (m - 1), mu=mu, U=(0.0, U), bc=bc,
                            cavitation="none", flow_factors=ff, backend="scipy")
         loads[name] = np.trapezoid(s.p[0], dx=B / (m - 1))
     assert loads["sinusoidal"] == pytest.approx(w_limit, rel=5e-3)
     assert abs(loads["flipped"] / w_limit - 1) > 0.1       # the other sign is clearly wrong
     assert abs(loads["smooth"] / w_limit - 1) > 0.1
+    # eq. 6 with the shear-flow sign as printed is off the ridge-resolved load as the flipped
+    # sinusoid is, and further off than eq. 6 read with the exact average's sign
+    assert abs(loads["printed sign"] / w_limit - 1) > 0.1
+    assert abs(loads["paper"] / w_limit - 1) < abs(loads["printed sign"] / w_limit - 1)
 
 
 @pytest.mark.parametrize("a", [0.0, 0.3, 0.6, 0.9])
