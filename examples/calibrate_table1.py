@@ -16,8 +16,8 @@ The fitted inputs, within their plausible ranges (docs/inputs.md):
 - ``viscosity`` [mPa s]: the oil's at the skirt; 15W-40 runs at 4 to 12 mPa s between 150 and
   100 C, and the skirt's temperature is not published.
 
-The fit is a least-squares on the five minima's relative errors (scipy.optimize.least_squares,
-bounded), on a coarse grid; its Jacobian's finite differences run as one batch of cases on the
+The fit is a robust least-squares on the five minima's relative errors
+(scipy.optimize.least_squares, bounded, soft_l1 at the 10 % target), on a coarse grid; its Jacobian's finite differences run as one batch of cases on the
 Dask runner (``taichi_lube.sweep.CaseRunner``), so the cases of a step run in parallel and a
 rerun reuses every finished case from ``OUT/cases``. The crank angle of each minimum is not
 fitted (an arg-min jumps between the skirt's regions as the inputs move); it is checked against
@@ -49,8 +49,8 @@ TARGETS = dict(h_rel=0.10, angle_deg=15.0)
 """The issue's targets: h_min within 10 %, its crank angle within 15 deg."""
 
 # name: (start, low, high, finite-difference step), in the units of the name
-INPUTS = {"top_drop": (20.0, 5.0, 60.0, 1.0), "bottom_drop": (20.0, 5.0, 60.0, 1.0),
-          "viscosity": (6.0, 4.0, 20.0, 0.3)}
+INPUTS = {"top_drop": (20.0, 5.0, 60.0, 1.0), "bottom_drop": (15.0, 5.0, 60.0, 1.0),
+          "viscosity": (5.7, 4.0, 20.0, 0.3)}
 
 
 def profile_keys(top_drop_um, bottom_drop_um):
@@ -125,7 +125,10 @@ def fit(runner, grid, max_nfev):
     x0 = np.array([v[0] for v in INPUTS.values()])
     lo = np.array([v[1] for v in INPUTS.values()])
     hi = np.array([v[2] for v in INPUTS.values()])
-    res = least_squares(fun, x0, jac=jac, bounds=(lo, hi), x_scale=steps, max_nfev=max_nfev, xtol=1e-3, ftol=1e-3)
+    # soft_l1 at the target's scale: a speed the inputs cannot bring within 10 % weighs
+    # linearly beyond it, and does not pull the others out of their targets
+    res = least_squares(fun, x0, jac=jac, bounds=(lo, hi), x_scale=steps, max_nfev=max_nfev, xtol=1e-3, ftol=1e-3,
+                        loss="soft_l1", f_scale=TARGETS["h_rel"])
     return res, seen
 
 

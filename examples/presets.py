@@ -9,6 +9,10 @@
 
 COARSE = {"numerics.crank_step": 4, "numerics.grid_theta": 19, "numerics.grid_axial": 11}
 RIGID = {"numerics.elastic": False, "skirt.profile": ["0 um", "0 um", "20 um"], "surface.waviness_amplitude": "0 um"}
+# The default case's skirt and oil before the Table 1 fit (docs/validation.md, the calibrated
+# baseline): a symmetric 10 um barrel drop and 10 mPa s, chosen on the mixed case. Its smooth
+# skirt's bottom corner closes at 600 rpm.
+DROP_10UM = {"skirt.profile": ["0 um", "0 um", "40 um"], "skirt.profile_center": 0.5, "lubricant.viscosity": "10 mPa s"}
 
 
 def from_argv(argv):
