@@ -89,11 +89,12 @@ def angle_errors(rows):
     return np.array([deg - PAPER_TABLE_1[rpm][1] for rpm, _, deg in rows])
 
 
-def fit(runner, grid, max_nfev):
+def fit(runner, grid, max_nfev, start):
     """The bounded least-squares fit; returns (scipy result, {x tuple: rows})."""
     from scipy.optimize import least_squares
 
     seen = {}
+    raw = {}
 
     def rows_at(x):
         k = tuple(np.round(x, 9))
@@ -116,20 +117,22 @@ def fit(runner, grid, max_nfev):
         r0 = residuals(rows_at(x))
         n = len(PAPER_TABLE_1)
         J = np.empty((n, len(x)))
+        raw.clear()
+        raw.update(x=x.copy(), J=J)         # least_squares' res.jac is scaled by the robust loss
         for j, xj in enumerate(xs):
             rows = [(rpm, s["h_min_um"], s["h_min_crank_deg"]) for rpm, s in zip(PAPER_TABLE_1, summaries[j * n:(j + 1) * n])]
             seen[tuple(np.round(xj, 9))] = rows
             J[:, j] = (residuals(rows) - r0) / steps[j]
         return J
 
-    x0 = np.array([v[0] for v in INPUTS.values()])
+    x0 = np.array(start, float)
     lo = np.array([v[1] for v in INPUTS.values()])
     hi = np.array([v[2] for v in INPUTS.values()])
     # soft_l1 at the target's scale: a speed the inputs cannot bring within 10 % weighs
     # linearly beyond it, and does not pull the others out of their targets
     res = least_squares(fun, x0, jac=jac, bounds=(lo, hi), x_scale=steps, max_nfev=max_nfev, xtol=1e-3, ftol=1e-3,
                         loss="soft_l1", f_scale=TARGETS["h_rel"])
-    return res, seen
+    return res, seen, raw
 
 
 def report(rows, label):
@@ -152,23 +155,37 @@ def main(argv=None):
     ap.add_argument("--confirm", default="37x21", help="the grid that confirms the fit ('' to skip)")
     ap.add_argument("--max-nfev", type=int, default=12)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--start", default="", help="the inputs to start from, comma-separated in the order "
+                    f"{', '.join(INPUTS)} (default: {', '.join(str(v[0]) for v in INPUTS.values())})")
     args = ap.parse_args(argv)
+    if args.start:
+        try:
+            start = [float(v) for v in args.start.split(",")]
+            assert len(start) == len(INPUTS)
+        except (ValueError, AssertionError):
+            ap.error(f"--start {args.start!r}: expected {len(INPUTS)} numbers, {', '.join(INPUTS)}")
+        for (name, (_, lo, hi, _)), v in zip(INPUTS.items(), start):
+            if not lo <= v <= hi:
+                ap.error(f"--start: {name}={v:g} outside its plausible range [{lo:g}, {hi:g}]")
+    else:
+        start = [v[0] for v in INPUTS.values()]
     from taichi_lube.grid import parse_grid
     from taichi_lube.sweep import CaseRunner
 
     grid = parse_grid(args.grid)
     with CaseRunner(args.out, workers=args.workers) as runner:
-        res, seen = fit(runner, grid, args.max_nfev)
+        res, seen, raw = fit(runner, grid, args.max_nfev, start)
         x = res.x
         rows = seen[tuple(np.round(x, 9))]
         print(report(rows, f"fit on {args.grid}"))
-        # sensitivity of each h_min [um] to each input, from the last Jacobian
-        sens = {name: {str(rpm): float(res.jac[i, j] * PAPER_TABLE_1[rpm][0]) for i, rpm in enumerate(PAPER_TABLE_1)}
+        # sensitivity of each h_min [um] to each input [its unit], from the last finite differences
+        sens = {name: {str(rpm): float(raw["J"][i, j] * PAPER_TABLE_1[rpm][0]) for i, rpm in enumerate(PAPER_TABLE_1)}
                 for j, name in enumerate(INPUTS)}
         out = dict(inputs=dict(zip(INPUTS, map(float, x))), case_keys=case_keys(x), grid=args.grid,
                    residuals=dict(zip(map(str, PAPER_TABLE_1), map(float, residuals(rows)))),
                    angle_errors_deg=dict(zip(map(str, PAPER_TABLE_1), map(float, angle_errors(rows)))),
                    rows=rows, within_targets=within_targets(rows), sensitivity_um_per_unit=sens,
+                   sensitivity_at=dict(zip(INPUTS, map(float, raw['x']))),
                    optimiser=dict(status=int(res.status), message=res.message, nfev=int(res.nfev), cost=float(res.cost)))
         if args.confirm:
             rows_c = table_1(runner, x, parse_grid(args.confirm))

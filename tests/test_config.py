@@ -20,7 +20,8 @@ def test_default_case_loads_in_si_with_units():
     assert case.engine.bore == pytest.approx(0.120)
     assert case.engine.crank_radius == pytest.approx(0.0625)
     assert case.skirt.clearance == pytest.approx(35e-6)
-    assert case.lubricant.viscosity == pytest.approx(0.010)
+    assert case.lubricant.viscosity == pytest.approx(6.45993e-3, rel=1e-12)    # "6.45993 mPa s"
+    assert case.skirt.profile == pytest.approx((0.0, 0.0, 66.8857e-6), rel=1e-12)
     assert case.operating.rpm == 1000
     assert case.skirt.relief_start == 60.0
 
@@ -53,7 +54,7 @@ CASES = [
     (dict(edit={'clearance = "35 um"': 'clearance = "35 furlong"'}), "skirt.clearance='35 furlong': unknown unit 'furlong'"),
     (dict(edit={'clearance = "35 um"': 'clearance = "-5 um"'}), "skirt.clearance='-5 um': expected a value > 0"),
     (dict(edit={'a = "30 mm"': 'a = "80 mm"'}), "piston.a='80 mm': the pin axis must lie on the skirt, 0 < a < skirt.length=70 mm"),
-    (dict(edit={'"0 um", "40 um"]': '"0 um", "-500 um"]'}), "skirt.profile=['0 um', '0 um', '-500 um']: closes the gap"),
+    (dict(edit={'"0 um", "66.8857 um"]': '"0 um", "-500 um"]'}), "skirt.profile=['0 um', '0 um', '-500 um']: closes the gap"),
     (dict(edit={'cavitation = "jfo"': 'cavitation = "elrod"'}), "numerics.cavitation='elrod': expected one of jfo, reynolds, half-sommerfeld, none"),
     (dict(edit={'crank_step = "1 deg"': 'crank_step = "7 deg"'}), "numerics.crank_step='7 deg': expected a step in [0.01, 10] deg that divides 720"),
     (dict(edit={'skirt = "builtin"': 'skirt = "rigid"'}), "compliance.skirt='rigid': expected 'builtin' or a matrix path"),

@@ -88,12 +88,20 @@ def test_elastic_and_rigid_skirts_differ_as_in_the_paper(runs):
     assert se["e_b_range_um"][0] < sr["e_b_range_um"][0]
 
 
+def pressed(sim, depth=6e-6, amplitude=12e-6):
+    """The rigid film of a skirt tilted (e_b - e_t = -10 um) and pressed toward the thrust side
+    until its closest wetted node overlaps Omega by ``depth``, whatever the case's profile."""
+    h = sim.grid.thickness(sim.c, -20e-6, -30e-6)
+    s = np.min(h[~sim.grid.relief]) - (amplitude - depth)       # cos(theta) = 1 on the thrust line
+    return sim.grid.thickness(sim.c, -20e-6 - s, -30e-6 - s)
+
+
 def test_barrel_contact_meets_its_complementarity_conditions():
     sim = Simulation(load_config(**{**ELASTIC, "surface.waviness_amplitude": "12 um"}), build_progress=False)
     law = Johnson(12e-6, 250e-6, sim.E)
     g = sim.grid
     # a tilted skirt pressed into the bore: the lower thrust-side nodes would overlap Omega
-    h1 = g.thickness(sim.c, -20e-6, -30e-6)
+    h1 = pressed(sim)
     mask = ~g.relief
     P, d_c = barrel_contact(h1, np.zeros_like(h1), law, sim.elastic, 1e-13, mask)
     h = h1 + d_c
@@ -140,7 +148,7 @@ def test_contact_response_is_the_derivative_of_the_barrel_contact():
 
     sim = Simulation(load_config(**{**ELASTIC, "surface.waviness_amplitude": "12 um"}), build_progress=False)
     law = Johnson(12e-6, 250e-6, sim.E)
-    h1 = sim.grid.thickness(sim.c, -20e-6, -30e-6)
+    h1 = pressed(sim)
     mask = ~sim.grid.relief
     P, d_c = barrel_contact(h1, np.zeros_like(h1), law, sim.elastic, 1e-13, mask)
     a, Q = contact_response(P, law, sim.elastic)
