@@ -60,5 +60,5 @@ def table(rows):
 
 
 if __name__ == "__main__":
-    over = dict(presets.COARSE) if "--coarse" in sys.argv else {}
+    over = presets.from_argv([a for a in sys.argv if a != "--rigid"])   # it runs both skirts
     print(table(run(**over)))

@@ -8,10 +8,11 @@ The default case's unpublished inputs were fitted on the paper's Table 1 alone
 - Fig. 7: the rigid skirt at 12 um;
 - Fig. 8: the elastic skirt at 12 um without cavitation (half-Sommerfeld, and Reynolds'
   non-conserving condition);
-- the readings of the model that could make the paper's contact criterion hold (issue's point 5:
-  the wavy film, as eq. 6 is read here, stiffens as h -> Omega and can carry the load above it):
-  the film's flow factors smooth, the exact sinusoidal ones, eq. 6 with the shear-flow term's
-  sign as printed, and the bodies deformed as the paper prints eqs. 5a-5b.
+- the readings of the model that could make the paper's contact criterion hold (the wavy film,
+  with eq. 6's factors, stiffens as h -> Omega and carries the load above it): eq. 6's factors,
+  the exact sinusoidal ones, eq. 6 with the shear-flow term's sign as printed, and the bodies
+  deformed as the paper prints eqs. 5a-5b. The default case's film has smooth factors: of these
+  readings they alone reproduce Fig. 6's contact with the Table 1 fit.
 
     python examples/predictions.py [--out predictions] [--grid 37x21] [--workers 2] [--only NAME,...]
 
@@ -36,20 +37,24 @@ RUNS = {
                  f"contact {paper.CONTACT_RANGES[12]} (Fig. 6; Fig. 8: {paper.CONTACT_RANGE_12_FIG8})"),
     "Omega 14": ({"surface.waviness_amplitude": "14 um"}, f"contact {paper.CONTACT_RANGES[14]} (Fig. 10)"),
     "Omega 16": ({"surface.waviness_amplitude": "16 um"}, f"contact {paper.CONTACT_RANGES[16]} (Fig. 10)"),
-    "rigid, 12": ({"surface.waviness_amplitude": "12 um", "numerics.elastic": False},
+    "rigid 12": ({"surface.waviness_amplitude": "12 um", "numerics.elastic": False},
                   "h_min {h_min} at {at}, contact {contact} (Fig. 7)".format(**paper.RIGID_12)),
-    "half-Sommerfeld, 12": ({"surface.waviness_amplitude": "12 um", "numerics.cavitation": "half-sommerfeld"},
+    "half-Sommerfeld 12": ({"surface.waviness_amplitude": "12 um", "numerics.cavitation": "half-sommerfeld"},
                             f"contact {paper.NO_CAVITATION_12['contact']} (Fig. 8)"),
-    "Reynolds, 12": ({"surface.waviness_amplitude": "12 um", "numerics.cavitation": "reynolds"},
+    "Reynolds 12": ({"surface.waviness_amplitude": "12 um", "numerics.cavitation": "reynolds"},
                      f"contact {paper.NO_CAVITATION_12['contact']} (Fig. 8)"),
-    "smooth factors, 12": ({"surface.waviness_amplitude": "12 um", "surface.flow_factors": "smooth"},
-                           f"contact {paper.CONTACT_RANGES[12]}"),
-    "sinusoidal factors, 12": ({"surface.waviness_amplitude": "12 um", "surface.flow_factors": "sinusoidal"},
+    "eq. 6 factors 12": ({"surface.waviness_amplitude": "12 um", "surface.flow_factors": "paper"},
+                          f"contact {paper.CONTACT_RANGES[12]}"),
+    "sinusoidal factors 12": ({"surface.waviness_amplitude": "12 um", "surface.flow_factors": "sinusoidal"},
                                f"contact {paper.CONTACT_RANGES[12]}"),
-    "printed sign, 12": ({"surface.waviness_amplitude": "12 um", "surface.flow_factors": "paper-printed-sign"},
+    "printed sign 12": ({"surface.waviness_amplitude": "12 um", "surface.flow_factors": "paper-printed-sign"},
                          f"contact {paper.CONTACT_RANGES[12]}"),
-    "paper's deformation load, 12": ({"surface.waviness_amplitude": "12 um", "numerics.deformation_load": "paper"},
-                                     f"contact {paper.CONTACT_RANGES[12]}"),
+    "eq. 6 with the paper's deformation load 12": ({"surface.waviness_amplitude": "12 um", "surface.flow_factors": "paper",
+                                             "numerics.deformation_load": "paper"},
+                                            f"contact {paper.CONTACT_RANGES[12]}"),
+    "the paper's deformation load 12": ({"surface.waviness_amplitude": "12 um",
+                                                      "numerics.deformation_load": "paper"},
+                                                     f"contact {paper.CONTACT_RANGES[12]}"),
 }
 
 COLUMNS = [("contact [deg]", lambda s: _ranges(s.get("contact_ranges_deg"))),

@@ -13,11 +13,17 @@ RIGID = {"numerics.elastic": False, "skirt.profile": ["0 um", "0 um", "20 um"], 
 # baseline): a symmetric 10 um barrel drop and 10 mPa s, chosen on the mixed case. Its smooth
 # skirt's bottom corner closes at 600 rpm.
 DROP_10UM = {"skirt.profile": ["0 um", "0 um", "40 um"], "skirt.profile_center": 0.5, "lubricant.viscosity": "10 mPa s"}
+# The whole default case before the fit, with eq. 6's flow factors (``--pre-fit``): the studies
+# in docs/validation.md after "The calibrated baseline" were measured on it
+PRE_FIT = {**DROP_10UM, "surface.flow_factors": "paper"}
 
 
 def from_argv(argv):
-    """Overrides from the flags ``--coarse`` and ``--rigid`` (default: the default elastic case)."""
+    """Overrides from the flags ``--coarse``, ``--pre-fit`` and ``--rigid`` (default: the default
+    elastic case)."""
     over = dict(COARSE) if "--coarse" in argv else {}
+    if "--pre-fit" in argv:
+        over.update(PRE_FIT)
     if "--rigid" in argv:
         over.update(RIGID)
     return over

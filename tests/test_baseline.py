@@ -29,3 +29,40 @@ def test_a_smooth_skirt_whose_corner_closes_fails_naming_the_closure_not_the_sol
     # deflection holds the film open there, and it is the deflection that relaxes
     assert c + last["e_b"] + grid.f[0, -1] < 0.0
     assert all(np.isfinite(v) for v in last.values())
+
+
+# The calibrated default on its own grid (37x21, 1 deg): rpm -> (h_min [um], crank [deg]) as the
+# fit's confirming run gave them (docs/validation.md, the calibrated baseline)
+FITTED = {600: (5.995, 395), 800: (7.647, 399), 1000: (9.611, 400), 1500: (15.301, 396), 2000: (20.517, 462)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rpm", sorted(FITTED))
+def test_the_calibrated_default_reproduces_table_1_where_the_fit_reached_it(rpm):
+    """A regression of the fit, labelled as such: the profile and viscosity were fitted on these
+    minima, so agreement pins the fit, not the model. Every speed converges; 600 to 1000 rpm are
+    within the fit's targets (h_min within 10 % of the paper's, its angle within 15 deg), 1500 and
+    2000 rpm are where the docs show the targets are out of reach, and all five stay at the fit's
+    values."""
+    from examples import paper
+
+    s = simulate(load_config(**{"surface.waviness_amplitude": "0 um", "operating.rpm": rpm,
+                                "output.fields": False}), build_progress=False).summary()
+    assert s["converged"] and not s["failed"]
+    h, deg = FITTED[rpm]
+    assert s["h_min_um"] == pytest.approx(h, rel=5e-3) and abs(s["h_min_crank_deg"] - deg) <= 2
+    h_paper, deg_paper = paper.TABLE_1[rpm]
+    if rpm <= 1000:
+        assert abs(s["h_min_um"] / h_paper - 1) <= 0.10 and abs(s["h_min_crank_deg"] - deg_paper) <= 15
+    else:
+        assert s["h_min_um"] > 1.10 * h_paper       # out of reach of the fitted inputs (docs)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cavitation", ["half-sommerfeld", "reynolds"])
+def test_the_elastic_default_converges_without_mass_conserving_cavitation(cavitation):
+    """The paper's Fig. 8 runs the elastic skirt without cavitation; before the fit both films
+    failed on the elastic default (at 429 and 432 deg)."""
+    s = simulate(load_config(**{"numerics.cavitation": cavitation, "output.fields": False}),
+                 build_progress=False).summary()
+    assert s["converged"] and not s["failed"] and np.isfinite(s["E_h_J"])
