@@ -311,6 +311,9 @@ class CaseRunner:
 
         with CaseRunner("out") as runner:
             summaries = runner.summaries([{"operating.rpm": 600}, {"operating.rpm": 800}])
+
+    In a script, create it under ``if __name__ == "__main__":``: the cluster's worker processes
+    import the main module.
     """
 
     def __init__(self, out_dir, base=None, dask=None, workers=None):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import johnson_approach
-from examples.presets import COARSE
+from examples.presets import COARSE, PRE_FIT
 from taichi_lube import load_config
 from taichi_lube.solid.contact import Johnson
 from taichi_lube.solid.coupling import barrel_contact
@@ -18,11 +18,12 @@ ELASTIC = {**COARSE, "numerics.elastic": True}
 @pytest.fixture(scope="module")
 def runs(shared_simulate):
     """(the elastic case's Simulation, run: the prediction test steps on from its end; its
-    result; the rigid one's)."""
-    case = load_config(**ELASTIC)
+    result; the rigid one's), on the default case before the Table 1 fit (``presets.PRE_FIT``),
+    whose longer contact the prediction and the Fig. 7 comparison were characterised on."""
+    case = load_config(**ELASTIC, **PRE_FIT)
     el = Simulation(case, build_progress=False)
     r_el = shared_simulate(case, sim=el)
-    return el, r_el, shared_simulate(load_config(**{**ELASTIC, "numerics.elastic": False}))
+    return el, r_el, shared_simulate(load_config(**{**ELASTIC, **PRE_FIT, "numerics.elastic": False}))
 
 
 @pytest.mark.slow

@@ -7,18 +7,22 @@ import pytest
 from conftest import COARSE, friction_work, johnson_approach
 from examples import amplitude_study
 from examples.presets import COARSE as COARSE_ELASTIC
+from examples.presets import PRE_FIT
 from taichi_lube import load_config, simulate
 from taichi_lube.solid.contact import composite_modulus
 
 
 @pytest.fixture(scope="module")
 def study(shared_simulate):
-    """The paper's mixed case, the elastic default, at coarse settings. (The rigid calibration
-    touches in the intake stroke too, at one corner node, once the time steps resolve it:
-    under backward Euler's damping at 4 deg it did not.)"""
+    """The paper's mixed case at coarse settings, on the elastic default as it was before the
+    Table 1 fit (``presets.PRE_FIT``: eq. 6's factors, the 10 um drop): its contact is long and
+    heavy, which these tests of the contact solve need (the calibrated default's contact is
+    lighter and is checked in test_baseline.py and on the default grid below). (The rigid
+    calibration touches in the intake stroke too, at one corner node, once the time steps
+    resolve it: under backward Euler's damping at 4 deg it did not.)"""
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(amplitude_study, "simulate", shared_simulate)
-        return dict(amplitude_study.run((12, 14, 16), **COARSE_ELASTIC))
+        return dict(amplitude_study.run((12, 14, 16), **COARSE_ELASTIC, **PRE_FIT))
 
 
 @pytest.mark.slow
@@ -74,7 +78,7 @@ def test_a_long_coupled_solve_refreshes_its_preconditioner_and_saves_film_solves
 
     ref = study[16]
     monkeypatch.setattr(ST, "REFRESH_AFTER", 10 ** 9)
-    s = simulate(load_config(**{**COARSE_ELASTIC, "surface.waviness_amplitude": "16 um"}),
+    s = simulate(load_config(**{**COARSE_ELASTIC, **PRE_FIT, "surface.waviness_amplitude": "16 um"}),
                  build_progress=False).summary()
     assert s["converged"] and ref["converged"], (s["message"], ref["message"])
     assert s["cycles"] == ref["cycles"] and s["contact_ranges_deg"] == ref["contact_ranges_deg"]
@@ -159,18 +163,21 @@ def test_default_case_touches_after_firing_tdc_on_the_default_grid(default_mixed
 
 
 @pytest.mark.slow
-def test_the_patch_mean_contact_pressure_converges_where_the_nodal_peak_does_not(study, default_mixed):
+def test_the_patch_mean_contact_pressure_converges_where_the_nodal_peak_does_not(study):
     """The contact after firing TDC runs along the skirt's free lower edge, so its nodal peak
     grows as the edge row narrows (19x11 to 37x21); its mean over a 10 mm patch, which reads the
-    load per length of edge, moves by a few percent (README, grid study)."""
-    coarse, fine = study[12], default_mixed.summary()
+    load per length of edge, moves by a few percent (README, grid study; the case before the
+    Table 1 fit, as ``study``)."""
+    coarse = study[12]
+    run = simulate(load_config(**{**PRE_FIT, "numerics.crank_step": 2}), build_progress=False)
+    fine = run.summary()
     assert fine["contact_patch_mm"] == pytest.approx(10.0)
     assert fine["p_c_max_MPa"] > 1.3 * coarse["p_c_max_MPa"]
     assert fine["p_c_patch_max_MPa"] == pytest.approx(coarse["p_c_patch_max_MPa"], rel=0.1)
     for s in (coarse, fine):
         assert 0 < s["p_c_patch_max_MPa"] < s["p_c_max_MPa"]
-    series = default_mixed.array("p_c_patch")
-    assert np.all((series > 0) == (default_mixed.array("p_c_max") > 0))
+    series = run.array("p_c_patch")
+    assert np.all((series > 0) == (run.array("p_c_max") > 0))
 
 
 def test_contact_ranges_follow_the_load_threshold():

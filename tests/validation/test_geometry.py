@@ -191,10 +191,10 @@ def test_geometry_study_example_at_coarse_settings(shared_simulate, monkeypatch)
     film off the skirt (less hydrodynamic loss than the round skirt), and the distorted bore
     lengthens the contact (README, geometry study)."""
     from examples import geometry_study
-    from examples.presets import COARSE
+    from examples.presets import COARSE, PRE_FIT
 
     monkeypatch.setattr(geometry_study, "simulate", shared_simulate)
-    rows = dict(geometry_study.run(**COARSE))
+    rows = dict(geometry_study.run(**COARSE, **PRE_FIT))       # as the README's study was run
     assert all(s["converged"] for s in rows.values()), {k: s["message"] for k, s in rows.items()}
     plain, oval, hot = rows["plain"], rows["oval"], rows["oval + hot bore"]
     assert oval["E_h_J"] < plain["E_h_J"]
