@@ -17,14 +17,17 @@ import numpy as np
 from taichi_lube import load_config, simulate
 
 try:
-    from . import presets
+    from . import paper, presets
 except ImportError:                 # run as a script
+    import paper
     import presets
 
-# Omega [um]: paper values (Tables 2 and 3; docs/model.md section 9)
-PAPER = {12: dict(range=[385, 420], p_c=6.174, p_h=2.925, e_b_min=-22.75, mu_p=0.096, E_c=0.054, E_h=0.1588, ratio=25.5),
-         14: dict(range=[350, 420], p_c=4.659, p_h=2.785, e_b_min=-22.53, mu_p=0.112, E_c=0.555, E_h=0.1586, ratio=77.8),
-         16: dict(range=[340, 430], p_c=4.776, p_h=2.553, e_b_min=-19.23, mu_p=0.128, E_c=1.126, E_h=0.1586, ratio=87.7)}
+# Omega [um]: paper values (Fig. 10 and Tables 2 and 3, from examples/paper.py)
+PAPER = {om: dict(range=list(paper.CONTACT_RANGES[om]), p_c=paper.TABLE_2[om]["p_c_max"],
+                  p_h=paper.TABLE_2[om]["p_h_max"][0], e_b_min=paper.TABLE_2[om]["e_b_min"][0],
+                  mu_p=paper.TABLE_2[om]["mu_p"], E_c=paper.TABLE_3[om]["E_c"], E_h=paper.TABLE_3[om]["E_h"],
+                  ratio=100 * paper.TABLE_3[om]["E_c_over_E_f"])
+         for om in (12, 14, 16)}
 
 
 def minimum_contact_amplitude(rpm=1000, **overrides):

@@ -20,16 +20,19 @@ import sys
 from taichi_lube import load_config, simulate
 
 try:
-    from . import presets
+    from . import paper, presets
 except ImportError:                 # run as a script
+    import paper
     import presets
 
 # (elastic, cavitation): the paper's minimum film [um], where [deg], contact range [deg]
-PAPER = {(True, "jfo"): (9.736, "near 395", "[385, 420]"),
-         (False, "jfo"): (7.65, "550", "[445, 560]"),
-         (True, "half-sommerfeld"): (None, "-", "[420, 425]"),
+# (Figs. 6-8, from examples/paper.py)
+_NO_CAV = str(list(paper.NO_CAVITATION_12["contact"]))
+PAPER = {(True, "jfo"): (paper.TABLE_1[1000][0], f"near {paper.TABLE_1[1000][1]}", str(list(paper.CONTACT_RANGES[12]))),
+         (False, "jfo"): (paper.RIGID_12["h_min"], str(paper.RIGID_12["at"]), str(list(paper.RIGID_12["contact"]))),
+         (True, "half-sommerfeld"): (None, "-", _NO_CAV),
          (False, "half-sommerfeld"): (None, "-", "-"),
-         (True, "reynolds"): (None, "-", "[420, 425]"),
+         (True, "reynolds"): (None, "-", _NO_CAV),
          (False, "reynolds"): (None, "-", "-")}
 
 
