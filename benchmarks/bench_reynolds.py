@@ -120,7 +120,7 @@ def smoother(grids, bw):
     for n in grids:
         _, h, dx, dy, kw, _ = setup(n, n + 1)
         problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation=kw.get("cavitation", "jfo"))
-        d, _ = problem.discretise(h, kw["U"], None)
+        d = problem.discretise(h, kw["U"], None)
         s = solve_reynolds(h, dx, dy, tol=1e-6, **kw)       # a realistic state: film and cavity
         p, g, r = s.p.copy(), s.g.copy(), np.zeros_like(s.p)
         a = (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0, r)

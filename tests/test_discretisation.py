@@ -29,7 +29,8 @@ def test_linear_pressure_on_uniform_conductance_leaves_no_poiseuille_residual():
     problem = FilmProblem.build((nx, ny), dx, dy, mu=0.01, cavitation="none",
                                 bc={"x-": 2e5, "x+": 0.0, "y-": "periodic", "y+": "periodic"})
     h = np.full((nx, ny), 1e-5)
-    d, st = problem.discretise(h, (0.0, 0.0))
+    d = problem.discretise(h, (0.0, 0.0))
+    st = d.stencil
     p = np.outer(np.linspace(2e5, 0.0, nx), np.ones(ny))
     g = np.ones((nx, ny))
     R = balance(st, p, g)
@@ -46,7 +47,8 @@ def test_uniform_film_carries_couette_flow_without_residual(U):
     nx, ny = 12, 10
     problem = FilmProblem.build((nx, ny), 1e-3, 0.7e-3, mu=0.01, bc={e: "periodic" for e in ("x-", "x+", "y-", "y+")})
     h = np.full((nx, ny), 2e-5)
-    d, st = problem.discretise(h, U)
+    d = problem.discretise(h, U)
+    st = d.stencil
     p, g = np.zeros((nx, ny)), np.ones((nx, ny))
     couette = max(abs(U[0]) / 1e-3, abs(U[1]) / 0.7e-3) * 0.5 * h[0, 0]
     assert np.abs(balance(st, p, g)).max() <= 1e-13 * couette
@@ -71,7 +73,8 @@ def test_residuals_sum_to_the_flux_through_the_edges_and_the_squeeze(U, transien
                                 bc={"x-": SYM, "x+": SYM, "y-": SYM, "y+": SYM})
     h = 1e-5 * (1 + 0.6 * rng.random((nx, ny)))
     tr = problem.transient(1e-4, h * (1 + 0.2 * rng.random((nx, ny))), rng.random((nx, ny))) if transient else None
-    d, st = problem.discretise(h, U, tr)
+    d = problem.discretise(h, U, tr)
+    st = d.stencil
     p, g = 1e5 * rng.random((nx, ny)), rng.random((nx, ny))
     wx = np.full(nx, dx)
     wx[[0, -1]] /= 2
@@ -131,7 +134,8 @@ def test_the_assembled_stencil_gives_the_sweeps_residual(bc):
                                 cavitation="none", fixed=fixed, p_fixed=5e4, g_in=0.8)
     h = 1e-5 * (1 + 0.5 * rng.random((nx, ny)))
     tr = problem.transient(1e-4, h * (1 + 0.1 * rng.random((nx, ny))), rng.random((nx, ny)))
-    d, st = problem.discretise(h, (-3.0, 1.5), tr)
+    d = problem.discretise(h, (-3.0, 1.5), tr)
+    st = d.stencil
     p, g = 1e5 * rng.random((nx, ny)), rng.random((nx, ny))
     R = np.where(d.fixed == 0, np.abs(balance(st, p, g)), 0.0)
     scale = np.abs(st.aP * p).max() + np.abs(st.bP).max() + np.abs(st.rc).max()

@@ -73,6 +73,7 @@ def test_divergence_is_reported_not_silent_nan():
     from taichi_lube.film import FilmProblem, solvers
 
     h = np.full((40, 40), 10e-6) * (1 + np.linspace(0, 1, 40))[:, None]
-    d, st = FilmProblem.build(h.shape, 1e-3, 1e-3, mu=0.01, bc=BC, cavitation="none").discretise(h, (1.0, 0.0))
+    d = FilmProblem.build(h.shape, 1e-3, 1e-3, mu=0.01, bc=BC, cavitation="none").discretise(h, (1.0, 0.0))
+    st = d.stencil
     with pytest.raises(ConvergenceError, match="non-finite values"):
         solvers._solve_taichi(d, np.zeros((40, 40)), np.ones((40, 40)), 1e-10, 100000, 2.6)

@@ -123,7 +123,7 @@ def test_the_device_path_of_the_hierarchy_gives_the_host_path_answer(shape, all_
     bc = {"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0} if all_fixed else kw["bc"]
     problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=bc, cavitation="jfo", fixed=kw["fixed"],
                                 p_fixed=kw["p_fixed"])
-    d = problem.discretise(h, kw["U"])[0]
+    d = problem.discretise(h, kw["U"])
     out = []
     for device in (False, True):
         p = np.where(d.fixed == 1, d.p_fixed, 0.0)

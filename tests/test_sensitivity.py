@@ -63,14 +63,14 @@ def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wa
     tr = pr.transient(1e-4, 1.01 * h, None, 1.02 * h, None)
     s = solve(pr, h, U, transient=tr, tol=1e-11)
     assert (s.g < 1).any()
-    d, _ = pr.discretise(h, s.U, tr)
+    d = pr.discretise(h, s.U, tr)
     B = L.thickness_jacobian(pr, d, h, s.U, s.p, s.g, tr).toarray()
     fd = np.empty_like(B)
     for k in range(h.size):
         e = np.zeros(h.size)
         e[k] = 1e-6 * h.ravel()[k]
-        up = balance(pr.discretise(h + e.reshape(h.shape), s.U, tr)[1], s.p, s.g)
-        dn = balance(pr.discretise(h - e.reshape(h.shape), s.U, tr)[1], s.p, s.g)
+        up = balance(pr.discretise(h + e.reshape(h.shape), s.U, tr).stencil, s.p, s.g)
+        dn = balance(pr.discretise(h - e.reshape(h.shape), s.U, tr).stencil, s.p, s.g)
         fd[:, k] = (up - dn).ravel() / (2 * e[k])
     assert np.abs(B - fd).max() <= 1e-5 * np.abs(fd).max()
 

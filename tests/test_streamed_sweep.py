@@ -24,7 +24,7 @@ def _case(bc, cavitation, nx, ny, seed=3):
     fixed[nx // 3, ny // 2] = True
     problem = FilmProblem.build((nx, ny), 1e-3, 0.6e-3, mu=0.01, bc=BCS[bc], cavitation=cavitation,
                                 fixed=fixed, p_fixed=5e4)
-    d, _ = problem.discretise(h, (3.0, -1.5), None)
+    d = problem.discretise(h, (3.0, -1.5), None)
     p = 1e5 * rng.random((nx, ny))
     p[rng.random((nx, ny)) < 0.3] = 0.0          # a cavitated scatter, so the switch is exercised
     g = np.where(p == 0.0, rng.random((nx, ny)), 1.0)

@@ -129,7 +129,7 @@ def couette_face_ti(h, hi_face: ti.template(), inner, inv_w):
 
 
 @ti.func
-def couette_axis_ti(F: ti.template(), i, j, axis: ti.template(), lo, hi, inv_w, periodic):
+def couette_axis_ti(F: ti.template(), i, j, axis: ti.template(), lo, hi, inv_w, periodic, at: ti.template()):
     """Couette terms of one axis of node (i, j): (part of R0, part of bP), the faces' carriers
     by ``couette_face_ti``; ``lo``/``hi`` the neighbours along ``axis``. The neighbour's g is read
     only where it carries the flux (the sweeps are load-bound)."""
@@ -138,17 +138,18 @@ def couette_axis_ti(F: ti.template(), i, j, axis: ti.template(), lo, hi, inv_w, 
     h_lo = F.hx[i, j] if ti.static(axis == 0) else F.hy[i, j]
     h_hi = F.hx[i + 1, j] if ti.static(axis == 0) else F.hy[i, j + 1]
     kind, f = couette_face_ti(h_hi, True, periodic == 1 or k < n - 1, inv_w)
-    dR_hi, dB_hi = _face_terms_ti(F, kind, f, i, j, axis, hi)
+    dR_hi, dB_hi = _face_terms_ti(F, kind, f, i, j, axis, hi, at)
     kind, f = couette_face_ti(h_lo, False, periodic == 1 or k > 0, inv_w)
-    dR_lo, dB_lo = _face_terms_ti(F, kind, f, i, j, axis, lo)
+    dR_lo, dB_lo = _face_terms_ti(F, kind, f, i, j, axis, lo, at)
     return dR_hi + dR_lo, dB_hi + dB_lo
 
 
 @ti.func
-def _face_terms_ti(F: ti.template(), kind, f, i, j, axis: ti.template(), nb):
+def _face_terms_ti(F: ti.template(), kind, f, i, j, axis: ti.template(), nb, at: ti.template()):
     """One face's (part of R0, part of bP) from its ``kind`` and signed coefficient ``f``
     (``couette_face_ti``): the node's own g where the flow leaves (into bP), else the g it
-    carries in, the neighbour ``nb``'s along ``axis`` (read only then) or ``g_in``."""
+    carries in, the neighbour ``nb``'s along ``axis`` (read only then; in the state ``at``,
+    ``node_terms_ti``) or ``g_in``."""
     dR = 0.0
     dB = 0.0
     if kind == OUTFLOW:
@@ -156,9 +157,43 @@ def _face_terms_ti(F: ti.template(), kind, f, i, j, axis: ti.template(), nb):
     else:
         g_up = F.g_in
         if kind == INFLOW:
-            g_up = F.g[nb, j] if ti.static(axis == 0) else F.g[i, nb]
+            g_up = _g_at(F, nb, j, at) if ti.static(axis == 0) else _g_at(F, i, nb, at)
         dR = f * g_up
     return dR, dB
+
+
+STATE = 0
+SOURCE = 1
+ZERO = 2
+"""The states ``node_terms_ti`` reads the neighbours in (compiled in): the current p, g; the
+residual scale's source state, p = 0 and g = 1 on the free nodes, the fixed ones as they are
+(the solvers' start holds them at their pressure and g_in, and no sweep moves them); and
+p = g = 0, where R0 is the balance's constant part rc."""
+
+
+@ti.func
+def _p_at(F: ti.template(), i, j, at: ti.template()):
+    """p of node (i, j) in the state ``at``."""
+    v = 0.0
+    if ti.static(at == STATE):
+        v = F.p[i, j]
+    elif ti.static(at == SOURCE):
+        if F.fixed[i, j] != 0:
+            v = F.p[i, j]
+    return v
+
+
+@ti.func
+def _g_at(F: ti.template(), i, j, at: ti.template()):
+    """g of node (i, j) in the state ``at``."""
+    v = 0.0
+    if ti.static(at == STATE):
+        v = F.g[i, j]
+    elif ti.static(at == SOURCE):
+        v = 1.0
+        if F.fixed[i, j] != 0:
+            v = F.g[i, j]
+    return v
 
 
 @ti.func
@@ -170,10 +205,11 @@ def node_cell_ti(F: ti.template(), i, j, px, py):
 
 
 @ti.func
-def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template()):
-    """(R0, aP, bP) of node (i, j) from the current neighbour values: the pressure conductances
-    aX = k_face inv_w / d, aP their sum, the Couette terms (``couette_axis_ti``) and the squeeze
-    (bP += c_now h, R0 += the older states' part; ``source`` False: without ``s0``)."""
+def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template(), at: ti.template()):
+    """(R0, aP, bP) of node (i, j) from the neighbour values of the state ``at`` (``STATE``: the
+    current p, g; ``SOURCE``, ``ZERO``: see ``_p_at``): the pressure conductances aX = k_face
+    inv_w / d, aP their sum, the Couette terms (``couette_axis_ti``) and the squeeze (bP +=
+    c_now h, R0 += the older states' part; ``source`` False: without ``s0``)."""
     iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
     kw = F.kx[i, j]
     ke = F.kx[i + 1, j]
@@ -182,15 +218,16 @@ def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template()):
     sx = inv_wx * F.inv_dx
     sy = inv_wy * F.inv_dy
     aP = sx * (ke + kw) + sy * (kn + ks)
-    R0 = sx * (ke * F.p[ie, j] + kw * F.p[iw, j]) + sy * (kn * F.p[i, jn] + ks * F.p[i, js])
+    R0 = (sx * (ke * _p_at(F, ie, j, at) + kw * _p_at(F, iw, j, at))
+          + sy * (kn * _p_at(F, i, jn, at) + ks * _p_at(F, i, js, at)))
     if ti.static(source):
         R0 += F.s0[i, j]
     bP = F.sq[i, j]
     # Couette fluxes F = H * g_upwind through each face; R gets -(F_out - F_in).
-    dR, dB = couette_axis_ti(F, i, j, 0, iw, ie, inv_wx, px)
+    dR, dB = couette_axis_ti(F, i, j, 0, iw, ie, inv_wx, px, at)
     R0 += dR
     bP += dB
-    dR, dB = couette_axis_ti(F, i, j, 1, js, jn, inv_wy, py)
+    dR, dB = couette_axis_ti(F, i, j, 1, js, jn, inv_wy, py, at)
     R0 += dR
     bP += dB
     return R0, aP, bP

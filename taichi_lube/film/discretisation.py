@@ -52,11 +52,31 @@ class Discretisation:
     mode: int
     p_cav: float
     clip: bool             # half-Sommerfeld: clip after the linear solve
-    scale: float = field(default=1.0)
-    """The residual's scale [m/s]: the largest source term (see ``assemble``)."""
     workspaces: dict | None = field(default=None, repr=False, compare=False)
     """The owning problem's workspaces (``workspace.py``), whose arrays and packs the host paths'
     kernels run on; None: arrays built for each call."""
+
+    @functools.cached_property
+    def stencil(self) -> "Stencil":
+        """Every node's terms of the balance (``stencil``), laid out when a host path first asks:
+        the Taichi iteration reads the coefficients themselves."""
+        return stencil(self)
+
+    @functools.cached_property
+    def scale(self) -> float:
+        """The residual's scale [m/s]: the largest source term, the balance with p = 0 and g = 1
+        on the free nodes (Couette, squeeze and fixed-pressure contributions). The net source
+        can be a cancellation (a film that barely moves: h/dt - h_old/dt), whose round-off a
+        residual relative to it could never get below, so it is floored at ``GROSS_FLOOR`` of
+        the gross accumulation and transport terms. ``kernels.reynolds_solve_serial`` finds the
+        same in its launch."""
+        st, free = self.stencil, self.fixed == 0
+        p_src = np.where(free, 0.0, self.p_fixed)
+        g_src = np.where(free, 1.0, self.g_in)
+        f = np.abs(balance(st, p_src, g_src))[free]
+        gross = (np.abs(st.bP) + np.abs(st.rc))[free]
+        scale = max(float(f.max()), T.GROSS_FLOOR * float(gross.max())) if f.size else 0.0
+        return scale if scale > 0.0 else 1e-300
 
 
 # --------------------------------------------------------------------------- the host side
@@ -81,15 +101,11 @@ def faces(k, hc, u, axis, periodic):
     return kf, hf
 
 
-def assemble(problem, h, U, transient) -> tuple[Discretisation, "Stencil"]:
-    """The coefficients and stencil of ``problem`` (a ``problem.FilmProblem``, its inputs
-    validated once there) at the film ``h`` [m]; ``U`` (Ux, Uy) [m/s]; ``transient`` a
-    ``problem.Transient``, None when steady.
-
-    The residual's scale is the largest source term: the balance with p = 0 and g = 1 on the
-    free nodes (Couette, squeeze and fixed-pressure contributions)."""
+def assemble(problem, h, U, transient) -> Discretisation:
+    """The coefficients of ``problem`` (a ``problem.FilmProblem``, its inputs validated once
+    there) at the film ``h`` [m]; ``U`` (Ux, Uy) [m/s]; ``transient`` a ``problem.Transient``,
+    None when steady. Its stencil and residual scale are laid out when first asked for."""
     cav, ax, ay = problem.cavitation, problem.x, problem.y
-    nx, ny = h.shape
     ffv = problem.flow_factors(h)
     if not isinstance(ffv, FlowFactors):
         raise ValueError(f"flow_factors: the model must return FlowFactors, got {type(ffv).__name__}")
@@ -102,16 +118,8 @@ def assemble(problem, h, U, transient) -> tuple[Discretisation, "Stencil"]:
     ky, hy = faces(ffv.phi_y * base, ffv.hc_y, U[1], 1, ay.periodic)
     sq, s0 = _squeeze(h, transient)
     nodes = problem.nodes
-    d = Discretisation(kx, ky, hx, hy, sq, s0, nodes.fixed, nodes.p_fixed, ax, ay, float(problem.g_in), MODES[cav],
-                       float(problem.p_cav), cav == "half-sommerfeld", workspaces=problem.workspaces)
-    st = stencil(d)
-    f = np.abs(balance(st, nodes.p_src, nodes.g_src))[nodes.free]
-    # the net source can be a cancellation (a film that barely moves: h/dt - h_old/dt), whose
-    # round-off a residual relative to it could never get below; floor it at GROSS_FLOOR of
-    # the gross accumulation and transport terms
-    gross = (np.abs(st.bP) + np.abs(st.rc))[nodes.free]
-    scale = max(float(f.max()), T.GROSS_FLOOR * float(gross.max())) if f.size else 0.0
-    return Discretisation(**{**d.__dict__, "scale": scale if scale > 0.0 else 1e-300}), st
+    return Discretisation(kx, ky, hx, hy, sq, s0, nodes.fixed, nodes.p_fixed, ax, ay, float(problem.g_in), MODES[cav],
+                          float(problem.p_cav), cav == "half-sommerfeld", workspaces=problem.workspaces)
 
 
 def _squeeze(h, transient):
@@ -127,22 +135,17 @@ def _squeeze(h, transient):
 
 @dataclass(frozen=True)
 class Nodes:
-    """The nodes held at a pressure (the edges' and the mask's) of a problem, and the state its
-    residual's scale is the balance at (p = 0, g = 1 on the free nodes, the fixed values on the
-    others): constants of the problem (``FilmProblem.nodes``), built once, read-only."""
+    """The nodes held at a pressure (the edges' and the mask's) of a problem: constants of the
+    problem (``FilmProblem.nodes``), built once, read-only."""
 
     fixed: np.ndarray       # int32 mask
     p_fixed: np.ndarray     # prescribed pressure [Pa] where fixed (0 elsewhere)
-    free: np.ndarray        # bool, fixed == 0
-    p_src: np.ndarray
-    g_src: np.ndarray
 
 
-def fixed_nodes(shape, ax: Axis, ay: Axis, mask, p_fixed, g_in) -> Nodes:
+def fixed_nodes(shape, ax: Axis, ay: Axis, mask, p_fixed) -> Nodes:
     """The :class:`Nodes` of a grid with these axes, fixed ``mask`` and ``p_fixed`` [Pa]."""
     fixed, pf = _fixed_nodes(shape, ax, ay, mask, p_fixed)
-    free = fixed == 0
-    out = Nodes(fixed, pf, free, np.where(free, 0.0, pf), np.where(free, 1.0, g_in))
+    out = Nodes(fixed, pf)
     for a in out.__dict__.values():
         a.flags.writeable = False
     return out

@@ -13,7 +13,8 @@ from typing import NamedTuple
 
 from .. import runtime  # noqa: F401  (sets Taichi's environment before the import below)
 from .balance import (F64_1D, F64_2D, F64_3D, I32_1D, I32_2D, INFLOW, MODE_JFO, MODE_LINEAR,
-                             OUTFLOW, Film, axis_neighbours_ti, couette_face_ti, node_cell_ti)
+                             OUTFLOW, SOURCE, STATE, ZERO, Film, axis_neighbours_ti, couette_face_ti,
+                             node_cell_ti)
 from .balance import local_solution_ti as _local_solution
 from .balance import node_terms_ti as _node_terms
 
@@ -40,7 +41,7 @@ class Sweeps(NamedTuple):
 
 @ti.func
 def _update(F: ti.template(), i, j, px, py, mode, omega):
-    R0, aP, bP = _node_terms(F, i, j, px, py, True)
+    R0, aP, bP = _node_terms(F, i, j, px, py, True, STATE)
     p_loc, g_loc = _local_solution(R0, aP, bP, F.p[i, j], F.g[i, j], mode, F.p_cav)
     if mode == MODE_LINEAR:
         F.p[i, j] = F.p[i, j] + omega * (p_loc - F.p[i, j])
@@ -176,7 +177,7 @@ def _residual_at(F: ti.template(), i, j, px, py, mode):
     """|residual| [m/s] of free node (i, j): aP (p_loc - p) + bP (g_loc - g), which equals
     R(p, g) where the local complementarity solution is interior and measures the violation
     otherwise (|R| itself under the linear model)."""
-    R0, aP, bP = _node_terms(F, i, j, px, py, True)
+    R0, aP, bP = _node_terms(F, i, j, px, py, True, STATE)
     r = 0.0
     if mode == MODE_LINEAR:
         r = ti.abs(R0 - aP * F.p[i, j] - bP * F.g[i, j])
@@ -221,26 +222,55 @@ def residual_magnitude(F: Film, px: ti.i32, py: ti.i32, mode: ti.i32, r: F64_2D,
         r[i, j] = v
 
 
+@ti.func
+def _scale(F: ti.template(), px, py, gross_floor):
+    """The residual's scale [m/s] (``discretisation.Discretisation.scale``, the same terms read
+    in place of its stencil): the largest |R| of a free node in the source state (p = 0, g = 1
+    on the free nodes), floored at ``gross_floor`` times the largest gross term |bP| + |rc|;
+    1e-300 where both vanish. Serial where inlined in a loop."""
+    net = 0.0
+    gross = 0.0
+    for i, j in ti.ndrange(F.p.shape[0], F.p.shape[1]):
+        if F.fixed[i, j] == 0:
+            R0, aP, bP = _node_terms(F, i, j, px, py, True, SOURCE)
+            rc, _a, _b = _node_terms(F, i, j, px, py, True, ZERO)
+            ti.atomic_max(net, ti.abs(R0 - bP))
+            ti.atomic_max(gross, ti.abs(bP) + ti.abs(rc))
+    scale = ti.max(net, gross_floor * gross)
+    if not scale > 0.0:
+        scale = 1e-300
+    return scale
+
+
 @ti.kernel
 def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
-                          tol_abs: ti.f64, max_sweeps: ti.i32, serial: ti.template()) -> ti.types.vector(3, ti.f64):
+                          tol_abs: ti.f64, tol_rel: ti.f64, gross_floor: ti.f64, max_sweeps: ti.i32,
+                          serial: ti.template()) -> ti.types.vector(4, ti.f64):
     """A whole solve in one launch, single-threaded: for small grids, where launch costs
     dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``.
     The edges (``px``, ``py``) and the cavitation model (``mode``) are compiled in (one kernel
     per combination), which takes their branches out of the node update: 13 to 60% more node
-    updates per second on this CPU. It stops where max |residual| [m/s] <= ``tol_abs`` or after
-    ``max_sweeps`` (checked every ``serial.check_every``); scalars, not a struct, which would
-    cost a tenth of a 19x11 solve to build and pass.
+    updates per second on this CPU. It stops where max |residual| [m/s] <= ``tol_abs`` or,
+    with ``tol_rel`` > 0, ``tol_rel`` times the residual's scale, which it then finds itself
+    (``_scale``: the engine cycle's solves need no host stencil to be assembled for it), or
+    after ``max_sweeps`` (checked every ``serial.check_every``); scalars, not a struct, which
+    would cost a tenth of a 19x11 solve to build and pass.
 
-    Returns (sweeps done, max |residual| [m/s], non-finite count).
+    Returns (sweeps done, max |residual| [m/s], non-finite count, the scale [m/s], 1 without
+    ``tol_rel``).
     """
     nx = F.p.shape[0]
     ny = F.p.shape[1]
+    scale = 1.0
+    tol = tol_abs
+    if tol_rel > 0.0:
+        scale = _scale(F, px, py, gross_floor)
+        tol = ti.max(tol_abs, tol_rel * scale)
     it = 0
     rmax = 1e300
     nbad = 0.0
     first = 1
-    while first == 1 or (rmax > tol_abs and nbad == 0.0 and it < max_sweeps):
+    while first == 1 or (rmax > tol and nbad == 0.0 and it < max_sweeps):
         if first == 0:
             for _s in range(serial.check_every):
                 if ti.static(serial.streamed):
@@ -255,7 +285,7 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
             it += serial.check_every
         first = 0
         rmax, nbad = _residual_max(F, px, py, mode)
-    return ti.Vector([ti.cast(it, ti.f64), rmax, nbad])
+    return ti.Vector([ti.cast(it, ti.f64), rmax, nbad, scale])
 
 
 # --------------------------------------------------------------------------- multigrid
@@ -303,7 +333,7 @@ def reynolds_residual_field(F: Film, px: ti.template(), py: ti.template(), mode:
 def _signed_residual(F: ti.template(), i, j, px, py, mode):
     v = 0.0
     if F.fixed[i, j] == 0:
-        R0, aP, bP = _node_terms(F, i, j, px, py, True)
+        R0, aP, bP = _node_terms(F, i, j, px, py, True, STATE)
         p_loc, g_loc = _local_solution(R0, aP, bP, F.p[i, j], F.g[i, j], mode, F.p_cav)
         v = aP * (p_loc - F.p[i, j]) + bP * (g_loc - F.g[i, j])
     return v
@@ -364,7 +394,7 @@ field r, its p and g, the nodes it holds (fm); and the coarse arrays the restric
 def _restricted_source(C: ti.template(), fine: ti.template(), I, J, s, px, py):
     """The FAS source of coarse node (I, J): the restricted fine residual ``s`` less the coarse
     balance at the injected state, without a source."""
-    R0, aP, bP = _node_terms(C, I, J, px, py, False)
+    R0, aP, bP = _node_terms(C, I, J, px, py, False, STATE)
     return s - (R0 - aP * C.p[I, J] - bP * C.g[I, J])
 
 

@@ -117,7 +117,8 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
     cavitated JFO nodes; nodes held at p_cav or fixed do not respond). dR/dh is
     ``thickness_jacobian``'s."""
     h, shape = sol.h, problem.shape
-    d, st = problem.discretise(h, sol.U, sol.transient)
+    d = problem.discretise(h, sol.U, sol.transient)
+    st = d.stencil
     p, g = np.asarray(sol.p, float), np.asarray(sol.g, float)
     n = h.size
     Ap, Ag = sparse_operators(d, st)

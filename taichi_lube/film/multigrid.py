@@ -388,8 +388,8 @@ def _smooth(L: Level, d, n, omega, top=True, residual=False):
 
 def _coarsest(L: Level, d, tol_abs, counts, k, top=True):
     w = omega_for(L.x, L.y, _held(L, d, top)[1])
-    it, _, _ = kernels.reynolds_solve_serial(_film(L, d, top), *_edges(L, d, top), w, tol_abs,
-                                             4 * max(L.x.n, L.y.n) + 40, kernels.Serial(T.CHECK_EVERY, False))
+    it, _, _, _ = kernels.reynolds_solve_serial(_film(L, d, top), *_edges(L, d, top), w, tol_abs, 0.0, 0.0,
+                                                4 * max(L.x.n, L.y.n) + 40, kernels.Serial(T.CHECK_EVERY, False))
     counts[k] += int(it)
 
 

@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from .balance import MODE_LINEAR, MODES
-from .discretisation import Axis, Discretisation, Nodes, Stencil, assemble, fixed_nodes
+from .discretisation import Axis, Discretisation, Nodes, assemble, fixed_nodes
 from .flow_factors import Smooth
 from .inputs import as_float_array, film_thickness, positive_scalar
 
@@ -77,7 +77,7 @@ class FilmProblem:
     @cached_property
     def nodes(self) -> Nodes:
         """The fixed nodes and their pressure, built at the first solve (they stay fixed)."""
-        return fixed_nodes(self.shape, self.x, self.y, self.fixed, self.p_fixed, self.g_in)
+        return fixed_nodes(self.shape, self.x, self.y, self.fixed, self.p_fixed)
 
     @classmethod
     def build(cls, shape, dx, dy, *, mu, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, flow_factors=None,
@@ -162,8 +162,9 @@ class FilmProblem:
             raise ValueError(f"U={U!r}: expected a pair (Ux, Uy) of finite velocities [m/s]")
         return U
 
-    def discretise(self, h, U, transient: Transient | None = None) -> tuple[Discretisation, Stencil]:
-        """The coefficients and stencil at the film ``h`` (checked already)."""
+    def discretise(self, h, U, transient: Transient | None = None) -> Discretisation:
+        """The coefficients at the film ``h`` (checked already); their stencil is
+        ``.stencil``."""
         return assemble(self, h, U, transient)
 
 

@@ -28,7 +28,7 @@ from ..errors import ConvergenceError
 from . import kernels
 from . import tolerances as T
 from .balance import MODE_JFO, MODE_LINEAR
-from .discretisation import Discretisation, Stencil, omega_auto, residual_field, sparse_operators
+from .discretisation import Discretisation, omega_auto, residual_field, sparse_operators
 from .multigrid import level_shapes, solve_multigrid
 from .workspace import workspace_of
 from .newton import solve_newton
@@ -98,14 +98,14 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
     cfg = Settings(**settings)
     h = problem.thickness(h)
     U = problem.velocity(U)
-    d, st = problem.discretise(h, U, transient)
+    d = problem.discretise(h, U, transient)
     p, g = _start(d, problem.shape, p0, g0)
     tol, cold = cfg.tol, p0 is None
     if cfg.backend == "taichi":
-        p, g, it, res, work, w, kind = _taichi_path(problem, d, st, h, p, g, cfg, cold)
+        p, g, it, res, work, w, kind = _taichi_path(problem, d, h, p, g, cfg, cold)
     else:
         w, kind = float("nan"), "direct"
-        p, g, it, res, work = _solve_direct(d, st, p, g, tol, cold=cold)
+        p, g, it, res, work = _solve_direct(d, p, g, tol, cold=cold)
     backend, max_iter, shape = cfg.backend, cfg.max_iter, problem.shape
     if d.clip:
         p = np.maximum(p, d.p_cav)
@@ -141,7 +141,7 @@ def _start(d: Discretisation, shape, p0, g0):
     return p, g
 
 
-def _taichi_path(problem, d: Discretisation, st: Stencil, h, p, g, cfg: Settings, cold):
+def _taichi_path(problem, d: Discretisation, h, p, g, cfg: Settings, cold):
     """The taichi backend: the solver ``_choose_solver`` picks, finished (``solver="auto"``) by
     the smoothing Newton where the iteration diverges or stagnates. Returns (p, g, iterations,
     residual, work, omega, solver)."""
@@ -154,7 +154,7 @@ def _taichi_path(problem, d: Discretisation, st: Stencil, h, p, g, cfg: Settings
         w = omega_auto(d) if omega is None else float(omega)
         n_it = int(cfg.max_iter)
     if kind == "newton":
-        return (*_solve_direct(d, st, p, g, tol, cold=cold), w, "newton")
+        return (*_solve_direct(d, p, g, tol, cold=cold), w, "newton")
     start, diverged = (p.copy(), g.copy()), False
     try:
         p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=cold, stall=solver == "auto",
@@ -167,7 +167,7 @@ def _taichi_path(problem, d: Discretisation, st: Stencil, h, p, g, cfg: Settings
     if res > tol and solver == "auto":
         # the point-wise iteration stagnates (films with steps and pockets): finish by
         # the smoothing Newton, from where it got to
-        p, g, it2, res, _ = _solve_direct(d, st, p, g, tol, cold=diverged and cold)
+        p, g, it2, res, _ = _solve_direct(d, p, g, tol, cold=diverged and cold)
         it, kind = it + it2, f"{kind}+newton"
     return p, g, it, res, work, w, kind
 
@@ -244,13 +244,13 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, **options):
     return solve(problem, h, U, transient=transient, **options)
 
 
-def _solve_direct(d: Discretisation, st: Stencil, p, g, tol, cold):
+def _solve_direct(d: Discretisation, p, g, tol, cold):
     """The host path: one sparse direct solve of a linear model, the smoothing Newton of
     ``newton.py`` for a cavitation model. Returns (p, g, iterations, residual, work)."""
     if d.mode == MODE_LINEAR:
-        p, g, it = _solve_linear(d, st, p, g)
+        p, g, it = _solve_linear(d, p, g)
         return p, g, it, float(residual_field(d, p, g).max() / d.scale), float("nan")
-    p, g, it, res = solve_newton(d, st, p, g, tol, cold=cold)
+    p, g, it, res = solve_newton(d, d.stencil, p, g, tol, cold=cold)
     return p, g, it, res, float("nan")
 
 
@@ -320,9 +320,9 @@ def _serial(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftove
     serial = kernels.Serial(T.CHECK_EVERY, not leftover)
     while True:
         # a relaunch continues the same red-black sequence (chunks are whole checks)
-        n, r, nbad = kernels.reynolds_solve_serial(film, *edges, omega, tol * d.scale, min(chunk, int(max_iter) - it),
-                                                   serial)
-        it, res, nbad = it + int(n), r / d.scale, int(nbad)
+        n, r, nbad, scale = kernels.reynolds_solve_serial(film, *edges, omega, 0.0, tol, T.GROSS_FLOOR,
+                                                          min(chunk, int(max_iter) - it), serial)
+        it, res, nbad = it + int(n), r / scale, int(nbad)
         if res <= tol or nbad or it >= max_iter or res > T.STALL_RATIO * prev:
             return it, res, nbad
         prev = res
@@ -370,8 +370,9 @@ def _check_finite(p_out, g_out, nbad, it, omega, solver, tol):
             iterations=it, residual=float("inf"), tol=tol)
 
 
-def _solve_linear(d: Discretisation, st: Stencil, p, g):
+def _solve_linear(d: Discretisation, p, g):
     """The linear models (full and half-Sommerfeld: g = 1): one sparse direct solve (SuperLU)."""
+    st = d.stencil
     Ap, Ag = sparse_operators(d, st)
     free = (d.fixed == 0).ravel()
     p = p.ravel().copy()
