@@ -13,6 +13,13 @@ at most 20.
 
     python benchmarks/bench_cycle.py [--rigid] [--set key=value ...]
     python benchmarks/bench_cycle.py --grids 37x21,73x41,145x81 [--cold]
+    python benchmarks/bench_cycle.py --against TREE [--rounds N] [--set key=value ...]
+
+``--against TREE``: the default case (with any ``--set``) run by this installation and by the
+package in the folder TREE (another version: ``git archive REV taichi_lube | tar -x -C TREE``),
+each in a fresh process, alternating for ``--rounds`` rounds (default 2), so that both sides
+sample the same machine; it prints each run's time to the periodic cycle and answers, and the
+answers' largest relative difference from the reference's.
 
 ``--grids``: the default case on each film grid, each in a fresh process (``--cold``: with an
 empty cache folder, so the compliance build is timed too): the build, the coarse-grid start
@@ -114,7 +121,56 @@ def grid_row(spec, cold):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+ANSWERS = ("h_min_um", "E_c_J", "E_h_J", "E_f_J", "p_c_max_MPa")
+
+_ONE_RUN = """
+import json, sys, time
+from taichi_lube import load_config, runtime
+from taichi_lube.cli import _setting
+from taichi_lube.engine.cycle import Simulation
+case = load_config(**dict(_setting(a) for a in sys.argv[1:]))
+runtime.ensure_init()
+sim = Simulation(case, build_progress=False)
+t0 = time.perf_counter()
+res = sim.run()
+s = res.summary()
+print(json.dumps(dict(s, wall=time.perf_counter() - t0, where=__import__("taichi_lube").__file__)))
+"""
+
+
+def against(tree, rounds, sets):
+    """Alternate runs of this installation and of the package under ``tree`` (module docstring)."""
+    import json
+    import subprocess
+    import tempfile
+
+    env_ref = dict(os.environ, PYTHONPATH=os.path.abspath(tree))
+    env_new = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    rows, ref = [], None
+    print("| code | round | wall [s] | cycles | solves/step | " + " | ".join(ANSWERS) + " | max rel. diff |")
+    print("|---|---|---|---|---|" + "---|" * len(ANSWERS) + "---|", flush=True)
+    for r in range(1, rounds + 1):
+        for name, env in (("reference", env_ref), ("this", env_new)):
+            # "python -c" puts its folder first on the path: run this side outside any checkout
+            out = subprocess.run([sys.executable, "-c", _ONE_RUN, *sets], env=env, cwd=tree if name == "reference"
+                                 else tempfile.gettempdir(), capture_output=True, text=True, check=True)
+            s = json.loads(out.stdout.strip().splitlines()[-1])
+            if name == "reference" and not s["where"].startswith(os.path.abspath(tree)):
+                raise SystemExit(f"bench_cycle: the reference run imported {s['where']}, not {tree}")
+            ref = s if ref is None else ref
+            diff = max(abs(s[k] - ref[k]) / abs(ref[k]) for k in ANSWERS if ref[k])
+            rows.append(s)
+            print(f"| {name} | {r} | {s['wall']:.1f} | {s['cycles']} | {s['solves_per_step']:.2f} | "
+                  + " | ".join(f"{s[k]:.6g}" for k in ANSWERS) + f" | {diff:.1e} |", flush=True)
+    return rows
+
+
 def main(argv):
+    if "--against" in argv:
+        sets = argv[argv.index("--set") + 1:] if "--set" in argv else []
+        rounds = int(argv[argv.index("--rounds") + 1]) if "--rounds" in argv else 2
+        against(argv[argv.index("--against") + 1], rounds, [a for a in sets if not a.startswith("--")])
+        return
     if "--grid-row" in argv:
         return grid_row(argv[argv.index("--grid-row") + 1], "--cold" in argv)
     if "--grids" in argv:
