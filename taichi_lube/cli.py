@@ -192,6 +192,22 @@ def _table(summary):
     return "\n".join(f"  {k:22s} {v}" for k, v in rows)
 
 
+def _new_output(path, flag, *inputs):
+    """Refuse an output file that is one of the ``inputs`` or a file of a result set (a folder
+    with a manifest): writing it would overwrite the result it is made from, or another."""
+    import os
+
+    from .engine.results import MANIFEST, RESULT_FILES
+
+    real = os.path.realpath(path)
+    for src in inputs:
+        if src is not None and real == os.path.realpath(src):
+            raise ValueError(f"{flag} {path!r}: is the input {src!r}; name a new file")
+    if os.path.basename(real) in RESULT_FILES and os.path.exists(os.path.join(os.path.dirname(real), MANIFEST)):
+        raise ValueError(f"{flag} {path!r}: is a file of the result set in {os.path.dirname(path) or '.'!r}; "
+                         "name a file outside it")
+
+
 def _writable_folder(out_dir, flag="--out"):
     """Make sure ``out_dir`` is (or can be made) a folder this process can write into, before any
     computing: an existing file or a read-only folder is refused now, not after the run."""
@@ -235,6 +251,8 @@ def _run(args):
     case = load_config(args.case, **_overrides(args))       # Simulation checks the memory estimate
     out_dir = args.out or case.output.dir
     _writable_folder(out_dir)
+    if args.rrd:
+        _new_output(args.rrd, "--rrd", args.case)
     update, close = _progress(args.quiet)
     t0 = time.perf_counter()
     if args.rerun:
@@ -276,6 +294,7 @@ def _view(args):
     from viz import meshcat_view
 
     if args.html:
+        _new_output(args.html, "--html", args.results)
         n = meshcat_view.write_html(args.results, args.html, exaggeration=args.exaggeration, max_frames=args.frames)
         print(f"{args.html}: {n} frames")
         return 0
@@ -350,6 +369,7 @@ def _tribometer(args):
 def _record(args):
     from viz.rerun_rec import record, serve_web
 
+    _new_output(args.rrd, "rrd", args.results)
     print(record(args.results, args.rrd, exaggeration=args.exaggeration, spawn=args.spawn))
     if args.serve:
         _warn_if_exposed(args.host, "this recording")

@@ -19,7 +19,7 @@ from importlib import resources
 import numpy as np
 
 from .case import REQUIRED, SCHEMA, SECTIONS, Case, Spec
-from .csvfile import read_rows
+from .csvfile import MAX_TABLE_BYTES, input_file, read_rows
 from .units import to_si
 
 try:
@@ -113,7 +113,12 @@ def _si(key, value, dim):
         raise ConfigError(str(exc)) from None
 
 
+MAX_CASE_BYTES = 2**20
+"""The largest case file read (the full reference case is under 10 kB)."""
+
+
 def _read_toml(path):
+    input_file(path, f"case file {path!r}", MAX_CASE_BYTES, ConfigError)
     try:
         with open(path, "rb") as f:
             return tomllib.load(f)
@@ -219,10 +224,10 @@ def validate(raw: dict, source: str = "") -> Case:
             continue
         if not os.path.isabs(v) and source:
             v = os.path.join(os.path.dirname(os.path.abspath(source)), v)
-        if not os.path.isfile(v):
+        if not os.path.exists(v):
             alt = " or ".join([repr(w) for w in words] + ["a file path"]) if words else "a file path"
             raise ConfigError(f"{dotted}={out[sec][k]!r}: no such file (expected {alt})")
-        out[sec][k] = v
+        out[sec][k] = input_file(v, f"{dotted}={out[sec][k]!r}", MAX_TABLE_BYTES, ConfigError)
     gas = out["operating"]["gas_pressure"]
     gas_table = None if gas == "wiebe" else read_pressure_csv(gas, key="operating.gas_pressure")
     sections = {name: SECTIONS[name](**{k: tuple(v) if isinstance(v, list) else v for k, v in vals.items()})
@@ -347,9 +352,12 @@ def _check_operation(out, raw):
                           f"slope 2 pi Omega/lambda = {slope:.3g} against wavelength {su['waviness_wavelength'] * 1e6:g} um; "
                           f"the contact model needs at most {MAX_SLOPE:g} (Omega <= "
                           f"{MAX_SLOPE * su['waviness_wavelength'] / (2 * np.pi) * 1e6:.3g} um)")
-    if su["waviness_amplitude"] > sk["clearance"]:
-        _warn(f"surface.waviness_amplitude={su['waviness_amplitude'] * 1e6:g} um exceeds the clearance "
-              f"{sk['clearance'] * 1e6:g} um: the skirt is in contact all round")
+    if su["waviness_amplitude"] >= sk["clearance"]:
+        # the crests would then interfere with the bore all round with the piston centred: the
+        # contact law is one of crests that touch, and its pressures there are not physical
+        raise ConfigError(f"surface.waviness_amplitude={su['waviness_amplitude'] * 1e6:g} um: not below the clearance "
+                          f"skirt.clearance={sk['clearance'] * 1e6:g} um, so the waviness crests would interfere with "
+                          "the bore all round; expected an amplitude below the clearance")
 
 
 def _check_tolerances(out, raw):
@@ -415,10 +423,11 @@ def read_pressure_csv(path, key="operating.gas_pressure"):
         raise ConfigError(f"{key}={path!r}: expected a header and at least 2 rows")
     header = [h.strip().lower() for h in rows[0]]
     if len(header) < 2 or "deg" not in header[0]:
-        raise ConfigError(f"{key}={path!r}: header {rows[0]!r}: expected 'crank_deg, pressure_<unit>'")
+        raise ConfigError(f"{key}={path!r}: its header ({len(header)} column(s)) does not start with a crank angle "
+                          "column; expected 'crank_deg, pressure_<unit>'")
     unit = header[1].replace("[", "_").replace("]", "").replace(" ", "_").split("_")[-1]
     if unit not in _P_UNITS:
-        raise ConfigError(f"{key}={path!r}: pressure column {rows[0][1]!r} names no unit; "
+        raise ConfigError(f"{key}={path!r}: its pressure column (the second) names no unit; "
                           "expected pressure_Pa, pressure_kPa, pressure_MPa or pressure_bar")
     try:
         data = np.array([[float(r[0]), float(r[1])] for r in rows[1:]])

@@ -106,19 +106,20 @@ def read_columns(path, key, columns, optional=()):
     header = [h.strip() for h in rows[0]]
     spec = list(columns) + [c for k, c in enumerate(optional) if len(header) > len(columns) + k]
     if len(header) < len(columns):
-        raise GeometryError(f"{where}: header {rows[0]!r}: expected '{expected}'")
+        raise GeometryError(f"{where}: its header has {len(header)} column(s): expected '{expected}'")
     scales = []
     for i, (name, dim) in enumerate(spec):
         h = header[i]
         base, _, unit = h.partition("_")
         if base.lower() != name or (dim is None) != (unit == ""):
             want = name if dim is None else f"{name}_<unit>"
-            raise GeometryError(f"{where}: column {i + 1} is {h!r}: expected {want!r} ({expected})")
+            raise GeometryError(f"{where}: column {i + 1} is not {want!r} ({expected})")
         if dim is None:
             scales.append((1.0, 0.0))
             continue
         if unit not in UNITS or UNITS[unit][0] != dim:
-            raise GeometryError(f"{where}: column {h!r}: {unit!r} is not a {dim} unit")
+            raise GeometryError(f"{where}: column {i + 1} ({name}) has no {dim} unit; expected "
+                                f"{name}_<unit> with one of {', '.join(u for u, v in UNITS.items() if v[0] == dim)}")
         scales.append((UNITS[unit][1], -273.15 if unit == "K" else 0.0))
     n = len(spec)
     try:

@@ -173,3 +173,42 @@ def test_patir_cheng_factors_their_published_fits_are_consistent():
         want = quad(lambda x: (H - x) * 35 / 96 * (1 - x * x / 9) ** 3, -3.0, H)[0]
         assert PatirCheng.mean_gap(np.array([H]))[0] == pytest.approx(want, rel=1e-12, abs=1e-14)
     assert PatirCheng.mean_gap(np.array([3.0, 5.0])).tolist() == pytest.approx([3.0, 5.0], rel=1e-12)
+
+
+@pytest.mark.parametrize("bc, U, steps, cancel", [
+    ({"x-": 2e5, "x+": 0.0, "y-": SYM, "y+": 3e4}, (2.0, -1.0), 0, False),
+    ({"x-": "periodic", "x+": "periodic", "y-": 0.0, "y+": 0.0}, (-3.0, 0.5), 1, False),
+    ({"x-": SYM, "x+": 1e4, "y-": "periodic", "y+": "periodic"}, (0.0, 2.5), 2, False),
+    # a film that barely moves: the net source cancels, and the gross terms' floor decides
+    ({"x-": "periodic", "x+": "periodic", "y-": "periodic", "y+": "periodic"}, (0.0, 0.0), 1, True),
+])
+def test_the_serial_solve_finds_the_residual_scale_of_the_host_stencil(bc, U, steps, cancel):
+    """``kernels.reynolds_solve_serial`` finds the residual's scale from the node terms in its
+    launch (so the cycle's solves skip the host stencil); it must be the scale the host paths
+    take from the assembled stencil (``Discretisation.scale``), edges, fixed nodes, g_in, the
+    squeeze's older states and the gross floor included."""
+    from taichi_lube.film import kernels
+    from taichi_lube.film import tolerances as FT
+    from taichi_lube.film.balance import film_pack
+    from taichi_lube.film.solvers import _start
+
+    rng = np.random.default_rng(5)
+    nx, ny = 14, 9
+    fixed = np.zeros((nx, ny), bool)
+    fixed[nx // 2, ny // 3] = not cancel            # a held node is a source of its own
+    problem = FilmProblem.build((nx, ny), 1e-3, 0.6e-3, mu=0.01, bc=bc, g_in=0.7, fixed=fixed, p_fixed=4e4)
+    h = 1e-5 * (1 + 0.5 * rng.random((nx, ny)))
+    tr = None
+    if steps:
+        older = dict(h_older=h * (1 + 1e-13), g_older=np.ones((nx, ny))) if steps == 2 else {}
+        h_old = h if cancel else h * (1 + 0.1 * rng.random((nx, ny)))
+        tr = problem.transient(1e-4, h_old, np.ones((nx, ny)) if cancel else rng.random((nx, ny)), **older)
+    d = problem.discretise(h, U, tr)
+    p, g = _start(d, (nx, ny), 1e5 * rng.random((nx, ny)), rng.random((nx, ny)))
+    out = kernels.reynolds_solve_serial(film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.5,
+                                        0.0, 1e-8, FT.GROSS_FLOOR, 0, kernels.Serial(8, True))
+    assert out[0] == 0.0                            # no sweep: the scale of the start's problem
+    assert abs(out[3] - d.scale) <= 1e-12 * d.scale
+    st = d.stencil
+    floor = FT.GROSS_FLOOR * float((np.abs(st.bP) + np.abs(st.rc))[d.fixed == 0].max())
+    assert (d.scale == floor) == cancel             # the floor decides exactly where the source cancels

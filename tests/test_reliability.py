@@ -534,3 +534,87 @@ def test_every_command_in_the_readme_exists():
             except SystemExit as exc:
                 raise AssertionError(f"README: {c!r} is not accepted by the command line") from exc
     assert concrete >= 5
+
+
+# --------------------------------------------------------------------------- issue 41: inputs
+SECRET = "root:$6$s3cr3t-hash:19000:0:99999:7:::"
+
+
+@pytest.mark.parametrize("key", ["operating.gas_pressure", "skirt.profile_table", "skirt.ovality_table",
+                                 "temperature.skirt_temperature_table", "temperature.bore_temperature_table"])
+def test_a_path_key_never_quotes_the_file_it_names(capsys, tmp_path, key):
+    """A path key can name any file the user can read; the refusal says what is wrong with the
+    file (its header's shape, the column it lacks), never what it holds."""
+    f = tmp_path / "shadow"
+    f.write_text(SECRET + "\nmore:secret:lines\n")
+    rc, _, err = cli(capsys, "check", "--set", f'{key}="{f}"')
+    assert rc == 2
+    line = one_line_error(err, key)
+    assert "s3cr3t" not in err and "19000" not in err and "more:secret" not in err, line
+
+
+def test_the_tribometer_never_quotes_the_file_it_reads(capsys, tmp_path):
+    f = tmp_path / "run.csv"
+    f.write_text(SECRET + "\n1,2\n3,4\n")
+    rc, _, err = cli(capsys, "tribometer", f, "--angle", "30")
+    assert rc == 2
+    one_line_error(err, "header")
+    assert "s3cr3t" not in err
+
+
+@pytest.mark.parametrize("what", ["fifo", "device", "folder", "huge"])
+def test_an_input_that_is_not_a_regular_file_is_refused_at_once(tmp_path, what):
+    """A FIFO, a device or an oversized file named as the case or a table is refused before it is
+    read (a FIFO with no writer would block the reader for ever, /dev/zero fill the memory)."""
+    if what == "fifo":
+        path = tmp_path / "pipe"
+        os.mkfifo(path)
+    elif what == "device":
+        path = "/dev/zero"
+    elif what == "folder":
+        path = tmp_path
+    else:
+        path = tmp_path / "big.toml"
+        with open(path, "wb") as f:
+            f.truncate(65 * 2**20)             # sparse: 65 MiB on paper, nothing on disk
+    expect = {"fifo": "not a regular file", "device": "not a regular file", "folder": "is a folder",
+              "huge": "MiB"}[what]
+    for argv in (["check", str(path)], ["check", "--set", f'operating.gas_pressure="{path}"']):
+        t0 = time.perf_counter()
+        p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", *argv], env=ENV, capture_output=True, text=True,
+                           timeout=120)
+        assert p.returncode == 2, (argv, p.stderr)
+        assert expect in p.stderr, (argv, p.stderr)
+        assert time.perf_counter() - t0 < 60
+
+
+def test_a_waviness_above_the_clearance_is_refused(capsys):
+    """Crests taller than the clearance interfere with the bore all round with the piston
+    centred: outside the contact law's reach (it ran to E_f = 2.6e6 J and 2.8 GPa before)."""
+    rc, _, err = cli(capsys, "check", "--set", 'surface.waviness_amplitude="38 um"', "--set",
+                     'skirt.clearance="35 um"')
+    assert rc == 2
+    one_line_error(err, "surface.waviness_amplitude=38", "35 um")
+    rc, _, _ = cli(capsys, "check", "--set", 'surface.waviness_amplitude="34 um"', "--set", 'skirt.clearance="35 um"')
+    assert rc == 0
+
+
+@pytest.mark.parametrize("argv", [
+    ["record", "{set}/results.nc", "{set}/results.nc"],
+    ["record", "{set}/results.nc", "{set}/summary.json"],
+    ["view", "{set}/results.nc", "--html", "{set}/results.nc"],
+    ["view", "{set}/results.nc", "--html", "{set}/manifest.json"],
+    ["view", "{set}/results.nc", "--html", "{other}/series.csv"],
+])
+def test_an_output_never_overwrites_its_input_or_a_result_set(capsys, tmp_path, converged, argv):
+    """``record`` and ``view --html`` refuse an output that is their input or a file of any
+    result set, and leave every file of the sets as it was."""
+    sets = {"set": tmp_path / "a", "other": tmp_path / "b"}
+    for d in sets.values():
+        shutil.copytree(converged, d)
+    before = {p: p.read_bytes() for d in sets.values() for p in d.iterdir() if p.is_file()}
+    rc, _, err = cli(capsys, *[a.format(**sets) for a in argv])
+    assert rc == 2
+    one_line_error(err, "result set" if "other" in " ".join(argv) or "summary" in argv[-1]
+                   or "manifest" in argv[-1] else "input")
+    assert {p: p.read_bytes() for p in before} == before

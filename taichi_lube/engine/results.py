@@ -253,6 +253,8 @@ class CycleResult:
 
 
 MANIFEST = "manifest.json"
+RESULT_FILES = ("results.nc", "series.csv", "summary.json", MANIFEST)
+"""The files of a result set (``CycleResult.write``)."""
 UNCONVERGED_DIR = "unconverged"
 STALE_PATTERNS = (".results.nc.*", ".series.csv.*", ".summary.json.*", f".{MANIFEST}.*", "*.html.tmp")
 """Temporary files an interrupted write leaves (``_atomic``'s names; ``viz`` pages)."""
