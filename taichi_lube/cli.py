@@ -232,6 +232,9 @@ def _check(args):
 
     case = load_config(args.case, **_overrides(args))
     est = preflight.check(case)
+    from .engine.gas import GasPressure
+
+    GasPressure.from_case(case)         # the gas trace, as run builds it: its model's failures too
     if case.numerics.elastic:
         from .film.skirt import SkirtGrid
         from .solid.deformation import imported

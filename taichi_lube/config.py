@@ -113,6 +113,9 @@ def _si(key, value, dim):
         raise ConfigError(str(exc)) from None
 
 
+MAX_COMPRESSION = 50.0
+"""The largest compression ratio accepted (diesels run 14 to 23, HCCI research engines to 40)."""
+
 MAX_CASE_BYTES = 2**20
 """The largest case file read (the full reference case is under 10 kB)."""
 
@@ -315,12 +318,23 @@ def _check_engine(out, raw):
             raise ConfigError(f"materials.{k}={out['materials'][k]:g}: expected a Poisson ratio in [0, 0.5)")
     if e["rod_length"] <= e["crank_radius"]:
         raise ConfigError(f"engine.rod_length={e['rod_length']:g} m: must exceed the crank radius {e['crank_radius']:g} m")
-    if e["compression_ratio"] <= 1:
-        raise ConfigError(f"engine.compression_ratio={e['compression_ratio']:g}: expected > 1")
+    if not 1.0 < e["compression_ratio"] <= MAX_COMPRESSION:
+        raise ConfigError(f"engine.compression_ratio={e['compression_ratio']:g}: expected a ratio in "
+                          f"(1, {MAX_COMPRESSION:g}]")
     L = sk["length"]
     if not 0.0 < pi["a"] < L:
         raise ConfigError(f"piston.a={_shown(raw, 'piston.a', pi['a'])}: the pin axis must lie on the skirt, "
                           f"0 < a < skirt.length={L * 1e3:g} mm")
+    for k in ("pin_offset", "cg_offset"):
+        if not abs(pi[k]) < e["bore"] / 2:
+            raise ConfigError(f"piston.{k}={_shown(raw, 'piston.' + k, pi[k])}: off the piston; expected "
+                              f"|{k}| < bore/2 = {e['bore'] * 500:g} mm")
+    if not abs(pi["b"]) < L + e["bore"]:
+        raise ConfigError(f"piston.b={_shown(raw, 'piston.b', pi['b'])}: the CG would lie off the piston; expected "
+                          f"|b| < skirt.length + bore = {(L + e['bore']) * 1e3:g} mm")
+    if not 0.0 <= sk["profile_center"] <= 1.0:
+        raise ConfigError(f"skirt.profile_center={sk['profile_center']:g}: expected a fraction of the skirt's length "
+                          "in [0, 1]")
     if sk["clearance"] >= e["bore"] / 20:
         raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m")
     if not 0.0 <= sk["relief_start"] < sk["relief_end"] <= 180.0:
@@ -409,6 +423,17 @@ def _check_combustion(out, raw):
         raise ConfigError(f"combustion.ivc/evo=({c['ivc']:g}, {c['evo']:g}) deg: expected 180 < ivc < 360 < evo < 540")
     if not 0 <= c["premixed_fraction"] <= 1:
         raise ConfigError(f"combustion.premixed_fraction={c['premixed_fraction']:g}: expected a value in [0, 1]")
+    for k in ("premixed_duration", "diffusion_duration"):
+        if not c[k] > 0.0:
+            raise ConfigError(f"combustion.{k}={_shown(raw, 'combustion.' + k, c[k])}: expected a burn duration "
+                              "above 0 deg")
+    for k in ("premixed_shape", "diffusion_shape"):
+        # the Wiebe fraction 1 - exp(-a x^(m + 1)) rises from 0 only for m > -1
+        if not c[k] > -1.0:
+            raise ConfigError(f"combustion.{k}={c[k]:g}: expected a Wiebe shape m > -1 (usually 0 to 5)")
+    if not c["wiebe_a"] > 0.0:
+        raise ConfigError(f"combustion.wiebe_a={c['wiebe_a']:g}: expected a Wiebe efficiency a > 0 (6.9 burns "
+                          "99.9% of the charge)")
 
 _P_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5}
 

@@ -77,13 +77,13 @@ def to_si(key: str, value, dimension: str) -> float:
                              f"unit ({', '.join(units_of(dimension))})")
         v = float(m.group(1)) * factor
         if unit == "K":
-            if float(m.group(1)) < 0:
-                raise ValueError(f"{key}={value!r}: below absolute zero")
             v -= KELVIN
     else:
         raise ValueError(f"{key}={value!r}: expected a number or a string with a {dimension} unit")
     if not math.isfinite(v):
         raise ValueError(f"{key}={value!r}: expected a finite value")
+    if dimension == "temperature" and v < -KELVIN:
+        raise ValueError(f"{key}={value!r}: below absolute zero (-273.15 degC, 0 K)")
     return v
 
 

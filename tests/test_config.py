@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from taichi_lube import ConfigError, load_config
+from taichi_lube.cli import _setting
 from taichi_lube.config import default_case_path
 
 from test_reliability import cli
@@ -122,3 +123,28 @@ def test_cli_set_and_rpm_reach_the_case(tmp_path):
             "print(c.operating.rpm, c.surface.waviness_amplitude, c.skirt.clearance, c.numerics.crank_step)\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
     assert [float(v) for v in r.stdout.split()] == pytest.approx([1500.0, 12e-6, 30e-6, 2.0], rel=1e-12), r.stderr
+
+
+@pytest.mark.parametrize("setting, words", [
+    ('combustion.premixed_duration="-12 deg"', "burn duration"),
+    ('combustion.premixed_duration="0 deg"', "burn duration"),
+    ("combustion.premixed_shape=-5", "m > -1"),
+    ("combustion.wiebe_a=-6.9", "a > 0"),
+    ("engine.compression_ratio=1e9", "(1, 50]"),
+    ('thermal.skirt_temperature="-400 degC"', "absolute zero"),
+    ('thermal.skirt_temperature="-3 K"', "absolute zero"),
+    ("skirt.profile_center=5", "[0, 1]"),
+    ("skirt.profile_center=-3", "[0, 1]"),
+    ('piston.b="5 m"', "off the piston"),
+    ('piston.pin_offset="-500 mm"', "off the piston"),
+])
+def test_impossible_values_are_refused_by_check_as_by_run(setting, words):
+    """Values outside what the model means (issue 41, 12 and 13): each refused at load, with its
+    key, so that ``check`` and ``run`` refuse alike."""
+    from taichi_lube.cli import main
+
+    key = setting.split("=")[0]
+    with pytest.raises(ConfigError) as e:
+        load_config(None, **dict([_setting(setting)]))
+    assert key in str(e.value) and words in str(e.value), str(e.value)
+    assert main(["check", "--set", setting]) == 2

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from taichi_lube import ConvergenceError, solve_reynolds
+from taichi_lube.film import FilmProblem
 
 H = np.full((8, 6), 10e-6)
 BC = {"x-": 0.0, "x+": 0.0, "y-": "symmetry", "y+": "symmetry"}
@@ -77,3 +78,35 @@ def test_divergence_is_reported_not_silent_nan():
     st = d.stencil
     with pytest.raises(ConvergenceError, match="non-finite values"):
         solvers._solve_taichi(d, np.zeros((40, 40)), np.ones((40, 40)), 1e-10, 100000, 2.6)
+
+
+@pytest.mark.parametrize("shape", [(-3, 5), (0, 5), (10**6, 10**6), (32.5, 9), (True, 5), (5,), "5x5"])
+def test_a_film_grid_shape_must_be_two_whole_counts_within_the_limit(shape):
+    """Issue 41, 18: negative, empty, astronomical and fractional shapes were accepted (32.5
+    truncated to 32)."""
+    with pytest.raises(ValueError, match="shape"):
+        FilmProblem.build(shape, 1e-3, 1e-3, mu=0.01, bc=BC)
+
+
+def test_a_complex_film_is_refused_not_cut_to_its_real_part():
+    problem = FilmProblem.build((6, 5), 1e-3, 1e-3, mu=0.01, bc=BC)
+    with pytest.raises(ValueError, match="complex"):
+        problem.thickness(np.full((6, 5), 1e-5 + 1e-6j))
+
+
+def test_linearise_names_a_solution_of_another_grid():
+    from taichi_lube.film import linearise, solve
+
+    a = FilmProblem.build((6, 5), 1e-3, 1e-3, mu=0.01, bc=BC)
+    b = FilmProblem.build((7, 5), 1e-3, 1e-3, mu=0.01, bc=BC)
+    sol = solve(a, np.full((6, 5), 1e-5), (1.0, 0.0))
+    with pytest.raises(ValueError, match="this problem's grid"):
+        linearise(b, sol)
+
+
+@pytest.mark.parametrize("case", [None, {}, "taichi_lube/cases/f8l413.toml"])
+def test_simulate_names_what_it_needs(case):
+    from taichi_lube import simulate
+
+    with pytest.raises(TypeError, match="load_config"):
+        simulate(case)

@@ -541,7 +541,8 @@ SECRET = "root:$6$s3cr3t-hash:19000:0:99999:7:::"
 
 
 @pytest.mark.parametrize("key", ["operating.gas_pressure", "skirt.profile_table", "skirt.ovality_table",
-                                 "temperature.skirt_temperature_table", "temperature.bore_temperature_table"])
+                                 "thermal.skirt_temperature_table", "thermal.bore_temperature_table",
+                                 "bore.distortion"])
 def test_a_path_key_never_quotes_the_file_it_names(capsys, tmp_path, key):
     """A path key can name any file the user can read; the refusal says what is wrong with the
     file (its header's shape, the column it lacks), never what it holds."""
@@ -549,7 +550,7 @@ def test_a_path_key_never_quotes_the_file_it_names(capsys, tmp_path, key):
     f.write_text(SECRET + "\nmore:secret:lines\n")
     rc, _, err = cli(capsys, "check", "--set", f'{key}="{f}"')
     assert rc == 2
-    line = one_line_error(err, key)
+    line = one_line_error(err, key, str(f))          # refused for what the file holds, not the key
     assert "s3cr3t" not in err and "19000" not in err and "more:secret" not in err, line
 
 

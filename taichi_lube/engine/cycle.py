@@ -236,8 +236,12 @@ class Simulation:
     bar), then ``run``."""
 
     def __init__(self, case, build_progress=True):
+        from ..case import Case
         from ..preflight import check
 
+        if not isinstance(case, Case):
+            raise TypeError(f"case: expected a Case from taichi_lube.load_config(path or None, **overrides), got "
+                            f"{type(case).__name__}")
         check(case)                     # refuse what cannot fit before allocating any of it
         self.case = case
         self.build_progress = build_progress

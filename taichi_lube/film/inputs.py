@@ -8,8 +8,29 @@ import numbers
 import numpy as np
 
 
+MAX_NODES = 2**26
+"""The most nodes a film grid may have (8192 x 8192; 5 GB of a solve's arrays)."""
+
+
+def grid_shape(shape, name="shape"):
+    """``shape`` as (nx, ny): two whole numbers >= 1, at most ``MAX_NODES`` nodes together."""
+    try:
+        nx, ny = shape
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={shape!r}: expected a pair (nx, ny) of node counts") from None
+    for n in (nx, ny):
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, numbers.Integral) or n < 1:
+            raise ValueError(f"{name}={shape!r}: expected whole node counts >= 1")
+    if int(nx) * int(ny) > MAX_NODES:
+        raise ValueError(f"{name}={shape!r}: {int(nx) * int(ny):.3g} nodes, over the {MAX_NODES:.3g} a film grid "
+                         "may have")
+    return int(nx), int(ny)
+
+
 def as_float_array(name, value, shape=None):
-    """``value`` as a float64 array, finite, of ``shape`` when given."""
+    """``value`` as a float64 array, real, finite, of ``shape`` when given."""
+    if np.iscomplexobj(value):
+        raise ValueError(f"{name}: expected real numbers, got a complex array")
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):

@@ -117,6 +117,9 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
     cavitated JFO nodes; nodes held at p_cav or fixed do not respond). dR/dh is
     ``thickness_jacobian``'s."""
     h, shape = sol.h, problem.shape
+    if h is None or np.shape(h) != shape:
+        raise ValueError(f"sol: a solution of shape {None if h is None else np.shape(h)}, not of this problem's "
+                         f"grid {shape}; linearise the solution of solve(problem, ...) with that problem")
     d = problem.discretise(h, sol.U, sol.transient)
     st = d.stencil
     p, g = np.asarray(sol.p, float), np.asarray(sol.g, float)

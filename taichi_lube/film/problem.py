@@ -19,6 +19,7 @@ import numpy as np
 
 from .balance import MODE_LINEAR, MODES
 from .discretisation import Axis, Discretisation, Nodes, assemble, fixed_nodes
+from .inputs import grid_shape
 from .flow_factors import Smooth
 from .inputs import as_float_array, film_thickness, positive_scalar
 
@@ -89,7 +90,7 @@ class FilmProblem:
         ``"periodic"``, ``"symmetry"`` or a number), converted here. ``cavitation``: ``"jfo"``, ``"reynolds"``,
         ``"half-sommerfeld"`` or ``"none"``. The other arguments as in ``solve_reynolds``.
         """
-        shape = tuple(int(n) for n in shape)
+        shape = grid_shape(shape)
         dx = positive_scalar("dx", dx)
         dy = positive_scalar("dy", dy)
         if np.ndim(mu) == 0:
