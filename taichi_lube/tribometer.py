@@ -137,5 +137,5 @@ def read_csv(path, alpha_deg, alpha_std_deg=0.5) -> TribometerResult:
         return reduce_run(cols["t"], cols["x"], alpha_deg, alpha_std_deg)
     if {"dx", "dt"} <= set(cols):
         return reduce_gates(cols["dx"], cols["dt"], alpha_deg, alpha_std_deg)
-    raise ValueError(f"{path}: its header ({len(header)} column(s)) names neither 't' and 'x' (positions) nor 'dx' "
-                     "and 'dt' (gate timings)")
+    raise ValueError(f"{path}: its header ({len(header)} column(s)) names neither pair: expected columns 't, x' "
+                     "(positions) or 'dx, dt' (gate timings)")
