@@ -235,9 +235,11 @@ def run_case(base, overrides, out_dir, key):
         s = res.summary()
         if not (res.converged and not res.failed):
             return dict(key=key, ok=False, error=res.message or "not converged", summary=None)
-        if os.path.exists(final):            # another run finished it meanwhile
+        if os.path.exists(final) and _done(final):      # another run finished it meanwhile
             shutil.rmtree(tmp)
         else:
+            if os.path.exists(final):        # a damaged or partial set: this one replaces it
+                shutil.rmtree(final)
             os.rename(tmp, final)
         return dict(key=key, ok=True, error="", summary=_metrics(s))
     except Exception as exc:  # noqa: BLE001 - a failed case is reported, never fatal
@@ -370,14 +372,11 @@ def _keyed(sweep):
 
 
 def _done(case_dir):
-    """A case folder holds a whole, converged result set (its manifest complete)."""
-    from .engine.results import read_manifest
+    """A case folder holds a whole result set: its manifest complete, every file there with the
+    hash the manifest gives (a deleted, damaged or edited file makes the case run again)."""
+    from .engine.results import set_problem
 
-    try:
-        m = read_manifest(case_dir)
-    except ValueError:
-        return False
-    return m is not None and bool(m.get("complete")) and os.path.exists(os.path.join(case_dir, "summary.json"))
+    return set_problem(case_dir) is None
 
 
 def _clean_cases(cases_dir):

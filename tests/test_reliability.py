@@ -619,3 +619,185 @@ def test_an_output_never_overwrites_its_input_or_a_result_set(capsys, tmp_path, 
     one_line_error(err, "result set" if "other" in " ".join(argv) or "summary" in argv[-1]
                    or "manifest" in argv[-1] else "input")
     assert {p: p.read_bytes() for p in before} == before
+
+
+# --------------------------------------------------------------------------- issue 41: result sets
+
+def _set_bytes(d):
+    return {n: (d / n).read_bytes() for n in ("results.nc", "series.csv", "summary.json", "manifest.json")}
+
+
+@pytest.fixture(scope="module")
+def unconverged(tmp_path_factory, shared_simulate):
+    """An unconverged result of the QUICK case (one cycle), as a CycleResult."""
+    from taichi_lube import load_config
+    from taichi_lube.cli import _overrides, _parser
+
+    args = _parser().parse_args(["run", *QUICK, "--set", "numerics.max_cycles=1"])
+    res = shared_simulate(load_config(**_overrides(args)))
+    assert not res.converged
+    return res
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A tmpfs of a given size mounted for the test (it needs root, as CI and this project's
+    machines have): call it with the size in bytes; it returns the mount point."""
+    mounts = []
+
+    def make(size):
+        mnt = tmp_path / "small"
+        mnt.mkdir()
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mnt)], capture_output=True,
+                           text=True)
+        assert r.returncode == 0, f"this test mounts a small tmpfs and needs root: {r.stderr.strip()}"
+        mounts.append(mnt)
+        return mnt
+
+    yield make
+    for mnt in mounts:
+        subprocess.run(["umount", str(mnt)], check=True)
+
+
+def test_a_full_disk_is_one_line_and_leaves_the_previous_set(capsys, converged, small_disk):
+    """Item 1: the previous set on a device with room for half as much again, then a run whose
+    set does not fit: exit 2, one line, the old set byte for byte and still whole, no staging
+    left."""
+    from taichi_lube.engine.results import set_problem
+
+    size = sum(p.stat().st_size for p in converged.iterdir())
+    out = small_disk(int(1.5 * size) + 65536) / "out"
+    _copy_set(converged, out)
+    before = _set_bytes(out)
+    rc, _, err = cli(capsys, "run", *QUICK, "--set", "numerics.periodic_tol=0.05", "--out", out, "--quiet")
+    assert rc == 2
+    one_line_error(err, "no space left", "untouched")
+    assert _set_bytes(out) == before and set_problem(str(out)) is None
+    assert not [n for n in os.listdir(out) if n.startswith(".")]
+
+
+KILL_WHILE_WRITING = """
+import os, signal, sys
+from taichi_lube import load_config
+from taichi_lube.cli import _setting
+from taichi_lube.engine import cycle, results
+res = cycle.simulate(load_config(**dict(_setting(a) for a in sys.argv[2:])), build_progress=False)
+write = results._write_bytes
+def dying(path, data):
+    if path.endswith("series.csv"):      # results.nc staged, then killed
+        os.kill(os.getpid(), signal.SIGKILL)
+    write(path, data)
+results._write_bytes = dying
+res.write(sys.argv[1])
+"""
+
+
+@pytest.mark.slow
+def test_kill_9_while_a_set_is_written_leaves_the_old_one_whole(capsys, converged, tmp_path):
+    """Item 2: killed while writing its files, a run leaves the converged set as it was (not
+    marked incomplete); the next unconverged run goes beside it, not over it."""
+    from taichi_lube.engine.results import set_problem
+
+    out = _copy_set(converged, tmp_path / "out")
+    before = _set_bytes(out)
+    p = subprocess.run([sys.executable, "-c", KILL_WHILE_WRITING, str(out), "numerics.grid_theta=19",
+                        "numerics.grid_axial=11", "numerics.crank_step=4", "numerics.elastic=false",
+                        "operating.rpm=1200", 'surface.waviness_amplitude="0 um"'], env=ENV, capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == -signal.SIGKILL
+    assert _set_bytes(out) == before and set_problem(str(out)) is None
+    rc, _, err = cli(capsys, "run", *QUICK, "--set", "numerics.max_cycles=1", "--out", out, "--quiet")
+    assert rc == 1 and "is kept" in err
+    assert _set_bytes(out) == before
+    assert set_problem(str(out / "unconverged")) is None
+    assert not [n for n in os.listdir(out) if n.startswith(".")]
+
+
+def test_a_kill_between_the_moves_is_finished_by_the_next_write(converged, unconverged, tmp_path):
+    """A kill in the moves themselves (after results.nc, before the rest) leaves a manifest that
+    names the staged set; readers refuse it as cut short, and the next write completes the
+    moves first, so the converged set it was installing is kept from the unconverged run."""
+    from taichi_lube.engine import results
+
+    out = _copy_set(converged, tmp_path / "out")
+    stage = out / ".staging-x"
+    _copy_set(converged, stage)
+    (stage / "results.nc").replace(out / "results.nc")          # the first move done, then killed
+    results._atomic(str(out), "manifest.json",
+                    lambda p: results._dump_json(p, dict(complete=False, files={}, installing=stage.name)))
+    with pytest.raises(ValueError, match="cut short"):
+        results.verify_set(str(out / "results.nc"))
+    paths = unconverged.write(str(out))
+    assert paths["kept"] == str(out) and results.set_problem(str(out)) is None
+    assert _set_bytes(out) == _set_bytes(converged)
+    assert not stage.exists()
+
+
+def test_concurrent_writes_to_one_folder_all_complete(unconverged, tmp_path):
+    """Item 4: writers of one folder wait for each other (a lock on the folder) instead of
+    removing each other's temporary files; every write succeeds and the set is whole."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from taichi_lube.engine.results import set_problem
+
+    out = str(tmp_path / "out")
+    with ThreadPoolExecutor(8) as pool:
+        done = list(pool.map(lambda _: unconverged.write(out)["dir"], range(24)))
+    assert done == [out] * 24
+    assert set_problem(out) is None
+    assert not [n for n in os.listdir(out) if n.startswith(".")]
+
+
+@pytest.mark.parametrize("damage", ["summary-edited", "complete-a-string", "files-a-list", "results-deleted"])
+def test_a_set_that_does_not_match_its_manifest_is_refused_and_kept(capsys, converged, unconverged, tmp_path,
+                                                                    damage):
+    """Item 5: the summary is checked against its hash like the other files, ``complete`` must be
+    true itself and ``files`` a table; such a set is refused by the readers and never written
+    over by a run that did not converge."""
+    from taichi_lube.engine.results import set_problem
+
+    out = _copy_set(converged, tmp_path / "out")
+    man = json.loads((out / "manifest.json").read_text())
+    if damage == "summary-edited":
+        s = json.loads((out / "summary.json").read_text())
+        (out / "summary.json").write_text(json.dumps(dict(s, converged=False)))
+    elif damage == "complete-a-string":
+        (out / "manifest.json").write_text(json.dumps(dict(man, complete="no")))
+    elif damage == "files-a-list":
+        (out / "manifest.json").write_text(json.dumps(dict(man, files=[])))
+    else:
+        (out / "results.nc").unlink()
+    assert set_problem(str(out)) is not None
+    if damage != "results-deleted":
+        rc, _, err = cli(capsys, "report", out / "results.nc", "--out", tmp_path / "figs")
+        assert rc == 2, err
+        one_line_error(err, "run the case again")
+    before = {n: (out / n).read_bytes() for n in os.listdir(out) if (out / n).is_file()}
+    paths = unconverged.write(str(out))
+    kept = damage != "complete-a-string"      # a set whose manifest says it is not complete is written over
+    assert (paths["kept"] == str(out)) == kept
+    if kept:
+        assert {n: (out / n).read_bytes() for n in before} == before
+
+
+def test_a_disk_that_fills_during_the_write_is_one_line_too(capsys, converged, small_disk, monkeypatch):
+    """Where the space check passes but the device fills while the set is written (another
+    writer), the write fails cleanly (results.nc is rendered in memory: HDF5 on a full device
+    crashed the process): one line, exit 2, the previous set whole, no staging left."""
+    import collections
+    import shutil as sh
+
+    from taichi_lube.engine import results
+
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr(sh, "disk_usage", lambda p: usage(1 << 40, 0, 1 << 40))   # the check passes
+    size = sum(p.stat().st_size for p in converged.iterdir())
+    out = small_disk(size + 1_000_000) / "out"
+    _copy_set(converged, out)
+    before = _set_bytes(out)
+    rc, _, err = cli(capsys, "run", *QUICK, "--set", "numerics.periodic_tol=0.05", "--set", "numerics.crank_step=2",
+                     "--out", out, "--quiet")
+    assert rc == 2
+    one_line_error(err, "no space left", "untouched")
+    assert _set_bytes(out) == before and results.set_problem(str(out)) is None
+    assert not [n for n in os.listdir(out) if n.startswith(".")]

@@ -150,3 +150,29 @@ def test_case_runner_runs_each_case_once_in_order_and_names_a_failure(tmp_path):
     assert first[1]["h_min_um"] != first[0]["h_min_um"]
     assert [s["h_min_um"] for s in again] == [first[1]["h_min_um"], first[0]["h_min_um"], first[1]["h_min_um"]]
     assert mixed[0]["failed"] and "max_cycles" in mixed[0]["error"] and mixed[1]["h_min_um"] == direct["h_min_um"]
+
+
+@pytest.mark.parametrize("damage", ["results-deleted", "results-corrupted", "summary-edited"])
+def test_a_finished_case_is_checked_before_it_counts_as_done(tmp_path, damage):
+    """Issue 41, item 7: a case folder counts as done only where every file matches its manifest;
+    a deleted or damaged results.nc, or an edited summary.json, makes the case run again, and the
+    edited value never reaches summary.csv."""
+    sw = load_sweep(write(tmp_path, "[sweep]\n" + FIXED + '"operating.rpm" = [1000]\n"numerics.periodic_tol" = [0.05]\n'))
+    out = tmp_path / "out"
+    r = run_sweep(sw, out, workers=1, progress=False)
+    assert r["ran"] == 1 and r["failed"] == 0
+    (case,) = [d for d in (out / "cases").iterdir() if not d.name.startswith(".")]
+    h_min = r["table"][0]["h_min_um"]
+    if damage == "results-deleted":
+        (case / "results.nc").unlink()
+    elif damage == "results-corrupted":
+        data = bytearray((case / "results.nc").read_bytes())
+        data[len(data) // 2] ^= 0xFF
+        (case / "results.nc").write_bytes(bytes(data))
+    else:
+        s = json.loads((case / "summary.json").read_text())
+        (case / "summary.json").write_text(json.dumps(dict(s, h_min_um=123.0)))
+    again = run_sweep(sw, out, workers=1, progress=False)
+    assert again["ran"] == 1                           # run again, not "already done"
+    assert again["table"][0]["h_min_um"] == h_min
+    assert "123" not in (out / "summary.csv").read_text()

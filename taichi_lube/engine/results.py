@@ -10,6 +10,7 @@ attribute; coordinates ``crank`` [deg], ``theta`` [rad], ``y`` [m]). ``write(dir
 from __future__ import annotations
 
 import csv
+import errno
 import json
 import os
 import tempfile
@@ -212,52 +213,164 @@ class CycleResult:
         return xr.Dataset(data, coords=coords, attrs=attrs)
 
     def write(self, out_dir) -> dict:
-        """Write the result set (results.nc, series.csv, summary.json, then manifest.json) into
+        """Write the result set (results.nc, series.csv, summary.json and manifest.json) into
         ``out_dir``; return their paths, with ``"dir"`` the folder they went to.
 
-        The set is one unit: manifest.json, written last, holds each file's SHA-256; while the
-        files are replaced it says ``complete: false``, so a set cut short (a kill -9) is known as
-        such by ``read_manifest``. A run that did not converge never replaces a converged set:
-        it goes to ``out_dir/unconverged/`` instead (``"kept"`` then names the folder kept).
-        Stale temporary files of an interrupted write are removed first.
+        The set is one unit, written whole beside the old one before it replaces it: the files
+        are rendered in memory, written into a staging folder inside ``out_dir`` with a
+        manifest that holds each file's SHA-256, and only then moved in, the manifest last
+        (``_install``). A full disk or a kill while the files are written leaves the previous
+        set as it was; a kill in the moves themselves leaves a manifest that says so, and the
+        next write there finishes them first. One writer at a time holds the folder (a lock on
+        it). A run that did not converge never replaces a converged set, nor one that no longer
+        matches its manifest (``_keeps``): it goes to ``out_dir/unconverged/`` instead
+        (``"kept"`` then names the folder kept). Stale files
+        of an interrupted write are removed first.
         """
         os.makedirs(out_dir, exist_ok=True)
-        kept = None
-        if not (self.converged and not self.failed) and _holds_converged(out_dir):
-            kept = out_dir
-            out_dir = os.path.join(out_dir, UNCONVERGED_DIR)
-            os.makedirs(out_dir, exist_ok=True)
-        clean_stale(out_dir)
-        _atomic(out_dir, MANIFEST, lambda p: _dump_json(p, dict(complete=False, files={})))
-        paths = {}
-        ds = self.to_dataset()
-        encoding = {k: {"fletcher32": True} for k in ds.data_vars}
-        paths["results.nc"] = _atomic(out_dir, "results.nc",
-                                      lambda p: ds.to_netcdf(p, engine="h5netcdf", encoding=encoding))
-
-        def write_csv(p):
-            with open(p, "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(["crank_deg"] + [f"{k}_{UNITS[k].replace(' ', '')}" for k in self.names])
-                for i, d in enumerate(self.crank):
-                    w.writerow([f"{d:.6g}"] + [f"{self.series[k][i]:.10g}" for k in self.names])
-
-        paths["series.csv"] = _atomic(out_dir, "series.csv", write_csv)
-        summary = json_safe(self.summary())
-        paths["summary.json"] = _atomic(out_dir, "summary.json", lambda p: _dump_json(p, summary))
-        files = {name: file_sha256(path) for name, path in paths.items()}
-        paths["manifest.json"] = _atomic(out_dir, MANIFEST, lambda p: _dump_json(p, dict(complete=True, files=files)))
+        with folder_lock(out_dir):
+            finish_install(out_dir)
+            clean_stale(out_dir)
+            kept = None
+            if not (self.converged and not self.failed) and _keeps(out_dir):
+                kept = out_dir
+                out_dir = os.path.join(out_dir, UNCONVERGED_DIR)
+                os.makedirs(out_dir, exist_ok=True)
+                finish_install(out_dir)
+                clean_stale(out_dir)
+            paths = _install(out_dir, self._rendered())
         paths["dir"] = out_dir
         paths["kept"] = kept
         return paths
+
+    def _rendered(self) -> dict:
+        """The set's files as bytes, in the order they are moved in. results.nc is rendered in
+        memory: HDF5 writing to a device that fills crashes the process, where a plain write
+        fails with ENOSPC. (Inside a Dask worker xarray would take a cluster lock named after
+        the in-memory file, which the scheduler does not know: the render is local.)"""
+        import contextlib
+        import io
+
+        ds = self.to_dataset()
+        nc = io.BytesIO()
+        try:
+            import dask
+
+            local = dask.config.set(scheduler="synchronous")
+        except ImportError:
+            local = contextlib.nullcontext()
+        with local:
+            ds.to_netcdf(nc, engine="h5netcdf", encoding={k: {"fletcher32": True} for k in ds.data_vars})
+        buf = io.StringIO(newline="")
+        w = csv.writer(buf)
+        w.writerow(["crank_deg"] + [f"{k}_{UNITS[k].replace(' ', '')}" for k in self.names])
+        for i, d in enumerate(self.crank):
+            w.writerow([f"{d:.6g}"] + [f"{self.series[k][i]:.10g}" for k in self.names])
+        summary = json.dumps(json_safe(self.summary()), indent=2, allow_nan=False)
+        return {"results.nc": nc.getvalue(), "series.csv": buf.getvalue().encode(), "summary.json": summary.encode()}
 
 
 MANIFEST = "manifest.json"
 RESULT_FILES = ("results.nc", "series.csv", "summary.json", MANIFEST)
 """The files of a result set (``CycleResult.write``)."""
 UNCONVERGED_DIR = "unconverged"
-STALE_PATTERNS = (".results.nc.*", ".series.csv.*", ".summary.json.*", f".{MANIFEST}.*", "*.html.tmp")
-"""Temporary files an interrupted write leaves (``_atomic``'s names; ``viz`` pages)."""
+STAGING = ".staging-"
+"""The prefix of the folder a set is written into before it is moved in (``_install``)."""
+STALE_PATTERNS = (".results.nc.*", ".series.csv.*", ".summary.json.*", f".{MANIFEST}.*", "*.html.tmp",
+                  f"{STAGING}*")
+"""Temporary files an interrupted write leaves (``_atomic``'s names; staging folders; ``viz`` pages)."""
+_FULL = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT}
+"""The device, the file size limit or the quota is full."""
+
+
+class folder_lock:
+    """An exclusive lock on the folder itself (``flock`` on its descriptor), held while a set is
+    written there: a second writer waits for the first instead of removing its files."""
+
+    def __init__(self, folder):
+        self.folder = folder
+
+    def __enter__(self):
+        import fcntl
+
+        self.fd = os.open(self.folder, os.O_RDONLY)
+        fcntl.flock(self.fd, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc):
+        os.close(self.fd)           # closing the descriptor releases the lock
+
+
+def _install(out_dir, files: dict) -> dict:
+    """Write ``files`` (name: bytes) and their manifest into a staging folder in ``out_dir``, then
+    move them in, the manifest last; return the paths. While they move, ``out_dir``'s manifest
+    names the staging folder (``finish_install`` completes the moves after a kill). A set that
+    cannot fit in the free space is not started; one that meets a full device all the same
+    (another writer) is removed, with the same message."""
+    import hashlib
+    import shutil
+
+    need = sum(len(d) for d in files.values()) + 2**16
+
+    def full(err):
+        return OSError(err, f"{out_dir}: no space left to write the result set ({need / 1e6:.3g} MB); the set "
+                            "there is untouched: free some space or give another --out")
+
+    if shutil.disk_usage(out_dir).free < need:
+        raise full(errno.ENOSPC)
+    stage = tempfile.mkdtemp(prefix=STAGING, dir=out_dir)
+    try:
+        for name, data in files.items():
+            _write_bytes(os.path.join(stage, name), data)
+        hashes = {name: hashlib.sha256(data).hexdigest() for name, data in files.items()}
+        _write_bytes(os.path.join(stage, MANIFEST), json.dumps(dict(complete=True, files=hashes), indent=2).encode())
+        os.chmod(stage, 0o755)
+    except BaseException as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        if isinstance(exc, OSError) and exc.errno in _FULL:
+            raise full(exc.errno) from None
+        raise
+    _atomic(out_dir, MANIFEST, lambda p: _dump_json(p, dict(complete=False, files={},
+                                                             installing=os.path.basename(stage))))
+    return _move_in(out_dir, stage)
+
+
+def _move_in(out_dir, stage) -> dict:
+    """Move a staged set's files into ``out_dir``, its manifest last, and remove the stage."""
+    paths = {}
+    for name in RESULT_FILES:
+        src, dst = os.path.join(stage, name), os.path.join(out_dir, name)
+        if os.path.exists(src):
+            os.replace(src, dst)
+        paths[name] = dst
+    os.rmdir(stage)
+    return paths
+
+
+def finish_install(out_dir):
+    """Complete the moves of a set whose write was killed while moving it in (its manifest names
+    the staging folder, which still holds the staged manifest); else nothing."""
+    try:
+        m = read_manifest(out_dir)
+    except ValueError:
+        return
+    stage = m.get("installing") if isinstance(m, dict) else None
+    if isinstance(stage, str) and stage.startswith(STAGING) and os.sep not in stage:
+        stage = os.path.join(out_dir, stage)
+        if os.path.exists(os.path.join(stage, MANIFEST)):
+            _move_in(out_dir, stage)
+
+
+def _write_bytes(path, data):
+    """Write ``data`` to ``path`` and sync it to the device, with the permissions of an ordinary
+    file."""
+    umask = os.umask(0)
+    os.umask(umask)
+    with open(path, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.chmod(path, 0o666 & ~umask)
 
 
 def json_safe(obj):
@@ -290,27 +403,38 @@ def file_sha256(path):
     return h.hexdigest()
 
 
-def _holds_converged(out_dir):
-    m = read_manifest(out_dir)
-    if m is None or not m.get("complete"):
-        return False
+def _keeps(out_dir):
+    """Whether a run that did not converge must go beside what ``out_dir`` holds: a whole
+    converged set, or a set that cannot be checked or no longer matches its manifest (edited
+    or damaged: it may be a converged one). Nothing, a set cut short or a whole unconverged
+    set is written over."""
     try:
-        with open(os.path.join(out_dir, "summary.json")) as f:
-            s = json.load(f)
-    except (OSError, ValueError):
+        m = read_manifest(out_dir)
+    except ValueError:
+        return True
+    if m is None or m.get("complete") is not True:
         return False
-    return bool(s.get("converged")) and not s.get("failed")
+    if set_problem(out_dir) is not None:
+        return True
+    with open(os.path.join(out_dir, "summary.json")) as f:
+        s = json.load(f)
+    return not isinstance(s, dict) or (s.get("converged") is not False and not s.get("failed"))
 
 
 def clean_stale(out_dir):
-    """Remove the temporary files an interrupted write left in ``out_dir``; return their names."""
+    """Remove the temporary files and staging folders an interrupted write left in ``out_dir``;
+    return their names."""
     import glob
+    import shutil
 
     gone = []
     for pat in STALE_PATTERNS:
         for p in glob.glob(os.path.join(glob.escape(out_dir), pat)):
             try:
-                os.remove(p)
+                if os.path.isdir(p):
+                    shutil.rmtree(p)
+                else:
+                    os.remove(p)
                 gone.append(os.path.basename(p))
             except OSError:
                 pass
@@ -318,7 +442,8 @@ def clean_stale(out_dir):
 
 
 def read_manifest(out_dir):
-    """The folder's manifest.json as a dict, or None where there is none."""
+    """The folder's manifest.json as a dict, or None where there is none; a manifest that is not
+    the writer's (not JSON, or ``files`` not a table of names and hashes) is a ValueError."""
     p = os.path.join(out_dir, MANIFEST)
     if not os.path.exists(p):
         return None
@@ -326,24 +451,46 @@ def read_manifest(out_dir):
         with open(p) as f:
             m = json.load(f)
     except (OSError, ValueError) as exc:
-        raise ValueError(f"{p}: unreadable manifest ({exc}); the result set is incomplete: run it again") from None
-    return m if isinstance(m, dict) else {}
+        raise ValueError(f"{p}: unreadable manifest ({exc}); the result set is incomplete: run the case again") from None
+    files = m.get("files") if isinstance(m, dict) else None
+    if not isinstance(files, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in files.items()):
+        raise ValueError(f"{p}: not a manifest this program wrote (no table of file hashes); the result set "
+                         "cannot be checked: run the case again")
+    return m
+
+
+def set_problem(out_dir, names=("results.nc", "series.csv", "summary.json")):
+    """Why ``out_dir`` is not a whole result set, or None: a manifest that says ``complete: true``
+    and lists ``names``, each present with the SHA-256 it lists."""
+    try:
+        m = read_manifest(out_dir)
+    except ValueError as exc:
+        return str(exc)
+    if m is None:
+        return f"{out_dir}/ has no manifest.json"
+    if m.get("complete") is not True:
+        return (f"its result set in {out_dir}/ was cut short while being written (manifest.json says incomplete); "
+                "run the case again")
+    for name in names:
+        p = os.path.join(out_dir, name)
+        want = m["files"].get(name)
+        if want is None or not os.path.exists(p):
+            return f"{p}: missing from its result set; run the case again"
+        if file_sha256(p) != want:
+            return f"{p}: does not match its manifest.json (changed or damaged since it was written); run the case again"
+    return None
 
 
 def verify_set(path):
-    """Check ``path`` (a results.nc) against the manifest beside it, where there is one: refuse a
-    set cut short or a file changed since it was written. A lone results.nc (no manifest) passes."""
+    """Check ``path`` (a results.nc) and the summary beside it against their manifest, where there
+    is one: refuse a set cut short or a file changed since it was written. A lone results.nc
+    (no manifest) passes."""
     folder, name = os.path.split(os.path.abspath(path))
-    m = read_manifest(folder)
-    if m is None:
+    if read_manifest(folder) is None:
         return
-    if not m.get("complete"):
-        raise ValueError(f"{path}: its result set in {folder}/ was cut short while being written (manifest.json "
-                         "says incomplete); run the case again")
-    want = m.get("files", {}).get(name)
-    if want is not None and file_sha256(path) != want:
-        raise ValueError(f"{path}: does not match its manifest.json (changed or damaged since it was written); "
-                         "run the case again")
+    problem = set_problem(folder, names=(name, "summary.json"))
+    if problem is not None:
+        raise ValueError(problem if problem.startswith(folder) else f"{path}: {problem}")
 
 
 def _attrs(name):
