@@ -801,3 +801,27 @@ def test_a_disk_that_fills_during_the_write_is_one_line_too(capsys, converged, s
     one_line_error(err, "no space left", "untouched")
     assert _set_bytes(out) == before and results.set_problem(str(out)) is None
     assert not [n for n in os.listdir(out) if n.startswith(".")]
+
+
+@pytest.mark.parametrize("var, value", [("p", np.nan), ("h_min", np.inf), ("P_c", -np.inf)])
+def test_non_finite_values_in_a_results_nc_are_refused_by_every_reader(capsys, converged, tmp_path, var, value):
+    """Item 6: a results.nc without its manifest (or rewritten since) holding NaN or infinity in
+    a variable the views use is refused by report, record and view, naming the variable, and
+    nothing is written."""
+    import xarray as xr
+
+    out = tmp_path / "out"
+    out.mkdir()
+    with xr.open_dataset(converged / "results.nc", engine="h5netcdf") as f:
+        ds = f.load()
+    a = ds[var].values.copy()
+    a.flat[a.size // 2] = value
+    ds[var] = (ds[var].dims, a, ds[var].attrs)
+    ds.to_netcdf(out / "results.nc", engine="h5netcdf")
+    for argv, made in ((["report", out / "results.nc", "--out", tmp_path / "figs"], "figs"),
+                       (["record", out / "results.nc", tmp_path / "r.rrd"], "r.rrd"),
+                       (["view", out / "results.nc", "--html", tmp_path / "v.html"], "v.html")):
+        rc, _, err = cli(capsys, *argv)
+        assert rc == 2, (argv, err)
+        one_line_error(err, f"{var} holds NaN or infinity")
+        assert not os.path.exists(tmp_path / made)

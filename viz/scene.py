@@ -91,6 +91,14 @@ def load_result(path) -> Result:
     n = ds["crank"].size
     if n == 0:
         raise ValueError(f"results file {path!r}: holds no crank steps")
+    for k in SERIES_USED + FIELDS + ("crank", "theta", "y"):
+        if k in ds and not np.isfinite(v := ds[k].values).all():
+            # a written run holds finite values only: this is damage the checksums missed (a
+            # file without its manifest) or a file edited since
+            bad = np.unravel_index(int(np.argmax(~np.isfinite(v))), v.shape)
+            where = f" at {float(ds['crank'].values[bad[0]]):g} deg" if ds[k].dims[:1] == ("crank",) else ""
+            raise ValueError(f"results file {path!r}: {k} holds NaN or infinity{where} (damaged, or not written by "
+                             "taichi-lube run)")
     return Result(ds, s, R, L, c)
 
 
