@@ -825,3 +825,69 @@ def test_non_finite_values_in_a_results_nc_are_refused_by_every_reader(capsys, c
         assert rc == 2, (argv, err)
         one_line_error(err, f"{var} holds NaN or infinity")
         assert not os.path.exists(tmp_path / made)
+
+
+# --------------------------------------------------------------------------- issue 41: servers
+
+def _view_server(converged):
+    proc = subprocess.Popen([sys.executable, "-m", "taichi_lube.cli", "view", str(converged / "results.nc")],
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    assert "serving the cycle at http://127.0.0.1:" in line, (line, proc.stderr.read() if proc.poll() else "")
+    return proc, int(line.split("http://127.0.0.1:")[1].split("/")[0])
+
+
+def _get(port, host, path="/static/", upgrade=False):
+    """The status of a GET to 127.0.0.1:port with the Host header ``host``."""
+    import http.client
+
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    headers = {"Host": host}
+    if upgrade:
+        headers.update({"Connection": "Upgrade", "Upgrade": "websocket", "Sec-WebSocket-Version": "13",
+                        "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ=="})
+    c.request("GET", path, headers=headers)
+    status = c.getresponse().status
+    c.close()
+    return status
+
+
+def test_the_viewer_answers_only_the_names_it_serves(converged):
+    """Item 10: a request whose Host is another DNS name (DNS rebinding) gets 403, the page and
+    the websocket upgrade alike; the loopback names are served."""
+    proc, port = _view_server(converged)
+    try:
+        assert _get(port, f"127.0.0.1:{port}") == 200
+        assert _get(port, f"localhost:{port}") == 200
+        assert _get(port, f"evil.example:{port}") == 403
+        assert _get(port, "evil.example", path="/", upgrade=True) == 403
+        assert _get(port, f"127.0.0.1:{port}", path="/", upgrade=True) == 101
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=20)
+
+
+def test_kill_9_of_view_takes_its_server_with_it(converged):
+    """Item 9: the server child (in its own session, so Ctrl-C reaches the command first) dies
+    with the command that started it, even by kill -9."""
+    proc, port = _view_server(converged)
+    kids = [p for p in _descendants(proc.pid) if p != proc.pid]
+    assert kids
+    proc.kill()
+    proc.wait(timeout=20)
+    t0 = time.time()
+    while time.time() - t0 < 20 and any(os.path.exists(f"/proc/{k}") and _alive(k) for k in kids):
+        time.sleep(0.2)
+    assert not any(os.path.exists(f"/proc/{k}") and _alive(k) for k in kids)
+    import socket
+
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", port), timeout=2).close()
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ")[1].split()[0] != "Z"        # a zombie has exited
+    except OSError:
+        return False

@@ -5,11 +5,37 @@ anyone on the network could read the results. This one binds the web server to `
 (default 127.0.0.1, this machine only) and the zmq command port to 127.0.0.1 always (it drives
 the scene). It prints ``zmq_url=`` and ``web_url=`` lines, as meshcat's does, and serves until
 terminated.
+
+It answers only requests addressed to a name it serves (``allowed_host``): a page elsewhere that
+points a DNS name at this machine (DNS rebinding) gets 403, page and websocket alike.
 """
 
 from __future__ import annotations
 
 import argparse
+
+
+LOOPBACK = ("localhost", "127.0.0.1", "::1")
+WILDCARDS = ("0.0.0.0", "::", "")
+
+
+def allowed_host(host_header_name, bound):
+    """Whether a request's Host name (port and IPv6 brackets off) is one this server serves:
+    loopback and the bound address; on a wildcard bind, also any IP literal and this machine's
+    own name, never another DNS name."""
+    import ipaddress
+    import socket
+
+    name = host_header_name.strip("[]").lower()
+    if name in LOOPBACK or name == bound.lower():
+        return True
+    if bound in WILDCARDS:
+        try:
+            ipaddress.ip_address(name)
+            return True
+        except ValueError:
+            return name in (socket.gethostname().lower(), socket.getfqdn().lower())
+    return False
 
 
 def main(argv=None):
@@ -47,6 +73,14 @@ def main(argv=None):
             if page is not None:        # the viewer's page with the overlay, before the static files
                 app.wildcard_router.rules.insert(0, tornado.routing.Rule(
                     tornado.routing.PathMatches(r"/static/(index\.html)?$"), Page))
+            find = app.find_handler
+
+            def guarded(request, **kw):
+                if not allowed_host(request.host_name, args.host):
+                    return app.get_handler_delegate(request, tornado.web.ErrorHandler, {"status_code": 403})
+                return find(request, **kw)
+
+            app.find_handler = guarded
             return app
 
     listen = tornado.web.Application.listen

@@ -167,7 +167,10 @@ def start_server(host="127.0.0.1", port=None, timeout=30.0, overlay=None):
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(overlay)
         cmd += ["--overlay", path]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
+    from .process import die_with_parent
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True,
+                            preexec_fn=die_with_parent())
     urls, t0 = {}, time.monotonic()
     while len(urls) < 2:
         line = proc.stdout.readline().decode("utf-8", "replace").strip()

@@ -200,9 +200,11 @@ def serve_web(path, host="127.0.0.1", web_port=None, grpc_port=None):
             return s.getsockname()[1]
 
     web, grpc = web_port or free(), grpc_port or free()
+    from .process import die_with_parent
+
     proc = subprocess.Popen([exe, str(path), "--serve-web", "--bind", host, "--port", str(grpc),
                              "--web-viewer-port", str(web)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=die_with_parent())
     shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
     shown = f"[{shown}]" if ":" in shown else shown
     return proc, f"http://{shown}:{web}/?url={quote(f'rerun+http://{shown}:{grpc}/proxy', safe='')}"
