@@ -79,6 +79,57 @@ def _runtime_args(p):
     p.add_argument("--threads", type=int, default=None, help="CPU threads for the kernels")
 
 
+def _host(flag):
+    """An address to serve on: an IP literal, ``localhost`` or this machine's name (a name that
+    needs a DNS lookup could hang, and binds nowhere useful)."""
+    def parse(text):
+        import ipaddress
+        import socket
+
+        t = str(text).strip()
+        try:
+            ipaddress.ip_address(t)
+            return t
+        except ValueError:
+            pass
+        if t.lower() in ("localhost", socket.gethostname().lower()):
+            return t
+        raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected an IP address (127.0.0.1 for this machine only, "
+                                         "0.0.0.0 for every interface), localhost or this machine's name")
+    return parse
+
+
+def _port(text):
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if not 1 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"--port {text!r}: expected a TCP port in 1..65535")
+    return v
+
+
+def _rerun_address(text):
+    """``--rerun``'s viewer address: ``rerun+http://HOST:PORT/proxy``, checked by a connection
+    attempt before any computing (a viewer that is not there made the run hang)."""
+    import socket
+    from urllib.parse import urlparse
+
+    if text == "spawn":                 # the flag alone (argparse passes its const through here)
+        return text
+    u = urlparse(text)
+    if u.scheme not in ("rerun+http", "rerun+https", "rerun") or not u.hostname or u.port is None:
+        raise argparse.ArgumentTypeError(f"--rerun {text!r}: expected a viewer's address, e.g. "
+                                         "rerun+http://127.0.0.1:9876/proxy, or no value to spawn a viewer")
+    try:
+        socket.create_connection((u.hostname, u.port), timeout=5).close()
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"--rerun {text!r}: no viewer answers at {u.hostname}:{u.port} "
+                                         f"({exc.strerror or exc}); start one with 'rerun', or give --rerun "
+                                         "alone to spawn it") from None
+    return text
+
+
 def _parser():
     p = argparse.ArgumentParser(prog="taichi-lube", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -88,7 +139,7 @@ def _parser():
     run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     run.add_argument("--rrd", default=None, metavar="FILE.rrd", help="also write a Rerun recording of the last cycle")
     run.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer, if installed")
-    run.add_argument("--rerun", nargs="?", const="spawn", default=None, metavar="ADDRESS",
+    run.add_argument("--rerun", nargs="?", const="spawn", default=None, metavar="ADDRESS", type=_rerun_address,
                      help="stream every step to Rerun while computing: a viewer's gRPC address "
                           "(rerun+http://127.0.0.1:9876/proxy), or none to spawn a viewer")
     _runtime_args(run)
@@ -99,7 +150,7 @@ def _parser():
                      help="scale of the drawn piston motion (200)")
     rec.add_argument("--spawn", action="store_true", help="open it in the Rerun viewer, if installed")
     rec.add_argument("--serve", action="store_true", help="then serve Rerun's web viewer with it (Ctrl-C to stop)")
-    rec.add_argument("--host", default="127.0.0.1", help="address the web viewer serves on with --serve "
+    rec.add_argument("--host", default="127.0.0.1", type=_host("--host"), help="address the web viewer serves on with --serve "
                      "(default 127.0.0.1, this machine only)")
     view = sub.add_parser("view", help="the cycle in a browser (Meshcat): serve it, or write a static page")
     view.add_argument("results", help="results.nc of a run")
@@ -107,10 +158,10 @@ def _parser():
     view.add_argument("--exaggeration", type=_finite("--exaggeration", positive=True), default=200.0,
                       help="scale of the drawn piston motion (200)")
     view.add_argument("--frames", type=_positive_int("--frames"), default=72, help="animation frames over the cycle (72)")
-    view.add_argument("--host", default="127.0.0.1",
+    view.add_argument("--host", default="127.0.0.1", type=_host("--host"),
                       help="address to serve on (default 127.0.0.1, this machine only; 0.0.0.0 exposes the "
                            "results to the network)")
-    view.add_argument("--port", type=_positive_int("--port"), default=None, help="web port (default: 7000 or the next free)")
+    view.add_argument("--port", type=_port, default=None, help="web port (default: 7000 or the next free)")
     rep = sub.add_parser("report", help="PNG figures of a saved result")
     rep.add_argument("results", help="results.nc of a run")
     rep.add_argument("--out", required=True, help="folder for the figures")

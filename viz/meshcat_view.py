@@ -169,22 +169,24 @@ def start_server(host="127.0.0.1", port=None, timeout=30.0, overlay=None):
         cmd += ["--overlay", path]
     from .process import die_with_parent
 
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True,
-                            preexec_fn=die_with_parent())
-    urls, t0 = {}, time.monotonic()
-    while len(urls) < 2:
-        line = proc.stdout.readline().decode("utf-8", "replace").strip()
-        if not line and proc.poll() is not None:
-            err = proc.stderr.read().decode("utf-8", "replace").strip().splitlines()
-            raise RuntimeError(f"the meshcat server on {host} did not start: {err[-1] if err else 'exited'}")
-        if "=" in line:
-            k, v = line.split("=", 1)
-            urls[k] = v
-        if time.monotonic() - t0 > timeout:
-            proc.kill()
-            raise RuntimeError(f"the meshcat server on {host} did not start within {timeout:g} s")
-    if overlay is not None:
-        os.remove(path)                 # read by the server before it printed its address
+    try:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True,
+                                preexec_fn=die_with_parent())
+        urls, t0 = {}, time.monotonic()
+        while len(urls) < 2:
+            line = proc.stdout.readline().decode("utf-8", "replace").strip()
+            if not line and proc.poll() is not None:
+                err = proc.stderr.read().decode("utf-8", "replace").strip().splitlines()
+                raise RuntimeError(f"the meshcat server on {host} did not start: {err[-1] if err else 'exited'}")
+            if "=" in line:
+                k, v = line.split("=", 1)
+                urls[k] = v
+            if time.monotonic() - t0 > timeout:
+                proc.kill()
+                raise RuntimeError(f"the meshcat server on {host} did not start within {timeout:g} s")
+    finally:
+        if overlay is not None and os.path.exists(path):
+            os.remove(path)             # read by the server before it printed its address; gone either way
     return proc, urls["zmq_url"], urls["web_url"]
 
 
