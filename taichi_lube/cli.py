@@ -396,9 +396,10 @@ def _serve_until_stopped(alive, stop, banner):
 def _warnings_shown_as(shown):
     """The case's warnings as one line each; others as Python shows them."""
     from .config import CaseWarning
+    from .errors import ResultWarning
 
     def show(message, category, filename, lineno, file=None, line=None):
-        if issubclass(category, CaseWarning):
+        if issubclass(category, (CaseWarning, ResultWarning)):
             print(f"taichi-lube: warning: {message}", file=sys.stderr)
         else:
             shown(message, category, filename, lineno, file, line)

@@ -21,3 +21,7 @@ class ConvergenceError(RuntimeError):
         self.iterations = iterations
         self.residual = residual
         self.tol = tol
+
+
+class ResultWarning(UserWarning):
+    """A result read back that did not converge or failed: the views show it, and mark it."""

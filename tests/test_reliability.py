@@ -915,3 +915,42 @@ def test_a_server_or_viewer_address_that_cannot_work_is_refused_at_once(converge
     assert time.perf_counter() - t0 < 30
     assert not os.path.exists(tmp_path / "r.rrd")
     assert set(glob.glob(os.path.join(tempfile.gettempdir(), "taichi-lube-overlay.*"))) <= before
+
+
+def test_an_unconverged_result_is_marked_in_every_view(capsys, unconverged, tmp_path, monkeypatch):
+    """Item 17: the report's figures, the page and the recording of a run that did not converge
+    say so, and the commands warn in one line; a converged one carries no mark."""
+    from viz import report as rep
+
+    out = tmp_path / "set"
+    unconverged.write(str(out))
+    nc = out / "results.nc"
+    titles = []
+    save = rep.save
+    monkeypatch.setattr(rep, "save", lambda fig, path: (save(fig, path), titles.append(
+        fig._suptitle.get_text() if fig._suptitle else ""))[0])
+    rc, _, err = cli(capsys, "report", nc, "--out", tmp_path / "figs")
+    assert rc == 0
+    one_line_error(err, "warning", "NOT CONVERGED", "not periodic")
+    assert titles and all(t.startswith("NOT CONVERGED: not periodic") for t in titles), titles
+    rc, _, _ = cli(capsys, "view", nc, "--html", tmp_path / "v.html")
+    assert rc == 0 and 'id="tl-warning"' in (tmp_path / "v.html").read_text()
+    rc, _, _ = cli(capsys, "record", nc, tmp_path / "r.rrd")
+    assert rc == 0
+    from rerun.chunk import RrdReader
+
+    texts = {}
+    for ch in RrdReader(str(tmp_path / "r.rrd")).stream().collect().stream():
+        b = ch.to_record_batch()
+        for col in b.schema.names:
+            if col.endswith(":text"):
+                v = b.column(col).to_pylist()[0]
+                texts[str(ch.entity_path)] = str(v[0] if isinstance(v, list) else v)
+    assert texts.get("/warning", "").startswith("NOT CONVERGED: not periodic"), texts.keys()
+    assert texts["/summary"].startswith("NOT CONVERGED")
+
+
+def test_a_converged_result_carries_no_mark(capsys, converged, tmp_path):
+    rc, _, err = cli(capsys, "view", converged / "results.nc", "--html", tmp_path / "v.html")
+    assert rc == 0 and "warning" not in err
+    assert "tl-warning" not in (tmp_path / "v.html").read_text()

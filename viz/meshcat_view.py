@@ -103,7 +103,11 @@ def overlay(res, frames, exaggeration, fps=24):
             "p_c_max_MPa": [round(float(v) / 1e6, 6) for v in res.series("p_c_max")[frames]]}
     style = ("position:absolute;left:12px;background:rgba(255,255,255,0.88);font:14px sans-serif;"
              "padding:8px 10px;border-radius:4px;color:#111;z-index:10")
-    return f"""
+    warning = ""
+    if res.warning:
+        warning = (f'<div id="tl-warning" style="{style};top:96px;color:#b00020;font-weight:bold;max-width:480px">'
+                   f"{_html.escape(res.warning)}</div>")
+    return warning + f"""
 <div id="tl-legend" style="{style};bottom:12px;width:260px">
   <div>skirt colour: film + contact pressure</div>
   <div style="height:14px;margin:4px 0;background:linear-gradient(to right, {stops})"></div>

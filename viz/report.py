@@ -9,6 +9,7 @@ lateral loads (film and contact), the friction forces, and maps of the total pre
 
 from __future__ import annotations
 
+import contextvars
 import os
 
 import numpy as np
@@ -31,10 +32,18 @@ def _pyplot():
     return plt
 
 
+_NOTE = contextvars.ContextVar("note", default=None)
+"""What every figure of the report in progress shows above it: its result's warning (not
+converged, failed), None for a converged run."""
+
+
 def save(fig, path):
     """Lay out, write and close a figure; return its path."""
     import matplotlib.pyplot as plt
 
+    note = _NOTE.get()
+    if note:
+        fig.suptitle(note, color="#b00020", fontsize=9, wrap=True)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -60,6 +69,14 @@ def curves(path, x, ys, xlabel, ylabel, title=""):
 def report(result, out_dir, angles=(360.0, 395.0, 450.0)):
     """Write the figures into ``out_dir``; return their paths."""
     res = load_result(result) if not hasattr(result, "ds") else result
+    token = _NOTE.set(res.warning)
+    try:
+        return _figures(res, out_dir, angles)
+    finally:
+        _NOTE.reset(token)
+
+
+def _figures(res, out_dir, angles):
     os.makedirs(out_dir, exist_ok=True)
     crank = res.crank
     om = res.summary["case"]["surface"]["waviness_amplitude"]

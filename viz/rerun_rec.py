@@ -100,9 +100,12 @@ def _write(res, path, exaggeration):
     crank = res.crank
     steps, (tl_name, tl_vals) = _timelines(crank)
     summary = dict(res.summary)
-    rec.log("summary", rr.TextDocument(json.dumps({k: v for k, v in summary.items() if k != "case"}, indent=2)
+    head = f"{res.warning}\n\n" if res.warning else ""
+    rec.log("summary", rr.TextDocument(head + json.dumps({k: v for k, v in summary.items() if k != "case"}, indent=2)
                                        + f"\n\nexaggeration of the motion: {exaggeration:g}x",
                                        media_type=rr.MediaType.TEXT), static=True)
+    if res.warning:
+        rec.log("warning", rr.TextLog(res.warning, level=rr.TextLogLevel.WARN), static=True)
     theta, y = res.ds["theta"].values, res.ds["y"].values
     idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn(tl_name, sequence=tl_vals)]
     for name, (entity, k) in SERIES.items():

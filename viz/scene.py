@@ -36,6 +36,17 @@ class Result:
     def series(self, name):
         return self.ds[name].values
 
+    @property
+    def warning(self) -> str | None:
+        """None for a converged run; else what every view shows of it, in one line: "NOT
+        CONVERGED" or "FAILED" and the run's own message."""
+        s = self.summary
+        if s.get("converged") is True and not s.get("failed"):
+            return None
+        what = "FAILED" if s.get("failed") else "NOT CONVERGED"
+        msg = " ".join(str(s.get("message") or "").split())
+        return f"{what}: {msg[:160]}{'...' if len(msg) > 160 else ''}" if msg else what
+
     def has_fields(self):
         return "p" in self.ds
 
@@ -99,7 +110,14 @@ def load_result(path) -> Result:
             where = f" at {float(ds['crank'].values[bad[0]]):g} deg" if ds[k].dims[:1] == ("crank",) else ""
             raise ValueError(f"results file {path!r}: {k} holds NaN or infinity{where} (damaged, or not written by "
                              "taichi-lube run)")
-    return Result(ds, s, R, L, c)
+    res = Result(ds, s, R, L, c)
+    if res.warning:
+        import warnings
+
+        from taichi_lube.errors import ResultWarning
+
+        warnings.warn(f"{path}: {res.warning}", ResultWarning, stacklevel=2)
+    return res
 
 
 def mirror(theta, field=None):

@@ -157,7 +157,7 @@ def _face_terms_ti(F: ti.template(), kind, f, i, j, axis: ti.template(), nb, at:
     else:
         g_up = F.g_in
         if kind == INFLOW:
-            g_up = _g_at(F, nb, j, at) if ti.static(axis == 0) else _g_at(F, i, nb, at)
+            g_up = _at(F.g, F.fixed, nb, j, at, 1.0) if ti.static(axis == 0) else _at(F.g, F.fixed, i, nb, at, 1.0)
         dR = f * g_up
     return dR, dB
 
@@ -172,27 +172,16 @@ p = g = 0, where R0 is the balance's constant part rc."""
 
 
 @ti.func
-def _p_at(F: ti.template(), i, j, at: ti.template()):
-    """p of node (i, j) in the state ``at``."""
+def _at(a: ti.template(), fixed: ti.template(), i, j, at: ti.template(), free: ti.template()):
+    """The value of the state field ``a`` (p or g) at node (i, j) in the state ``at``; ``free``:
+    its value on a free node in the source state (p 0, g 1)."""
     v = 0.0
     if ti.static(at == STATE):
-        v = F.p[i, j]
+        v = a[i, j]
     elif ti.static(at == SOURCE):
-        if F.fixed[i, j] != 0:
-            v = F.p[i, j]
-    return v
-
-
-@ti.func
-def _g_at(F: ti.template(), i, j, at: ti.template()):
-    """g of node (i, j) in the state ``at``."""
-    v = 0.0
-    if ti.static(at == STATE):
-        v = F.g[i, j]
-    elif ti.static(at == SOURCE):
-        v = 1.0
-        if F.fixed[i, j] != 0:
-            v = F.g[i, j]
+        v = free
+        if fixed[i, j] != 0:
+            v = a[i, j]
     return v
 
 
@@ -207,7 +196,7 @@ def node_cell_ti(F: ti.template(), i, j, px, py):
 @ti.func
 def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template(), at: ti.template()):
     """(R0, aP, bP) of node (i, j) from the neighbour values of the state ``at`` (``STATE``: the
-    current p, g; ``SOURCE``, ``ZERO``: see ``_p_at``): the pressure conductances aX = k_face
+    current p, g; ``SOURCE``, ``ZERO``: see ``STATE``): the pressure conductances aX = k_face
     inv_w / d, aP their sum, the Couette terms (``couette_axis_ti``) and the squeeze (bP +=
     c_now h, R0 += the older states' part; ``source`` False: without ``s0``)."""
     iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
@@ -218,8 +207,8 @@ def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template(), at: ti.
     sx = inv_wx * F.inv_dx
     sy = inv_wy * F.inv_dy
     aP = sx * (ke + kw) + sy * (kn + ks)
-    R0 = (sx * (ke * _p_at(F, ie, j, at) + kw * _p_at(F, iw, j, at))
-          + sy * (kn * _p_at(F, i, jn, at) + ks * _p_at(F, i, js, at)))
+    R0 = (sx * (ke * _at(F.p, F.fixed, ie, j, at, 0.0) + kw * _at(F.p, F.fixed, iw, j, at, 0.0))
+          + sy * (kn * _at(F.p, F.fixed, i, jn, at, 0.0) + ks * _at(F.p, F.fixed, i, js, at, 0.0)))
     if ti.static(source):
         R0 += F.s0[i, j]
     bP = F.sq[i, j]
