@@ -4,6 +4,7 @@ errors are one line on stderr with a non-zero exit, never a traceback."""
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 import time
@@ -300,13 +301,25 @@ def _check(args):
 
 
 def _run(args):
-    from . import load_config, simulate
+    from . import load_config
 
     case = load_config(args.case, **_overrides(args))       # Simulation checks the memory estimate
     out_dir = args.out or case.output.dir
+    made = not os.path.exists(out_dir)
     _writable_folder(out_dir)
-    if args.rrd:
-        _new_output(args.rrd, "--rrd", args.case)
+    try:
+        if args.rrd:
+            _new_output(args.rrd, "--rrd", args.case)
+        return _run_into(args, case, out_dir)
+    except BaseException:
+        if made and os.path.isdir(out_dir) and not os.listdir(out_dir):
+            os.rmdir(out_dir)           # made for this run, which wrote nothing there
+        raise
+
+
+def _run_into(args, case, out_dir):
+    from . import simulate
+
     update, close = _progress(args.quiet)
     t0 = time.perf_counter()
     if args.rerun:

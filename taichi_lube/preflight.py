@@ -10,6 +10,7 @@ what cannot fit (a 10^6 x 10^3 grid), not to plan a cluster.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -32,6 +33,32 @@ solver ``solid.compliance`` takes (CHOLMOD where scikit-sparse is installed): me
 factor (a shell's fill, about N^1.1 with CHOLMOD's nested dissection), time as the factor times
 the columns (N back-substitutions)."""
 FE_PEAK_NODES = 2993
+FE_PEAK_MESH = None
+"""The FE meshes' nodes at the calibration (73x41, the default layers and barrel extension):
+``fe_mesh_nodes`` of that case, found at the first estimate."""
+
+
+def fe_mesh_nodes(nt, ny, L, layers, extension):
+    """Vertices of the two FE shells (skirt and barrel) on an nt x ny surface grid: ``layers``
+    elements through each wall, the barrel ``extension`` [m] beyond each skirt edge at the film
+    spacing (``solid.compliance.fe_mesh``). The build grows with these, not with the surface."""
+    dy = L / max(ny - 1, 1)
+    ext = int(math.ceil(extension / dy - 1e-9)) if extension > 0 else 0
+    return (layers + 1) * nt * (ny + (ny + 2 * ext))
+
+
+def _fe_scale(case, nt_fe, ny_fe):
+    """The FE build's size relative to the calibration's: surface nodes, layers and extension."""
+    import dataclasses
+
+    from .case import Compliance
+
+    global FE_PEAK_MESH
+    co, L = case.compliance, case.skirt.length
+    if FE_PEAK_MESH is None:
+        ref = {f.name: f.metadata["spec"].default for f in dataclasses.fields(Compliance)}
+        FE_PEAK_MESH = fe_mesh_nodes(73, 41, 70e-3, ref["layers"], ref["liner_extension"])
+    return fe_mesh_nodes(nt_fe, ny_fe, L, co.layers, co.liner_extension) / FE_PEAK_MESH
 STEP_SECONDS = {"rigid": 3.7e-3, "elastic": 35e-3}
 """Time per crank step at 777 nodes (README's cycle benchmarks), growing as N^STEP_EXPONENT."""
 STEP_EXPONENT = 1.2
@@ -82,7 +109,7 @@ def estimate(case) -> Estimate:
         if "builtin" in (co.skirt, co.liner):
             fe = True
             peak, build, e_mem, e_time = FE_BUILD[fe_solver()]
-            r = n_fe / FE_PEAK_NODES
+            r = _fe_scale(case, nt_fe, ny_fe)
             mem = max(mem, BASE_BYTES + peak * r ** e_mem)
             fe_seconds = build * r ** e_time
     per_step = STEP_SECONDS["elastic" if nu.elastic else "rigid"] * (n / 777.0) ** STEP_EXPONENT
@@ -118,9 +145,17 @@ def check(case) -> Estimate:
     est = estimate(case)
     free = available_memory()
     if est.memory > free:
-        nu = case.numerics
+        nu, co = case.numerics, case.compliance
+        fe = ""
+        if est.fe_build:
+            from .solid.deformation import fe_grid
+
+            if _fe_scale(case, *fe_grid(case)) > 1.5 * (lambda g: g[0] * g[1])(fe_grid(case)) / FE_PEAK_NODES:
+                # the walls' layers or the barrel's extension, not the grid, make the FE model large
+                fe = (f" (the FE model of compliance.layers={co.layers} and liner_extension="
+                      f"{co.liner_extension * 1e3:g} mm makes most of it: fewer layers or a shorter extension)")
         raise ConfigError(f"numerics.grid_theta x grid_axial = {nu.grid_theta}x{nu.grid_axial}: needs "
-                          f"{est.describe()}, more than the {free / 1e9:.3g} GB free here; use a coarser grid"
+                          f"{est.describe()}, more than the {free / 1e9:.3g} GB free here{fe}; use a coarser grid"
                           + (", output.fields = false" if case.output.fields else "")
                           + (" or an exported compliance" if est.fe_build else ""))
     return est

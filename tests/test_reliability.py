@@ -954,3 +954,67 @@ def test_a_converged_result_carries_no_mark(capsys, converged, tmp_path):
     rc, _, err = cli(capsys, "view", converged / "results.nc", "--html", tmp_path / "v.html")
     assert rc == 0 and "warning" not in err
     assert "tl-warning" not in (tmp_path / "v.html").read_text()
+
+
+def test_the_memory_estimate_counts_the_fe_model_s_layers_and_extension(capsys):
+    """Item 15: a wall of 1000 layers or a barrel modelled 1 km beyond the skirt passed the
+    estimate (0.82 GB) and ran out of memory a minute later; refused now, naming the cause."""
+    for setting, word in (("compliance.layers=1000", "compliance.layers=1000"),
+                          ('compliance.liner_extension="1e6 mm"', "liner_extension=1e+06 mm")):
+        rc, _, err = cli(capsys, "check", "--set", setting)
+        assert rc == 2
+        one_line_error(err, "more than the", word)
+    rc, _, _ = cli(capsys, "check", "--set", "compliance.layers=2")
+    assert rc == 0
+
+
+@pytest.mark.parametrize("kind", ["npz", "mtx"])
+def test_an_imported_matrix_declaring_a_huge_shape_is_refused_before_loading(capsys, tmp_path, kind):
+    """Item 15: a 40000^2 .npz in a few kB (its header says so; loading it would need 12.8 GB)
+    and an .mtx declaring 200000^2 are refused from their headers, in seconds."""
+    import zipfile
+
+    nodes = tmp_path / "nodes.csv"
+    nodes.write_text("theta_rad,y_m\n0,0\n")
+    if kind == "npz":
+        path = tmp_path / "bomb.npz"
+        with zipfile.ZipFile(path, "w") as z:
+            with z.open("C.npy", "w") as f:
+                np.lib.format.write_array_header_1_0(f, {"descr": "<f8", "fortran_order": False,
+                                                         "shape": (40000, 40000)})
+                f.write(b"\0" * 64)
+            for name in ("theta.npy", "y.npy"):
+                with z.open(name, "w") as f:
+                    np.lib.format.write_array(f, np.zeros(40000))
+        shape = "40000 x 40000"
+    else:
+        path = tmp_path / "big.mtx"
+        path.write_text("%%MatrixMarket matrix coordinate real general\n200000 200000 1\n1 1 1.0\n")
+        shape = "200000 x 200000"
+    t0 = time.perf_counter()
+    rc, _, err = cli(capsys, "check", "--set", f'compliance.skirt="{path}"', "--set", f'compliance.skirt_nodes="{nodes}"')
+    assert rc == 2
+    one_line_error(err, "compliance.skirt", shape, "over the 20000 rows")
+    assert time.perf_counter() - t0 < 30
+
+
+def test_a_damaged_npz_is_a_one_line_error_not_an_internal_one(capsys, tmp_path):
+    """Item 19: a corrupt .npz was "internal error: BadZipFile" (exit 3)."""
+    path = tmp_path / "bad.npz"
+    path.write_bytes(b"PK\x03\x04 this is not a zip archive")
+    rc, _, err = cli(capsys, "check", "--set", f'compliance.skirt="{path}"')
+    assert rc == 2
+    one_line_error(err, "compliance.skirt", "not a readable .npz")
+
+
+def test_a_run_refused_before_it_writes_leaves_no_empty_output_folder(capsys, tmp_path):
+    """Item 15: the refused run left the --out folder it had made, empty."""
+    out = tmp_path / "new"
+    rc, _, err = cli(capsys, "run", "--set", "compliance.layers=1000", "--out", out, "--quiet")
+    assert rc == 2
+    one_line_error(err, "compliance.layers=1000")
+    assert not out.exists()
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    rc, _, _ = cli(capsys, "run", "--set", "compliance.layers=1000", "--out", kept, "--quiet")
+    assert rc == 2 and kept.is_dir()              # a folder the user made stays

@@ -303,6 +303,31 @@ def cached_shell_compliance(shell: Shell, theta, y, loaded=None, progress=None, 
 FORMATS = (".npz", ".mtx", ".csv")
 
 
+MAX_IMPORT_ROWS = 20000
+"""The most rows an imported compliance may have: 3.2 GB dense in float64 (the 145x81 film grid
+has 11,745 nodes)."""
+
+
+def _declared_shape(path, ext):
+    """The matrix shape a file declares, read from its header without loading it (a 12 MB .npz
+    can hold a 40000^2 matrix of zeros); None where it cannot be told (then the load decides)."""
+    import zipfile
+
+    import scipy.io
+
+    if ext == ".mtx":
+        return tuple(scipy.io.mminfo(path)[:2])
+    if ext == ".npz":
+        with zipfile.ZipFile(path) as z:
+            if "C.npy" not in z.namelist():
+                return None
+            with z.open("C.npy") as f:
+                version = np.lib.format.read_magic(f)
+                read = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+                return read[version](f)[0] if version in read else None
+    return None
+
+
 def read_matrix(path, nodes=None, key="compliance"):
     """Read an exported compliance matrix: ``(C [m/N], theta [rad], y [m])``.
 
@@ -315,12 +340,22 @@ def read_matrix(path, nodes=None, key="compliance"):
     ext = os.path.splitext(str(path))[1].lower()
     if ext not in FORMATS:
         raise ValueError(f"{key}={str(path)!r}: expected a {', '.join(FORMATS)} file")
-    if not os.path.exists(path):
-        raise ValueError(f"{key}={str(path)!r}: no such file")
+    import zipfile
+
+    from ..csvfile import input_file
+
+    input_file(path, f"{key}={str(path)!r}", 8 * MAX_IMPORT_ROWS ** 2 * 3)
+    try:
+        shape = _declared_shape(path, ext)
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError):
+        shape = None                    # a damaged header: the load below says what is wrong
+    if shape is not None and max(shape) > MAX_IMPORT_ROWS:
+        raise ValueError(f"{key}={str(path)!r}: declares a {' x '.join(str(n) for n in shape)} matrix, over the "
+                         f"{MAX_IMPORT_ROWS} rows an imported compliance may have; export it on the film grid")
     if ext == ".npz":
         try:
             f = np.load(path, allow_pickle=False)
-        except (ValueError, OSError, EOFError) as exc:
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
             raise ValueError(f"{key}={str(path)!r}: not a readable .npz of numeric arrays ({exc}); expected "
                              "C, theta, y saved with numpy.savez") from None
         if not hasattr(f, "files"):
@@ -401,15 +436,16 @@ def check_compliance(C, what="compliance"):
 
 
 def read_nodes(path, key="compliance_nodes"):
-    if not os.path.exists(path):
-        raise ValueError(f"{key}={str(path)!r}: no such file")
+    from ..csvfile import MAX_TABLE_BYTES, input_file
+
+    input_file(path, f"{key}={str(path)!r}", MAX_TABLE_BYTES)
     try:
         with open(path, encoding="utf-8") as f:
             header = [h.strip().lower() for h in f.readline().split(",")]
     except UnicodeDecodeError:
         raise ValueError(f"{key}={str(path)!r}: not UTF-8 text (a binary file?); expected a CSV 'theta_rad, y_m'") from None
     if header[:2] != ["theta_rad", "y_m"]:
-        raise ValueError(f"{key}={str(path)!r}: header {header!r}: expected 'theta_rad, y_m'")
+        raise ValueError(f"{key}={str(path)!r}: its header does not start with the columns 'theta_rad, y_m'")
     try:
         a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except ValueError as exc:
