@@ -304,6 +304,8 @@ def _run(args):
     from . import load_config
 
     case = load_config(args.case, **_overrides(args))       # Simulation checks the memory estimate
+    if args.out == "":
+        raise ValueError("--out '': expected a folder name (leave --out out for output.dir)")
     out_dir = args.out or case.output.dir
     made = not os.path.exists(out_dir)
     _writable_folder(out_dir)

@@ -124,7 +124,13 @@ def _read_toml(path):
     input_file(path, f"case file {path!r}", MAX_CASE_BYTES, ConfigError)
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
+            data = f.read()
+        if data.startswith(b"\xef\xbb\xbf"):
+            data = data[3:]             # a UTF-8 byte-order mark, as some Windows editors write
+        return tomllib.loads(data.decode("utf-8"))
+    except RecursionError:
+        raise ConfigError(f"case file {path!r}: nested too deeply to be a case file (tables or arrays within "
+                          "each other hundreds of levels down)") from None
     except FileNotFoundError:
         raise ConfigError(f"case file {path!r}: no such file") from None
     except tomllib.TOMLDecodeError as exc:

@@ -168,6 +168,8 @@ def load_sweep(path, progress=False) -> Sweep:
             raise SweepError(f"[sweep] {key}: empty list; give at least one value")
     n = design.pop("samples", None)
     seed = design.pop("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SweepError(f"[design] seed = {seed!r}: expected a whole number >= 0")
     ranges = {}
     for key, v in design.items():
         if key in grid:
@@ -197,21 +199,24 @@ def load_sweep(path, progress=False) -> Sweep:
         from tqdm import tqdm
 
         bar = tqdm(total=len(cases), desc="validating", unit="case", leave=False)
-    names = []
+    names, kept = [], []
     try:
         for over in cases:
             try:
-                names.append(case_key(load_config(base, **over)))
+                name = case_key(load_config(base, **over))
             except ConfigError as exc:
                 raise SweepError(f"case {over}: {exc}") from None
             except OSError as exc:
                 raise SweepError(f"case {over}: cannot read an input ({exc})") from None
+            if name not in names:       # 1000 and "1000 rpm" are one case, run once
+                names.append(name)
+                kept.append(over)
             if bar is not None:
                 bar.update(1)
     finally:
         if bar is not None:
             bar.close()
-    return Sweep(base, keys, cases, source=str(path), settings={"samples": n, "seed": seed}, names=tuple(names))
+    return Sweep(base, keys, tuple(kept), source=str(path), settings={"samples": n, "seed": seed}, names=tuple(names))
 
 
 # --------------------------------------------------------------------------- one case (on a worker)
@@ -277,7 +282,8 @@ def run_sweep(sweep: Sweep, out_dir, dask=None, workers=None, progress=True):
     todo = [(k, o) for k, o in keyed if not _done(os.path.join(out_dir, "cases", k))]
     failed = {}
     if todo:
-        client, cluster = _client(dask, workers)
+        # no more local workers than cases to run: each is a process with its own Taichi
+        client, cluster = _client(dask, min(workers or os.cpu_count() or 1, len(todo)))
         try:
             futures = [client.submit(run_case, sweep.base, o, os.path.abspath(out_dir), k, key=f"case-{k}", pure=False)
                        for k, o in todo]

@@ -1018,3 +1018,53 @@ def test_a_run_refused_before_it_writes_leaves_no_empty_output_folder(capsys, tm
     kept.mkdir()
     rc, _, _ = cli(capsys, "run", "--set", "compliance.layers=1000", "--out", kept, "--quiet")
     assert rc == 2 and kept.is_dir()              # a folder the user made stays
+
+
+@pytest.mark.parametrize("body, words", [
+    ("\ufeff[operating]\nrpm = 1200\n", None),                              # a BOM: read as the case
+    ("a = " + "[" * 2000 + "]" * 2000 + "\n", "nested too deeply"),
+])
+def test_case_files_with_a_bom_or_absurd_nesting(capsys, tmp_path, body, words):
+    """Item 19: a UTF-8 BOM failed at line 1; a deeply nested file said "maximum recursion
+    depth" without naming the file."""
+    f = tmp_path / "case.toml"
+    f.write_text(open(os.path.join(ROOT, "taichi_lube", "cases", "f8l413.toml")).read() if words is None else body,
+                 encoding="utf-8")
+    if words is None:
+        f.write_bytes(b"\xef\xbb\xbf" + f.read_bytes())
+    rc, out, err = cli(capsys, "check", f)
+    if words is None:
+        assert rc == 0, err
+    else:
+        assert rc == 2
+        one_line_error(err, str(f), words)
+
+
+def test_an_empty_out_is_refused(capsys, tmp_path):
+    rc, _, err = cli(capsys, "run", *QUICK, "--out", "", "--quiet")
+    assert rc == 2
+    one_line_error(err, "--out ''")
+
+
+def test_a_sweep_runs_one_case_once_and_no_more_workers_than_cases(tmp_path):
+    """Item 19: [1000, 1000, "1000 rpm"] ran one case three times, and --workers 6 on one case
+    started six workers; a seed that is not a whole number was an internal TypeError."""
+    from taichi_lube.sweep import SweepError, load_sweep
+
+    fixed = ('"numerics.crank_step" = [4]\n"numerics.grid_theta" = [19]\n"numerics.grid_axial" = [11]\n'
+             '"numerics.elastic" = [false]\n"numerics.periodic_tol" = [0.05]\n')
+    sw = tmp_path / "s.toml"
+    sw.write_text('[sweep]\n' + fixed + '"operating.rpm" = [1000, 1000, "1000 rpm"]\n')
+    s = load_sweep(sw)
+    assert len(s.cases) == 1 and len(s.names) == 1
+    bad = tmp_path / "b.toml"
+    bad.write_text('[design]\nsamples = 2\nseed = "abc"\n"operating.rpm" = [800, 1200]\n')
+    with pytest.raises(SweepError, match="seed = 'abc'"):
+        load_sweep(bad)
+    p = subprocess.run([sys.executable, "-c", "import sys\nfrom taichi_lube import sweep\nseen = []\n"
+                        "real = sweep._client\nsweep._client = lambda d, w: (seen.append(w), real(d, w))[1]\n"
+                        "r = sweep.run_sweep(sweep.load_sweep(sys.argv[1]), sys.argv[2], workers=6, progress=False)\n"
+                        "print(seen, r['ran'])", str(sw), str(tmp_path / "out")],
+                       env=ENV, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split("\n")[-2] == "[1] 1"

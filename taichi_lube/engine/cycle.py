@@ -175,7 +175,9 @@ class Stepper:
                 if not fresh:
                     J = None
                     continue
-                raise StepError(f"singular Jacobian of the equations of motion at {crank.deg:g} deg", crank.deg,
+                raise StepError(f"singular Jacobian of the equations of motion at {crank.deg:g} deg (the film and "
+                                "contact give no stiffness against one motion there); try a smaller "
+                                "numerics.crank_step or a tighter numerics.reynolds_tol", crank.deg,
                                 float(np.max(np.abs(pt.R)))) from None
             trial = self._line_search(x, pt, dx, fresh, admissible, state, crank)
             if trial is None:
@@ -226,8 +228,9 @@ class Stepper:
             lam *= 0.5
             if lam < T.GIVE_UP_STEP:
                 raise StepError(f"line search failed at {crank.deg:g} deg: every trial closed the gap"
-                                + (" or left the elastic film unsettled" if self.model.elastic else ""),
-                                crank.deg, float(r0))
+                                + (" or left the elastic film unsettled" if self.model.elastic else "")
+                                + "; try a smaller numerics.crank_step, or more clearance or skirt drop where "
+                                "the film closes", crank.deg, float(r0))
 
 
 class Simulation:
