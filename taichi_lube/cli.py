@@ -285,13 +285,13 @@ def _check(args):
     case = load_config(args.case, **_overrides(args))
     est = preflight.check(case)
     from .engine.gas import GasPressure
+    from .film.skirt import SkirtGrid
 
     GasPressure.from_case(case)         # the gas trace, as run builds it: its model's failures too
+    grid = SkirtGrid.from_case(case)    # the skirt's geometry and its tables, as run reads them
     if case.numerics.elastic:
-        from .film.skirt import SkirtGrid
         from .solid.deformation import imported
 
-        grid = SkirtGrid.from_case(case)
         for part in ("skirt", "liner"):
             imported(case, grid, part)
     print(f"{args.case or case.source}: ok ({case.operating.rpm:g} rpm, clearance {case.skirt.clearance * 1e6:g} um, "

@@ -113,6 +113,9 @@ def _si(key, value, dim):
         raise ConfigError(str(exc)) from None
 
 
+MAX_GAS_PRESSURE = 100e6
+"""The highest cylinder pressure accepted in a measured trace [Pa] (diesels peak at 15 to 25 MPa)."""
+
 MAX_COMPRESSION = 50.0
 """The largest compression ratio accepted (diesels run 14 to 23, HCCI research engines to 40)."""
 
@@ -484,4 +487,7 @@ def read_pressure_csv(path, key="operating.gas_pressure"):
                           "cover the 720 deg cycle with samples at most 10 deg apart")
     if np.any(p < 0):
         raise ConfigError(f"{key}={path!r}: negative absolute pressure in row {int(np.argmax(p < 0)) + 2}")
+    if p.max() > MAX_GAS_PRESSURE:
+        raise ConfigError(f"{key}={path!r}: {p.max() / 1e6:.3g} MPa in row {int(np.argmax(p)) + 2}, above the "
+                          f"{MAX_GAS_PRESSURE / 1e6:g} MPa a cylinder holds; check the pressure column's unit")
     return deg, p

@@ -35,6 +35,11 @@ MAX_ORDER = 12
 """Highest Fourier order of the bore distortion (what FE bore-distortion exports give)."""
 
 
+MAX_SHAPE = 1e-3
+"""The largest drop, distortion or thermal growth accepted [m]: skirt profiles drop tens of
+micrometres, and 1 mm is 30 times a usual clearance."""
+
+
 class GeometryError(ValueError):
     """A geometry table or setting that cannot be used; the message names the key and the file."""
 
@@ -79,6 +84,13 @@ def from_case(case, theta, y) -> Geometry:
     R = case.R
     g_s = th.skirt_expansion * R * (T_s - th.reference_temperature)
     g_b = th.bore_expansion * (R + sk.clearance) * (T_b - th.reference_temperature)
+    for what, keys, a in (("the skirt's drop", "skirt.profile, profile_table, ovality, ovality_table", drop),
+                          ("the bore's distortion", "bore.distortion", bore),
+                          ("the thermal growth", "[thermal]", np.concatenate([g_s, g_b]))):
+        if not np.abs(a).max() <= MAX_SHAPE:
+            raise GeometryError(f"{keys}: {what} reaches {np.abs(a).max() * 1e3:.3g} mm, beyond the "
+                                f"{MAX_SHAPE * 1e3:g} mm a skirt's shape or a bore's can mean; expected drops of "
+                                "micrometres to tens of micrometres")
     return Geometry(drop, bore, g_s, g_b, window_mask(sk.windows, theta, y))
 
 
@@ -132,6 +144,9 @@ def read_columns(path, key, columns, optional=()):
     if bad.any():
         raise GeometryError(f"{where}: NaN or infinite value in row {int(np.argmax(bad)) + 2}")
     out = [data[:, i] * f + off for i, (f, off) in enumerate(scales)]
+    for (name, dim), col in zip(spec, out):
+        if dim == "temperature" and (col < -273.15).any():
+            raise GeometryError(f"{where}: column {name} goes below absolute zero in row {int(np.argmax(col < -273.15)) + 2}")
     return out + [None] * (len(columns) + len(optional) - n)
 
 

@@ -1068,3 +1068,21 @@ def test_a_sweep_runs_one_case_once_and_no_more_workers_than_cases(tmp_path):
                        env=ENV, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     assert p.stdout.split("\n")[-2] == "[1] 1"
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda d: ["--set", 'skirt.relief_start="0 deg"', "--set", 'skirt.relief_end="180 deg"'], "film nodes"),
+    (lambda d: ["--set", 'skirt.profile=["1e300 um"]'], "beyond the 1 mm"),
+    (lambda d: ["--set", f'operating.gas_pressure="{d}/gas.csv"'], "above the 100 MPa"),
+    (lambda d: ["--set", f'thermal.skirt_temperature_table="{d}/t.csv"'], "below absolute zero"),
+])
+def test_impossible_geometry_and_tables_are_refused_by_check(capsys, tmp_path, make, words):
+    """Item 13: a relief covering the skirt (no film, yet p_h,max 10.7 MPa), a profile drop of
+    1e300 um, a gas trace at 1e300 MPa and a temperature table at -500 degC passed check."""
+    deg = np.arange(0, 720, 5)
+    (tmp_path / "gas.csv").write_text("crank_deg,pressure_MPa\n" + "".join(f"{d},{1e300 if d == 360 else 0.1}\n"
+                                                                           for d in deg))
+    (tmp_path / "t.csv").write_text("height_mm,temperature_degC\n0,150\n70,-500\n")
+    rc, _, err = cli(capsys, "check", *make(tmp_path))
+    assert rc == 2
+    one_line_error(err, words)

@@ -62,7 +62,12 @@ class SkirtGrid:
         wy[[0, -1]] *= 0.5
         area = case.R * np.outer(wt, wy)
         geo = geometry.from_case(case, theta, y)
-        return cls(theta, y, case.R, sk.length, geo.gap, relief | geo.windows, area, geo)
+        dry = relief | geo.windows
+        if (~dry).sum() < 3 * ny:
+            raise geometry.GeometryError(
+                f"skirt.relief_start/relief_end and skirt.windows: leave {int((~dry).sum())} of {dry.size} film nodes "
+                "on the skirt; expected a skirt that carries a film (less relief, smaller windows)")
+        return cls(theta, y, case.R, sk.length, geo.gap, dry, area, geo)
 
     def thickness(self, c, e_t, e_b):
         """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(theta, y) (docs/model.md eq. 4,
