@@ -416,8 +416,13 @@ def _warnings_shown_as(shown):
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, (CaseWarning, ResultWarning)):
             print(f"taichi-lube: warning: {message}", file=sys.stderr)
+        elif issubclass(category, (DeprecationWarning, PendingDeprecationWarning)):
+            shown(message, category, filename, lineno, file, line)      # for developers; hidden by default
         else:
-            shown(message, category, filename, lineno, file, line)
+            # a library's warning, as one line, without the source line it came from
+            first = str(message).strip().splitlines()[0] if str(message).strip() else ""
+            print(f"taichi-lube: warning: {category.__name__}: {first} ({os.path.basename(filename)}:{lineno})",
+                  file=sys.stderr)
     return show
 
 

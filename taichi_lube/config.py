@@ -389,6 +389,18 @@ def _check_tolerances(out, raw):
     for k in ("reynolds_tol", "newton_tol", "periodic_tol", "elastic_tol"):
         if not 0 < nu[k] < 1:
             raise ConfigError(f"numerics.{k}={nu[k]!r}: expected a number in (0, 1)")
+    from .engine.tolerances import ELASTIC_REYNOLDS_FACTOR
+
+    # a film residual cannot fall below round-off, up to about 1e-16 N^2 relative on an N-node
+    # side; refused well below that (a hundredth: the bound is rough, and only tolerances no
+    # solve can reach are refused). An elastic run's film solves run ELASTIC_REYNOLDS_FACTOR
+    # tighter than reynolds_tol.
+    floor = 1e-18 * max(nu["grid_theta"], nu["grid_axial"]) ** 2 / (ELASTIC_REYNOLDS_FACTOR if nu["elastic"] else 1.0)
+    if nu["reynolds_tol"] < floor:
+        raise ConfigError(f"numerics.reynolds_tol={nu['reynolds_tol']:g}: below the round-off floor of the film "
+                          f"solves on a {nu['grid_theta']}x{nu['grid_axial']} grid (about {floor:.2g}"
+                          f"{', the elastic coupling solving 1000 times tighter' if nu['elastic'] else ''}); expected "
+                          f"at least {floor:.2g}")
     if not 0 <= nu["contact_threshold"] < 1:
         raise ConfigError(f"numerics.contact_threshold={nu['contact_threshold']!r}: expected a fraction in [0, 1)")
     if not 0 < nu["contact_patch"] <= sk["length"]:

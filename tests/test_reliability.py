@@ -1086,3 +1086,45 @@ def test_impossible_geometry_and_tables_are_refused_by_check(capsys, tmp_path, m
     rc, _, err = cli(capsys, "check", *make(tmp_path))
     assert rc == 2
     one_line_error(err, words)
+
+
+def test_a_film_tolerance_below_round_off_is_refused_with_the_reason(capsys):
+    """Item 19: reynolds_tol = 1e-15 failed in the run, blaming "h, U and the edges"."""
+    rc, _, err = cli(capsys, "check", "--set", "numerics.reynolds_tol=1e-15")
+    assert rc == 2
+    one_line_error(err, "numerics.reynolds_tol=1e-15", "round-off floor", "37x21")
+    rc, _, _ = cli(capsys, "check", "--set", "numerics.reynolds_tol=1e-9")
+    assert rc == 0
+
+
+@pytest.mark.parametrize("kind", ["complex", "text", "collinear"])
+def test_an_imported_matrix_that_is_not_a_real_compliance_names_its_key(capsys, tmp_path, kind):
+    """Items 13 and 19: a complex compliance lost its imaginary part silently; a string-valued C
+    named no key; collinear nodes dumped Qhull's output."""
+    th, y = _coarse_nodes()
+    C = _spd(th, y)
+    if kind == "complex":
+        C = C + 1j * 1e-12
+    elif kind == "text":
+        C = np.array([["a"] * 3] * 3)
+        th, y = th[:3], y[:3]
+    else:
+        y = np.zeros_like(y)                         # every node on one line
+    path = tmp_path / "C.npz"
+    np.savez(path, C=C, theta=th, y=y)
+    rc, _, err = cli(capsys, "check", "--set", f'compliance.skirt="{path}"')
+    assert rc == 2
+    words = {"complex": "complex entries", "text": "numeric arrays", "collinear": "span no area"}[kind]
+    one_line_error(err, "compliance.skirt", words)
+
+
+def test_a_library_warning_is_one_line_without_its_source(capsys):
+    """Item 19: RuntimeWarnings reached stderr with the source line that raised them."""
+    import warnings
+
+    from taichi_lube.cli import _warnings_shown_as
+
+    show = _warnings_shown_as(warnings.showwarning)
+    show(RuntimeWarning("invalid value encountered in divide\n  x = a / b"), RuntimeWarning, "/x/y/solver.py", 12)
+    err = capsys.readouterr().err
+    assert err == "taichi-lube: warning: RuntimeWarning: invalid value encountered in divide (solver.py:12)\n"

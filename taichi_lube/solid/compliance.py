@@ -387,8 +387,14 @@ def read_matrix(path, nodes=None, key="compliance"):
             except ValueError as exc:
                 raise ValueError(f"{key}={str(path)!r}: not a numeric CSV matrix ({exc})") from None
         theta, y = read_nodes(nodes, key=f"{key}_nodes")
-    C = np.asarray(C, float)
-    theta, y = np.asarray(theta, float).ravel(), np.asarray(y, float).ravel()
+    if any(np.iscomplexobj(a) for a in (C, theta, y)):
+        raise ValueError(f"{key}={str(path)!r}: complex entries; a compliance is real (its imaginary part would be "
+                         "dropped)")
+    try:
+        C = np.asarray(C, float)
+        theta, y = np.asarray(theta, float).ravel(), np.asarray(y, float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"{key}={str(path)!r}: C, theta and y must be numeric arrays (found text or objects)") from None
     if C.ndim != 2 or C.shape[0] != C.shape[1]:
         raise ValueError(f"{key}={str(path)!r}: expected a square matrix, got shape {C.shape}")
     if not (theta.size == y.size == C.shape[0]):
@@ -490,7 +496,13 @@ def interpolation_matrix(src_theta, src_y, dst_theta, dst_y, R, L, key="complian
                          f"lies outside the skirt (theta in [0, 180] deg, y in [0, {L * 1e3:g}] mm)")
     src = np.column_stack([R * src_theta, src_y])
     dst = np.column_stack([R * np.asarray(dst_theta).ravel(), np.asarray(dst_y).ravel()])
-    tri = Delaunay(src)
+    from scipy.spatial import QhullError
+
+    try:
+        tri = Delaunay(src)
+    except QhullError:
+        raise ValueError(f"{key}: the matrix's {src.shape[0]} nodes span no area of the skirt (collinear or "
+                         "repeated); the nodes must cover the skirt in theta and y") from None
     s = tri.find_simplex(dst, tol=1e-12)
     if np.any(s < 0):
         k = int(np.argmax(s < 0))
