@@ -89,12 +89,10 @@ def _host(flag):
 
         t = str(text).strip()
         try:
-            ipaddress.ip_address(t)
-            return t
+            return str(ipaddress.ip_address(t))
         except ValueError:
-            pass
-        if t.lower() in ("localhost", socket.gethostname().lower()):
-            return t
+            if t.lower() in ("localhost", socket.gethostname().lower()):
+                return t
         raise argparse.ArgumentTypeError(f"{flag} {text!r}: expected an IP address (127.0.0.1 for this machine only, "
                                          "0.0.0.0 for every interface), localhost or this machine's name")
     return parse
