@@ -581,7 +581,8 @@ def test_an_input_that_is_not_a_regular_file_is_refused_at_once(tmp_path, what):
             f.truncate(65 * 2**20)             # sparse: 65 MiB on paper, nothing on disk
     expect = {"fifo": "not a regular file", "device": "not a regular file", "folder": "is a folder",
               "huge": "MiB"}[what]
-    for argv in (["check", str(path)], ["check", "--set", f'operating.gas_pressure="{path}"']):
+    for argv in (["check", str(path)], ["check", "--set", f'operating.gas_pressure="{path}"'],
+                 ["tribometer", str(path), "--angle", "20"]):
         t0 = time.perf_counter()
         p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", *argv], env=ENV, capture_output=True, text=True,
                            timeout=120)

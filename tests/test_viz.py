@@ -400,3 +400,25 @@ def test_run_rerun_without_a_display_says_what_to_do(tmp_path):
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "could not start" in lines[0] and "--rrd" in lines[0], p.stderr
     assert not os.path.exists(tmp_path / "out" / "results.nc")
+
+
+def test_kill_9_of_record_serve_takes_rerun_s_server_with_it(result_nc, tmp_path):
+    """Issue 41, item 9: the rerun web server (a native child in its own session) dies with the
+    command that started it, even by kill -9."""
+    from test_reliability import _alive, _descendants
+
+    _, nc = result_nc
+    p = subprocess.Popen([sys.executable, "-u", "-m", "taichi_lube.cli", "record", nc, str(tmp_path / "c.rrd"),
+                          "--serve"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    line, t0 = "", time.time()
+    while "serving the recording at" not in line and time.time() - t0 < 60:
+        line = p.stdout.readline()
+    assert "serving the recording at" in line, p.stderr.read() if p.poll() is not None else ""
+    kids = [k for k in _descendants(p.pid) if k != p.pid]
+    assert kids
+    p.kill()
+    p.wait(timeout=20)
+    t0 = time.time()
+    while time.time() - t0 < 20 and any(_alive(k) for k in kids):
+        time.sleep(0.2)
+    assert not any(_alive(k) for k in kids)
