@@ -348,7 +348,7 @@ def _run_into(args, case, out_dir):
         record(paths["results.nc"], args.rrd, spawn=args.spawn)
     if not args.quiet:
         print(f"taichi-lube: {case.source} at {case.operating.rpm:g} rpm, "
-              f"{time.perf_counter() - t0:.1f} s, results in {out_dir}/")
+              f"{time.perf_counter() - t0:.1f} s, results in {os.path.join(out_dir, '')}")
         print(_table(summary))
     if result.failed or not result.converged:
         print(f"taichi-lube: error: {result.message} (what was computed is in {paths['results.nc']})",
@@ -455,6 +455,8 @@ def _record(args):
 def _report(args):
     from viz.report import report
 
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise OSError(f"--out {args.out!r}: exists and is not a folder")
     for path in report(args.results, args.out, angles=args.angles):
         print(path)
     return 0

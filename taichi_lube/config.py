@@ -20,7 +20,7 @@ import numpy as np
 
 from .case import REQUIRED, SCHEMA, SECTIONS, Case, Spec
 from .csvfile import MAX_TABLE_BYTES, input_file, read_rows
-from .units import to_si
+from .units import UNITS, to_si
 
 try:
     import tomllib
@@ -124,6 +124,10 @@ MAX_CASE_BYTES = 2**20
 
 
 def _read_toml(path):
+    if not os.path.exists(path) and str(path) in UNITS:
+        # "--set skirt.clearance=30 um" unquoted: the shell split off the unit
+        raise ConfigError(f"case file {path!r}: no such file; a value with a unit needs quotes around the whole "
+                          f"setting, e.g. --set 'skirt.clearance=30 {path}'")
     input_file(path, f"case file {path!r}", MAX_CASE_BYTES, ConfigError)
     try:
         with open(path, "rb") as f:
@@ -291,6 +295,13 @@ def _shown(raw, dotted, v):
     return repr(body[key]) if key in body else f"{v:g}"
 
 
+def _raw_value(raw, dotted):
+    """The value as the user wrote it (None where it was not written)."""
+    sec, key = dotted.split(".")
+    body = raw.get(sec, {})
+    return body.get(key) if isinstance(body, dict) else None
+
+
 def _positive(out, raw, dotted, allow_zero=False):
     sec, key = dotted.split(".")
     v = out[sec][key]
@@ -345,7 +356,9 @@ def _check_engine(out, raw):
         raise ConfigError(f"skirt.profile_center={sk['profile_center']:g}: expected a fraction of the skirt's length "
                           "in [0, 1]")
     if sk["clearance"] >= e["bore"] / 20:
-        raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m")
+        raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m"
+                          + ("; a bare number is in metres: write the unit, e.g. \"30 um\""
+                             if isinstance(_raw_value(raw, "skirt.clearance"), (int, float)) else ""))
     if not 0.0 <= sk["relief_start"] < sk["relief_end"] <= 180.0:
         raise ConfigError(f"skirt.relief_start/relief_end=({sk['relief_start']:g}, {sk['relief_end']:g}) deg: "
                           "expected 0 <= start < end <= 180")

@@ -1129,3 +1129,28 @@ def test_a_library_warning_is_one_line_without_its_source(capsys):
     show(RuntimeWarning("invalid value encountered in divide\n  x = a / b"), RuntimeWarning, "/x/y/solver.py", 12)
     err = capsys.readouterr().err
     assert err == "taichi-lube: warning: RuntimeWarning: invalid value encountered in divide (solver.py:12)\n"
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["check", "--set", "skirt.clearance=30"], 'write the unit, e.g. "30 um"'),
+    (["check", "--set", "skirt.clearance=30", "um"], "needs quotes around the whole setting"),
+    (["view", "{tmp}"], "is a folder; expected its results.nc"),
+    (["report", "{nc}", "--out", "{tmp}/file.txt"], "exists and is not a folder"),
+])
+def test_a_new_user_s_slips_get_the_message_that_helps(capsys, converged, tmp_path, argv, words):
+    """What a first user tried (a fresh-eyed trial of the README): each is one line that says
+    what to do, not a wrong or raw message."""
+    (tmp_path / "file.txt").write_text("x")
+    rc, _, err = cli(capsys, *[a.format(tmp=tmp_path, nc=converged / "results.nc") for a in argv])
+    assert rc == 2
+    one_line_error(err, words)
+
+
+def test_no_progress_bar_where_nobody_watches():
+    """The README promises the build's bar only on a terminal (a Python caller's log got empty bars)."""
+    from taichi_lube.solid.deformation import _progress_bar
+
+    assert not sys.stderr.isatty()
+    assert _progress_bar("compliance", True) is None
+    seen = []
+    assert _progress_bar("compliance", lambda d, t: seen.append(d)) is not None       # a callback still is

@@ -75,7 +75,8 @@ def load_result(path) -> Result:
 
     path = str(path)
     if not os.path.isfile(path):
-        raise ValueError(f"results file {path!r}: no such file")
+        raise ValueError(f"results file {path!r}: " + ("is a folder; expected its results.nc" if os.path.isdir(path)
+                                                        else "no such file"))
     verify_set(path)
     try:
         with xr.open_dataset(path, engine="h5netcdf") as f:

@@ -392,7 +392,9 @@ class _Bar:
 
 
 def _progress_bar(desc, progress):
-    if progress is True:
+    import sys
+
+    if progress is True and sys.stderr.isatty():        # a bar only where someone watches
         return _Bar(desc)
     if callable(progress):
         return progress
