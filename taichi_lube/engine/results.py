@@ -224,8 +224,8 @@ class CycleResult:
         next write there finishes them first. One writer at a time holds the folder (a lock on
         it). A run that did not converge never replaces a converged set, nor one that no longer
         matches its manifest (``_keeps``): it goes to ``out_dir/unconverged/`` instead
-        (``"kept"`` then names the folder kept). Stale files
-        of an interrupted write are removed first.
+        (``"kept"`` then names the folder kept). Stale files of an interrupted write are removed
+        first.
         """
         os.makedirs(out_dir, exist_ok=True)
         with folder_lock(out_dir):
