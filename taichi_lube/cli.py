@@ -245,8 +245,6 @@ def _table(summary):
 def _new_output(path, flag, *inputs):
     """Refuse an output file that is one of the ``inputs`` or a file of a result set (a folder
     with a manifest): writing it would overwrite the result it is made from, or another."""
-    import os
-
     from .engine.results import MANIFEST, RESULT_FILES
 
     real = os.path.realpath(path)
@@ -258,14 +256,18 @@ def _new_output(path, flag, *inputs):
                          "name a file outside it")
 
 
+def _not_a_file(out_dir, flag="--out"):
+    """Refuse an output folder that is an existing file."""
+    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+        raise OSError(f"{flag} {out_dir!r}: exists and is not a folder")
+
+
 def _writable_folder(out_dir, flag="--out"):
     """Make sure ``out_dir`` is (or can be made) a folder this process can write into, before any
     computing: an existing file or a read-only folder is refused now, not after the run."""
-    import os
     import tempfile
 
-    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
-        raise OSError(f"{flag} {out_dir!r}: exists and is not a folder")
+    _not_a_file(out_dir, flag)
     try:
         os.makedirs(out_dir, exist_ok=True)
         fd, probe = tempfile.mkstemp(prefix=".write-test.", dir=out_dir)
@@ -455,8 +457,7 @@ def _record(args):
 def _report(args):
     from viz.report import report
 
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise OSError(f"--out {args.out!r}: exists and is not a folder")
+    _not_a_file(args.out)               # made by report itself, once the result is read and checked
     for path in report(args.results, args.out, angles=args.angles):
         print(path)
     return 0

@@ -33,9 +33,6 @@ solver ``solid.compliance`` takes (CHOLMOD where scikit-sparse is installed): me
 factor (a shell's fill, about N^1.1 with CHOLMOD's nested dissection), time as the factor times
 the columns (N back-substitutions)."""
 FE_PEAK_NODES = 2993
-FE_PEAK_MESH = None
-"""The FE meshes' nodes at the calibration (73x41, the default layers and barrel extension):
-``fe_mesh_nodes`` of that case, found at the first estimate."""
 
 
 def fe_mesh_nodes(nt, ny, L, layers, extension):
@@ -48,17 +45,18 @@ def fe_mesh_nodes(nt, ny, L, layers, extension):
 
 
 def _fe_scale(case, nt_fe, ny_fe):
-    """The FE build's size relative to the calibration's: surface nodes, layers and extension."""
+    """The FE build's size relative to the calibration's (73x41 on the default case's 70 mm
+    skirt, with the default layers and barrel extension): surface nodes, layers and extension."""
     import dataclasses
 
     from .case import Compliance
 
-    global FE_PEAK_MESH
-    co, L = case.compliance, case.skirt.length
-    if FE_PEAK_MESH is None:
-        ref = {f.name: f.metadata["spec"].default for f in dataclasses.fields(Compliance)}
-        FE_PEAK_MESH = fe_mesh_nodes(73, 41, 70e-3, ref["layers"], ref["liner_extension"])
-    return fe_mesh_nodes(nt_fe, ny_fe, L, co.layers, co.liner_extension) / FE_PEAK_MESH
+    ref = {f.name: f.metadata["spec"].default for f in dataclasses.fields(Compliance)}
+    co = case.compliance
+    return (fe_mesh_nodes(nt_fe, ny_fe, case.skirt.length, co.layers, co.liner_extension)
+            / fe_mesh_nodes(73, 41, 70e-3, ref["layers"], ref["liner_extension"]))
+
+
 STEP_SECONDS = {"rigid": 3.7e-3, "elastic": 35e-3}
 """Time per crank step at 777 nodes (README's cycle benchmarks), growing as N^STEP_EXPONENT."""
 STEP_EXPONENT = 1.2
@@ -150,7 +148,8 @@ def check(case) -> Estimate:
         if est.fe_build:
             from .solid.deformation import fe_grid
 
-            if _fe_scale(case, *fe_grid(case)) > 1.5 * (lambda g: g[0] * g[1])(fe_grid(case)) / FE_PEAK_NODES:
+            nt_fe, ny_fe = fe_grid(case)
+            if _fe_scale(case, nt_fe, ny_fe) > 1.5 * nt_fe * ny_fe / FE_PEAK_NODES:
                 # the walls' layers or the barrel's extension, not the grid, make the FE model large
                 fe = (f" (the FE model of compliance.layers={co.layers} and liner_extension="
                       f"{co.liner_extension * 1e3:g} mm makes most of it: fewer layers or a shorter extension)")
