@@ -3,7 +3,9 @@
 Figures (file names are the keys of ``FIGURES``, plus one pressure map per chosen angle):
 minimum film against crank angle (with the waviness amplitude), the eccentricities, the
 lateral loads (film and contact), the friction forces, and maps of the total pressure over
-(theta, y) at chosen crank angles; where the run has contact, ``MIXED_FIGURES`` too. Other studies can draw their comparisons with
+(theta, y) at chosen crank angles; ``slap.png`` (the pin's lateral speed and the kinetic energy
+of the secondary motion, each change of side's impact marked) where the result has its series;
+where the run has contact, ``MIXED_FIGURES`` too. Other studies can draw their comparisons with
 ``curves(...)``.
 """
 
@@ -96,6 +98,8 @@ def _figures(res, out_dir, angles):
     paths.append(curves(os.path.join(out_dir, "friction.png"), crank,
                         {"hydrodynamic F_fh": res.series("F_f"), "contact F_fc": res.series("F_fc")},
                         "crank angle [deg]", "friction force [N]", "Skirt friction"))
+    if "E_kin" in res.ds and res.summary.get("slap") is not None:
+        paths.append(slap_figure(res, out_dir))
     if float(np.max(res.series("p_c_max"))) > 0.0:
         paths += mixed_figures(res, out_dir)
     if res.has_fields():
@@ -113,6 +117,28 @@ def _figures(res, out_dir, angles):
             ax.set_title(f"Skirt pressure at {crank[i]:g} deg")
             paths.append(save(fig, os.path.join(out_dir, f"pressure_{crank[i]:g}deg.png")))
     return paths
+
+
+def slap_figure(res, out_dir):
+    """``slap.png``: the pin's lateral speed and the kinetic energy of the secondary motion
+    against crank angle, each change of side's impact marked (the summary's ``slap``)."""
+    plt = _pyplot()
+    crank, events = res.crank, res.summary["slap"]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), dpi=110, sharex=True)
+    a1.plot(crank, res.series("v_pin") * 1e3, color="C0")
+    a1.set_ylabel("pin lateral speed [mm/s]\n(+ toward anti-thrust)")
+    a2.plot(crank, res.series("E_kin") * 1e3, color="C1")
+    a2.set_ylabel("kinetic energy [mJ]")
+    a2.set_xlabel("crank angle [deg]")
+    for ev in events:
+        for ax, v in ((a1, ev["v_impact_m_s"] * 1e3), (a2, ev["E_kin_J"] * 1e3)):
+            ax.plot([ev["impact_crank_deg"]], [v], "v", color="C3")
+        a2.annotate(f"to {ev['to']}\n{ev['E_kin_J'] * 1e3:.3g} mJ", (ev["impact_crank_deg"], ev["E_kin_J"] * 1e3),
+                    textcoords="offset points", xytext=(4, 4), fontsize=8)
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+    a1.set_title("Piston slap: impacts (triangles) at each change of side")
+    return save(fig, os.path.join(out_dir, "slap.png"))
 
 
 def mixed_figures(res, out_dir):

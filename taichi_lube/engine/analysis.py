@@ -49,6 +49,76 @@ def energy_loss_eq17(force, step_stroke):
     return float(np.sum(np.abs(force)) * step_stroke)
 
 
+def slap_events(crank, x_pin, v_pin, E_kin):
+    """The piston's changes of side over a periodic cycle, as NVH engineers read its slap:
+    one dict per sign change of the pin axis's lateral displacement ``x_pin`` [m] (+ toward
+    anti-thrust), with ``crank_deg`` [deg] the first step on the new side and ``to`` that side.
+    Its transit is the run of steps around it in which the pin moves toward the new side (the
+    sign of its lateral speed ``v_pin`` [m/s]), from leaving the old side to being stopped on
+    the new one by the film and contact there; ``travel_um`` is the transit's lateral travel.
+    The impact is the transit's step of the largest kinetic energy ``E_kin`` [J], the energy
+    the film and contact on the new side then take up: ``impact_crank_deg``, ``v_impact_m_s``
+    (the pin's lateral speed there) and ``E_kin_J``."""
+    crank, x, v, E = (np.asarray(a, float) for a in (crank, x_pin, v_pin, E_kin))
+    n = x.size
+    side = np.sign(x)
+    if not side.any():
+        return []
+    for i in np.flatnonzero(side == 0.0):
+        side[i] = side[i - 1] if side[i - 1] else side[np.flatnonzero(side)[-1]]     # on the centre: still the old side
+    out = []
+    for i in range(n):
+        if side[i] == side[i - 1]:
+            continue                    # i - 1 wraps: the series is periodic
+        span = [i]
+        while len(span) < n and np.sign(v[(span[-1] + 1) % n]) == side[i]:
+            span.append((span[-1] + 1) % n)
+        while len(span) < n and np.sign(v[span[0] - 1]) == side[i] and (span[0] - 1) % n not in span:
+            span.insert(0, (span[0] - 1) % n)
+        j = max(span, key=lambda m: E[m])
+        out.append(dict(crank_deg=float(crank[i]), to="anti-thrust" if side[i] > 0 else "thrust",
+                        travel_um=float(1e6 * abs(x[span[-1]] - x[span[0] - 1])),
+                        impact_crank_deg=float(crank[j]), v_impact_m_s=float(v[j]), E_kin_J=float(E[j])))
+    return out
+
+
+def impact_balance(result, piston, kin) -> dict:
+    """The work-energy theorem over the cycle's largest slap, from ``result``'s recorded forces
+    and rates (``piston`` its dynamics.RigidPiston, ``kin`` its kinematics.CrankSlider): the
+    kinetic energy gained from where the pin leaves the old side to the impact
+    (``gained_J``), the work of the two equations' right-hand sides over that time, x_pin' F +
+    psi' M integrated by the trapezoidal rule (``work_J``), and the impact's energy
+    (``E_kin_J``). They agree where the crank step resolves the impact (docs/cycle.md)."""
+    s = {k: result.array(k) for k in result.names}
+    crank = np.asarray(result.crank)
+    beta, omega = np.radians(crank), result.info.rpm * 2.0 * np.pi / 60.0
+    rhs = piston.applied(s["F_h"] + s["F_c"], s["M_h"] + s["M_c"], s["F_f"] + s["F_fc"], s["M_f"] + s["M_fc"],
+                         s["F_G"], -kin.s_ddot(beta, omega), kin.phi(beta))
+    e_dot = np.array([s["e_t_dot"], s["e_b_dot"]])
+    power = piston.at_depth(e_dot, piston.a) * rhs[0] + piston.tilt(e_dot) * rhs[1]
+    ev = max(result.summary()["slap"], key=lambda e: e["E_kin_J"])
+    j = int(np.searchsorted(crank, ev["impact_crank_deg"]))
+    i, side = j, np.sign(ev["v_impact_m_s"])
+    while i > 0 and np.sign(s["v_pin"][i - 1]) == side:      # back to where the pin left the old side
+        i -= 1
+    return dict(gained_J=float(s["E_kin"][j] - s["E_kin"][i]),
+                work_J=float(np.trapezoid(power[i:j + 1], dx=result.info.dt)), E_kin_J=float(s["E_kin"][j]))
+
+
+def _slap(s, crank, piston):
+    """The summary's slap keys ({} where the result has no slap series: recorded before them)."""
+    if "E_kin" not in s or not np.all(np.isfinite(s["E_kin"])):
+        return {}
+    x_pin = piston.at_depth(np.array([s["e_t"], s["e_b"]]), piston.a)
+    out = dict(slap=slap_events(crank, x_pin, s["v_pin"], s["E_kin"]))
+    for key, name, unit in (("E_kin", "E_kin_max", "J"), ("a_cg", "a_cg_max", "m_s2"),
+                            ("psi_ddot", "psi_ddot_max", "rad_s2")):
+        i = int(np.argmax(np.abs(s[key])))
+        out[f"{name}_{unit}"] = float(s[key][i])
+        out[f"{name}_crank_deg"] = float(crank[i])
+    return out
+
+
 def _band(s, crank, threshold):
     """The narrowest contact band [nodes] over the steps counted in contact (None: none, or a
     result recorded before the band was)."""
@@ -98,6 +168,9 @@ def summary(result) -> dict:
             contact_band_min_nodes=_band(s, crank, result.info.contact_threshold),
             solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])),
             d_max_um=float(s["d_max"].max() * 1e6))
+        pis = result.info.piston
+        if pis is not None:
+            out.update(_slap(s, crank, pis))
     geo = result.info.geometry
     if geo is not None:
         hot = geo.hot_clearance(result.info.clearance)

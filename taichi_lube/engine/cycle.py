@@ -286,7 +286,7 @@ class Simulation:
                        patch=PatchMean.on(self.grid, self.case.numerics.contact_patch),
                        compliance=None if self.elastic is None else self.elastic.info,
                        case=self.case.as_dict(), keep_fields=self.case.output.fields,
-                       clearance=self.c, geometry=self.grid.geometry, start=self.start)
+                       clearance=self.c, geometry=self.grid.geometry, start=self.start, piston=self.piston)
 
     # ---------------------------------------------------------------- the cycles
     def run(self, progress=None, observer=None) -> CycleResult:
@@ -372,7 +372,7 @@ class Simulation:
                     return state, warm, str(exc) + self._closure_hint(result)
                 out = replace(out, info=replace(out.info, euler=True))
             warm = SolverWarm(out.memory, out.J)
-            result.record(out.e, scheme.velocity(out.e, at), out.ev, out.loads, out.info,
+            result.record(out.e, scheme.velocity(out.e, at), scheme.acceleration(out.e, at), out.ev, out.loads, out.info,
                           self.side_force(out.loads, out.info.crank))
             if on_step is not None:
                 on_step(cycle, n, result.last(), (out.ev.sol.p, out.ev.sol.g, out.ev.P_c))

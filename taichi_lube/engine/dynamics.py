@@ -44,6 +44,28 @@ class RigidPiston:
         return np.array([[m * (1 - b / L) + mp * (1 - a / L), m * b / L + mp * a / L],
                          [-I / L + m * (b - a) * (1 - b / L), I / L + m * (b - a) * b / L]])
 
+    # the piston as a rigid body, for what NVH engineers read of its slap (docs/cycle.md): the
+    # lateral position at depth z below the skirt top is e_t + (e_b - e_t) z / L
+    def at_depth(self, e, z):
+        """The lateral displacement (or its rate, or acceleration) at depth ``z`` [m] of the
+        top and bottom values ``e`` (2,) or (2, n)."""
+        e = np.asarray(e, float)
+        return e[0] + (e[1] - e[0]) * z / self.L
+
+    def tilt(self, e):
+        """The tilt psi = (e_b - e_t)/L [rad] (or its rate, or acceleration) of ``e``."""
+        e = np.asarray(e, float)
+        return (e[1] - e[0]) / self.L
+
+    def kinetic_energy(self, e_dot):
+        """The kinetic energy [J] of the secondary motion at the rates ``e_dot`` [m/s]: the
+        piston's translation at its CG and rotation about it (``I`` is about the CG: the
+        moment equation carries its parallel-axis term), and the pin's translation. Its rate is
+        x_pin' F + psi' M of the two equations' right-hand sides (``applied``), their rows
+        being m x_cg'' + m_pin x_pin'' and I psi'' + m (b - a) x_cg''."""
+        v_cg, v_pin, w = self.at_depth(e_dot, self.b), self.at_depth(e_dot, self.a), self.tilt(e_dot)
+        return 0.5 * (self.m * v_cg ** 2 + self.I * w ** 2 + self.m_pin * v_pin ** 2)
+
     def side_force(self, F_G, F_f, z_ddot, phi) -> float:
         """Lateral force of the rod on the pin [N]."""
         return (F_G + F_f - (self.m + self.m_pin) * z_ddot) * np.tan(phi)

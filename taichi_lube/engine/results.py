@@ -26,6 +26,11 @@ SERIES_VARIABLES = {
     "e_b": ("m", "lateral eccentricity of the skirt bottom, + toward anti-thrust"),
     "e_t_dot": ("m/s", "rate of the skirt-top eccentricity"),
     "e_b_dot": ("m/s", "rate of the skirt-bottom eccentricity"),
+    "v_pin": ("m/s", "lateral speed of the pin axis, + toward anti-thrust"),
+    "a_cg": ("m/s^2", "lateral acceleration of the piston's centre of gravity, + toward anti-thrust"),
+    "psi_ddot": ("rad/s^2", "tilting acceleration of the piston, of the tilt (e_b - e_t)/skirt length"),
+    "E_kin": ("J", "kinetic energy of the secondary motion: the piston's lateral and tilting motion and "
+                   "the pin's lateral motion"),
     "h_min": ("m", "minimum film thickness on the wetted skirt"),
     "h_min_theta": ("rad", "circumferential position of the minimum film, 0 at the major-thrust side"),
     "h_min_y": ("m", "axial position of the minimum film below the skirt top"),
@@ -104,6 +109,7 @@ class RunInfo:
     geometry: object = None     # geometry.Geometry on the grid (None: a plain cylinder)
     start: dict | None = None   # the coarse-grid start (numerics.start_grid), None: from rest
     patch: object = None        # skirt.PatchMean of numerics.contact_patch (None: no p_c_patch)
+    piston: object = None       # dynamics.RigidPiston (its slap series: v_pin, a_cg, psi_ddot, E_kin)
 
 
 class CycleResult:
@@ -133,8 +139,9 @@ class CycleResult:
         self.cycle = cycle
         self._reset()
 
-    def record(self, e, edot, ev: Evaluation, loads: Loads, step: StepInfo, side_force):
-        """One converged step: eccentricities ``e`` [m] and their rates ``edot`` [m/s], the
+    def record(self, e, edot, eddot, ev: Evaluation, loads: Loads, step: StepInfo, side_force):
+        """One converged step: eccentricities ``e`` [m], their rates ``edot`` [m/s] and
+        accelerations ``eddot`` [m/s^2] (the time scheme's, which the step solved with), the
         evaluation and loads there, how it was solved, and the rod's side force [N]."""
         wet = ~self.info.relief
         h, sol = ev.h, ev.sol
@@ -142,7 +149,12 @@ class CycleResult:
         k = np.unravel_index(int(np.argmin(hw)), h.shape)
         kin = step.crank
         fl, cl = loads.film, loads.contact
-        vals = dict(e_t=e[0], e_b=e[1], e_t_dot=edot[0], e_b_dot=edot[1], h_min=hw[k],
+        pis = self.info.piston
+        nan = float("nan")
+        slap = (dict(v_pin=pis.at_depth(edot, pis.a), a_cg=pis.at_depth(eddot, pis.b), psi_ddot=pis.tilt(eddot),
+                     E_kin=pis.kinetic_energy(edot)) if pis is not None
+                else dict(v_pin=nan, a_cg=nan, psi_ddot=nan, E_kin=nan))
+        vals = dict(e_t=e[0], e_b=e[1], e_t_dot=edot[0], e_b_dot=edot[1], **slap, h_min=hw[k],
                     h_min_theta=self.info.theta[k[0]], h_min_y=self.info.y[k[1]], p_max=float(sol.p.max()), F_h=fl.F,
                     M_h=fl.M, F_f=fl.F_f, M_f=fl.M_f, F_c=cl.F, M_c=cl.M, F_fc=cl.F_f, M_fc=cl.M_f,
                     p_c_max=float(ev.P_c.max()),
