@@ -53,6 +53,26 @@ class ReferenceSolutions:
         """(X of the peak, peak pressure [Pa])."""
         return (1.0 + K) / (2.0 + K), 6.0 * mu * U * B / h0 ** 2 * K / (4.0 * (1.0 + K) * (2.0 + K))
 
+    @staticmethod
+    def starved_slider(X, *, K, mu, U, B, h0, h_oil):
+        """The inclined slider fed a layer of oil ``h_oil`` [m] thinner than it takes
+        (mass-conserving cavitation): (p [Pa], g, X_m). The inlet zone carries the layer by
+        Couette flow alone (p = 0, g = h_oil/h) up to the meniscus X_m, where the full film
+        starts: a shorter slider with p = 0 at both ends, whose flux U h1 h2/(h1 + h2) is the
+        layer's U h_oil/2, so h(X_m) = h_oil h0/(2 h0 - h_oil). For h0 < h_oil < the flooded
+        slider's 2 h0 (1 + K)/(2 + K)."""
+        X = np.asarray(X, dtype=float)
+        h_full = 2.0 * h0 * (1.0 + K) / (2.0 + K)
+        if not h0 < h_oil < h_full:
+            raise ValueError(f"h_oil={h_oil!r}: a starved slider needs h0 < h_oil < {h_full!r}")
+        h_m = h_oil * h0 / (2.0 * h0 - h_oil)
+        X_m = 1.0 - (h_m / h0 - 1.0) / K
+        Xs = np.clip((X - X_m) / (1.0 - X_m), 0.0, 1.0)
+        p = ReferenceSolutions.slider_pressure(Xs, K=h_m / h0 - 1.0, mu=mu, U=U, B=B * (1.0 - X_m), h0=h0)
+        h = ReferenceSolutions.slider_gap(X, K=K, h0=h0)
+        g = np.where(X < X_m, h_oil / h, 1.0)
+        return np.where(X < X_m, 0.0, p), g, X_m
+
     # --- parallel-plate squeeze film --------------------------------------------------
     @staticmethod
     def squeeze_plates_pressure(y, *, L, mu, h, h_dot):

@@ -162,10 +162,26 @@ def _active_set(sysm: _System, u, target, max_steps, counts):
 
 def solve_newton(d: Discretisation, st: Stencil, p, g, tol, cold=True):
     """Solve the discretised problem (``d.mode`` 1 or 2) from ``p``, ``g`` (``cold``: from the
-    full film instead): return (p, g, Newton steps, relative residual). Raises ConvergenceError
-    where the continuation does not reach ``tol``."""
+    full film instead, and where that fails from ``p``, ``g`` themselves): return (p, g, Newton
+    steps, relative residual). Raises ConvergenceError where the continuation does not reach
+    ``tol``. The full film is the better start for most films; a starved inlet's is not (its
+    inlet zone carries the oil at p_cav, where the full film has a deep negative lobe), and the
+    plain start p = p_cav, g = 1 settles it (the 1-D starved slider from 150 cells)."""
     if d.mode == MODE_LINEAR:
         raise ValueError("solve_newton: the linear models are one direct solve")
+    try:
+        return _solve_newton(d, st, p, g, tol, cold)
+    except ConvergenceError as first:
+        if not cold:
+            raise
+        try:
+            pf, gf, steps, res = _solve_newton(d, st, p, g, tol, False)
+        except ConvergenceError:
+            raise first from None
+        return pf, gf, steps + first.iterations, res
+
+
+def _solve_newton(d: Discretisation, st: Stencil, p, g, tol, cold):
     dry = np.zeros(int((d.fixed == 0).sum()), bool)
     counts = [0]
     res = np.inf

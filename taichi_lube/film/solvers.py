@@ -90,16 +90,19 @@ class Settings:
             raise ValueError(f"omega={w!r}: expected a number in (0, 2)")
 
 
-def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=None, g0=None,
+def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=None, g0=None, g_fixed=None,
           **settings) -> ReynoldsSolution:
     """Solve ``problem`` at the film ``h`` [m] with the sliding velocity ``U`` (Ux, Uy) [m/s];
     ``transient``: the previous state (``problem.transient(dt, h_old, g_old)``), None when
-    steady; ``p0``, ``g0``: a warm start; ``settings``: those of :class:`Settings`."""
+    steady; ``p0``, ``g0``: a warm start; ``g_fixed``: the fill fraction held on the fixed
+    nodes, which the fluid entering from them carries (a number or an (nx, ny) field, its
+    values on the fixed nodes read; None: the problem's ``g_in``), for example a starved
+    inlet edge; ``settings``: those of :class:`Settings`."""
     cfg = Settings(**settings)
     h = problem.thickness(h)
     U = problem.velocity(U)
     d = problem.discretise(h, U, transient)
-    p, g = _start(d, problem.shape, p0, g0)
+    p, g = _start(d, problem.shape, p0, g0, g_fixed)
     tol, cold = cfg.tol, p0 is None
     if cfg.backend == "taichi":
         p, g, it, res, work, w, kind = _taichi_path(problem, d, h, p, g, cfg, cold)
@@ -125,9 +128,9 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
                             sweep_equivalents=work, h=h, U=U, transient=transient)
 
 
-def _start(d: Discretisation, shape, p0, g0):
+def _start(d: Discretisation, shape, p0, g0, g_fixed=None):
     """The start (p, g): the warm start or p = 0, g = 1, projected on the model's bounds, the
-    fixed nodes at their pressure and g_in."""
+    fixed nodes at their pressure and fill (``g_fixed``, else g_in)."""
     p = np.zeros(shape) if p0 is None else as_float_array("p0", p0, shape).copy()
     g = np.ones(shape) if g0 is None else as_float_array("g0", g0, shape).copy()
     if d.mode != MODE_LINEAR:
@@ -137,7 +140,14 @@ def _start(d: Discretisation, shape, p0, g0):
     g = np.clip(g, 0.0, 1.0)
     fx = d.fixed == 1
     p[fx] = d.p_fixed[fx]
-    g[fx] = d.g_in
+    if g_fixed is None:
+        g[fx] = d.g_in
+    else:
+        gf = np.broadcast_to(as_float_array("g_fixed", g_fixed, shape if np.ndim(g_fixed) else ()), shape)
+        if not ((gf[fx] >= 0.0) & (gf[fx] <= 1.0)).all():
+            raise ValueError(f"g_fixed: expected fill fractions in [0, 1] on the fixed nodes, got "
+                             f"{gf[fx].min():g} to {gf[fx].max():g}")
+        g[fx] = gf[fx]
     return p, g
 
 

@@ -1,6 +1,8 @@
 """solve_reynolds against closed forms, each at a stated grid and tolerance, and the
 observed order of accuracy fitted over several grids (examples/convergence_study.py)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -113,3 +115,43 @@ def test_squeeze_film_time_order(scheme):
     lead = dts[-1] / 2 * w * np.tan(w * t_end) if scheme == "euler" else dts[-1] ** 2 / 3 * w ** 2
     assert cs.fitted_order(dts, errs) == pytest.approx(1.0 if scheme == "euler" else 2.0, abs=0.05)
     assert errs[-1] == pytest.approx(lead, rel=0.02)
+
+
+@pytest.mark.parametrize("backend", ["taichi", "scipy"])
+def test_starved_inclined_slider_against_its_closed_form(backend):
+    """The inclined slider fed a layer of oil half-way between the outlet gap and what it takes
+    (``g_fixed`` at the inlet node, JFO): the inlet zone carries the layer at p = 0 up to the
+    meniscus, then a shorter slider's full film (``ReferenceSolutions.starved_slider``). The
+    meniscus lies within a cell, so the load converges at first order: 2.7% and 1.3% low at 200
+    and 400 cells. The fill of the inlet zone is the layer's h_oil/h; fed the whole flux, the
+    film is the flooded one exactly."""
+    from taichi_lube.film import FilmProblem, solve
+    from taichi_lube.film.problem import Edges, Pressure, Symmetry
+
+    K, mu, U, B, h0 = 1.0, 0.01, 5.0, 0.01, 10e-6
+    h_oil = h0 + 0.5 * (2 * h0 * (1 + K) / (2 + K) - h0)
+    ny = 5 if backend == "taichi" else 3          # a strip of 3 goes to the host path anyway
+    err = {}
+    for n in (200, 400):
+        X = np.linspace(0, 1, n + 1)
+        h = np.repeat(RS.slider_gap(X, K=K, h0=h0)[:, None], ny, axis=1)
+        pr, gr, Xm = RS.starved_slider(X, K=K, mu=mu, U=U, B=B, h0=h0, h_oil=h_oil)
+        pb = FilmProblem.build(h.shape, B / n, 1e-3, mu=mu, bc=Edges(Pressure(0.0), Pressure(0.0), Symmetry(),
+                                                                        Symmetry()))
+        fill = np.ones(h.shape)
+        fill[0] = h_oil / h[0]
+        sol = solve(pb, h, (U, 0.0), g_fixed=fill, tol=1e-10, backend=backend)
+        p, g = sol.p[:, 1], sol.g[:, 1]
+        load = np.trapezoid(p, dx=B / n)
+        err[n] = load / np.trapezoid(pr, dx=B / n) - 1.0
+        meniscus = X[np.argmax(g >= 1.0 - 1e-12)]
+        assert abs(meniscus - Xm) <= 1.5 / n
+        inlet = X < Xm - 2.0 / n
+        assert np.abs(g[inlet] - gr[inlet]).max() < 1e-3 and np.abs(p[inlet]).max() < 1e-6 * p.max()
+        if n == 400:
+            flooded = solve(pb, h, (U, 0.0), tol=1e-10, backend=backend)
+            same = solve(pb, h, (U, 0.0), g_fixed=1.0, tol=1e-10, backend=backend)
+            assert np.array_equal(flooded.p, same.p) and np.array_equal(flooded.g, same.g)
+            assert np.trapezoid(flooded.p[:, 1], dx=B / n) > 2.0 * load      # starving costs load
+    assert abs(err[400]) < 0.015
+    assert math.log2(err[200] / err[400]) == pytest.approx(1.0, abs=0.1)
