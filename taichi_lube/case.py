@@ -93,6 +93,9 @@ def profile(coefficients, center, length, y):
 @dataclass(frozen=True)
 class Lubricant:
     viscosity: float = key("viscosity", doc="dynamic viscosity of the oil in the skirt film")
+    supply_film: float = key("length", None, "the oil layer on the bore that the film takes in at the "
+                             "skirt's edges and relief, what the ring pack leaves (a starved or partly "
+                             "flooded skirt, docs/cycle.md); none: flooded, every edge fully filled")
 
 
 @dataclass(frozen=True)

@@ -333,6 +333,8 @@ def _check_engine(out, raw):
               "surface.roughness", "surface.asperity_density", "surface.asperity_radius"):
         _positive(out, raw, k, allow_zero=k == "combustion.heat_release")
     _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
+    if out["lubricant"]["supply_film"] is not None:
+        _positive(out, raw, "lubricant.supply_film")
     for k in ("skirt_poisson", "liner_poisson"):
         if not 0.0 <= out["materials"][k] < 0.5:
             raise ConfigError(f"materials.{k}={out['materials'][k]:g}: expected a Poisson ratio in [0, 0.5)")

@@ -286,7 +286,8 @@ class Simulation:
                        patch=PatchMean.on(self.grid, self.case.numerics.contact_patch),
                        compliance=None if self.elastic is None else self.elastic.info,
                        case=self.case.as_dict(), keep_fields=self.case.output.fields,
-                       clearance=self.c, geometry=self.grid.geometry, start=self.start, piston=self.piston)
+                       clearance=self.c, geometry=self.grid.geometry, start=self.start, piston=self.piston,
+                       area=self.grid.area)
 
     # ---------------------------------------------------------------- the cycles
     def run(self, progress=None, observer=None) -> CycleResult:

@@ -63,9 +63,14 @@ class RigidSkirt:
 
     # ---------------------------------------------------------------- the film
     def solve_film(self, h, state: StepState, v, p0, g0, tol):
-        """One transient film solve at ``h`` [m], sliding at ``v`` [m/s], warm-started."""
+        """One transient film solve at ``h`` [m], sliding at ``v`` [m/s], warm-started. Under
+        ``lubricant.supply_film`` the nodes held at ambient pressure (the edges, the relief)
+        carry the bore's oil layer in: the fill min(1, layer/h) there."""
         t0 = time.perf_counter()
-        sol = solve(self.problem, h, (0.0, v), transient=self.setup.scheme.transient(state), p0=p0, g0=g0, tol=tol)
+        supply = self.setup.case.lubricant.supply_film
+        fill = None if supply is None else np.minimum(1.0, supply / h)
+        sol = solve(self.problem, h, (0.0, v), transient=self.setup.scheme.transient(state), p0=p0, g0=g0,
+                    g_fixed=fill, tol=tol)
         self.film_seconds += time.perf_counter() - t0
         self.solves += 1
         return sol

@@ -35,6 +35,8 @@ SERIES_VARIABLES = {
     "h_min_theta": ("rad", "circumferential position of the minimum film, 0 at the major-thrust side"),
     "h_min_y": ("m", "axial position of the minimum film below the skirt top"),
     "p_max": ("Pa", "maximum film pressure"),
+    "wetted": ("1", "share of the skirt's film area in full film (g = 1): below 1 where the film is "
+                    "cavitated or, under lubricant.supply_film, starved"),
     "F_h": ("N", "lateral film force on the piston, + toward anti-thrust"),
     "M_h": ("N m", "film moment about the pin axis"),
     "F_f": ("N", "axial film friction force on the piston, + up"),
@@ -110,6 +112,7 @@ class RunInfo:
     start: dict | None = None   # the coarse-grid start (numerics.start_grid), None: from rest
     patch: object = None        # skirt.PatchMean of numerics.contact_patch (None: no p_c_patch)
     piston: object = None       # dynamics.RigidPiston (its slap series: v_pin, a_cg, psi_ddot, E_kin)
+    area: np.ndarray | None = None      # (nt, ny) the film nodes' area weights [m^2] (the wetted share)
 
 
 class CycleResult:
@@ -154,7 +157,9 @@ class CycleResult:
         slap = (dict(v_pin=pis.at_depth(edot, pis.a), a_cg=pis.at_depth(eddot, pis.b), psi_ddot=pis.tilt(eddot),
                      E_kin=pis.kinetic_energy(edot)) if pis is not None
                 else dict(v_pin=nan, a_cg=nan, psi_ddot=nan, E_kin=nan))
+        A = np.where(wet, self.info.area if self.info.area is not None else 1.0, 0.0)
         vals = dict(e_t=e[0], e_b=e[1], e_t_dot=edot[0], e_b_dot=edot[1], **slap, h_min=hw[k],
+                    wetted=float(A[sol.g >= 1.0].sum() / A.sum()),
                     h_min_theta=self.info.theta[k[0]], h_min_y=self.info.y[k[1]], p_max=float(sol.p.max()), F_h=fl.F,
                     M_h=fl.M, F_f=fl.F_f, M_f=fl.M_f, F_c=cl.F, M_c=cl.M, F_fc=cl.F_f, M_fc=cl.M_f,
                     p_c_max=float(ev.P_c.max()),

@@ -1,0 +1,39 @@
+"""The oil supply (``lubricant.supply_film``): the skirt fed the bore's oil layer at the nodes
+held at ambient pressure. The film's side is checked on the starved slider's closed form
+(tests/validation/test_closed_forms.py); here the case key and the cycle."""
+
+import pytest
+
+from taichi_lube import ConfigError, load_config
+
+
+def test_a_layer_thicker_than_every_gap_is_the_flooded_run(shared_simulate):
+    """A layer above every gap of the skirt (its edges and relief included) fills every inlet:
+    the run is the flooded one, bit for bit, the wetted share's series too."""
+    from conftest import COARSE
+
+    flooded = shared_simulate(load_config(**COARSE))
+    fed = shared_simulate(load_config(**COARSE, **{"lubricant.supply_film": "5 mm"}))
+    for name in ("h_min", "F_h", "F_f", "p_max", "wetted"):
+        assert (fed.array(name) == flooded.array(name)).all(), name
+    assert 0.0 < flooded.array("wetted").min() <= flooded.array("wetted").max() <= 1.0
+
+
+def test_a_thin_layer_starves_the_skirt(shared_simulate):
+    """A layer thinner than the clearance leaves less of the skirt in full film at every
+    crank angle, and the same side load on less film: the piston runs closer to the bore,
+    at a higher peak pressure."""
+    from conftest import COARSE
+
+    flooded = shared_simulate(load_config(**COARSE))
+    fed = shared_simulate(load_config(**COARSE, **{"lubricant.supply_film": "15 um"}))
+    w0, w1 = flooded.array("wetted"), fed.array("wetted")
+    assert (w1 <= w0 + 1e-12).all() and w1.mean() < 0.5 * w0.mean()
+    assert fed.array("h_min").min() < flooded.array("h_min").min()
+    assert fed.array("p_max").max() > flooded.array("p_max").max()
+
+
+@pytest.mark.parametrize("value", ["0 um", "-3 um", "'thick'"])
+def test_a_supply_that_is_not_a_positive_length_is_refused(value):
+    with pytest.raises(ConfigError, match="lubricant.supply_film"):
+        load_config(**{"lubricant.supply_film": value})
