@@ -1,6 +1,7 @@
 """The default case fed a thinner oil layer on the bore (``lubricant.supply_film``): flooded,
-30, 15 and 8 um, on 19x11 at 4 deg (about 1.5 minutes). Prints the energies and draws the
-skirt's share in full film and the peak contact pressure over the cycle (docs/img/supply.png):
+30, 15 and 8 um at every inlet, and 15 um at the top edge alone (``supply_edges = "top"``), on
+19x11 at 4 deg (about 2 minutes). Prints the energies and draws the skirt's share in full film
+and the peak contact pressure over the cycle (docs/img/supply.png):
 
     python examples/supply_study.py [FIGURE.png]
 """
@@ -11,7 +12,7 @@ import sys
 
 from taichi_lube import load_config, simulate
 
-SUPPLIES = (None, "30 um", "15 um", "8 um")
+SUPPLIES = ((None, "both"), ("30 um", "both"), ("15 um", "both"), ("8 um", "both"), ("15 um", "top"))
 COARSE = {"numerics.grid_theta": 19, "numerics.grid_axial": 11, "numerics.crank_step": 4}
 
 
@@ -19,11 +20,13 @@ def main(figure=None):
     runs = {}
     print("| oil layer | h_min [um] | E_h [J] | E_c [J] | E_f [J] | film p_max [MPa] | P_c,max [MPa] |")
     print("|---|---|---|---|---|---|---|")
-    for supply in SUPPLIES:
-        over = dict(COARSE) if supply is None else {**COARSE, "lubricant.supply_film": supply}
-        res = runs[supply or "flooded"] = simulate(load_config(**over), build_progress=False)
+    for supply, edges in SUPPLIES:
+        over = dict(COARSE) if supply is None else {**COARSE, "lubricant.supply_film": supply,
+                                                     "lubricant.supply_edges": edges}
+        label = "flooded" if supply is None else supply + (", top edge" if edges == "top" else "")
+        res = runs[label] = simulate(load_config(**over), build_progress=False)
         s = res.summary()
-        print(f"| {supply or 'flooded'} | {s['h_min_um']:.3f} | {s['E_h_J']:.3f} | {s['E_c_J']:.3f} | "
+        print(f"| {label} | {s['h_min_um']:.3f} | {s['E_h_J']:.3f} | {s['E_c_J']:.3f} | "
               f"{s['E_f_J']:.3f} | {s['p_h_max_MPa']:.2f} | {s['p_c_max_MPa']:.2f} |")
     if figure:
         import matplotlib

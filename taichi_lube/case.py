@@ -96,6 +96,9 @@ class Lubricant:
     supply_film: float = key("length", None, "the oil layer on the bore that the film takes in at the "
                              "skirt's edges and relief, what the ring pack leaves (a starved or partly "
                              "flooded skirt, docs/cycle.md); none: flooded, every edge fully filled")
+    supply_edges: str = key("choice", "both", "where supply_film feeds the film: both (both edges and the "
+                            "relief) or top (the skirt's top edge, fed from the ring pack on the up-stroke; "
+                            "the bottom edge and the relief flooded from the crankcase)", ("both", "top"))
 
 
 @dataclass(frozen=True)

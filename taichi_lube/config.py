@@ -335,6 +335,10 @@ def _check_engine(out, raw):
     _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
     if out["lubricant"]["supply_film"] is not None:
         _positive(out, raw, "lubricant.supply_film")
+    elif out["lubricant"]["supply_edges"] != "both":
+        raise ConfigError(f"lubricant.supply_edges={out['lubricant']['supply_edges']!r}: says where "
+                          "lubricant.supply_film feeds the film, which is not set (the skirt is flooded); "
+                          "set lubricant.supply_film, e.g. '5 um'")
     for k in ("skirt_poisson", "liner_poisson"):
         if not 0.0 <= out["materials"][k] < 0.5:
             raise ConfigError(f"materials.{k}={out['materials'][k]:g}: expected a Poisson ratio in [0, 0.5)")

@@ -33,6 +33,24 @@ def test_a_thin_layer_starves_the_skirt(shared_simulate):
     assert fed.array("p_max").max() > flooded.array("p_max").max()
 
 
+def test_a_layer_at_the_top_edge_alone_starves_less(shared_simulate):
+    """``supply_edges = "top"``: the ring pack's layer feeds the top edge, the bottom edge and
+    the relief stay flooded, so the skirt is in full film on more of its area than when the
+    layer feeds every inlet, and on less than when flooded."""
+    from conftest import COARSE
+
+    both = shared_simulate(load_config(**COARSE, **{"lubricant.supply_film": "15 um"})).array("wetted")
+    top = shared_simulate(load_config(**COARSE, **{"lubricant.supply_film": "15 um",
+                                                   "lubricant.supply_edges": "top"})).array("wetted")
+    flooded = shared_simulate(load_config(**COARSE)).array("wetted")
+    assert both.mean() < top.mean() < flooded.mean()
+
+
+def test_supply_edges_without_a_layer_is_refused():
+    with pytest.raises(ConfigError, match="lubricant.supply_edges='top'.*lubricant.supply_film"):
+        load_config(**{"lubricant.supply_edges": "top"})
+
+
 @pytest.mark.parametrize("value", ["0 um", "-3 um", "'thick'"])
 def test_a_supply_that_is_not_a_positive_length_is_refused(value):
     with pytest.raises(ConfigError, match="lubricant.supply_film"):

@@ -64,11 +64,16 @@ class RigidSkirt:
     # ---------------------------------------------------------------- the film
     def solve_film(self, h, state: StepState, v, p0, g0, tol):
         """One transient film solve at ``h`` [m], sliding at ``v`` [m/s], warm-started. Under
-        ``lubricant.supply_film`` the nodes held at ambient pressure (the edges, the relief)
-        carry the bore's oil layer in: the fill min(1, layer/h) there."""
+        ``lubricant.supply_film`` the nodes held at ambient pressure (the edges and the relief,
+        or with ``supply_edges = "top"`` the top edge alone) carry the bore's oil layer in:
+        the fill min(1, layer/h) there."""
         t0 = time.perf_counter()
-        supply = self.setup.case.lubricant.supply_film
-        fill = None if supply is None else np.minimum(1.0, supply / h)
+        lub = self.setup.case.lubricant
+        fill = None
+        if lub.supply_film is not None:
+            fill = np.minimum(1.0, lub.supply_film / h)
+            if lub.supply_edges == "top":
+                fill[:, 1:] = 1.0               # only the top edge (y = 0) takes in the layer
         sol = solve(self.problem, h, (0.0, v), transient=self.setup.scheme.transient(state), p0=p0, g0=g0,
                     g_fixed=fill, tol=tol)
         self.film_seconds += time.perf_counter() - t0
