@@ -96,6 +96,9 @@ class Lubricant:
     supply_film: float = key("length", None, "the oil layer on the bore that the film takes in at the "
                              "skirt's edges and relief, what the ring pack leaves (a starved or partly "
                              "flooded skirt, docs/cycle.md); none: flooded, every edge fully filled")
+    supply_table: str = key("str", None, "the layer over the cycle instead of supply_film, a CSV "
+                            "'crank_deg, film_<unit>' (unit m, mm or um) covering the 720 deg cycle, "
+                            "periodic")
     supply_edges: str = key("choice", "both", "where supply_film feeds the film: both (both edges and the "
                             "relief) or top (the skirt's top edge, fed from the ring pack on the up-stroke; "
                             "the bottom edge and the relief flooded from the crankcase)", ("both", "top"))
@@ -287,6 +290,7 @@ class Case:
     raw: dict = field(repr=False)           # the case as written, overrides applied
     source: str = ""
     gas_table: tuple | None = field(default=None, repr=False)   # (deg, Pa) from a CSV
+    supply_trace: tuple | None = field(default=None, repr=False)   # (deg, m): lubricant.supply_table
 
     @property
     def R(self) -> float:

@@ -169,7 +169,8 @@ def _apply_overrides(raw, overrides):
 FILE_KEYS = {"operating.gas_pressure": ("wiebe",), "compliance.skirt": ("builtin",),
              "compliance.liner": ("builtin", "rigid"), "compliance.skirt_nodes": (), "compliance.liner_nodes": (),
              "skirt.profile_table": (), "skirt.ovality_table": (), "bore.distortion": (),
-             "thermal.skirt_temperature_table": (), "thermal.bore_temperature_table": ()}
+             "thermal.skirt_temperature_table": (), "thermal.bore_temperature_table": (),
+             "lubricant.supply_table": ()}
 """Keys that may name a file, with the words they take instead of one. Relative paths in a case
 file are read from the file's folder; given as overrides (the command line's ``--set``, Python
 keywords), from the current folder."""
@@ -246,9 +247,11 @@ def validate(raw: dict, source: str = "") -> Case:
         out[sec][k] = input_file(v, f"{dotted}={out[sec][k]!r}", MAX_TABLE_BYTES, ConfigError)
     gas = out["operating"]["gas_pressure"]
     gas_table = None if gas == "wiebe" else read_pressure_csv(gas, key="operating.gas_pressure")
+    supply = out["lubricant"]["supply_table"]
+    supply_trace = None if supply is None else _supply_trace(supply)
     sections = {name: SECTIONS[name](**{k: tuple(v) if isinstance(v, list) else v for k, v in vals.items()})
                 for name, vals in out.items()}
-    case = Case(**sections, raw=raw, source=source, gas_table=gas_table)
+    case = Case(**sections, raw=raw, source=source, gas_table=gas_table, supply_trace=supply_trace)
     _check_geometry(case)
     return case
 
@@ -333,12 +336,16 @@ def _check_engine(out, raw):
               "surface.roughness", "surface.asperity_density", "surface.asperity_radius"):
         _positive(out, raw, k, allow_zero=k == "combustion.heat_release")
     _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
-    if out["lubricant"]["supply_film"] is not None:
+    lub = out["lubricant"]
+    if lub["supply_film"] is not None:
         _positive(out, raw, "lubricant.supply_film")
-    elif out["lubricant"]["supply_edges"] != "both":
-        raise ConfigError(f"lubricant.supply_edges={out['lubricant']['supply_edges']!r}: says where "
+        if lub["supply_table"] is not None:
+            raise ConfigError("lubricant.supply_film / lubricant.supply_table: give one of them (a layer, or a "
+                              "layer over the cycle), not both")
+    elif lub["supply_edges"] != "both" and lub["supply_table"] is None:
+        raise ConfigError(f"lubricant.supply_edges={lub['supply_edges']!r}: says where "
                           "lubricant.supply_film feeds the film, which is not set (the skirt is flooded); "
-                          "set lubricant.supply_film, e.g. '5 um'")
+                          "set lubricant.supply_film, e.g. '5 um', or lubricant.supply_table")
     for k in ("skirt_poisson", "liner_poisson"):
         if not 0.0 <= out["materials"][k] < 0.5:
             raise ConfigError(f"materials.{k}={out['materials'][k]:g}: expected a Poisson ratio in [0, 0.5)")
@@ -478,30 +485,33 @@ def _check_combustion(out, raw):
 _P_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5}
 
 
-def read_pressure_csv(path, key="operating.gas_pressure"):
-    """A measured cylinder-pressure trace: header ``crank_deg, pressure_<unit>`` (unit Pa, kPa,
-    MPa or bar), angles increasing, covering the 720 deg cycle with no gap over 10 deg."""
-    if not os.path.exists(path):
-        raise ConfigError(f"{key}={path!r}: no such file (expected 'wiebe' or a CSV path)")
-    rows = read_rows(path, f"{key}={path!r}", "a CSV with header 'crank_deg, pressure_<unit>'", ConfigError)
+_L_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6}
+
+
+def read_crank_csv(path, key, quantity, units):
+    """A trace over the cycle: header ``crank_deg, <quantity>_<unit>`` (``units``: {unit: factor
+    to SI}, lower case), angles increasing, covering the 720 deg cycle with no gap over 10 deg.
+    Returns (deg, values in SI)."""
+    shown = f"'crank_deg, {quantity}_<unit>'"
+    rows = read_rows(path, f"{key}={path!r}", f"a CSV with header {shown}", ConfigError)
     if len(rows) < 3:
         raise ConfigError(f"{key}={path!r}: expected a header and at least 2 rows")
     header = [h.strip().lower() for h in rows[0]]
     if len(header) < 2 or "deg" not in header[0]:
         raise ConfigError(f"{key}={path!r}: its header ({len(header)} column(s)) does not start with a crank angle "
-                          "column; expected 'crank_deg, pressure_<unit>'")
+                          f"column; expected {shown}")
     unit = header[1].replace("[", "_").replace("]", "").replace(" ", "_").split("_")[-1]
-    if unit not in _P_UNITS:
-        raise ConfigError(f"{key}={path!r}: its pressure column (the second) names no unit; "
-                          "expected pressure_Pa, pressure_kPa, pressure_MPa or pressure_bar")
+    if unit not in units:
+        raise ConfigError(f"{key}={path!r}: its {quantity} column (the second) names no unit; expected "
+                          + ", ".join(f"{quantity}_{u}" for u in units))
     try:
         data = np.array([[float(r[0]), float(r[1])] for r in rows[1:]])
     except (ValueError, IndexError):
-        raise ConfigError(f"{key}={path!r}: every row needs two numbers (crank angle, pressure)") from None
+        raise ConfigError(f"{key}={path!r}: every row needs two numbers (crank angle, {quantity})") from None
     bad = ~np.isfinite(data).all(axis=1)
     if bad.any():
         raise ConfigError(f"{key}={path!r}: NaN or infinite value in row {int(np.argmax(bad)) + 2}")
-    deg, p = data[:, 0], data[:, 1] * _P_UNITS[unit]
+    deg, p = data[:, 0], data[:, 1] * units[unit]
     steps = np.diff(deg)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
@@ -516,6 +526,26 @@ def read_pressure_csv(path, key="operating.gas_pressure"):
         i = int(np.argmax(gaps > 10.0 + 1e-9))    # the first one
         raise ConfigError(f"{key}={path!r}: gap of {gaps[i]:g} deg after {deg[i]:g} deg; the trace must "
                           "cover the 720 deg cycle with samples at most 10 deg apart")
+    return deg, p
+
+
+def _supply_trace(path, key="lubricant.supply_table"):
+    """The bore's oil layer over the cycle: header ``crank_deg, film_<unit>`` (m, mm, um), every
+    value > 0 and at most 1 mm (a layer thicker than every gap floods the skirt)."""
+    deg, film = read_crank_csv(path, key, "film", _L_UNITS)
+    if np.any(film <= 0.0) or film.max() > 1e-3:
+        i = int(np.argmax((film <= 0.0) | (film > 1e-3)))
+        raise ConfigError(f"{key}={path!r}: a layer of {film[i] * 1e6:g} um in row {i + 2}; expected a "
+                          "thickness > 0 and at most 1 mm (check the film column's unit)")
+    return deg, film
+
+
+def read_pressure_csv(path, key="operating.gas_pressure"):
+    """A measured cylinder-pressure trace: header ``crank_deg, pressure_<unit>`` (unit Pa, kPa,
+    MPa or bar), angles increasing, covering the 720 deg cycle with no gap over 10 deg."""
+    if not os.path.exists(path):
+        raise ConfigError(f"{key}={path!r}: no such file (expected 'wiebe' or a CSV path)")
+    deg, p = read_crank_csv(path, key, "pressure", _P_UNITS)
     if np.any(p < 0):
         raise ConfigError(f"{key}={path!r}: negative absolute pressure in row {int(np.argmax(p < 0)) + 2}")
     if p.max() > MAX_GAS_PRESSURE:

@@ -2,6 +2,7 @@
 held at ambient pressure. The film's side is checked on the starved slider's closed form
 (tests/validation/test_closed_forms.py); here the case key and the cycle."""
 
+import numpy as np
 import pytest
 
 from taichi_lube import ConfigError, load_config
@@ -49,6 +50,40 @@ def test_a_layer_at_the_top_edge_alone_starves_less(shared_simulate):
 def test_supply_edges_without_a_layer_is_refused():
     with pytest.raises(ConfigError, match="lubricant.supply_edges='top'.*lubricant.supply_film"):
         load_config(**{"lubricant.supply_edges": "top"})
+
+
+def test_a_constant_table_is_the_constant_layer(shared_simulate, tmp_path):
+    """``supply_table``, the layer over the cycle, read in its unit and interpolated
+    periodically: a table of one layer in millimetres, unevenly sampled, runs as that layer
+    (to round-off: 0.015 mm and 15 um differ in their last bit)."""
+    from conftest import COARSE
+
+    path = tmp_path / "layer.csv"
+    path.write_text("crank_deg, film_mm\n0, 0.015\n7.5, 0.015\n15, 0.015\n"
+                    + "".join(f"{d}, 0.015\n" for d in range(20, 720, 10)))
+    table = shared_simulate(load_config(**COARSE, **{"lubricant.supply_table": str(path)}))
+    layer = shared_simulate(load_config(**COARSE, **{"lubricant.supply_film": "15 um"}))
+    for name in ("h_min", "F_h", "wetted"):
+        assert np.allclose(table.array(name), layer.array(name), rtol=1e-8, atol=0), name
+
+
+@pytest.mark.parametrize("text, match", [
+    ("crank_deg, film\n0, 5\n360, 5\n", "names no unit"),
+    ("crank_deg, film_um\n0, 5\n300, 5\n", "gap of"),
+    ("crank_deg, film_um\n0, 5\n" + "".join(f"{d}, 0\n" for d in range(10, 720, 10)), "a layer of 0 um"),
+])
+def test_a_bad_supply_table_is_refused(tmp_path, text, match):
+    path = tmp_path / "layer.csv"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=f"lubricant.supply_table.*{match}"):
+        load_config(**{"lubricant.supply_table": str(path)})
+
+
+def test_a_layer_and_a_table_together_are_refused(tmp_path):
+    path = tmp_path / "layer.csv"
+    path.write_text("crank_deg, film_um\n" + "".join(f"{d}, 5\n" for d in range(0, 720, 10)))
+    with pytest.raises(ConfigError, match="supply_film / lubricant.supply_table"):
+        load_config(**{"lubricant.supply_table": str(path), "lubricant.supply_film": "5 um"})
 
 
 @pytest.mark.parametrize("value", ["0 um", "-3 um", "'thick'"])

@@ -62,19 +62,26 @@ class RigidSkirt:
         self.film_seconds = 0.0             # their wall time [s]
 
     # ---------------------------------------------------------------- the film
-    def solve_film(self, h, state: StepState, v, p0, g0, tol):
-        """One transient film solve at ``h`` [m], sliding at ``v`` [m/s], warm-started. Under
-        ``lubricant.supply_film`` the nodes held at ambient pressure (the edges and the relief,
-        or with ``supply_edges = "top"`` the top edge alone) carry the bore's oil layer in:
-        the fill min(1, layer/h) there."""
+    def supply(self, deg):
+        """The bore's oil layer [m] the film takes in at crank angle ``deg`` (None: flooded)."""
+        lub, trace = self.setup.case.lubricant, self.setup.case.supply_trace
+        if trace is not None:
+            return float(np.interp(np.mod(deg, 720.0), trace[0], trace[1], period=720.0))
+        return lub.supply_film
+
+    def solve_film(self, h, state: StepState, crank: Crank, p0, g0, tol):
+        """One transient film solve at ``h`` [m] at ``crank`` (sliding at its speed), warm-started.
+        Under ``lubricant.supply_film`` (or ``supply_table``) the nodes held at ambient pressure
+        (the edges and the relief, or with ``supply_edges = "top"`` the top edge alone) carry
+        the bore's oil layer in: the fill min(1, layer/h) there."""
         t0 = time.perf_counter()
-        lub = self.setup.case.lubricant
+        layer = self.supply(crank.deg)
         fill = None
-        if lub.supply_film is not None:
-            fill = np.minimum(1.0, lub.supply_film / h)
-            if lub.supply_edges == "top":
+        if layer is not None:
+            fill = np.minimum(1.0, layer / h)
+            if self.setup.case.lubricant.supply_edges == "top":
                 fill[:, 1:] = 1.0               # only the top edge (y = 0) takes in the layer
-        sol = solve(self.problem, h, (0.0, v), transient=self.setup.scheme.transient(state), p0=p0, g0=g0,
+        sol = solve(self.problem, h, (0.0, crank.v), transient=self.setup.scheme.transient(state), p0=p0, g0=g0,
                     g_fixed=fill, tol=tol)
         self.film_seconds += time.perf_counter() - t0
         self.solves += 1
@@ -82,7 +89,7 @@ class RigidSkirt:
 
     def evaluate(self, e, state: StepState, crank: Crank, memory: SkirtMemory) -> tuple[Evaluation, SkirtMemory]:
         h = self.grid.thickness(self.c, e[0], e[1])
-        sol = self.solve_film(h, state, crank.v, state.p, state.g, self.numerics.reynolds_tol)
+        sol = self.solve_film(h, state, crank, state.p, state.g, self.numerics.reynolds_tol)
         P_c = self.law.pressure(np.where(self.grid.relief, np.inf, h))
         return Evaluation(h, sol, P_c, np.zeros_like(h), 0), memory
 
@@ -160,7 +167,7 @@ class ElasticSkirt(RigidSkirt):
 
         def film(h):
             nonlocal last
-            sol = self.solve_film(h, state, crank.v, last.p, last.g, T.ELASTIC_REYNOLDS_FACTOR * nu.reynolds_tol)
+            sol = self.solve_film(h, state, crank, last.p, last.g, T.ELASTIC_REYNOLDS_FACTOR * nu.reynolds_tol)
             last = sol
             return sol
 
