@@ -30,6 +30,8 @@ def test_a_thin_layer_starves_the_skirt(shared_simulate):
     fed = shared_simulate(load_config(**COARSE, **{"lubricant.supply_film": "15 um"}))
     w0, w1 = flooded.array("wetted"), fed.array("wetted")
     assert (w1 <= w0 + 1e-12).all() and w1.mean() < 0.5 * w0.mean()
+    s = fed.summary()
+    assert s["wetted_mean"] == pytest.approx(w1.mean()) and s["wetted_min"] == w1.min()
     assert fed.array("h_min").min() < flooded.array("h_min").min()
     assert fed.array("p_max").max() > flooded.array("p_max").max()
 

@@ -171,6 +171,10 @@ def summary(result) -> dict:
         pis = result.info.piston
         if pis is not None:
             out.update(_slap(s, crank, pis))
+        if "wetted" in s:
+            j = int(np.argmin(s["wetted"]))
+            out.update(wetted_mean=float(np.mean(s["wetted"])), wetted_min=float(s["wetted"][j]),
+                       wetted_min_crank_deg=float(crank[j]))
     geo = result.info.geometry
     if geo is not None:
         hot = geo.hot_clearance(result.info.clearance)

@@ -36,7 +36,7 @@ SERIES_VARIABLES = {
     "h_min_y": ("m", "axial position of the minimum film below the skirt top"),
     "p_max": ("Pa", "maximum film pressure"),
     "wetted": ("1", "share of the skirt's film area in full film (g = 1): below 1 where the film is "
-                    "cavitated or, under lubricant.supply_film, starved"),
+                    "cavitated or, fed lubricant.supply_film or supply_table, starved"),
     "F_h": ("N", "lateral film force on the piston, + toward anti-thrust"),
     "M_h": ("N m", "film moment about the pin axis"),
     "F_f": ("N", "axial film friction force on the piston, + up"),
