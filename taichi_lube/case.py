@@ -92,7 +92,14 @@ def profile(coefficients, center, length, y):
 
 @dataclass(frozen=True)
 class Lubricant:
-    viscosity: float = key("viscosity", doc="dynamic viscosity of the oil in the skirt film")
+    viscosity: float = key("viscosity", doc="dynamic viscosity of the oil in the skirt film (viscosity_model "
+                           "= constant)")
+    viscosity_model: str = key("choice", "constant", "the oil's viscosity: constant (viscosity) or vogel "
+                               "(vogel_a exp(vogel_b / (T - vogel_c)) at the film's temperature T, the mean of "
+                               "[thermal]'s skirt and bore temperatures at each height)", ("constant", "vogel"))
+    vogel_a: float = key("viscosity", None, "Vogel's a: the viscosity the law tends to when hot")
+    vogel_b: float = key("ratio", None, "Vogel's b, in kelvin")
+    vogel_c: float = key("temperature", None, "Vogel's c: the temperature at which the law diverges")
     supply_film: float = key("length", None, "the oil layer on the bore that the film takes in at the "
                              "skirt's edges and relief, what the ring pack leaves (a starved or partly "
                              "flooded skirt, docs/cycle.md); none: flooded, every edge fully filled")

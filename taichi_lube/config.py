@@ -336,7 +336,27 @@ def _check_engine(out, raw):
               "surface.roughness", "surface.asperity_density", "surface.asperity_radius"):
         _positive(out, raw, k, allow_zero=k == "combustion.heat_release")
     _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
-    lub = out["lubricant"]
+    lub, th = out["lubricant"], out["thermal"]
+    vogel = ("vogel_a", "vogel_b", "vogel_c")
+    if lub["viscosity_model"] == "vogel":
+        missing = [k for k in vogel if lub[k] is None]
+        if missing:
+            raise ConfigError(f"lubricant.viscosity_model='vogel': needs lubricant.{', lubricant.'.join(missing)} "
+                              "(a [viscosity], b [K], c [temperature] of a exp(b / (T - c)))")
+        _positive(out, raw, "lubricant.vogel_a")
+        _positive(out, raw, "lubricant.vogel_b")
+        for part in ("skirt", "bore"):
+            if th[f"{part}_temperature"] is None and th[f"{part}_temperature_table"] is None:
+                raise ConfigError(f"lubricant.viscosity_model='vogel': takes the film's temperature from "
+                                  f"thermal.{part}_temperature (or {part}_temperature_table), which is not set; "
+                                  "give the running temperatures, e.g. '150 degC'")
+            T = th[f"{part}_temperature"]
+            if T is not None and T <= lub["vogel_c"]:
+                raise ConfigError(f"thermal.{part}_temperature={T:g} degC: at or below lubricant.vogel_c="
+                                  f"{lub['vogel_c']:g} degC, where Vogel's law diverges")
+    elif any(lub[k] is not None for k in vogel):
+        raise ConfigError("lubricant.vogel_a, vogel_b, vogel_c: used by lubricant.viscosity_model='vogel', which "
+                          "is not chosen (set it, or leave them out)")
     if lub["supply_film"] is not None:
         _positive(out, raw, "lubricant.supply_film")
         if lub["supply_table"] is not None:

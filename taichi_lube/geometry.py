@@ -53,6 +53,14 @@ class Geometry:
     skirt_growth: np.ndarray     # g_s (ny,) [m]
     bore_growth: np.ndarray      # g_b (ny,) [m]
     windows: np.ndarray          # (nt, ny) bool: no film
+    skirt_temperature: np.ndarray | None = None     # (ny,) [degC]
+    bore_temperature: np.ndarray | None = None      # (ny,) [degC]
+
+    @property
+    def film_temperature(self) -> np.ndarray:
+        """The film's temperature over height [degC] (ny,): the mean of the skirt's and the
+        bore's, the walls it lies between: one temperature across the gap."""
+        return 0.5 * (self.skirt_temperature + self.bore_temperature)
 
     @property
     def gap(self) -> np.ndarray:
@@ -91,7 +99,7 @@ def from_case(case, theta, y) -> Geometry:
             raise GeometryError(f"{keys}: {what} reaches {np.abs(a).max() * 1e3:.3g} mm, beyond the "
                                 f"{MAX_SHAPE * 1e3:g} mm a skirt's shape or a bore's can mean; expected drops of "
                                 "micrometres to tens of micrometres")
-    return Geometry(drop, bore, g_s, g_b, window_mask(sk.windows, theta, y))
+    return Geometry(drop, bore, g_s, g_b, window_mask(sk.windows, theta, y), T_s, T_b)
 
 
 def window_mask(windows, theta, y):

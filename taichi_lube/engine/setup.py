@@ -15,6 +15,7 @@ import numpy as np
 from ..film import FilmProblem, Transient, flow_factors
 from ..film.problem import Edges, Pressure, Symmetry
 from ..film.skirt import SkirtGrid
+from ..film.viscosity import film_viscosity
 from ..solid import contact
 from .dynamics import RigidPiston
 from .gas import P_ATM, GasPressure
@@ -98,7 +99,7 @@ class RunSetup:
         amp = surf.waviness_amplitude
         E = contact.composite_modulus(m.skirt_modulus, m.skirt_poisson, m.liner_modulus, m.liner_poisson)
         mu_c = case.friction.contact_mu
-        problem = FilmProblem.build(grid.theta.shape + grid.y.shape, grid.dx, grid.dy, mu=case.lubricant.viscosity,
+        problem = FilmProblem.build(grid.theta.shape + grid.y.shape, grid.dx, grid.dy, mu=film_viscosity(case, grid),
                                     bc=Edges(Symmetry(), Symmetry(), Pressure(0.0), Pressure(0.0)),
                                     cavitation=nu.cavitation, fixed=grid.relief,
                                     flow_factors=flow_factors.model_of(surf.flow_factors, amp, surf.roughness))

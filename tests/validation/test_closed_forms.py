@@ -155,3 +155,29 @@ def test_starved_inclined_slider_against_its_closed_form(backend):
             assert np.trapezoid(flooded.p[:, 1], dx=B / n) > 2.0 * load      # starving costs load
     assert abs(err[400]) < 0.015
     assert math.log2(err[200] / err[400]) == pytest.approx(1.0, abs=0.1)
+
+
+def test_slider_with_a_viscosity_that_varies_along_it():
+    """The inclined slider with mu = mu0 exp(beta x), the viscosity field of a film whose
+    temperature falls along it: the 1-D Reynolds equation integrates to
+    p(x) = int_0^x 12 mu (U h/2 - q)/h^3 with q = (U/2) int mu/h^2 / int mu/h^3 (p = 0 at both
+    ends), evaluated here by adaptive quadrature. The solver's load converges to it at second
+    order, as with a constant viscosity."""
+    from scipy.integrate import quad
+
+    K, mu0, U, B, h0, beta = 1.0, 0.01, 5.0, 0.01, 10e-6, 150.0       # mu grows 4.5-fold along it
+    gap = lambda x: h0 * (1.0 + K * (1.0 - x / B))                    # noqa: E731
+    mu = lambda x: mu0 * np.exp(beta * x)                              # noqa: E731
+    q = 0.5 * U * quad(lambda x: mu(x) / gap(x) ** 2, 0, B)[0] / quad(lambda x: mu(x) / gap(x) ** 3, 0, B)[0]
+    dpdx = lambda x: 12.0 * mu(x) * (0.5 * U * gap(x) - q) / gap(x) ** 3  # noqa: E731
+    # load = int p dx = int (B - x) p'(x) dx (p vanishes at both ends)
+    load = quad(lambda x: (B - x) * dpdx(x), 0, B, epsabs=0, epsrel=1e-12)[0]
+    err = {}
+    for n in (100, 200):
+        X = np.linspace(0, B, n + 1)
+        h = np.repeat(gap(X)[:, None], 3, axis=1)
+        sol = solve_reynolds(h, B / n, 1e-3, mu=np.repeat(mu(X)[:, None], 3, axis=1), U=(U, 0.0),
+                             cavitation="none", bc={"x-": 0.0, "x+": 0.0, **WIDE}, tol=1e-10)
+        err[n] = np.trapezoid(sol.p[:, 1], dx=B / n) / load - 1.0
+    assert abs(err[200]) < 2e-4
+    assert math.log2(err[100] / err[200]) == pytest.approx(2.0, abs=0.15)

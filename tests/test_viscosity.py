@@ -1,0 +1,57 @@
+"""The oil's viscosity from temperature (``lubricant.viscosity_model = "vogel"``). The film's
+side, a viscosity field, is checked on the slider with a viscosity that varies along it
+(tests/validation/test_closed_forms.py); here the law, the case keys and the cycle."""
+
+import numpy as np
+import pytest
+
+from taichi_lube import ConfigError, load_config
+from taichi_lube.film.viscosity import vogel
+
+# a 15W-40's Vogel fit through 15, 9 and 6 mPa s at 90, 110 and 130 degC (docs/inputs.md)
+OIL = {"lubricant.viscosity_model": "vogel", "lubricant.vogel_a": "0.17650 mPa s", "lubricant.vogel_b": 683.854,
+       "lubricant.vogel_c": "-63.934 degC"}
+
+
+def hot(T):
+    """The running temperatures at ``T`` (a string), the reference there too: no thermal growth."""
+    return {"thermal.skirt_temperature": T, "thermal.bore_temperature": T, "thermal.reference_temperature": T}
+
+
+def test_the_vogel_fit_passes_through_its_points():
+    a, b, c = 0.17650e-3, 683.854, -63.934
+    assert vogel([90.0, 110.0, 130.0], a, b, c) == pytest.approx([15e-3, 9e-3, 6e-3], rel=1e-4)
+
+
+def test_the_isoviscous_limit_is_the_constant_viscosity_run(shared_simulate):
+    """Vogel with b -> 0 is the constant a: the run on the viscosity field is the run on the
+    constant, to round-off."""
+    from conftest import COARSE
+
+    flat = {**OIL, "lubricant.vogel_b": 1e-12, **hot("130 degC")}
+    field = shared_simulate(load_config(**COARSE, **flat))
+    const = shared_simulate(load_config(**COARSE, **{"lubricant.viscosity": "0.17650 mPa s"}))
+    for name in ("h_min", "F_h", "F_f"):
+        assert np.allclose(field.array(name), const.array(name), rtol=1e-9, atol=0), name
+
+
+def test_a_hotter_film_is_thinner(shared_simulate):
+    """The same oil at 110 and 150 degC (9 and 4.3 mPa s): the hotter film carries the side
+    load on a thinner film and shears less."""
+    from conftest import COARSE
+
+    warm = shared_simulate(load_config(**COARSE, **OIL, **hot("110 degC"))).summary()
+    hotter = shared_simulate(load_config(**COARSE, **OIL, **hot("150 degC"))).summary()
+    assert hotter["h_min_um"] < warm["h_min_um"] and hotter["E_h_J"] < warm["E_h_J"]
+
+
+@pytest.mark.parametrize("over, match", [
+    ({"lubricant.viscosity_model": "vogel"}, "needs lubricant.vogel_a, lubricant.vogel_b, lubricant.vogel_c"),
+    ({**OIL}, "thermal.skirt_temperature"),
+    ({**OIL, **hot("-70 degC")}, "at or below lubricant.vogel_c"),
+    ({"lubricant.vogel_a": "1 mPa s"}, "viscosity_model='vogel', which is not chosen"),
+    ({**OIL, "lubricant.vogel_b": -5, **hot("100 degC")}, "lubricant.vogel_b"),
+])
+def test_an_incomplete_or_impossible_vogel_oil_is_refused(over, match):
+    with pytest.raises(ConfigError, match=match):
+        load_config(**over)
