@@ -100,6 +100,8 @@ class Lubricant:
     vogel_a: float = key("viscosity", None, "Vogel's a: the viscosity the law tends to when hot")
     vogel_b: float = key("ratio", None, "Vogel's b, in kelvin")
     vogel_c: float = key("temperature", None, "Vogel's c: the temperature at which the law diverges")
+    pressure_viscosity: float = key("piezoviscosity", 0.0, "Barus's alpha: the viscosity grows as exp(alpha p) "
+                                    "with the film pressure p (a mineral oil: 15 to 25 1/GPa); 0: none")
     supply_film: float = key("length", None, "the oil layer on the bore that the film takes in at the "
                              "skirt's edges and relief, what the ring pack leaves (a starved or partly "
                              "flooded skirt, docs/cycle.md); none: flooded, every edge fully filled")

@@ -337,6 +337,9 @@ def _check_engine(out, raw):
         _positive(out, raw, k, allow_zero=k == "combustion.heat_release")
     _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
     lub, th = out["lubricant"], out["thermal"]
+    if not 0.0 <= lub["pressure_viscosity"] <= MAX_PIEZOVISCOSITY:
+        raise ConfigError(f"lubricant.pressure_viscosity={_shown(raw, 'lubricant.pressure_viscosity', lub['pressure_viscosity'])}: "
+                          f"expected a Barus coefficient in [0, {MAX_PIEZOVISCOSITY * 1e9:g} 1/GPa] (oils: 5 to 40 1/GPa)")
     vogel = ("vogel_a", "vogel_b", "vogel_c")
     if lub["viscosity_model"] == "vogel":
         missing = [k for k in vogel if lub[k] is None]
@@ -506,6 +509,9 @@ _P_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "bar": 1e5}
 
 
 _L_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6}
+MAX_PIEZOVISCOSITY = 100e-9
+"""The largest Barus coefficient a case may give [1/Pa]: oils lie at 5 to 40 1/GPa, and at 100
+the skirt's few MPa already double the viscosity."""
 
 
 def read_crank_csv(path, key, quantity, units):

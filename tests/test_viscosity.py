@@ -55,3 +55,25 @@ def test_a_hotter_film_is_thinner(shared_simulate):
 def test_an_incomplete_or_impossible_vogel_oil_is_refused(over, match):
     with pytest.raises(ConfigError, match=match):
         load_config(**over)
+
+
+def test_barus_thickens_the_film_and_zero_is_the_default(shared_simulate):
+    """Barus's pressure-viscosity (``lubricant.pressure_viscosity``; the film's side against a
+    shooting solution in tests/validation/test_closed_forms.py): the film's viscosity grows
+    where it carries load, so the piston rides on a thicker film and the film shears more; at 0
+    the run is the default one, bit for bit."""
+    from conftest import COARSE
+
+    base = shared_simulate(load_config(**COARSE))
+    zero = shared_simulate(load_config(**COARSE, **{"lubricant.pressure_viscosity": "0 1/GPa"}))
+    barus = shared_simulate(load_config(**COARSE, **{"lubricant.pressure_viscosity": "40 1/GPa"}))
+    assert (zero.array("h_min") == base.array("h_min")).all()
+    assert barus.array("h_min").min() > base.array("h_min").min()
+    assert barus.summary()["E_h_J"] > base.summary()["E_h_J"]
+
+
+@pytest.mark.parametrize("value, match", [("200 1/GPa", r"in \[0, 100 1/GPa\]"), ("-1 1/GPa", r"in \[0, 100"),
+                                          ("20 GPa", "piezoviscosity unit")])
+def test_a_barus_coefficient_out_of_range_is_refused(value, match):
+    with pytest.raises(ConfigError, match=f"lubricant.pressure_viscosity.*{match}"):
+        load_config(**{"lubricant.pressure_viscosity": value})

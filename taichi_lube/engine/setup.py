@@ -100,6 +100,7 @@ class RunSetup:
         E = contact.composite_modulus(m.skirt_modulus, m.skirt_poisson, m.liner_modulus, m.liner_poisson)
         mu_c = case.friction.contact_mu
         problem = FilmProblem.build(grid.theta.shape + grid.y.shape, grid.dx, grid.dy, mu=film_viscosity(case, grid),
+                                    alpha=case.lubricant.pressure_viscosity,
                                     bc=Edges(Symmetry(), Symmetry(), Pressure(0.0), Pressure(0.0)),
                                     cavitation=nu.cavitation, fixed=grid.relief,
                                     flow_factors=flow_factors.model_of(surf.flow_factors, amp, surf.roughness))

@@ -122,7 +122,7 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
                          f"grid {shape}; linearise the solution of solve(problem, ...) with that problem")
     d = problem.discretise(h, sol.U, sol.transient)
     st = d.stencil
-    p, g = np.asarray(sol.p, float), np.asarray(sol.g, float)
+    p, g = problem.reduced(np.asarray(sol.p, float)), np.asarray(sol.g, float)
     n = h.size
     Ap, Ag = sparse_operators(d, st)
     free = (d.fixed == 0).ravel()
@@ -146,6 +146,10 @@ def linearise(problem: FilmProblem, sol) -> FilmLinearisation:
         up = free.copy()
         ug = np.zeros_like(free)
     rowset = up | ug
+    if problem.alpha:
+        # Barus: the balance is linear in q, and dq = exp(-alpha p) dp, so the p unknowns'
+        # columns scaled by it give the response in p itself
+        Ap = Ap @ sp.diags(np.exp(-problem.alpha * np.asarray(sol.p, float).ravel()))
     M = sp.hstack([Ap[:, up], Ag[:, ug]]).tocsc()[rowset]
     resp = np.flatnonzero(up)
     if d.clip:

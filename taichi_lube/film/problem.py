@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -22,6 +22,7 @@ from .discretisation import Axis, Discretisation, Nodes, assemble, fixed_nodes
 from .inputs import grid_shape
 from .flow_factors import Smooth
 from .inputs import as_float_array, film_thickness, positive_scalar
+from . import tolerances as T
 
 CAVITATION_MODELS = tuple(MODES)
 BC_KEYS = ("x-", "x+", "y-", "y+")
@@ -67,6 +68,7 @@ class FilmProblem:
     flow_factors: object        # callable h -> FlowFactors
     fixed: np.ndarray | None    # (nx, ny) bool: extra nodes held at p_fixed
     p_fixed: np.ndarray         # [Pa], a scalar or (nx, ny)
+    alpha: float = 0.0          # Barus's pressure-viscosity coefficient [1/Pa]
     workspaces: dict = field(default_factory=dict, repr=False, compare=False)
     """The kernels' arrays and argument packs, per Taichi runtime (``workspace.py``): owned here,
     so the solves of one problem reuse them and nothing is shared between problems."""
@@ -80,15 +82,40 @@ class FilmProblem:
         """The fixed nodes and their pressure, built at the first solve (they stay fixed)."""
         return fixed_nodes(self.shape, self.x, self.y, self.fixed, self.p_fixed)
 
+    # Barus's law mu(p) = mu exp(alpha p), by the reduced pressure q = (1 - exp(-alpha p))/alpha:
+    # (1/mu(p)) dp = (1/mu) dq, so the film in q is the one of the viscosity mu, solved as it is;
+    # q >= q(p_cav) where p >= p_cav, so the cavitation conditions carry over. A problem with
+    # alpha > 0 holds its edge, fixed and cavitation pressures as q; its solutions are in p.
+    def reduced(self, p):
+        """The reduced pressure q [Pa] of the pressure ``p`` [Pa] (p itself without Barus)."""
+        if self.alpha == 0.0:
+            return p
+        return -np.expm1(-self.alpha * np.asarray(p, float)) / self.alpha
+
+    def pressure(self, q):
+        """The pressure [Pa] of the reduced pressure ``q``. At q = 1/alpha Barus's film needs an
+        infinite pressure; beyond ``BARUS_CAP`` of it (a trial position too close for the film,
+        which a Newton step then backs away from) the pressure is held at -ln(1 - cap)/alpha,
+        about 21/alpha."""
+        if self.alpha == 0.0:
+            return q
+        aq = np.minimum(self.alpha * np.asarray(q, float), T.BARUS_CAP)
+        return -np.log1p(-aq) / self.alpha
+
+    def viscosity(self, p):
+        """The viscosity [Pa s] at the pressure ``p`` [Pa]: mu exp(alpha p) (mu itself without Barus)."""
+        return self.mu if self.alpha == 0.0 else self.mu * np.exp(self.alpha * np.asarray(p, float))
+
     @classmethod
     def build(cls, shape, dx, dy, *, mu, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, flow_factors=None,
-              fixed=None, p_fixed=0.0) -> "FilmProblem":
+              fixed=None, p_fixed=0.0, alpha=0.0) -> "FilmProblem":
         """Check every input (a ValueError names the argument) and build the problem.
 
         ``bc``: :class:`Edges` of ``Periodic()`` (both edges of the axis), ``Symmetry()`` or
         ``Pressure(p)`` [Pa]; or the configuration's dict (keys ``"x-", "x+", "y-", "y+"``, each
         ``"periodic"``, ``"symmetry"`` or a number), converted here. ``cavitation``: ``"jfo"``, ``"reynolds"``,
-        ``"half-sommerfeld"`` or ``"none"``. The other arguments as in ``solve_reynolds``.
+        ``"half-sommerfeld"`` or ``"none"``. ``alpha`` [1/Pa]: Barus's pressure-viscosity
+        coefficient, mu exp(alpha p) (0: none). The other arguments as in ``solve_reynolds``.
         """
         shape = grid_shape(shape)
         dx = positive_scalar("dx", dx)
@@ -121,7 +148,15 @@ class FilmProblem:
             raise ValueError(
                 f"bc: no fixed pressure anywhere (bc={bc}, no fixed nodes): with cavitation="
                 f"{cavitation!r} the pressure level is undetermined; give a number on an edge")
-        return cls(shape, dx, dy, ax, ay, mu, cavitation, float(p_cav), float(g_in), ff, fixed, p_fixed)
+        if not (isinstance(alpha, numbers.Real) and math.isfinite(alpha) and alpha >= 0.0):
+            raise ValueError(f"alpha={alpha!r}: expected a pressure-viscosity coefficient >= 0 [1/Pa]")
+        out = cls(shape, dx, dy, ax, ay, mu, cavitation, float(p_cav), float(g_in), ff, fixed, p_fixed, float(alpha))
+        if alpha == 0.0:
+            return out
+        q = out.reduced
+        ax, ay = (replace(a, lo=None if a.lo is None else float(q(a.lo)), hi=None if a.hi is None else float(q(a.hi)))
+                  for a in (ax, ay))
+        return replace(out, x=ax, y=ay, p_cav=float(q(p_cav)), p_fixed=q(p_fixed))
 
     def thickness(self, h, name="h"):
         """``h`` checked against the grid: finite, > 0, of this problem's shape."""
@@ -252,7 +287,7 @@ def parse_bc(bc, nx, ny, dx, dy) -> tuple[Axis, Axis]:
     return Edges.of(bc).axes(nx, ny, dx, dy)
 
 
-PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed")
+PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed", "alpha")
 TRANSIENT_OPTIONS = ("dt", "h_old", "g_old", "h_older", "g_older")
 
 

@@ -102,6 +102,8 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
     h = problem.thickness(h)
     U = problem.velocity(U)
     d = problem.discretise(h, U, transient)
+    if p0 is not None and problem.alpha:
+        p0 = problem.reduced(as_float_array("p0", p0, problem.shape))      # the iteration runs in q
     p, g = _start(d, problem.shape, p0, g0, g_fixed)
     tol, cold = cfg.tol, p0 is None
     if cfg.backend == "taichi":
@@ -112,6 +114,7 @@ def solve(problem: FilmProblem, h, U, *, transient: Transient | None = None, p0=
     backend, max_iter, shape = cfg.backend, cfg.max_iter, problem.shape
     if d.clip:
         p = np.maximum(p, d.p_cav)
+    p = problem.pressure(p)
     converged = bool(res <= tol)
     if not converged and cfg.raise_on_failure:
         raise ConvergenceError(
@@ -208,6 +211,9 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, **options):
         Cavitation pressure [Pa].
     g_in : float
         Fill fraction [-] of fluid entering through an edge, in [0, 1].
+    alpha : float
+        Barus's pressure-viscosity coefficient [1/Pa], ``mu exp(alpha p)``; 0 (the default):
+        none. Solved exactly by the reduced pressure (``FilmProblem.reduced``).
     dt, h_old, g_old : float, array, array, optional
         Transient squeeze term by backward Euler, ``(g h - g_old h_old)/dt``; ``h_old`` is
         required with ``dt``, ``g_old`` defaults to 1.

@@ -104,3 +104,10 @@ LINEARISATION_STEP = 1e-6
 """Relative step in h of the flow factors' one-sided differences in the film's linearisation
 (``linearise.thickness_jacobian``): they are smooth in h, so the truncation error is about
 1e-6, above round-off (1e-10)."""
+
+# --------------------------------------------------------------------------- Barus viscosity
+BARUS_CAP = 1.0 - 1e-9
+"""The largest alpha q of a film with Barus's viscosity turned back into a pressure
+(``FilmProblem.pressure``): q = 1/alpha is the film's infinite pressure, which a trial position
+too close for the film reaches; held there, its pressure (about 21/alpha) pushes the Newton
+step back instead of failing it."""

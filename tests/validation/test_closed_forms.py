@@ -181,3 +181,40 @@ def test_slider_with_a_viscosity_that_varies_along_it():
         err[n] = np.trapezoid(sol.p[:, 1], dx=B / n) / load - 1.0
     assert abs(err[200]) < 2e-4
     assert math.log2(err[100] / err[200]) == pytest.approx(2.0, abs=0.15)
+
+
+@pytest.mark.parametrize("backend", ["taichi", "scipy"])
+def test_slider_with_barus_viscosity_against_a_shooting_solution(backend):
+    """The inclined slider with mu0 exp(alpha p), alpha p reaching 0.5 (the film's viscosity
+    up 65% at the peak): the 1-D equation dp/dx = 12 mu0 exp(alpha p)(U h/2 - q)/h^3 with
+    p(0) = p(B) = 0, integrated by an adaptive ODE solver and shot on the flux q, an answer
+    that knows nothing of the reduced pressure the solver uses. The load converges to it at
+    second order; at alpha = 0 the solve is the isoviscous one, bit for bit."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    K, mu0, U, B, h0 = 1.0, 0.01, 5.0, 0.01, 10e-6
+    alpha = 0.5 / RS.slider_peak(K=K, mu=mu0, U=U, B=B, h0=h0)[1]
+    gap = lambda x: h0 * (1.0 + K * (1.0 - x / B))                    # noqa: E731
+
+    def shoot(q):
+        rhs = lambda x, y: [12.0 * mu0 * np.exp(alpha * y[0]) * (0.5 * U * gap(x) - q) / gap(x) ** 3, y[0]]  # noqa: E731
+        return solve_ivp(rhs, (0.0, B), [0.0, 0.0], rtol=1e-11, atol=1e-14 * B * 1e7)
+
+    q_iso = U * gap(0.0) * h0 / (gap(0.0) + h0)
+    q = brentq(lambda q: shoot(q).y[0, -1], 0.8 * q_iso, 1.0 * q_iso, xtol=1e-18, rtol=1e-14)
+    load = shoot(q).y[1, -1]
+    err = {}
+    for n in (100, 200):
+        X = np.linspace(0, B, n + 1)
+        h = np.repeat(gap(X)[:, None], 3, axis=1)
+        kw = dict(mu=mu0, U=(U, 0.0), cavitation="none", bc={"x-": 0.0, "x+": 0.0, **WIDE}, tol=1e-10,
+                  backend=backend)
+        sol = solve_reynolds(h, B / n, 1e-3, alpha=alpha, **kw)
+        err[n] = np.trapezoid(sol.p[:, 1], dx=B / n) / load - 1.0
+        if n == 200:
+            iso, zero = solve_reynolds(h, B / n, 1e-3, **kw), solve_reynolds(h, B / n, 1e-3, alpha=0.0, **kw)
+            assert np.array_equal(iso.p, zero.p)
+            assert np.trapezoid(iso.p[:, 1], dx=B / n) < 0.9 * load      # the pressure's own viscosity lifts it
+    assert abs(err[200]) < 3e-4
+    assert math.log2(err[100] / err[200]) == pytest.approx(2.0, abs=0.15)
