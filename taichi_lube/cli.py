@@ -236,10 +236,23 @@ def _table(summary):
             ("P_c max [MPa]", f"{summary.get('p_c_max_MPa', float('nan')):.3f}"),
             ("E_c [J], E_c/E_f", f"{summary.get('E_c_J', float('nan')):.4g}, "
                                  f"{100 * summary.get('E_c_over_E_f', float('nan')):.1f}%"),
+            ("full film, mean/least", f"{100 * summary['wetted_mean']:.0f}%, {100 * summary['wetted_min']:.0f}%"
+                                      if "wetted_mean" in summary else "n/a"),
+            ("slap, largest [mJ]", _slap_line(summary)),
             ("Reynolds solves/step", f"{summary.get('solves_per_step', float('nan')):.2f}"),
             ("skirt", f"elastic, max opening {summary.get('d_max_um', float('nan')):.2f} um"
                       if summary.get("elastic") else "rigid")]
     return "\n".join(f"  {k:22s} {v}" for k, v in rows)
+
+
+def _slap_line(summary):
+    """The largest impact of the summary's ``slap``: energy, crank angle, side, pin speed."""
+    events = summary.get("slap")
+    if not events:
+        return "none"
+    ev = max(events, key=lambda e: e["E_kin_J"])
+    return (f"{ev['E_kin_J'] * 1e3:.3g} at {ev['impact_crank_deg']:g} deg, to {ev['to']}, "
+            f"{ev['v_impact_m_s'] * 1e3:.2f} mm/s")
 
 
 def _new_output(path, flag, *inputs):
