@@ -302,6 +302,9 @@ def _check(args):
 
     GasPressure.from_case(case)         # the gas trace, as run builds it: its model's failures too
     grid = SkirtGrid.from_case(case)    # the skirt's geometry and its tables, as run reads them
+    from .film.viscosity import film_viscosity
+
+    film_viscosity(case, grid)          # the oil's viscosity over it (a temperature table below Vogel's c)
     if case.numerics.elastic:
         from .solid.deformation import imported
 

@@ -316,26 +316,16 @@ def _check_physics(out, raw):
     """What the schema cannot say: ranges, and the relations between keys (each check names
     its key, the value and what is allowed)."""
     _check_engine(out, raw)
+    _check_lubricant(out, raw)
     _check_operation(out, raw)
     _check_tolerances(out, raw)
     _check_compliance(out, raw)
     _check_combustion(out, raw)
 
 
-def _check_engine(out, raw):
-    """The engine, piston, materials and skirt: the lengths and moduli positive, the geometry possible."""
-    e, pi, sk = out["engine"], out["piston"], out["skirt"]
-    if (e["stroke"] is None) == (e["crank_radius"] is None):
-        raise ConfigError("engine.stroke / engine.crank_radius: give exactly one of them")
-    if e["crank_radius"] is None:
-        e["crank_radius"] = e["stroke"] / 2.0
-    e["stroke"] = 2.0 * e["crank_radius"]
-    for k in ("materials.skirt_modulus", "materials.liner_modulus", "engine.bore", "engine.crank_radius", "engine.rod_length", "piston.mass", "piston.pin_mass",
-              "piston.inertia", "skirt.length", "skirt.clearance", "lubricant.viscosity", "operating.rpm",
-              "surface.waviness_wavelength", "operating.intake_pressure", "combustion.heat_release",
-              "surface.roughness", "surface.asperity_density", "surface.asperity_radius"):
-        _positive(out, raw, k, allow_zero=k == "combustion.heat_release")
-    _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
+def _check_lubricant(out, raw):
+    """The oil: its viscosity model (Vogel's keys and the temperatures it reads, Barus's
+    coefficient) and its supply (a layer or a table, and where it feeds)."""
     lub, th = out["lubricant"], out["thermal"]
     if not 0.0 <= lub["pressure_viscosity"] <= MAX_PIEZOVISCOSITY:
         raise ConfigError(f"lubricant.pressure_viscosity={_shown(raw, 'lubricant.pressure_viscosity', lub['pressure_viscosity'])}: "
@@ -369,6 +359,22 @@ def _check_engine(out, raw):
         raise ConfigError(f"lubricant.supply_edges={lub['supply_edges']!r}: says where "
                           "lubricant.supply_film feeds the film, which is not set (the skirt is flooded); "
                           "set lubricant.supply_film, e.g. '5 um', or lubricant.supply_table")
+
+
+def _check_engine(out, raw):
+    """The engine, piston, materials and skirt: the lengths and moduli positive, the geometry possible."""
+    e, pi, sk = out["engine"], out["piston"], out["skirt"]
+    if (e["stroke"] is None) == (e["crank_radius"] is None):
+        raise ConfigError("engine.stroke / engine.crank_radius: give exactly one of them")
+    if e["crank_radius"] is None:
+        e["crank_radius"] = e["stroke"] / 2.0
+    e["stroke"] = 2.0 * e["crank_radius"]
+    for k in ("materials.skirt_modulus", "materials.liner_modulus", "engine.bore", "engine.crank_radius", "engine.rod_length", "piston.mass", "piston.pin_mass",
+              "piston.inertia", "skirt.length", "skirt.clearance", "lubricant.viscosity", "operating.rpm",
+              "surface.waviness_wavelength", "operating.intake_pressure", "combustion.heat_release",
+              "surface.roughness", "surface.asperity_density", "surface.asperity_radius"):
+        _positive(out, raw, k, allow_zero=k == "combustion.heat_release")
+    _positive(out, raw, "surface.waviness_amplitude", allow_zero=True)
     for k in ("skirt_poisson", "liner_poisson"):
         if not 0.0 <= out["materials"][k] < 0.5:
             raise ConfigError(f"materials.{k}={out['materials'][k]:g}: expected a Poisson ratio in [0, 0.5)")
