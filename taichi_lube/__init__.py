@@ -3,6 +3,7 @@
 SI units everywhere (m, s, Pa, N, J, kg). See README.md and docs/ for the model.
 """
 
+from .bearing import BearingPoint, JournalBearing
 from .case import Case
 from .config import ConfigError, load_config
 from .engine.cycle import simulate
@@ -11,5 +12,5 @@ from .film import ReynoldsSolution, solve_reynolds
 
 __version__ = "0.1.0"
 
-__all__ = ["Case", "ConfigError", "ConvergenceError", "ReynoldsSolution", "load_config", "simulate",
+__all__ = ["BearingPoint", "Case", "ConfigError", "ConvergenceError", "JournalBearing", "ReynoldsSolution", "load_config", "simulate",
            "solve_reynolds", "__version__"]

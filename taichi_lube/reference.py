@@ -105,6 +105,92 @@ class ReferenceSolutions:
         k = mu * U * L ** 3 / c ** 2
         return -k * eps ** 2 / (1.0 - eps ** 2) ** 2, k * math.pi * eps / (4.0 * (1.0 - eps ** 2) ** 1.5)
 
+    @staticmethod
+    def short_bearing_coefficients(eps):
+        """(K c/W, C c omega/W) of the short bearing, pi film, as published (for example Childs,
+        *Turbomachinery Rotordynamics*, 1993, ch. 3), with ``A0 = 1/(pi^2 (1 - eps^2) + 16 eps^2)^1.5``:
+
+            Kxx = 4 A0 (2 pi^2 + (16 - pi^2) eps^2)
+            Kxy = pi A0 (pi^2 (1 - eps^2)^2 - 16 eps^4)/(eps sqrt(1 - eps^2))
+            Kyx = -pi A0 (pi^2 (1 - eps^2)(1 + 2 eps^2) + 32 eps^2 (1 + eps^2))/(eps sqrt(1 - eps^2))
+            Kyy = 4 A0 (pi^2 (1 + 2 eps^2) + 32 eps^2 (1 + eps^2)/(1 - eps^2))
+            Cxx = 2 pi A0 sqrt(1 - eps^2)(pi^2 (1 + 2 eps^2) - 16 eps^2)/eps
+            Cxy = Cyx = -8 A0 (pi^2 (1 + 2 eps^2) - 16 eps^2)
+            Cyy = 2 pi A0 (pi^2 (1 - eps^2)^2 + 48 eps^2)/(eps sqrt(1 - eps^2))
+
+        in that frame: the static load on the journal along -y, x a quarter turn behind y in the
+        sense of rotation. Returned in the load's frame of ``short_bearing`` and
+        ``taichi_lube.bearing`` (x along the load, y a quarter turn ahead), which is
+        ``x = -y_published, y = x_published``."""
+        e2 = eps * eps
+        A0 = 1.0 / (math.pi ** 2 * (1.0 - e2) + 16.0 * e2) ** 1.5
+        s = math.sqrt(1.0 - e2)
+        k = np.array([[4.0 * A0 * (2.0 * math.pi ** 2 + (16.0 - math.pi ** 2) * e2),
+                       math.pi * A0 * (math.pi ** 2 * (1.0 - e2) ** 2 - 16.0 * e2 * e2) / (eps * s)],
+                      [-math.pi * A0 * (math.pi ** 2 * (1.0 - e2) * (1.0 + 2.0 * e2) + 32.0 * e2 * (1.0 + e2))
+                       / (eps * s),
+                       4.0 * A0 * (math.pi ** 2 * (1.0 + 2.0 * e2) + 32.0 * e2 * (1.0 + e2) / (1.0 - e2))]])
+        cxy = -8.0 * A0 * (math.pi ** 2 * (1.0 + 2.0 * e2) - 16.0 * e2)
+        cc = np.array([[2.0 * math.pi * A0 * s * (math.pi ** 2 * (1.0 + 2.0 * e2) - 16.0 * e2) / eps, cxy],
+                       [cxy, 2.0 * math.pi * A0 * (math.pi ** 2 * (1.0 - e2) ** 2 + 48.0 * e2) / (eps * s)]])
+        P = np.array([[0.0, 1.0], [-1.0, 0.0]])       # columns: the load frame's x and y in the published one
+        return P.T @ k @ P, P.T @ cc @ P
+
+    @staticmethod
+    def short_bearing(eps, *, mu, omega, R, c, L):
+        """The short bearing's (Ocvirk's) load and its stiffness and damping, half-Sommerfeld.
+
+        Fixed axes (X, Y), theta from X in the journal's sense of rotation; the journal's centre
+        at (X, Y), so ``h = c - X cos(theta) - Y sin(theta)``, here at (-eps c, 0): the largest gap
+        at theta = 0. Without the circumferential flow, ``p = 6 mu/h^3 (z^2 - L^2/4) S`` with
+        ``S = (omega/2) dh/dtheta + dh/dt``; integrated over z, ``P = -mu L^3 S/h^3``, kept where
+        it is positive (a pi film: S < 0 on half the circle). The film's force on the journal is
+        ``F = -R int P (cos, sin) dtheta``; K = -dF/d(X, Y) and C = -dF/d(dX/dt, dY/dt) by
+        differentiating under the integral (P = 0 where the pi film ends, so its ends moving
+        adds nothing), each by adaptive quadrature. Returns (W [N], attitude [deg], K [N/m],
+        C [N s/m]) with K and C in the load's frame: x along the static load on the journal,
+        y a quarter turn ahead of it in the sense of rotation (the journal's centre lies the
+        attitude angle ahead of the load). A numerical oracle independent of the film solver and
+        of ``short_bearing_coefficients``; its load is Ocvirk's closed form (``ocvirk_load``)."""
+        from scipy.integrate import quad
+
+        X, Y = -eps * c, 0.0
+
+        def S_and_h(th):
+            h = c - X * np.cos(th) - Y * np.sin(th)
+            return 0.5 * omega * (X * np.sin(th) - Y * np.cos(th)), h
+
+        # S = A sin + B cos < 0 on (pi - beta, 2 pi - beta)
+        A, B = 0.5 * omega * X, -0.5 * omega * Y
+        beta = math.atan2(B, A)
+        lo, hi = math.pi - beta, 2.0 * math.pi - beta
+
+        def integral(f):
+            return quad(f, lo, hi, epsabs=0.0, epsrel=1e-12, limit=200)[0]
+
+        F = np.array([-R * integral(lambda t, k=k: -mu * L ** 3 * S_and_h(t)[0] / S_and_h(t)[1] ** 3
+                                    * (math.cos(t), math.sin(t))[k]) for k in (0, 1)])
+        # d(S/h^3)/dq = S_q/h^3 - 3 S h_q/h^4 for q in (X, Y, Xdot, Ydot)
+        derivs = (lambda t: (0.5 * omega * math.sin(t), -math.cos(t)),
+                  lambda t: (-0.5 * omega * math.cos(t), -math.sin(t)),
+                  lambda t: (-math.cos(t), 0.0),
+                  lambda t: (-math.sin(t), 0.0))
+        J = np.empty((2, 4))
+        for j, dq in enumerate(derivs):
+            for k in (0, 1):
+                def f(t, dq=dq, k=k):
+                    S, h = S_and_h(t)
+                    Sq, hq = dq(t)
+                    return -mu * L ** 3 * (Sq / h ** 3 - 3.0 * S * hq / h ** 4) * (math.cos(t), math.sin(t))[k]
+                J[k, j] = -R * integral(f)
+        W_ext = -F                                   # the load the film carries
+        W = float(np.hypot(*W_ext))
+        ex = W_ext / W
+        Q = np.column_stack([ex, [-ex[1], ex[0]]])   # load frame: x along W, y ahead of it
+        K, C = -J[:, :2], -J[:, 2:]
+        attitude = math.degrees(math.atan2(W_ext[1], -W_ext[0]))  # from the line of centres (-X)
+        return W, abs(attitude), Q.T @ K @ Q, Q.T @ C @ Q
+
     # --- 1-D steady JFO, flooded inlet -----------------------------------------------
     @staticmethod
     def jfo_1d(x, h, *, U):
