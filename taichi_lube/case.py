@@ -77,7 +77,10 @@ class Skirt:
     ovality_table: str = key("str", None, "radial drop over (theta, height), a CSV 'theta_deg, height_<unit>, "
                              "drop_<unit>' on a full grid; adds to ovality")
     windows: tuple = key("windows", [], "regions without film (windows, cut-outs): "
-                         "[[theta_1, theta_2, y_1, y_2], ...] with units")
+                         "[[theta_1, theta_2, y_1, y_2], ...] with units, 0 <= theta <= 180 deg, on both "
+                         "sides of the thrust plane (mirrored)")
+    windows_asymmetric: tuple = key("windows360", [], "regions without film on one side only: as windows "
+                                    "with 0 <= theta <= 360 deg, each where it is (numerics.domain = full)")
 
     def drop(self, y):
         """Axial profile f(y) [m] (the barrel), y [m] from the skirt top (docs/model.md eq. 4)."""
@@ -175,7 +178,11 @@ class Combustion:
 
 @dataclass(frozen=True)
 class Numerics:
-    grid_theta: int = key("int", 37, "film nodes over the half circumference 0..180 deg")
+    grid_theta: int = key("int", 37, "film nodes over the half circumference 0..180 deg (the full domain "
+                          "has twice its cells at the same spacing)")
+    domain: str = key("choice", "half", "the film's domain: half (0..180 deg, mirrored about the thrust plane) "
+                      "or full (0..360 deg, periodic: an asymmetric bore distortion or skirt; twice the nodes)",
+                      ("half", "full"))
     grid_axial: int = key("int", 21, "film nodes along the skirt")
     crank_step: float = key("angle", 1.0, "crank-angle step; 720 must be a whole multiple")
     cavitation: str = key("choice", "jfo", "film cavitation model", CAVITATION)

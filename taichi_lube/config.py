@@ -86,7 +86,8 @@ def _convert(key, spec: Spec, value):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value < 2.0:
             raise ConfigError(f"{key}={value!r}: expected 'ploughing' or a friction coefficient in [0, 2)")
         return float(value)
-    if spec.kind == "windows":
+    if spec.kind in ("windows", "windows360"):
+        top = 180.0 if spec.kind == "windows" else 360.0
         if not isinstance(value, list) or not all(isinstance(w, list) and len(w) == 4 for w in value):
             raise ConfigError(f"{key}={value!r}: expected a list of [theta_1, theta_2, y_1, y_2], e.g. "
                               "[[\"70 deg\", \"110 deg\", \"45 mm\", \"70 mm\"]]")
@@ -94,8 +95,8 @@ def _convert(key, spec: Spec, value):
         for i, (t1, t2, y1, y2) in enumerate(value):
             w = (_si(f"{key}[{i}][0]", t1, "angle"), _si(f"{key}[{i}][1]", t2, "angle"),
                  _si(f"{key}[{i}][2]", y1, "length"), _si(f"{key}[{i}][3]", y2, "length"))
-            if not (0.0 <= w[0] < w[1] <= 180.0 and 0.0 <= w[2] < w[3]):
-                raise ConfigError(f"{key}[{i}]={value[i]!r}: expected 0 <= theta_1 < theta_2 <= 180 deg and "
+            if not (0.0 <= w[0] < w[1] <= top and 0.0 <= w[2] < w[3]):
+                raise ConfigError(f"{key}[{i}]={value[i]!r}: expected 0 <= theta_1 < theta_2 <= {top:g} deg and "
                                   "0 <= y_1 < y_2")
             out.append(w)
         return out
@@ -266,7 +267,9 @@ def _check_geometry(case):
     from . import geometry
 
     L = case.skirt.length
-    theta, y = np.linspace(0.0, np.pi, 181), np.linspace(0.0, L, 401)
+    full = case.numerics.domain == "full"
+    theta = np.linspace(0.0, 2.0 * np.pi if full else np.pi, 361 if full else 181)
+    y = np.linspace(0.0, L, 401)
     try:
         g = geometry.from_case(case, theta, y)
     except geometry.GeometryError as exc:
@@ -401,6 +404,10 @@ def _check_engine(out, raw):
         raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m"
                           + ("; a bare number is in metres: write the unit, e.g. \"30 um\""
                              if isinstance(_raw_value(raw, "skirt.clearance"), (int, float)) else ""))
+    if sk["windows_asymmetric"] and out["numerics"]["domain"] != "full":
+        raise ConfigError(f"skirt.windows_asymmetric={_raw_value(raw, 'skirt.windows_asymmetric')!r}: one-sided "
+                          "windows need the full circumference; set numerics.domain = \"full\" (or give "
+                          "mirrored windows in skirt.windows)")
     if not 0.0 <= sk["relief_start"] < sk["relief_end"] <= 180.0:
         raise ConfigError(f"skirt.relief_start/relief_end=({sk['relief_start']:g}, {sk['relief_end']:g}) deg: "
                           "expected 0 <= start < end <= 180")
@@ -482,6 +489,12 @@ def _check_compliance(out, raw):
                           "numerics.elastic = false")
     if co["layers"] < 1:
         raise ConfigError(f"compliance.layers={co['layers']}: expected at least 1")
+    if nu["domain"] == "full" and nu["elastic"]:
+        for part in ("skirt", "liner"):
+            if co[part] not in ("builtin", "rigid"):
+                raise ConfigError(f"compliance.{part}={co[part]!r}: an imported compliance lives on the half "
+                                  "domain; numerics.domain = \"full\" takes the built-in FE model "
+                                  f"(compliance.{part} = \"builtin\")")
     co["fe_grid"] = _grid_spec(co, "compliance.fe_grid", ("auto", "film"), "73x41", nu)
     nu["start_grid"] = _grid_spec(nu, "numerics.start_grid", ("auto", "none"), "37x21", nu)
     for k in ("max_newton", "max_cycles", "max_elastic"):

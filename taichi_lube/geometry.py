@@ -11,14 +11,17 @@ each + where it opens the gap:
   which keeps the table's shape: no overshoot between points) plus the ovality, the usual
   diametral coefficient ``skirt.ovality`` = D_thrust - D_pin as (ovality/4)(1 - cos 2 theta),
   plus a table over (theta, y) (``skirt.ovality_table``, bilinear);
-- ``b``: the bore's outward radial deviation, ``sum_k a_k(y) cos(k theta)`` over Fourier orders
-  0 to 12 (``bore.distortion``, a table over height per order, PCHIP in height). The half domain
-  keeps the thrust-plane symmetry, so only cosine terms are allowed;
+- ``b``: the bore's outward radial deviation, ``sum_k a_k(y) cos(k theta) + b_k(y) sin(k theta)``
+  over Fourier orders 0 to 12 (``bore.distortion``, a table over height per order, PCHIP in
+  height). The half domain keeps the thrust-plane symmetry, so the sine terms need the full one
+  (``numerics.domain = "full"``);
 - ``g_b - g_s``: thermal growth, bore minus skirt, ``g = alpha r (T(y) - T_ref)`` with the bore's
   radius R + c and the skirt's R; temperatures uniform or tables over height (PCHIP).
 
-Windows and cut-outs (``skirt.windows``, rectangles in (theta, y)) carry no film, as the pin-boss
-relief does. Table files: a header row naming each column with its unit (``height_mm``,
+Windows and cut-outs (``skirt.windows``, rectangles in (theta, y), on both sides of the thrust
+plane; ``skirt.windows_asymmetric`` on one side, theta to 360 deg, full domain) carry no film, as
+the pin-boss relief does. On the full domain an ovality table over 0 to 180 deg is mirrored, one
+over 0 to 360 deg taken as it is. Table files: a header row naming each column with its unit (``height_mm``,
 ``drop_um``), one number per cell; errors name the key and the file.
 """
 
@@ -85,8 +88,9 @@ def from_case(case, theta, y) -> Geometry:
     if sk.ovality_table is not None:
         drop = drop + ovality_table(sk.ovality_table, theta, y, sk.length)
     bore = np.zeros((nt, ny))
+    full = case.numerics.domain == "full"
     if case.bore.distortion is not None:
-        bore = distortion(case.bore.distortion, theta, y, sk.length)
+        bore = distortion(case.bore.distortion, theta, y, sk.length, full)
     T_s = _temperature(th.skirt_temperature_table, th.skirt_temperature, th, y, "skirt", sk.length)
     T_b = _temperature(th.bore_temperature_table, th.bore_temperature, th, y, "bore", sk.length)
     R = case.R
@@ -99,15 +103,19 @@ def from_case(case, theta, y) -> Geometry:
             raise GeometryError(f"{keys}: {what} reaches {np.abs(a).max() * 1e3:.3g} mm, beyond the "
                                 f"{MAX_SHAPE * 1e3:g} mm a skirt's shape or a bore's can mean; expected drops of "
                                 "micrometres to tens of micrometres")
-    return Geometry(drop, bore, g_s, g_b, window_mask(sk.windows, theta, y), T_s, T_b)
+    windows = window_mask(sk.windows, theta, y, mirrored=True) | window_mask(sk.windows_asymmetric, theta, y)
+    return Geometry(drop, bore, g_s, g_b, windows, T_s, T_b)
 
 
-def window_mask(windows, theta, y):
+def window_mask(windows, theta, y, mirrored=False):
+    """The nodes inside ``windows`` [(theta_1, theta_2, y_1, y_2)] (deg, m); ``mirrored``: and
+    inside their mirror images about the thrust plane (360 - theta), which the full domain holds."""
     deg = np.degrees(theta)
     mask = np.zeros((theta.size, y.size), bool)
-    for t1, t2, y1, y2 in windows:
-        # as the relief: nodes strictly inside carry no film, its edges stay film nodes
-        mask |= ((deg > t1 + 1e-9) & (deg < t2 - 1e-9))[:, None] & ((y > y1 + 1e-12) & (y < y2 - 1e-12))[None, :]
+    for d in (deg, 360.0 - deg) if mirrored else (deg,):
+        for t1, t2, y1, y2 in windows:
+            # as the relief: nodes strictly inside carry no film, its edges stay film nodes
+            mask |= ((d > t1 + 1e-9) & (d < t2 - 1e-9))[:, None] & ((y > y1 + 1e-12) & (y < y2 - 1e-12))[None, :]
     return mask
 
 
@@ -193,17 +201,22 @@ def ovality_table(path, theta, y, L):
     grid[np.searchsorted(ts, t), np.searchsorted(hs, h)] = d
     if np.isnan(grid).any():
         raise GeometryError(f"{where}: a theta x height pair appears twice; expected each once")
-    if ts[0] > 1e-9 or ts[-1] < 180.0 - 1e-9:
-        raise GeometryError(f"{where}: theta {ts[0]:g} to {ts[-1]:g} deg must cover 0 to 180 deg")
+    if ts[0] > 1e-9 or ts[-1] < 180.0 - 1e-9 or ts[-1] > 360.0 + 1e-9:
+        raise GeometryError(f"{where}: theta {ts[0]:g} to {ts[-1]:g} deg must cover 0 to 180 deg (mirrored about "
+                            "the thrust plane) or 0 to 360 deg")
     _heights(hs, key, path, L)
     f = RegularGridInterpolator((np.radians(ts), hs), grid)
+    theta = np.asarray(theta, float)
+    if ts[-1] < 360.0 - 1e-9:
+        theta = np.minimum(theta, 2.0 * np.pi - theta)       # the half table, mirrored
     TH, Y = np.meshgrid(np.clip(theta, np.radians(ts[0]), np.radians(ts[-1])), np.clip(y, hs[0], hs[-1]),
                         indexing="ij")
     return f(np.column_stack([TH.ravel(), Y.ravel()])).reshape(TH.shape)
 
 
-def distortion(path, theta, y, L):
-    """``sum_k a_k(y) cos(k theta)`` [m] from the bore-distortion table (module docstring)."""
+def distortion(path, theta, y, L, full=False):
+    """``sum_k a_k(y) cos(k theta) + b_k(y) sin(k theta)`` [m] from the bore-distortion table
+    (module docstring); the sine terms only on the ``full`` domain."""
     key = "bore.distortion"
     where = f"{key}={str(path)!r}"
     h, order, a, b = read_columns(path, key, [("height", "length"), ("order", None), ("cos", "length")],
@@ -211,13 +224,16 @@ def distortion(path, theta, y, L):
     if np.any(order != np.round(order)) or order.min() < 0 or order.max() > MAX_ORDER:
         bad = order[(order != np.round(order)) | (order < 0) | (order > MAX_ORDER)][0]
         raise GeometryError(f"{where}: order {bad:g}: expected whole orders 0 to {MAX_ORDER}")
-    if b is not None and np.any(b != 0):
+    if b is not None and np.any(b != 0) and not full:
         raise GeometryError(f"{where}: sin terms are not zero: the half-domain film keeps the thrust-plane "
-                            "symmetry, so the bore's deviation must be even in theta (cos terms only)")
+                            "symmetry, so the bore's deviation must be even in theta (cos terms only); set "
+                            "numerics.domain = \"full\" for an asymmetric bore")
     out = np.zeros((theta.size, y.size))
     for k in np.unique(order).astype(int):
         sel = order == k
         out += np.cos(k * theta)[:, None] * pchip(h[sel], a[sel], y, key, path, L)[None, :]
+        if b is not None and np.any(b[sel] != 0):
+            out += np.sin(k * theta)[:, None] * pchip(h[sel], b[sel], y, key, path, L)[None, :]
     return out
 
 

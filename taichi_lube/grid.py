@@ -27,11 +27,19 @@ def coarsened(nt, ny, max_nodes):
     return -(-(nt - 1) // k) + 1, -(-(ny - 1) // k) + 1
 
 
-def tensor_interpolation(theta_fe, y_fe, theta, y):
+def tensor_interpolation(theta_fe, y_fe, theta, y, period=None):
     """Sparse ``P`` (nt * ny, nt_fe * ny_fe) of bilinear interpolation from the FE tensor grid to
     the film's (C order over (theta, y) on both): exact for fields bilinear in theta and y, and
-    the identity where the grids coincide."""
+    the identity where the grids coincide. ``period`` [rad]: theta is periodic (the full
+    circumference), so nodes past the last source column interpolate toward the first."""
     import scipy.sparse as sp
+
+    if period is not None:
+        ny_fe = np.size(y_fe)
+        n_fe = np.size(theta_fe) * ny_fe
+        P = tensor_interpolation(np.append(theta_fe, theta_fe[0] + period), y_fe, theta, y).tocsc()
+        seam = sp.hstack([P[:, n_fe:], sp.csc_matrix((P.shape[0], n_fe - ny_fe))])
+        return (P[:, :n_fe] + seam).tocsr()
 
     def linear(src, dst):
         k = np.clip(np.searchsorted(src, dst, side="right") - 1, 0, src.size - 2)
@@ -69,11 +77,17 @@ def _primitive(nodes, x):
     return rows
 
 
-def window_means(nodes, width, centres, even=False):
+def window_means(nodes, width, centres, even=False, period=None):
     """(len(centres), len(nodes)): row c, applied to nodal values, is the mean over
     [c - width/2, c + width/2] of their piecewise-linear interpolant, exactly. ``even``: the
     field is continued evenly past both ends (a symmetry plane there; the window no wider than
-    the nodes' span), else the window must lie within the nodes."""
+    the nodes' span); ``period``: the nodes cover one period [nodes[0], nodes[0] + period) of a
+    periodic field (the window narrower than a period); else the window must lie within the nodes."""
+    if period is not None:
+        n = nodes.size
+        ext = np.concatenate([nodes - period, nodes, nodes + period])
+        rows = window_means(ext, width, centres)
+        return rows.reshape(len(centres), 3, n).sum(axis=1)
     lo, hi = nodes[0], nodes[-1]
     a, b = centres - 0.5 * width, centres + 0.5 * width
     if not even:

@@ -89,6 +89,8 @@ def _duration(s):
 def estimate(case) -> Estimate:
     nu = case.numerics
     n = int(nu.grid_theta) * int(nu.grid_axial)
+    if nu.domain == "full":
+        n = 2 * (int(nu.grid_theta) - 1) * int(nu.grid_axial)
     steps = int(round(720.0 / nu.crank_step))
     mem = BASE_BYTES + FILM_WORK * 8.0 * n
     if case.output.fields:
@@ -99,6 +101,8 @@ def estimate(case) -> Estimate:
 
         co = case.compliance
         nt_fe, ny_fe = fe_grid(case)
+        if nu.domain == "full":             # the full shell: the same spacing over twice the arc
+            nt_fe = 2 * (nt_fe - 1) + 1
         n_fe = nt_fe * ny_fe
         # an imported matrix is mapped onto the film grid as a dense one
         n_dense = n if "builtin" not in (co.skirt, co.liner) or any(

@@ -43,6 +43,8 @@ UNITS = {
     "1/K": ("expansion", 1.0), "1/degC": ("expansion", 1.0), "ppm/K": ("expansion", 1e-6),
     # pressure-viscosity coefficient (Barus's alpha)
     "1/Pa": ("piezoviscosity", 1.0), "1/MPa": ("piezoviscosity", 1e-6), "1/GPa": ("piezoviscosity", 1e-9),
+    # shear rate
+    "1/s": ("rate", 1.0),
     # areal density (asperities per area)
     "1/m2": ("density", 1.0), "1/m^2": ("density", 1.0), "1/mm2": ("density", 1e6), "1/mm^2": ("density", 1e6),
 }
@@ -52,7 +54,7 @@ KELVIN = 273.15
 # the unit a bare number is taken in, per dimension (speed stays in rpm, angles in degrees)
 BARE = {"length": "m", "mass": "kg", "inertia": "kg m2", "pressure": "Pa", "viscosity": "Pa s",
         "speed": "rpm", "angle": "deg", "time": "s", "ratio": "", "energy": "J", "temperature": "degC",
-        "expansion": "1/K", "density": "1/m2", "piezoviscosity": "1/Pa"}
+        "expansion": "1/K", "density": "1/m2", "piezoviscosity": "1/Pa", "rate": "1/s"}
 
 _NUM = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 
@@ -97,4 +99,4 @@ def example(dimension: str) -> str:
     return {"length": "35 um", "mass": "2.1 kg", "inertia": "0.012 kg m2", "pressure": "9 MPa",
             "viscosity": "10 mPa s", "speed": "1000 rpm", "angle": "30 deg", "time": "1 ms",
             "ratio": "0.5", "energy": "1 J", "temperature": "150 degC", "expansion": "21e-6 1/K",
-            "density": "160 1/mm2", "piezoviscosity": "20 1/GPa"}[dimension]
+            "density": "160 1/mm2", "piezoviscosity": "20 1/GPa", "rate": "1e6 1/s"}[dimension]

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import EXAGGERATION, bore_rings, colour_scale, load_result, mirror, piston_pose, pressure_scale, skirt_mesh
+from .scene import EXAGGERATION, bore_rings, colour_scale, full_domain, load_result, mirror, piston_pose, pressure_scale, skirt_mesh
 
 
 def _frames(n, max_frames, p_max=None):
@@ -35,7 +35,11 @@ def build_scene(vis, result, exaggeration=EXAGGERATION, max_frames=72, max_theta
 
     res = load_result(result) if not hasattr(result, "ds") else result
     theta, y = res.ds["theta"].values, res.ds["y"].values
-    ti = np.unique(np.linspace(0, theta.size - 1, min(theta.size, max_theta)).round().astype(int))
+    if full_domain(theta):          # the same spacing over twice the arc, periodic
+        ti = np.unique(np.linspace(0, theta.size, min(theta.size, 2 * max_theta - 2), endpoint=False).round()
+                       .astype(int))
+    else:
+        ti = np.unique(np.linspace(0, theta.size - 1, min(theta.size, max_theta)).round().astype(int))
     yi = np.unique(np.linspace(0, y.size - 1, min(y.size, max_y)).round().astype(int))
     V, F = skirt_mesh(theta[ti], y[yi], res.R, res.shape("skirt_shape")[np.ix_(ti, yi)], exaggeration)
     V, F = V / 1e3, F.astype(np.uint32)          # meshcat works in metres

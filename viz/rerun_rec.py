@@ -8,7 +8,7 @@ Entities (lengths in mm, the motion exaggerated; see ``viz/scene.py``):
   contact) on viridis from 0 to ``scale_MPa`` (the cycle's largest film pressure; white above);
   ``world/piston/contact``: the skirt nodes in contact, red points, per step;
 - ``maps/pressure``, ``maps/contact`` and ``maps/fill``: the film pressure, the contact
-  pressure and the fill fraction over (theta, y) as images, theta down the rows (half domain);
+  pressure and the fill fraction over (theta, y) as images, theta down the rows;
 - ``series/<panel>/<name>``: motion (e_t, e_b, h_min [um]), loads (F_h, F_c, F_side [N]),
   friction (F_fh, F_fc [N]), pressure (p_max, p_c_max [MPa]), one row per step of the last
   cycle, sent as columns;
@@ -50,7 +50,7 @@ def blueprint(timeline, exaggeration, p_scale, pc_scale, fields=True, live=False
     if fields:
         left.append(rrb.Horizontal(
             rrb.Spatial2DView(origin="maps/pressure", name=f"film pressure, viridis 0 to {p_scale / 1e6:.3g} MPa "
-                                                           "(rows: theta 0-180 deg, columns: y)"),
+                                                           "(rows: theta from the thrust side, columns: y)"),
             rrb.Spatial2DView(origin="maps/contact", name=f"contact pressure, magma 0 to {pc_scale / 1e6:.3g} MPa"),
             rrb.Spatial2DView(origin="maps/fill", name="fill fraction, black 0 to white 1")))
     right = [rrb.TimeSeriesView(origin=f"series/{k}", name=v) for k, v in PANELS.items()]

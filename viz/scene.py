@@ -4,7 +4,7 @@ the piston motion and the colour scale.
 Frames (as ``taichi_lube/film/skirt.py``): X toward the anti-thrust side, Z up, the skirt top at
 Z = 0; lengths in mm. A skirt node at ``theta`` sits at ``X = -R cos(theta)``,
 ``Y = R sin(theta)``; the half domain is mirrored to the full circumference (``theta`` and
-``-theta``). The piston's lateral motion ``e(y) = e_t + (e_b - e_t) y/L`` is drawn exaggerated
+``-theta``), a full domain's (``numerics.domain = "full"``) drawn as it is. The piston's lateral motion ``e(y) = e_t + (e_b - e_t) y/L`` is drawn exaggerated
 by ``exaggeration`` (default 200: 10 um show as 2 mm).
 """
 
@@ -121,8 +121,17 @@ def load_result(path) -> Result:
     return res
 
 
+def full_domain(theta) -> bool:
+    """Whether ``theta`` covers the full circumference (``numerics.domain = "full"``, [0, 2 pi))
+    rather than the half [0, pi]."""
+    return float(np.max(theta)) > np.pi + 1e-9
+
+
 def mirror(theta, field=None):
-    """Full-circumference angles (and field columns) from the half domain [0, pi]."""
+    """Full-circumference angles (and field columns) from the half domain [0, pi]; a full
+    domain's as they are."""
+    if full_domain(theta):
+        return np.asarray(theta) if field is None else np.asarray(field)
     th = np.concatenate([theta, -theta[-2:0:-1]])
     if field is None:
         return th
@@ -157,9 +166,10 @@ def bore_rings(R, L, c, n=96, shape=None, exaggeration=EXAGGERATION):
             for a in np.linspace(0, 2 * np.pi, 8, endpoint=False)]
     if shape is not None:
         theta, y, dr = (np.asarray(v, float) for v in shape)
-        th = np.concatenate([theta, 2 * np.pi - theta[-2:0:-1], [2 * np.pi]])       # closed ring
+        full = full_domain(theta)
+        th = np.concatenate([theta, [] if full else 2 * np.pi - theta[-2:0:-1], [2 * np.pi]])   # closed ring
         for j in sorted({0, y.size // 2, y.size - 1}):
-            d = np.concatenate([dr[:, j], dr[-2:0:-1, j], [dr[0, j]]])
+            d = np.concatenate([dr[:, j], [] if full else dr[-2:0:-1, j], [dr[0, j]]])
             rr = (R + c + exaggeration * d) * 1e3
             rings.append(np.column_stack([-rr * np.cos(th), rr * np.sin(th), np.full_like(th, -y[j] * 1e3)]))
     return rings + gens

@@ -412,7 +412,7 @@ class Simulation:
         from ..grid import parse_grid
 
         nu = self.case.numerics
-        nt, ny = self.grid.theta.size, self.grid.y.size
+        nt, ny = nu.grid_theta, nu.grid_axial        # in the half domain's counts on either domain
         rest = StepState.at_rest(self.grid.thickness(self.c, 0.0, 0.0))
         if nu.start_grid == "none" or (nu.start_grid == "auto" and nt * ny <= T.START_MAX_NODES):
             return rest, None
@@ -487,7 +487,8 @@ def interpolated_state(coarse: Simulation, grid, c) -> StepState | None:
 
     cs = coarse.final_state
     shape = (grid.theta.size, grid.y.size)
-    P = tensor_interpolation(coarse.grid.theta, coarse.grid.y, grid.theta, grid.y)
+    P = tensor_interpolation(coarse.grid.theta, coarse.grid.y, grid.theta, grid.y,
+                             period=2.0 * np.pi if grid.full else None)
 
     def fine(a, lo=None, hi=None):
         if a is None:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..film import FilmProblem, Transient, flow_factors
-from ..film.problem import Edges, Pressure, Symmetry
+from ..film.problem import Edges, Periodic, Pressure, Symmetry
 from ..film.skirt import SkirtGrid
 from ..film.viscosity import film_viscosity
 from ..solid import contact
@@ -101,7 +101,8 @@ class RunSetup:
         mu_c = case.friction.contact_mu
         problem = FilmProblem.build(grid.theta.shape + grid.y.shape, grid.dx, grid.dy, mu=film_viscosity(case, grid),
                                     alpha=case.lubricant.pressure_viscosity,
-                                    bc=Edges(Symmetry(), Symmetry(), Pressure(0.0), Pressure(0.0)),
+                                    bc=Edges(*(2 * (Periodic() if grid.full else Symmetry(),)), Pressure(0.0),
+                                             Pressure(0.0)),
                                     cavitation=nu.cavitation, fixed=grid.relief,
                                     flow_factors=flow_factors.model_of(surf.flow_factors, amp, surf.roughness))
         elasticity = None

@@ -113,7 +113,7 @@ def assemble(problem, h, U, transient) -> Discretisation:
         arr = as_float_array(f"flow_factors.{name}", getattr(ffv, name), h.shape)
         if (arr < 0.0).any():
             raise ValueError(f"flow_factors.{name}: negative values (min {arr.min():g})")
-    base = h ** 3 / (12.0 * problem.mu)
+    base = problem.conductance(h, U)
     kx, hx = faces(ffv.phi_x * base, ffv.hc_x, U[0], 0, ax.periodic)
     ky, hy = faces(ffv.phi_y * base, ffv.hc_y, U[1], 1, ay.periodic)
     sq, s0 = _squeeze(h, transient)

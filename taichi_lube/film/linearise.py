@@ -61,8 +61,7 @@ def thickness_jacobian(problem: FilmProblem, d, h, U, p, g, transient):
 
     eps = T.LINEARISATION_STEP * h
     f0, f1 = problem.flow_factors(h), problem.flow_factors(h + eps)
-    base0 = h ** 3 / (12.0 * problem.mu)
-    base1 = (h + eps) ** 3 / (12.0 * problem.mu)
+    base0, base1 = problem.conductance(h, U), problem.conductance(h + eps, U)
     dRdk, dRdh = np.zeros(h.shape + (4,)), np.zeros(h.shape + (4,))
     ws = workspace_of(d.workspaces, h.shape)
     kernels.face_sensitivities(ws.host_film(d, p, g), int(d.x.periodic), int(d.y.periodic), dRdk, dRdh, ws.serial)

@@ -69,6 +69,7 @@ class FilmProblem:
     fixed: np.ndarray | None    # (nx, ny) bool: extra nodes held at p_fixed
     p_fixed: np.ndarray         # [Pa], a scalar or (nx, ny)
     alpha: float = 0.0          # Barus's pressure-viscosity coefficient [1/Pa]
+    thinning: object = None     # None, or a callable (h, U) -> the shear thinning's factor on mu
     workspaces: dict = field(default_factory=dict, repr=False, compare=False)
     """The kernels' arrays and argument packs, per Taichi runtime (``workspace.py``): owned here,
     so the solves of one problem reuse them and nothing is shared between problems."""
@@ -102,20 +103,34 @@ class FilmProblem:
         aq = np.minimum(self.alpha * np.asarray(q, float), T.BARUS_CAP)
         return -np.log1p(-aq) / self.alpha
 
-    def viscosity(self, p):
-        """The viscosity [Pa s] at the pressure ``p`` [Pa]: mu exp(alpha p) (mu itself without Barus)."""
-        return self.mu if self.alpha == 0.0 else self.mu * np.exp(self.alpha * np.asarray(p, float))
+    def viscosity(self, p, h=None, U=None):
+        """The viscosity [Pa s] at the pressure ``p`` [Pa]: mu exp(alpha p) (mu itself without Barus),
+        times the shear thinning's factor at the film ``h`` [m] sliding at ``U`` (m/s) where
+        the problem has one (then both are needed)."""
+        mu = self.mu if self.alpha == 0.0 else self.mu * np.exp(self.alpha * np.asarray(p, float))
+        if self.thinning is None:
+            return mu
+        if h is None or U is None:
+            raise ValueError("viscosity: a shear-thinning film's viscosity needs the film h and its velocity U")
+        return mu * self.thinning(h, U)
+
+    def conductance(self, h, U):
+        """h^3/(12 mu) [m^3/(Pa s)] of the film ``h`` sliding at ``U`` (the flow factors apart)."""
+        mu = self.mu if self.thinning is None else self.mu * self.thinning(h, U)
+        return h ** 3 / (12.0 * mu)
 
     @classmethod
     def build(cls, shape, dx, dy, *, mu, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, flow_factors=None,
-              fixed=None, p_fixed=0.0, alpha=0.0) -> "FilmProblem":
+              fixed=None, p_fixed=0.0, alpha=0.0, thinning=None) -> "FilmProblem":
         """Check every input (a ValueError names the argument) and build the problem.
 
         ``bc``: :class:`Edges` of ``Periodic()`` (both edges of the axis), ``Symmetry()`` or
         ``Pressure(p)`` [Pa]; or the configuration's dict (keys ``"x-", "x+", "y-", "y+"``, each
         ``"periodic"``, ``"symmetry"`` or a number), converted here. ``cavitation``: ``"jfo"``, ``"reynolds"``,
         ``"half-sommerfeld"`` or ``"none"``. ``alpha`` [1/Pa]: Barus's pressure-viscosity
-        coefficient, mu exp(alpha p) (0: none). The other arguments as in ``solve_reynolds``.
+        coefficient, mu exp(alpha p) (0: none). ``thinning``: a shear thinning, a callable
+        ``(h, U) -> factor`` on mu (``film.viscosity.CrossThinning``), None for a Newtonian oil.
+        The other arguments as in ``solve_reynolds``.
         """
         shape = grid_shape(shape)
         dx = positive_scalar("dx", dx)
@@ -150,7 +165,11 @@ class FilmProblem:
                 f"{cavitation!r} the pressure level is undetermined; give a number on an edge")
         if not (isinstance(alpha, numbers.Real) and math.isfinite(alpha) and alpha >= 0.0):
             raise ValueError(f"alpha={alpha!r}: expected a pressure-viscosity coefficient >= 0 [1/Pa]")
-        out = cls(shape, dx, dy, ax, ay, mu, cavitation, float(p_cav), float(g_in), ff, fixed, p_fixed, float(alpha))
+        if thinning is not None and not callable(thinning):
+            raise ValueError(f"thinning={thinning!r}: expected None or a callable (h, U) -> factor on mu, "
+                             "e.g. taichi_lube.film.viscosity.CrossThinning")
+        out = cls(shape, dx, dy, ax, ay, mu, cavitation, float(p_cav), float(g_in), ff, fixed, p_fixed, float(alpha),
+                  thinning)
         if alpha == 0.0:
             return out
         q = out.reduced
@@ -287,7 +306,7 @@ def parse_bc(bc, nx, ny, dx, dy) -> tuple[Axis, Axis]:
     return Edges.of(bc).axes(nx, ny, dx, dy)
 
 
-PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed", "alpha")
+PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed", "alpha", "thinning")
 TRANSIENT_OPTIONS = ("dt", "h_old", "g_old", "h_older", "g_older")
 
 

@@ -4,7 +4,9 @@ largest mean of a field over a patch of fixed size (``PatchMean``, grid-independ
 Grid: ``theta`` over the half circumference [0, pi] (rad; 0 = major-thrust side), ``y`` [m]
 along the skirt from its top edge (0) to its bottom edge (L); arrays are (n_theta, n_y) with
 x = R theta as the solver's first axis. Loads are twice the half-domain integrals (symmetry
-about the thrust plane), with trapezoid weights. The film covers the cells of the nodes outside
+about the thrust plane), with trapezoid weights. On the full domain (``numerics.domain =
+"full"``) ``theta`` covers [0, 2 pi) at the same spacing, periodic, and the loads are its
+integrals once (their components along the pin axis are the pin's to carry, not the model's). The film covers the cells of the nodes outside
 the pin-boss relief: its edge nodes keep their whole cell, as the film solve's control volumes
 do (the fixed p = 0 sits on the first relief node), so the wetted arc exceeds the relief's
 complement by up to one cell (5 deg at 37 nodes), an error of first order in the grid.
@@ -35,8 +37,14 @@ class SkirtGrid:
     L: float
     f: np.ndarray          # (nt, ny) shape terms [m]: skirt drop, bore deviation, thermal growth (geometry.py)
     relief: np.ndarray     # (nt, ny) bool: pin-boss relief, windows: no film
-    area: np.ndarray       # (nt, ny) trapezoid area weights of the half domain [m^2]
+    area: np.ndarray       # (nt, ny) trapezoid area weights of the domain [m^2]
     geometry: object = None  # the geometry.Geometry that f is made of
+    full: bool = False     # theta over the full circumference, periodic (else the half, mirrored)
+
+    @property
+    def mirror(self) -> float:
+        """What the domain's integrals count for the whole skirt: 2 on the half domain, 1 on the full."""
+        return 1.0 if self.full else 2.0
 
     @property
     def dx(self) -> float:
@@ -50,14 +58,20 @@ class SkirtGrid:
     def from_case(cls, case) -> "SkirtGrid":
         nt, ny = case.numerics.grid_theta, case.numerics.grid_axial
         sk = case.skirt
+        full = case.numerics.domain == "full"
         theta = np.linspace(0.0, np.pi, nt)
+        if full:            # the same nodes and their mirror images, 2 (nt - 1) of them, periodic
+            theta = np.arange(2 * (nt - 1)) * (np.pi / (nt - 1))
+            nt = theta.size
         y = np.linspace(0.0, sk.length, ny)
         deg = np.degrees(theta)
         relief = np.zeros((nt, ny), bool)
-        # nodes strictly inside the relief carry no film; its edges stay film nodes
-        relief[(deg > sk.relief_start + 1e-9) & (deg < sk.relief_end - 1e-9), :] = True
+        # nodes strictly inside the relief (both pin bosses) carry no film; its edges stay film nodes
+        for d in (deg, 360.0 - deg):
+            relief[(d > sk.relief_start + 1e-9) & (d < sk.relief_end - 1e-9), :] = True
         wt = np.full(nt, theta[1] - theta[0])
-        wt[[0, -1]] *= 0.5
+        if not full:
+            wt[[0, -1]] *= 0.5
         wy = np.full(ny, y[1] - y[0])
         wy[[0, -1]] *= 0.5
         area = case.R * np.outer(wt, wy)
@@ -67,7 +81,7 @@ class SkirtGrid:
             raise geometry.GeometryError(
                 f"skirt.relief_start/relief_end and skirt.windows: leave {int((~dry).sum())} of {dry.size} film nodes "
                 "on the skirt; expected a skirt that carries a film (less relief, smaller windows)")
-        return cls(theta, y, case.R, sk.length, geo.gap, dry, area, geo)
+        return cls(theta, y, case.R, sk.length, geo.gap, dry, area, geo, full)
 
     def thickness(self, c, e_t, e_b):
         """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(theta, y) (docs/model.md eq. 4,
@@ -96,7 +110,12 @@ class PatchMean:
             raise ValueError(f"patch size {size!r} m: expected 0 < size <= the skirt length {grid.L:g} m")
         s = grid.R * grid.theta
         nt_c, ny_c = PATCH_CENTRES
-        return cls(size, window_means(s, size, np.linspace(s[0], s[-1], nt_c), even=True),
+        if grid.full:
+            along = window_means(s, size, np.linspace(0.0, 2.0 * np.pi * grid.R, 2 * nt_c - 2, endpoint=False),
+                                 period=2.0 * np.pi * grid.R)
+        else:
+            along = window_means(s, size, np.linspace(s[0], s[-1], nt_c), even=True)
+        return cls(size, along,
                    window_means(grid.y, size, np.linspace(grid.y[0] + 0.5 * size, grid.y[-1] - 0.5 * size, ny_c)))
 
     def __call__(self, field) -> float:
@@ -133,7 +152,7 @@ def film_loads(grid: SkirtGrid, p, g, h, viscosity, v, a, pin_offset, shear=None
     includes the pressure on the ridges' flanks. A cavity shears only its fraction g of the gap.
     """
     wet = ~grid.relief
-    A = 2.0 * grid.area * wet
+    A = grid.mirror * grid.area * wet
     cos = np.cos(grid.theta)[:, None]
     lever = (grid.y - a)[None, :]
     F = float(np.sum(A * p * cos))

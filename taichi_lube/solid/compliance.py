@@ -56,6 +56,7 @@ class Shell:
     boss_y: float = float("nan")    # pin-boss centre [m], at theta = 90 deg; nan: none
     boss_radius: float = 0.0
     layers: int = 1             # quadratic elements through the wall
+    full: bool = False          # the whole shell (0 <= theta < 2 pi, both pin bosses), no symmetry plane
 
     def __post_init__(self):
         if not 0.0 < self.r_in < self.r_out:
@@ -87,13 +88,29 @@ def _axial_nodes(y, y_lo, y_hi):
 
 
 def fe_mesh(shell: Shell, theta, y):
-    """The tetrahedral mesh of the half shell: the film grid's theta nodes and axial nodes."""
+    """The tetrahedral mesh of the half shell: the film grid's theta nodes and axial nodes. The
+    full shell (``shell.full``, ``theta`` the full domain's nodes, 0 to pi and their mirror
+    images) is the half shell's mesh and its mirror image about the thrust plane, joined there:
+    a mesh symmetric to the element, so that a symmetric load gives the half model's answer."""
     from skfem import MeshTet
 
+    theta = np.asarray(theta, float)
+    if shell.full:
+        theta = theta[theta <= np.pi + 1e-12]
     zs = _axial_nodes(np.asarray(y, float), shell.y_lo, shell.y_hi)
-    m = MeshTet.init_tensor(np.linspace(shell.r_in, shell.r_out, shell.layers + 1), np.asarray(theta, float), zs)
+    m = MeshTet.init_tensor(np.linspace(shell.r_in, shell.r_out, shell.layers + 1), theta, zs)
     r, q, z = m.p
-    return MeshTet(np.vstack([r * np.cos(q), r * np.sin(q), z]), m.t)
+    p = np.vstack([r * np.cos(q), r * np.sin(q), z])
+    if not shell.full:
+        return MeshTet(p, m.t)
+    # mirror y -> -y; the vertices on the plane (theta = 0 and pi) are shared
+    on = np.abs(q) < 1e-12
+    on |= np.abs(q - np.pi) < 1e-12
+    index = np.arange(p.shape[1])
+    index[~on] = p.shape[1] + np.arange(int((~on).sum()))
+    pm = p[:, ~on] * np.array([[1.0], [-1.0], [1.0]])
+    tm = index[m.t][[1, 0, 2, 3]]          # two vertices swapped: the mirror keeps the orientation
+    return MeshTet(np.hstack([p, pm]), np.hstack([m.t, tm]))
 
 
 class ShellModel:
@@ -157,15 +174,15 @@ class ShellModel:
     def _supports(self, theta):
         m, ib, s = self.mesh, self.basis, self.shell
         tol = 1e-9 * s.r_out
-        dofs = [ib.get_dofs(facets=m.facets_satisfying(lambda x: np.abs(x[1]) < tol)).all(["u^2"])]
+        dofs = [] if s.full else [ib.get_dofs(facets=m.facets_satisfying(lambda x: np.abs(x[1]) < tol)).all(["u^2"])]
         for flag, z0 in ((s.clamp_lo, s.y_lo), (s.clamp_hi, s.y_hi)):
             if flag:
                 dofs.append(ib.get_dofs(facets=m.facets_satisfying(lambda x, z0=z0: np.abs(x[2] - z0) < tol)).all())
         if np.isfinite(s.boss_y) and s.boss_radius > 0:
             rm = 0.5 * (s.r_in + s.r_out)
 
-            def boss(x):
-                q = np.arctan2(x[1], x[0])
+            def boss(x):                   # at theta = 90 deg (and at 270 deg on the full shell)
+                q = np.abs(np.arctan2(x[1], x[0])) if s.full else np.arctan2(x[1], x[0])
                 return (rm * (q - np.pi / 2)) ** 2 + (x[2] - s.boss_y) ** 2 < s.boss_radius ** 2
 
             b = ib.get_dofs(facets=m.facets_satisfying(boss)).all()

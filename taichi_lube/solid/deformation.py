@@ -283,10 +283,11 @@ def case_shells(case, grid):
     R, L = grid.R, grid.L
     return {
         "skirt": cp.Shell(R - co.skirt_thickness, R, 0.0, L, m.skirt_modulus, m.skirt_poisson, "outer",
-                          clamp_lo=True, boss_y=case.piston.a, boss_radius=co.boss_radius, layers=co.layers),
+                          clamp_lo=True, boss_y=case.piston.a, boss_radius=co.boss_radius, layers=co.layers,
+                          full=grid.full),
         "liner": cp.Shell(R, R + co.liner_thickness, -co.liner_extension, L + co.liner_extension,
                           m.liner_modulus, m.liner_poisson, "inner", clamp_lo=True, clamp_hi=True,
-                          layers=co.layers),
+                          layers=co.layers, full=grid.full),
     }
 
 
@@ -296,7 +297,7 @@ class Elasticity:
 
     skirt: InfluenceSum | InterpolatedSum
     barrel: InfluenceSum | InterpolatedSum | None   # None: rigid barrel (case keys: compliance.liner...)
-    area: np.ndarray                    # (n,) [m^2], the half-domain area weights
+    area: np.ndarray                    # (n,) [m^2], the domain's area weights (SkirtGrid.area)
     info: dict                          # where the matrices came from, build times, ranks
 
     @classmethod
@@ -310,9 +311,13 @@ class Elasticity:
         L = grid.L
         shells = case_shells(case, grid)
         nt_fe, ny_fe = fe_grid(case)
-        on_film = (nt_fe, ny_fe) == (grid.theta.size, grid.y.size)
         theta_fe, y_fe = np.linspace(0.0, np.pi, nt_fe), np.linspace(0.0, L, ny_fe)
-        P = None if on_film else tensor_interpolation(theta_fe, y_fe, grid.theta, grid.y)
+        if grid.full:                       # the same nodes and their mirror images, periodic
+            theta_fe = np.arange(2 * (nt_fe - 1)) * (np.pi / (nt_fe - 1))
+        nt_fe = theta_fe.size
+        on_film = (nt_fe, ny_fe) == (grid.theta.size, grid.y.size)
+        P = None if on_film else tensor_interpolation(theta_fe, y_fe, grid.theta, grid.y,
+                                                      period=2.0 * np.pi if grid.full else None)
         for part in ("skirt", "liner"):
             src = getattr(co, part)
             t0 = time.perf_counter()
