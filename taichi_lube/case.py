@@ -105,6 +105,12 @@ class Lubricant:
     vogel_c: float = key("temperature", None, "Vogel's c: the temperature at which the law diverges")
     pressure_viscosity: float = key("piezoviscosity", 0.0, "Barus's alpha: the viscosity grows as exp(alpha p) "
                                     "with the film pressure p (a mineral oil: 15 to 25 1/GPa); 0: none")
+    shear_thinning: str = key("choice", "none", "a multigrade oil's loss of viscosity at high shear: none "
+                              "(Newtonian) or cross (mu [r + (1 - r)/(1 + (gamma/gamma_c)^m)] at the film's "
+                              "Couette shear rate gamma = |U|/h)", ("none", "cross"))
+    cross_ratio: float = key("ratio", None, "Cross's r: the high-shear viscosity over the low-shear one, in (0, 1]")
+    cross_shear_rate: float = key("rate", None, "Cross's gamma_c: the shear rate of half the loss")
+    cross_exponent: float = key("ratio", None, "Cross's m, in (0, 2]")
     supply_film: float = key("length", None, "the oil layer on the bore that the film takes in at the "
                              "skirt's edges and relief, what the ring pack leaves (a starved or partly "
                              "flooded skirt, docs/cycle.md); none: flooded, every edge fully filled")

@@ -353,6 +353,23 @@ def _check_lubricant(out, raw):
     elif any(lub[k] is not None for k in vogel):
         raise ConfigError("lubricant.vogel_a, vogel_b, vogel_c: used by lubricant.viscosity_model='vogel', which "
                           "is not chosen (set it, or leave them out)")
+    cross = ("cross_ratio", "cross_shear_rate", "cross_exponent")
+    if lub["shear_thinning"] == "cross":
+        missing = [k for k in cross if lub[k] is None]
+        if missing:
+            raise ConfigError(f"lubricant.shear_thinning='cross': needs lubricant.{', lubricant.'.join(missing)} "
+                              "(r, gamma_c [rate], m of mu [r + (1 - r)/(1 + (gamma/gamma_c)^m)])")
+        if not 0.0 < lub["cross_ratio"] <= 1.0:
+            raise ConfigError(f"lubricant.cross_ratio={_shown(raw, 'lubricant.cross_ratio', lub['cross_ratio'])}: "
+                              "expected the high-shear over the low-shear viscosity, in (0, 1] (multigrade oils: "
+                              "0.6 to 0.9)")
+        _positive(out, raw, "lubricant.cross_shear_rate")
+        if not 0.0 < lub["cross_exponent"] <= 2.0:
+            raise ConfigError(f"lubricant.cross_exponent={_shown(raw, 'lubricant.cross_exponent', lub['cross_exponent'])}: "
+                              "expected Cross's m in (0, 2] (oils: 0.5 to 1)")
+    elif any(lub[k] is not None for k in cross):
+        raise ConfigError("lubricant.cross_ratio, cross_shear_rate, cross_exponent: used by "
+                          "lubricant.shear_thinning='cross', which is not chosen (set it, or leave them out)")
     if lub["supply_film"] is not None:
         _positive(out, raw, "lubricant.supply_film")
         if lub["supply_table"] is not None:

@@ -35,16 +35,18 @@ def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
     assert np.abs(J @ dh.ravel() - fd).max() <= 1e-4 * np.abs(fd).max()
 
 
-@pytest.mark.parametrize("bc, U, wavy", [
-    ({"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 0.0}, (0.0, 5.0), False),
-    ({"x-": 2e5, "x+": 0.0, "y-": "periodic", "y+": "periodic"}, (-4.0, 2.0), True),
-    ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": "symmetry"}, (2.0, 5.0), True),
+@pytest.mark.parametrize("bc, U, wavy, thin", [
+    ({"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 0.0}, (0.0, 5.0), False, False),
+    ({"x-": 2e5, "x+": 0.0, "y-": "periodic", "y+": "periodic"}, (-4.0, 2.0), True, False),
+    ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": "symmetry"}, (2.0, 5.0), True, False),
+    ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": "symmetry"}, (2.0, 5.0), True, True),
 ])
-def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wavy):
+def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wavy, thin):
     """dR/dh from the balance's terms (``linearise.thickness_jacobian``) against central
     differences of the whole assembly, one node's h at a time, at a JFO solution with a
     cavitated zone: symmetry, fixed and periodic edges, upwinding either way along both axes,
-    waviness flow factors and the BDF2 squeeze."""
+    waviness flow factors, Cross's shear thinning (a viscosity that moves with h) and the BDF2
+    squeeze."""
     import sys
 
     import taichi_lube.film.linearise  # noqa: F401  (the module: the package exports the function)
@@ -58,8 +60,11 @@ def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wa
     x = np.linspace(0, 1, nx)[:, None]
     y = np.linspace(0, 1, ny)[None, :]
     h = 10e-6 * (1 + 0.7 * np.cos(2 * np.pi * y)) * (1 + 0.2 * x) * (1 + 0.1 * np.sin(6 * x))
+    from taichi_lube.film.viscosity import CrossThinning
+
     pr = FilmProblem.build(h.shape, 1e-3, 1e-3, mu=0.01, bc=bc, cavitation="jfo",
-                           flow_factors=SinusoidalWaviness(8e-6) if wavy else None)
+                           flow_factors=SinusoidalWaviness(8e-6) if wavy else None,
+                           thinning=CrossThinning(0.6, 3e5, 0.8) if thin else None)
     tr = pr.transient(1e-4, 1.01 * h, None, 1.02 * h, None)
     s = solve(pr, h, U, transient=tr, tol=1e-11)
     assert (s.g < 1).any()

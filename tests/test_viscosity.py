@@ -77,3 +77,37 @@ def test_barus_thickens_the_film_and_zero_is_the_default(shared_simulate):
 def test_a_barus_coefficient_out_of_range_is_refused(value, match):
     with pytest.raises(ConfigError, match=f"lubricant.pressure_viscosity.*{match}"):
         load_config(**{"lubricant.pressure_viscosity": value})
+
+
+CROSS = {"lubricant.shear_thinning": "cross", "lubricant.cross_ratio": 0.6, "lubricant.cross_shear_rate": "2e5 1/s",
+         "lubricant.cross_exponent": 0.8}
+
+
+def test_cross_thinning_thins_the_film_and_r_1_is_newtonian(shared_simulate):
+    """Cross's shear thinning (the film's side against a quadrature in
+    tests/validation/test_closed_forms.py): with r = 1 the oil is Newtonian and the run is the
+    default's bit for bit; at r = 0.6 with half the loss at 2e5 1/s (the skirt's film shears at
+    1e5 to 1e6 1/s) the oil is thinner where it carries the load: the piston rides lower and the
+    film shears less."""
+    from conftest import COARSE
+
+    base = shared_simulate(load_config(**COARSE))
+    newtonian = shared_simulate(load_config(**COARSE, **{**CROSS, "lubricant.cross_ratio": 1.0}))
+    thin = shared_simulate(load_config(**COARSE, **CROSS))
+    for name in ("h_min", "F_h", "F_f"):
+        assert (newtonian.array(name) == base.array(name)).all(), name
+    assert thin.array("h_min").min() < base.array("h_min").min()
+    assert thin.summary()["E_h_J"] < base.summary()["E_h_J"]
+
+
+@pytest.mark.parametrize("over, match", [
+    ({"lubricant.shear_thinning": "cross"}, "needs lubricant.cross_ratio, lubricant.cross_shear_rate"),
+    ({**CROSS, "lubricant.cross_ratio": 1.5}, r"lubricant.cross_ratio=1.5.*\(0, 1\]"),
+    ({**CROSS, "lubricant.cross_shear_rate": "-3 1/s"}, "lubricant.cross_shear_rate"),
+    ({**CROSS, "lubricant.cross_shear_rate": "3 MPa"}, "rate unit"),
+    ({**CROSS, "lubricant.cross_exponent": 0}, r"lubricant.cross_exponent=0.*\(0, 2\]"),
+    ({"lubricant.cross_ratio": 0.7}, "shear_thinning='cross', which is not chosen"),
+])
+def test_an_incomplete_or_impossible_cross_oil_is_refused(over, match):
+    with pytest.raises(ConfigError, match=match):
+        load_config(**over)

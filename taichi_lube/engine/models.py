@@ -96,8 +96,9 @@ class RigidSkirt:
     def loads(self, ev: Evaluation, crank: Crank) -> Loads:
         pis = self.setup.piston
         shear = getattr(self.problem.flow_factors, "shear", None)   # a user's model may have none: smooth
-        film = film_loads(self.grid, ev.sol.p, ev.sol.g, ev.h, self.problem.viscosity(ev.sol.p), crank.v, pis.a,
-                          pis.C_p, None if shear is None else shear(ev.h))
+        mu = self.problem.viscosity(ev.sol.p, ev.sol.h, ev.sol.U)
+        film = film_loads(self.grid, ev.sol.p, ev.sol.g, ev.h, mu, crank.v, pis.a, pis.C_p,
+                          None if shear is None else shear(ev.h))
         return Loads(film, self.contact_loads(ev.P_c, crank))
 
     def contact_loads(self, P_c, crank: Crank):

@@ -15,7 +15,7 @@ import numpy as np
 from ..film import FilmProblem, Transient, flow_factors
 from ..film.problem import Edges, Periodic, Pressure, Symmetry
 from ..film.skirt import SkirtGrid
-from ..film.viscosity import film_viscosity
+from ..film.viscosity import film_thinning, film_viscosity
 from ..solid import contact
 from .dynamics import RigidPiston
 from .gas import P_ATM, GasPressure
@@ -100,7 +100,7 @@ class RunSetup:
         E = contact.composite_modulus(m.skirt_modulus, m.skirt_poisson, m.liner_modulus, m.liner_poisson)
         mu_c = case.friction.contact_mu
         problem = FilmProblem.build(grid.theta.shape + grid.y.shape, grid.dx, grid.dy, mu=film_viscosity(case, grid),
-                                    alpha=case.lubricant.pressure_viscosity,
+                                    alpha=case.lubricant.pressure_viscosity, thinning=film_thinning(case),
                                     bc=Edges(*(2 * (Periodic() if grid.full else Symmetry(),)), Pressure(0.0),
                                              Pressure(0.0)),
                                     cavitation=nu.cavitation, fixed=grid.relief,

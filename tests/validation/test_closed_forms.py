@@ -184,6 +184,40 @@ def test_slider_with_a_viscosity_that_varies_along_it():
 
 
 @pytest.mark.parametrize("backend", ["taichi", "scipy"])
+def test_slider_with_cross_shear_thinning(backend):
+    """The inclined slider of a shear-thinning oil (``film.viscosity.CrossThinning``): at the
+    Couette shear rate U/h the viscosity is mu0 phi(U/h(x)), a viscosity that varies along the
+    slider with the gap, so the quadrature of the 1-D equation above is its answer. Here the
+    thinning takes 15% (inlet) to 20% (outlet) off; the solver builds it from h and U itself, and
+    converges to the quadrature at second order."""
+    from scipy.integrate import quad
+
+    from taichi_lube.film import FilmProblem, solve
+    from taichi_lube.film.viscosity import CrossThinning, cross_factor
+
+    K, mu0, U, B, h0 = 1.0, 0.01, 5.0, 0.01, 10e-6
+    thin = CrossThinning(ratio=0.6, critical_shear_rate=5e5, exponent=0.8)
+    gap = lambda x: h0 * (1.0 + K * (1.0 - x / B))                    # noqa: E731
+    mu = lambda x: mu0 * cross_factor(U / gap(x), 0.6, 5e5, 0.8)       # noqa: E731
+    assert 0.19 < 1 - mu(B) / mu0 < 0.21 and 0.13 < 1 - mu(0) / mu0 < 0.16
+    q = 0.5 * U * quad(lambda x: mu(x) / gap(x) ** 2, 0, B)[0] / quad(lambda x: mu(x) / gap(x) ** 3, 0, B)[0]
+    dpdx = lambda x: 12.0 * mu(x) * (0.5 * U * gap(x) - q) / gap(x) ** 3  # noqa: E731
+    load = quad(lambda x: (B - x) * dpdx(x), 0, B, epsabs=0, epsrel=1e-12)[0]
+    err = {}
+    for n in (100, 200):
+        X = np.linspace(0, B, n + 1)
+        h = np.repeat(gap(X)[:, None], 3, axis=1)
+        pb = FilmProblem.build(h.shape, B / n, 1e-3, mu=mu0, cavitation="none", thinning=thin,
+                               bc={"x-": 0.0, "x+": 0.0, **WIDE})
+        sol = solve(pb, h, (U, 0.0), tol=1e-10, backend=backend)
+        err[n] = np.trapezoid(sol.p[:, 1], dx=B / n) / load - 1.0
+        # the shear stress takes the same viscosity
+        np.testing.assert_allclose(pb.viscosity(sol.p, h, sol.U)[:, 1], mu(X), rtol=1e-14)
+    assert abs(err[200]) < 2e-4
+    assert math.log2(err[100] / err[200]) == pytest.approx(2.0, abs=0.15)
+
+
+@pytest.mark.parametrize("backend", ["taichi", "scipy"])
 def test_slider_with_barus_viscosity_against_a_shooting_solution(backend):
     """The inclined slider with mu0 exp(alpha p), alpha p reaching 0.5 (the film's viscosity
     up 65% at the peak): the 1-D equation dp/dx = 12 mu0 exp(alpha p)(U h/2 - q)/h^3 with
