@@ -190,6 +190,9 @@ class Numerics:
                       "or full (0..360 deg, periodic: an asymmetric bore distortion or skirt; twice the nodes)",
                       ("half", "full"))
     grid_axial: int = key("int", 21, "film nodes along the skirt")
+    axial_grading: float = key("ratio", 1.0, "the axial grid's first cell (at the skirt's top) over its last "
+                               "(at the free lower edge, where the contact sits): 1 uniform; above 1, refined "
+                               "toward the lower edge, smoothly (grid.graded_axis)")
     crank_step: float = key("angle", 1.0, "crank-angle step; 720 must be a whole multiple")
     cavitation: str = key("choice", "jfo", "film cavitation model", CAVITATION)
     elastic: bool = key("bool", True, "elastic skirt and cylinder ([compliance]); false: rigid")

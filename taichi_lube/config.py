@@ -55,6 +55,9 @@ gently wavy surface."""
 MAX_GRID = 4097
 """Most film nodes along one axis (the memory estimate of ``preflight`` bounds the product)."""
 MIN_GRID = 5
+MAX_GRADING = 50.0
+"""The largest axial grading (top cell over bottom cell): beyond it the top cells would be
+coarser than the profile they carry on any grid this project runs."""
 """Fewest nodes along either axis of the film grid."""
 
 
@@ -436,6 +439,9 @@ def _check_operation(out, raw):
     for k in ("grid_theta", "grid_axial"):
         if not MIN_GRID <= nu[k] <= MAX_GRID:
             raise ConfigError(f"numerics.{k}={nu[k]}: expected {MIN_GRID} to {MAX_GRID} nodes")
+    if not 1.0 <= nu["axial_grading"] <= MAX_GRADING:
+        raise ConfigError(f"numerics.axial_grading={_shown(raw, 'numerics.axial_grading', nu['axial_grading'])}: "
+                          f"expected the top cell over the bottom one in [1, {MAX_GRADING:g}] (1: uniform)")
     step = nu["crank_step"]
     n = 720.0 / step if step > 0 else 0
     if step < MIN_CRANK_STEP or step > 10 or abs(n - round(n)) > 1e-9:

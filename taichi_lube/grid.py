@@ -6,7 +6,9 @@
   (an FE grid's openings onto the film, a coarse start's fields onto the fine grid);
 - ``parse_grid``: ``"NTxNY"`` to ``(NT, NY)``;
 - ``window_means``: exact means of a piecewise-linear nodal field over windows of a fixed width
-  (the contact's patch mean, ``film.skirt.PatchMean``).
+  (the contact's patch mean, ``film.skirt.PatchMean``);
+- ``graded_axis``: nodes along the skirt refined toward its free lower edge
+  (``numerics.axial_grading``).
 
 Here so that ``film`` and ``solid`` import neither each other (docs/architecture.md).
 """
@@ -99,3 +101,18 @@ def window_means(nodes, width, centres, even=False, period=None):
     # int_hi^b f(2 hi - t) dt = int_(2 hi - b)^hi f (the primitive is 0 at lo)
     rows = Fb - Fa + (a < lo)[:, None] * Flo + (b > hi)[:, None] * (whole - Fhi)
     return rows / width
+
+
+def graded_axis(length, n, ratio):
+    """``n`` nodes on [0, length], refined toward ``length`` (the skirt's free lower edge): the
+    spacing ``ratio`` times finer there than at 0, varying smoothly between,
+    ``y/length = 1 - sinh(b (1 - s))/sinh(b)`` at uniform s with ``cosh(b) = ratio`` (the first
+    cell over the last is about ``ratio``: 3.8 for 4 on 21 nodes); ``ratio`` 1: uniform (``linspace``). Every other node of ``2 n - 1`` nodes of the same ratio is this
+    axis, so the graded grids nest as the uniform ones do."""
+    if ratio == 1.0:
+        return np.linspace(0.0, length, n)
+    b = np.arccosh(ratio)
+    s = np.linspace(0.0, 1.0, n)
+    y = length * (1.0 - np.sinh(b * (1.0 - s)) / np.sinh(b))
+    y[0], y[-1] = 0.0, length
+    return y

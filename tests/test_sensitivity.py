@@ -40,13 +40,14 @@ def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
     ({"x-": 2e5, "x+": 0.0, "y-": "periodic", "y+": "periodic"}, (-4.0, 2.0), True, False),
     ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": "symmetry"}, (2.0, 5.0), True, False),
     ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": "symmetry"}, (2.0, 5.0), True, True),
+    ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": 0.0}, (2.0, 5.0), True, "graded"),
 ])
 def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wavy, thin):
     """dR/dh from the balance's terms (``linearise.thickness_jacobian``) against central
     differences of the whole assembly, one node's h at a time, at a JFO solution with a
     cavitated zone: symmetry, fixed and periodic edges, upwinding either way along both axes,
-    waviness flow factors, Cross's shear thinning (a viscosity that moves with h) and the BDF2
-    squeeze."""
+    waviness flow factors, Cross's shear thinning (a viscosity that moves with h), a graded y
+    axis and the BDF2 squeeze."""
     import sys
 
     import taichi_lube.film.linearise  # noqa: F401  (the module: the package exports the function)
@@ -62,9 +63,13 @@ def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wa
     h = 10e-6 * (1 + 0.7 * np.cos(2 * np.pi * y)) * (1 + 0.2 * x) * (1 + 0.1 * np.sin(6 * x))
     from taichi_lube.film.viscosity import CrossThinning
 
+    from taichi_lube.grid import graded_axis
+
+    graded = thin == "graded"
     pr = FilmProblem.build(h.shape, 1e-3, 1e-3, mu=0.01, bc=bc, cavitation="jfo",
                            flow_factors=SinusoidalWaviness(8e-6) if wavy else None,
-                           thinning=CrossThinning(0.6, 3e5, 0.8) if thin else None)
+                           thinning=CrossThinning(0.6, 3e5, 0.8) if thin is True else None,
+                           y_nodes=graded_axis(8e-3, ny, 5.0) if graded else None)
     tr = pr.transient(1e-4, 1.01 * h, None, 1.02 * h, None)
     s = solve(pr, h, U, transient=tr, tol=1e-11)
     assert (s.g < 1).any()

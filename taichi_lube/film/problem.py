@@ -70,6 +70,7 @@ class FilmProblem:
     p_fixed: np.ndarray         # [Pa], a scalar or (nx, ny)
     alpha: float = 0.0          # Barus's pressure-viscosity coefficient [1/Pa]
     thinning: object = None     # None, or a callable (h, U) -> the shear thinning's factor on mu
+    y_nodes: np.ndarray | None = None   # the nodes' positions along y [m] on a graded axis; None: j dy
     workspaces: dict = field(default_factory=dict, repr=False, compare=False)
     """The kernels' arrays and argument packs, per Taichi runtime (``workspace.py``): owned here,
     so the solves of one problem reuse them and nothing is shared between problems."""
@@ -114,6 +115,27 @@ class FilmProblem:
             raise ValueError("viscosity: a shear-thinning film's viscosity needs the film h and its velocity U")
         return mu * self.thinning(h, U)
 
+    @cached_property
+    def grading(self):
+        """(row, face) scales of a graded y axis, None on a uniform one. The balance of node j
+        with its control volume w_j and the face spacings D_f is the uniform one's (spacing dy,
+        volume w0_j: dy, dy/2 at an edge) with its row times ``row[j] = w_j/w0_j``: every term
+        along x, the squeeze and the Couette flux along y unchanged per row, and the y faces'
+        conductances times ``face[f] = dy/D_f``, the same in both rows a face joins. So the
+        kernels, the multigrid's coarse levels and the host paths solve a graded film as it is."""
+        if self.y_nodes is None:
+            return None
+        y = self.y_nodes
+        D = np.diff(y)
+        w = np.empty(y.size)
+        w[1:-1] = 0.5 * (D[1:] + D[:-1])
+        w[0], w[-1] = 0.5 * D[0], 0.5 * D[-1]
+        w0 = np.full(y.size, self.dy)
+        w0[[0, -1]] *= 0.5
+        face = np.ones(y.size + 1)
+        face[1:-1] = self.dy / D
+        return w / w0, face
+
     def conductance(self, h, U):
         """h^3/(12 mu) [m^3/(Pa s)] of the film ``h`` sliding at ``U`` (the flow factors apart)."""
         mu = self.mu if self.thinning is None else self.mu * self.thinning(h, U)
@@ -121,7 +143,7 @@ class FilmProblem:
 
     @classmethod
     def build(cls, shape, dx, dy, *, mu, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, flow_factors=None,
-              fixed=None, p_fixed=0.0, alpha=0.0, thinning=None) -> "FilmProblem":
+              fixed=None, p_fixed=0.0, alpha=0.0, thinning=None, y_nodes=None) -> "FilmProblem":
         """Check every input (a ValueError names the argument) and build the problem.
 
         ``bc``: :class:`Edges` of ``Periodic()`` (both edges of the axis), ``Symmetry()`` or
@@ -130,11 +152,20 @@ class FilmProblem:
         ``"half-sommerfeld"`` or ``"none"``. ``alpha`` [1/Pa]: Barus's pressure-viscosity
         coefficient, mu exp(alpha p) (0: none). ``thinning``: a shear thinning, a callable
         ``(h, U) -> factor`` on mu (``film.viscosity.CrossThinning``), None for a Newtonian oil.
-        The other arguments as in ``solve_reynolds``.
+        ``y_nodes`` [m]: the nodes' positions along y, increasing, for a graded axis (not
+        periodic; ``dy`` is then its first spacing); None: evenly at ``dy``. The other
+        arguments as in ``solve_reynolds``.
         """
         shape = grid_shape(shape)
         dx = positive_scalar("dx", dx)
         dy = positive_scalar("dy", dy)
+        if y_nodes is not None:
+            y_nodes = as_float_array("y_nodes", y_nodes)
+            if y_nodes.shape != (shape[1],) or shape[1] < 2 or not (np.diff(y_nodes) > 0).all():
+                raise ValueError(f"y_nodes: expected {shape[1]} increasing positions [m], one per node along y")
+            if isinstance(Edges.of(bc).y_lo, Periodic):
+                raise ValueError("y_nodes: a graded axis cannot be periodic; give y edges that are not")
+            dy = float(y_nodes[1] - y_nodes[0])       # the reference spacing of the grading's scales
         if np.ndim(mu) == 0:
             mu = positive_scalar("mu", mu) if isinstance(mu, numbers.Real) else positive_scalar("mu", float(mu))
         else:
@@ -169,7 +200,7 @@ class FilmProblem:
             raise ValueError(f"thinning={thinning!r}: expected None or a callable (h, U) -> factor on mu, "
                              "e.g. taichi_lube.film.viscosity.CrossThinning")
         out = cls(shape, dx, dy, ax, ay, mu, cavitation, float(p_cav), float(g_in), ff, fixed, p_fixed, float(alpha),
-                  thinning)
+                  thinning, y_nodes)
         if alpha == 0.0:
             return out
         q = out.reduced
@@ -306,7 +337,8 @@ def parse_bc(bc, nx, ny, dx, dy) -> tuple[Axis, Axis]:
     return Edges.of(bc).axes(nx, ny, dx, dy)
 
 
-PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed", "alpha", "thinning")
+PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed", "alpha", "thinning",
+                   "y_nodes")
 TRANSIENT_OPTIONS = ("dt", "h_old", "g_old", "h_older", "g_older")
 
 

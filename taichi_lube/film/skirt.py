@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import geometry
-from ..grid import window_means
+from ..grid import graded_axis, window_means
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,13 @@ class SkirtGrid:
 
     @property
     def dy(self) -> float:
+        """The axial spacing [m]; on a graded axis the first cell's (the film problem's reference)."""
         return self.y[1] - self.y[0]
+
+    @property
+    def graded(self) -> bool:
+        """Whether the axial nodes are not evenly spaced (``numerics.axial_grading`` above 1)."""
+        return not np.allclose(np.diff(self.y), self.y[1] - self.y[0], rtol=1e-12, atol=0.0)
 
     @classmethod
     def from_case(cls, case) -> "SkirtGrid":
@@ -63,7 +69,7 @@ class SkirtGrid:
         if full:            # the same nodes and their mirror images, 2 (nt - 1) of them, periodic
             theta = np.arange(2 * (nt - 1)) * (np.pi / (nt - 1))
             nt = theta.size
-        y = np.linspace(0.0, sk.length, ny)
+        y = graded_axis(sk.length, ny, case.numerics.axial_grading)
         deg = np.degrees(theta)
         relief = np.zeros((nt, ny), bool)
         # nodes strictly inside the relief (both pin bosses) carry no film; its edges stay film nodes
@@ -72,8 +78,9 @@ class SkirtGrid:
         wt = np.full(nt, theta[1] - theta[0])
         if not full:
             wt[[0, -1]] *= 0.5
-        wy = np.full(ny, y[1] - y[0])
-        wy[[0, -1]] *= 0.5
+        wy = np.empty(ny)                   # trapezoid weights, on a graded axis too
+        wy[1:-1] = 0.5 * (y[2:] - y[:-2])
+        wy[0], wy[-1] = 0.5 * (y[1] - y[0]), 0.5 * (y[-1] - y[-2])
         area = case.R * np.outer(wt, wy)
         geo = geometry.from_case(case, theta, y)
         dry = relief | geo.windows
@@ -157,7 +164,7 @@ def film_loads(grid: SkirtGrid, p, g, h, viscosity, v, a, pin_offset, shear=None
     lever = (grid.y - a)[None, :]
     F = float(np.sum(A * p * cos))
     M = float(np.sum(A * p * cos * lever))
-    dpdy = np.gradient(p, grid.dy, axis=1)
+    dpdy = np.gradient(p, grid.y if grid.graded else grid.dy, axis=1)
     if shear is None:
         couette, poiseuille = 1.0, 1.0
     else:

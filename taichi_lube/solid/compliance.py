@@ -76,10 +76,10 @@ class Shell:
 # --------------------------------------------------------------------------- the FE model
 
 def _axial_nodes(y, y_lo, y_hi):
-    """Film nodes y plus extension nodes out to [y_lo, y_hi] at about the film spacing."""
-    dy = y[1] - y[0]
+    """Film nodes y plus extension nodes out to [y_lo, y_hi] at about the film's spacing next to
+    each end (a graded axis's differs at the two)."""
     parts = [y]
-    for length, sign in ((y[0] - y_lo, -1.0), (y_hi - y[-1], 1.0)):
+    for length, sign, dy in ((y[0] - y_lo, -1.0, y[1] - y[0]), (y_hi - y[-1], 1.0, y[-1] - y[-2])):
         if length > 1e-12:
             n = max(1, int(np.ceil(length / dy - 1e-9)))
             ext = np.linspace(0.0, length, n + 1)[1:]
