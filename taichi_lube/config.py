@@ -329,6 +329,21 @@ def _check_physics(out, raw):
     _check_combustion(out, raw)
 
 
+def _model_keys(lub, choice, model, keys, meaning):
+    """Whether ``lubricant.<choice>`` is ``model``, whose ``keys`` must then all be given (else
+    none of them may be); ``meaning`` says what they are in the message."""
+    if lub[choice] == model:
+        missing = [k for k in keys if lub[k] is None]
+        if missing:
+            raise ConfigError(f"lubricant.{choice}={model!r}: needs lubricant.{', lubricant.'.join(missing)} "
+                              f"({meaning})")
+        return True
+    if any(lub[k] is not None for k in keys):
+        raise ConfigError(f"lubricant.{', '.join(keys)}: used by lubricant.{choice}={model!r}, which is not "
+                          "chosen (set it, or leave them out)")
+    return False
+
+
 def _check_lubricant(out, raw):
     """The oil: its viscosity model (Vogel's keys and the temperatures it reads, Barus's
     coefficient) and its supply (a layer or a table, and where it feeds)."""
@@ -336,12 +351,8 @@ def _check_lubricant(out, raw):
     if not 0.0 <= lub["pressure_viscosity"] <= MAX_PIEZOVISCOSITY:
         raise ConfigError(f"lubricant.pressure_viscosity={_shown(raw, 'lubricant.pressure_viscosity', lub['pressure_viscosity'])}: "
                           f"expected a Barus coefficient in [0, {MAX_PIEZOVISCOSITY * 1e9:g} 1/GPa] (oils: 5 to 40 1/GPa)")
-    vogel = ("vogel_a", "vogel_b", "vogel_c")
-    if lub["viscosity_model"] == "vogel":
-        missing = [k for k in vogel if lub[k] is None]
-        if missing:
-            raise ConfigError(f"lubricant.viscosity_model='vogel': needs lubricant.{', lubricant.'.join(missing)} "
-                              "(a [viscosity], b [K], c [temperature] of a exp(b / (T - c)))")
+    if _model_keys(lub, "viscosity_model", "vogel", ("vogel_a", "vogel_b", "vogel_c"),
+                   "a [viscosity], b [K], c [temperature] of a exp(b / (T - c))"):
         _positive(out, raw, "lubricant.vogel_a")
         _positive(out, raw, "lubricant.vogel_b")
         for part in ("skirt", "bore"):
@@ -353,15 +364,8 @@ def _check_lubricant(out, raw):
             if T is not None and T <= lub["vogel_c"]:
                 raise ConfigError(f"thermal.{part}_temperature={T:g} degC: at or below lubricant.vogel_c="
                                   f"{lub['vogel_c']:g} degC, where Vogel's law diverges")
-    elif any(lub[k] is not None for k in vogel):
-        raise ConfigError("lubricant.vogel_a, vogel_b, vogel_c: used by lubricant.viscosity_model='vogel', which "
-                          "is not chosen (set it, or leave them out)")
-    cross = ("cross_ratio", "cross_shear_rate", "cross_exponent")
-    if lub["shear_thinning"] == "cross":
-        missing = [k for k in cross if lub[k] is None]
-        if missing:
-            raise ConfigError(f"lubricant.shear_thinning='cross': needs lubricant.{', lubricant.'.join(missing)} "
-                              "(r, gamma_c [rate], m of mu [r + (1 - r)/(1 + (gamma/gamma_c)^m)])")
+    if _model_keys(lub, "shear_thinning", "cross", ("cross_ratio", "cross_shear_rate", "cross_exponent"),
+                   "r, gamma_c [rate], m of mu [r + (1 - r)/(1 + (gamma/gamma_c)^m)]"):
         if not 0.0 < lub["cross_ratio"] <= 1.0:
             raise ConfigError(f"lubricant.cross_ratio={_shown(raw, 'lubricant.cross_ratio', lub['cross_ratio'])}: "
                               "expected the high-shear over the low-shear viscosity, in (0, 1] (multigrade oils: "
@@ -370,9 +374,6 @@ def _check_lubricant(out, raw):
         if not 0.0 < lub["cross_exponent"] <= 2.0:
             raise ConfigError(f"lubricant.cross_exponent={_shown(raw, 'lubricant.cross_exponent', lub['cross_exponent'])}: "
                               "expected Cross's m in (0, 2] (oils: 0.5 to 1)")
-    elif any(lub[k] is not None for k in cross):
-        raise ConfigError("lubricant.cross_ratio, cross_shear_rate, cross_exponent: used by "
-                          "lubricant.shear_thinning='cross', which is not chosen (set it, or leave them out)")
     if lub["supply_film"] is not None:
         _positive(out, raw, "lubricant.supply_film")
         if lub["supply_table"] is not None:

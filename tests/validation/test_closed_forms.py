@@ -157,21 +157,28 @@ def test_starved_inclined_slider_against_its_closed_form(backend):
     assert math.log2(err[200] / err[400]) == pytest.approx(1.0, abs=0.1)
 
 
+def _variable_viscosity_slider_load(mu, gap, U, B):
+    """The load per unit width of a slider on [0, B] of the gap ``gap(x)`` and the viscosity
+    ``mu(x)``, p = 0 at both ends: the 1-D equation integrates to p' = 12 mu (U h/2 - q)/h^3 with
+    q = (U/2) int mu/h^2 / int mu/h^3, and the load int p dx = int (B - x) p'(x) dx, by adaptive
+    quadrature."""
+    from scipy.integrate import quad
+
+    q = 0.5 * U * quad(lambda x: mu(x) / gap(x) ** 2, 0, B)[0] / quad(lambda x: mu(x) / gap(x) ** 3, 0, B)[0]
+    return quad(lambda x: (B - x) * 12.0 * mu(x) * (0.5 * U * gap(x) - q) / gap(x) ** 3, 0, B,
+                epsabs=0, epsrel=1e-12)[0]
+
+
 def test_slider_with_a_viscosity_that_varies_along_it():
     """The inclined slider with mu = mu0 exp(beta x), the viscosity field of a film whose
     temperature falls along it: the 1-D Reynolds equation integrates to
     p(x) = int_0^x 12 mu (U h/2 - q)/h^3 with q = (U/2) int mu/h^2 / int mu/h^3 (p = 0 at both
     ends), evaluated here by adaptive quadrature. The solver's load converges to it at second
     order, as with a constant viscosity."""
-    from scipy.integrate import quad
-
     K, mu0, U, B, h0, beta = 1.0, 0.01, 5.0, 0.01, 10e-6, 150.0       # mu grows 4.5-fold along it
     gap = lambda x: h0 * (1.0 + K * (1.0 - x / B))                    # noqa: E731
     mu = lambda x: mu0 * np.exp(beta * x)                              # noqa: E731
-    q = 0.5 * U * quad(lambda x: mu(x) / gap(x) ** 2, 0, B)[0] / quad(lambda x: mu(x) / gap(x) ** 3, 0, B)[0]
-    dpdx = lambda x: 12.0 * mu(x) * (0.5 * U * gap(x) - q) / gap(x) ** 3  # noqa: E731
-    # load = int p dx = int (B - x) p'(x) dx (p vanishes at both ends)
-    load = quad(lambda x: (B - x) * dpdx(x), 0, B, epsabs=0, epsrel=1e-12)[0]
+    load = _variable_viscosity_slider_load(mu, gap, U, B)
     err = {}
     for n in (100, 200):
         X = np.linspace(0, B, n + 1)
@@ -190,8 +197,6 @@ def test_slider_with_cross_shear_thinning(backend):
     slider with the gap, so the quadrature of the 1-D equation above is its answer. Here the
     thinning takes 15% (inlet) to 20% (outlet) off; the solver builds it from h and U itself, and
     converges to the quadrature at second order."""
-    from scipy.integrate import quad
-
     from taichi_lube.film import FilmProblem, solve
     from taichi_lube.film.viscosity import CrossThinning, cross_factor
 
@@ -200,9 +205,7 @@ def test_slider_with_cross_shear_thinning(backend):
     gap = lambda x: h0 * (1.0 + K * (1.0 - x / B))                    # noqa: E731
     mu = lambda x: mu0 * cross_factor(U / gap(x), 0.6, 5e5, 0.8)       # noqa: E731
     assert 0.19 < 1 - mu(B) / mu0 < 0.21 and 0.13 < 1 - mu(0) / mu0 < 0.16
-    q = 0.5 * U * quad(lambda x: mu(x) / gap(x) ** 2, 0, B)[0] / quad(lambda x: mu(x) / gap(x) ** 3, 0, B)[0]
-    dpdx = lambda x: 12.0 * mu(x) * (0.5 * U * gap(x) - q) / gap(x) ** 3  # noqa: E731
-    load = quad(lambda x: (B - x) * dpdx(x), 0, B, epsabs=0, epsrel=1e-12)[0]
+    load = _variable_viscosity_slider_load(mu, gap, U, B)
     err = {}
     for n in (100, 200):
         X = np.linspace(0, B, n + 1)
