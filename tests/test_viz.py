@@ -185,6 +185,38 @@ def test_report_writes_every_figure_as_a_valid_png(result_nc, tmp_path):
         assert img.ndim == 3 and img.shape[0] > 200 and img[..., :3].std() > 0.01
 
 
+def test_report_maps_share_one_scale_per_quantity_and_grey_the_relief(result_nc, tmp_path):
+    """The pressure maps at several angles: each PNG's text gives its colour scales, the same in
+    all of them and equal to the largest film and contact pressures over those angles in
+    results.nc (read back with xarray); an angle between steps takes the nearest and says so;
+    results.nc holds the relief the maps grey (no skirt)."""
+    import xarray as xr
+    from PIL import Image
+
+    from viz.report import pressure_maps
+
+    r, nc = result_nc
+    ds = xr.open_dataset(nc)
+    crank = ds["crank"].values
+    step = float(crank[1] - crank[0])
+    peak = float(crank[int(np.argmax(ds["P_c"].values.max(axis=(1, 2))))])
+    asked = [360.0, peak + 0.3 * step, 450.0]            # the contact's peak, between two steps
+    from viz.scene import load_result
+
+    paths = pressure_maps(load_result(nc), str(tmp_path), asked)
+    idx = [int(np.argmin(np.abs(crank - a))) for a in asked]
+    texts = [Image.open(p).text for p in paths]
+    for key, var in (("film_pressure_max_MPa", "p"), ("contact_pressure_max_MPa", "P_c")):
+        top = max(float(ds[var].values[i].max()) for i in idx) / 1e6
+        assert top > 0, var
+        assert {t[key] for t in texts} == {f"{top:.6g}"}, key
+    assert [t["crank_deg"] for t in texts] == [f"{crank[i]:g}" for i in idx]
+    assert texts[1]["asked_deg"] == f"{asked[1]:g}" and texts[1]["crank_deg"] != texts[1]["asked_deg"]
+    relief = ds["relief"].values.astype(bool)
+    assert relief.any() and not relief.all()
+    ds.close()
+
+
 def test_physics_never_imports_viz():
     code = ("import sys, taichi_lube, taichi_lube.engine.cycle, taichi_lube.solid.coupling, taichi_lube.sweep, "
             "taichi_lube.cli; print(any(m.startswith('viz') for m in sys.modules))")

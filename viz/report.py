@@ -2,8 +2,11 @@
 
 Figures (file names are the keys of ``FIGURES``, plus one pressure map per chosen angle):
 minimum film against crank angle (with the waviness amplitude), the eccentricities, the
-lateral loads (film and contact), the friction forces, and maps of the total pressure over
-(theta, y) at chosen crank angles; ``slap.png`` (the pin's lateral speed and the kinetic energy
+lateral loads (film and contact), the friction forces, each crank-angle plot marked at TDC,
+BDC and firing TDC; and maps of the film pressure and, beside it, the contact pressure over
+(theta, y) at chosen crank angles, one colour scale per quantity over all the angles (written
+into each PNG's text as ``film_pressure_max_MPa`` and ``contact_pressure_max_MPa``), the relief
+and windows grey (no skirt); ``slap.png`` (the pin's lateral speed and the kinetic energy
 of the secondary motion, each change of side's impact marked) where the result has its series;
 where the run has contact, ``MIXED_FIGURES`` too. Other studies can draw their comparisons with
 ``curves(...)``.
@@ -39,25 +42,43 @@ _NOTE = contextvars.ContextVar("note", default=None)
 converged, failed), None for a converged run."""
 
 
-def save(fig, path):
-    """Lay out, write and close a figure; return its path."""
+def save(fig, path, text=None):
+    """Lay out, write and close a figure; return its path. ``text``: {key: value} written into
+    the PNG's text chunks (what the figure's scales are, for a reader)."""
     import matplotlib.pyplot as plt
 
     note = _NOTE.get()
     if note:
         fig.suptitle(note, color="#b00020", fontsize=9, wrap=True)
     fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, metadata=text)
     plt.close(fig)
     return path
 
 
+STROKES = ((0.0, "TDC"), (180.0, "BDC"), (360.0, "firing TDC"), (540.0, "BDC"), (720.0, "TDC"))
+"""The dead centres a crank-angle axis is marked at (0 deg: TDC of intake)."""
+
+
+def mark_strokes(ax):
+    """Dotted lines and labels at the dead centres within the axis's crank range."""
+    lo, hi = ax.get_xlim()
+    for deg, name in STROKES:
+        if lo <= deg <= hi:
+            ax.axvline(deg, color="0.45", lw=0.8, ls=":", zorder=0)
+            ax.annotate(name, (deg, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
+                        textcoords="offset points", fontsize=7, color="0.35")
+
+
 def curves(path, x, ys, xlabel, ylabel, title=""):
-    """One figure of several curves ``ys`` = {label: values} against ``x``, written to ``path``."""
+    """One figure of several curves ``ys`` = {label: values} against ``x``, written to ``path``;
+    a crank-angle axis (``xlabel`` starting "crank angle") gets the dead centres marked."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     for label, v in ys.items():
         ax.plot(x, v, label=label)
+    if xlabel.startswith("crank angle"):
+        mark_strokes(ax)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
@@ -103,19 +124,48 @@ def _figures(res, out_dir, angles):
     if float(np.max(res.series("p_c_max"))) > 0.0:
         paths += mixed_figures(res, out_dir)
     if res.has_fields():
-        plt = _pyplot()
-        theta, y = np.degrees(res.ds["theta"].values), res.ds["y"].values * 1e3
-        ptot = res.total_pressure()
-        for a in angles:
-            i = int(np.argmin(np.abs(crank - a)))
-            fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
-            m = ax.pcolormesh(theta, y, ptot[i].T / 1e6, shading="auto", cmap="viridis")
-            fig.colorbar(m, ax=ax, label="film + contact pressure [MPa]")
-            ax.set_xlabel("theta [deg] (0: thrust side)")
-            ax.set_ylabel("y [mm] from the skirt top")
-            ax.invert_yaxis()
-            ax.set_title(f"Skirt pressure at {crank[i]:g} deg")
-            paths.append(save(fig, os.path.join(out_dir, f"pressure_{crank[i]:g}deg.png")))
+        paths += pressure_maps(res, out_dir, angles)
+    return paths
+
+
+def map_steps(crank, angles):
+    """The recorded step nearest each asked angle: [(asked, index)]."""
+    return [(float(a), int(np.argmin(np.abs(crank - a)))) for a in angles]
+
+
+def pressure_maps(res, out_dir, angles):
+    """``pressure_<deg>deg.png`` per angle: the film pressure and the contact pressure over
+    (theta, y), side by side, each on one colour scale over all the angles (0 to the largest
+    over them), the nodes without film (relief, windows) grey. An angle between recorded steps
+    takes the nearest, and its title says so."""
+    plt = _pyplot()
+    crank = res.crank
+    theta, y = np.degrees(res.ds["theta"].values), res.ds["y"].values * 1e3
+    dry = res.ds["relief"].values.astype(bool) if "relief" in res.ds else np.zeros((theta.size, y.size), bool)
+    film, contact = res.ds["p"].values, res.ds["P_c"].values
+    steps = map_steps(crank, angles)
+    tops = [max(float(a[i].max()) for _, i in steps) for a in (film, contact)]
+    paths = []
+    for asked, i in steps:
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=110, sharey=True)
+        for ax, field, top, cmap, what in zip(axes, (film, contact), tops, ("viridis", "magma"),
+                                              ("film pressure", "contact pressure")):
+            cm = plt.get_cmap(cmap).copy()
+            cm.set_bad("0.8")
+            m = ax.pcolormesh(theta, y, np.ma.masked_where(dry, field[i] / 1e6).T, shading="auto", cmap=cm,
+                              vmin=0.0, vmax=max(top, 1.0) / 1e6)          # 1 Pa: a scale where none is
+            fig.colorbar(m, ax=ax, label=f"{what} [MPa]")
+            ax.set_xlabel("theta [deg] (0: thrust side; grey: no skirt)")
+            ax.set_title(what)
+        axes[0].set_ylabel("y [mm] from the skirt top")
+        axes[0].invert_yaxis()                              # shared: once
+        near = "" if abs(crank[i] - asked) < 1e-9 else f" (the step nearest {asked:g} deg)"
+        fig.suptitle(f"Skirt at {crank[i]:g} deg{near}: one scale per quantity over "
+                     f"{', '.join(f'{crank[j]:g}' for _, j in steps)} deg", fontsize=10)
+        paths.append(save(fig, os.path.join(out_dir, f"pressure_{crank[i]:g}deg.png"),
+                          text={"film_pressure_max_MPa": f"{tops[0] / 1e6:.6g}",
+                                "contact_pressure_max_MPa": f"{tops[1] / 1e6:.6g}",
+                                "crank_deg": f"{crank[i]:g}", "asked_deg": f"{asked:g}"}))
     return paths
 
 
@@ -136,6 +186,7 @@ def slap_figure(res, out_dir):
         a2.annotate(f"to {ev['to']}\n{ev['E_kin_J'] * 1e3:.3g} mJ", (ev["impact_crank_deg"], ev["E_kin_J"] * 1e3),
                     textcoords="offset points", xytext=(4, 4), fontsize=8)
     for ax in (a1, a2):
+        mark_strokes(ax)
         ax.grid(alpha=0.3)
     a1.set_title("Piston slap: impacts (triangles) at each change of side")
     return save(fig, os.path.join(out_dir, "slap.png"))
@@ -157,6 +208,7 @@ def mixed_figures(res, out_dir):
     for ax in (a1, a2):
         for lo, hi in ranges:
             ax.axvspan(lo, hi, color="C3", alpha=0.12, lw=0)
+        mark_strokes(ax)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right")
     a1.set_title("Mixed lubrication: contact pressure and friction (shaded: contact ranges)")

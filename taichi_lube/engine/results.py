@@ -217,6 +217,9 @@ class CycleResult:
                   "theta": ("theta", self.info.theta, {"units": "rad", "long_name": "skirt angle from the "
                                                        "major-thrust side"}),
                   "y": ("y", self.info.y, {"units": "m", "long_name": "axial position below the skirt top"})}
+        data["relief"] = (("theta", "y"), np.asarray(self.info.relief, np.int8),
+                          {"units": "1", "long_name": "1 where the skirt carries no film: the pin-boss relief "
+                           "and windows"})
         geo = self.info.geometry
         if geo is not None:
             data["skirt_shape"] = (("theta", "y"), -(geo.skirt_drop + geo.skirt_growth[None, :]),
