@@ -166,6 +166,9 @@ def _parser():
     rep.add_argument("--out", required=True, help="folder for the figures")
     rep.add_argument("--angles", type=_finite("--angles", 0.0, 720.0), nargs="+", default=[360.0, 395.0, 450.0],
                      help="crank angles [deg] of the pressure maps (360 395 450)")
+    exp = sub.add_parser("export", help="the cycle's fields as a ParaView time series (XDMF + HDF5)")
+    exp.add_argument("results", help="results.nc of a run (with its fields)")
+    exp.add_argument("--out", required=True, help="the .xdmf file to write (its .h5 beside it)")
     chk = sub.add_parser("check", help="validate a case file and exit")
     _case_args(chk)
     tri = sub.add_parser("tribometer", help="friction coefficients from a variable-incidence tribometer run")
@@ -479,6 +482,16 @@ def _report(args):
     return 0
 
 
+def _export(args):
+    from viz.export import export
+
+    for out in (args.out, os.path.splitext(args.out)[0] + ".h5"):
+        _new_output(out, "--out", args.results)
+    for path in export(args.results, args.out):
+        print(path)
+    return 0
+
+
 def _sweep(args):
     from .sweep import load_sweep, run_sweep
 
@@ -509,7 +522,7 @@ def _demo(args):
 
 
 COMMANDS = {"run": _run, "check": _check, "tribometer": _tribometer, "record": _record, "view": _view,
-            "report": _report, "sweep": _sweep, "sweep-report": _sweep_report, "demo": _demo}
+            "report": _report, "export": _export, "sweep": _sweep, "sweep-report": _sweep_report, "demo": _demo}
 """Each subcommand's function of the parsed arguments, returning the exit status."""
 
 

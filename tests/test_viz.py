@@ -217,6 +217,47 @@ def test_report_maps_share_one_scale_per_quantity_and_grey_the_relief(result_nc,
     ds.close()
 
 
+def test_export_reads_back_in_meshio_with_the_results_fields(result_nc, tmp_path):
+    """``taichi-lube export``: the XDMF time series read back with meshio (what ParaView's
+    reader reads): one time per recorded crank angle, the skirt and bore surfaces over the full
+    circumference, and the fields of results.nc (read with xarray) mirrored onto them to 1e-6."""
+    import meshio
+    import xarray as xr
+
+    r, nc = result_nc
+    out = tmp_path / "pv" / "cycle.xdmf"
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "export", nc, "--out", str(out)],
+                       capture_output=True, text=True, env=ENV, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert sorted(os.listdir(out.parent)) == ["cycle.h5", "cycle.xdmf"]      # no staging left
+    ds = xr.open_dataset(nc)
+    theta, y, crank = ds["theta"].values, ds["y"].values, ds["crank"].values
+    nt_full = 2 * (theta.size - 1)
+    with meshio.xdmf.TimeSeriesReader(str(out)) as rd:
+        points, cells = rd.read_points_cells()
+        assert rd.num_steps == crank.size
+        assert points.shape == (2 * nt_full * y.size, 3) and cells[0].type == "quad"
+        radius = np.hypot(points[:, 0], points[:, 1])
+        R = float(np.median(radius[: nt_full * y.size]))
+        assert np.all(radius[nt_full * y.size:] > radius[: nt_full * y.size])      # the bore outside
+        for k in (0, crank.size // 2, crank.size - 1):
+            t, pd, _ = rd.read_data(k)
+            assert t == pytest.approx(crank[k])
+            for name, var in (("film_pressure", "p"), ("contact_pressure", "P_c"), ("film_thickness", "h"),
+                              ("fill_fraction", "g")):
+                f = ds[var].values[k]
+                full = np.concatenate([f, f[-2:0:-1]]).ravel()        # theta, then its mirror image
+                np.testing.assert_allclose(pd[name], np.concatenate([full, full]), rtol=1e-6,
+                                           atol=1e-6 * max(np.abs(f).max(), 1e-30))
+        relief = ds["relief"].values
+        assert pd["no_film"][: nt_full * y.size].sum() == 2 * relief[1:-1].sum() + relief[[0, -1]].sum()
+    assert 0.9 * R < float(np.median(radius)) < 1.1 * R
+    ds.close()
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "export", nc, "--out", str(tmp_path / "x.vtu")],
+                       capture_output=True, text=True, env=ENV, timeout=300)
+    assert p.returncode != 0 and ".xdmf" in p.stderr
+
+
 def test_physics_never_imports_viz():
     code = ("import sys, taichi_lube, taichi_lube.engine.cycle, taichi_lube.solid.coupling, taichi_lube.sweep, "
             "taichi_lube.cli; print(any(m.startswith('viz') for m in sys.modules))")
