@@ -193,6 +193,9 @@ class Numerics:
     axial_grading: float = key("ratio", 1.0, "the axial grid's first cell (at the skirt's top) over its last "
                                "(at the free lower edge, where the contact sits): 1 uniform; above 1, refined "
                                "toward the lower edge, smoothly (grid.graded_axis)")
+    theta_grading: float = key("ratio", 1.0, "the circumferential spacing at the anti-thrust side (180 deg) "
+                               "over that at the thrust line (0 deg), where the contact sits: 1 uniform; above 1, "
+                               "refined toward the thrust line (grid.graded_arc; the half domain only)")
     crank_step: float = key("angle", 1.0, "crank-angle step; 720 must be a whole multiple")
     cavitation: str = key("choice", "jfo", "film cavitation model", CAVITATION)
     elastic: bool = key("bool", True, "elastic skirt and cylinder ([compliance]); false: rigid")

@@ -440,9 +440,15 @@ def _check_operation(out, raw):
     for k in ("grid_theta", "grid_axial"):
         if not MIN_GRID <= nu[k] <= MAX_GRID:
             raise ConfigError(f"numerics.{k}={nu[k]}: expected {MIN_GRID} to {MAX_GRID} nodes")
-    if not 1.0 <= nu["axial_grading"] <= MAX_GRADING:
-        raise ConfigError(f"numerics.axial_grading={_shown(raw, 'numerics.axial_grading', nu['axial_grading'])}: "
-                          f"expected the top cell over the bottom one in [1, {MAX_GRADING:g}] (1: uniform)")
+    for k, what in (("axial_grading", "the top cell over the bottom one"),
+                    ("theta_grading", "the spacing at 180 deg over that at 0 deg")):
+        if not 1.0 <= nu[k] <= MAX_GRADING:
+            raise ConfigError(f"numerics.{k}={_shown(raw, f'numerics.{k}', nu[k])}: expected {what} in "
+                              f"[1, {MAX_GRADING:g}] (1: uniform)")
+    if nu["theta_grading"] != 1.0 and nu["domain"] == "full":
+        raise ConfigError(f"numerics.theta_grading={_shown(raw, 'numerics.theta_grading', nu['theta_grading'])}: "
+                          "grades the half domain toward the thrust line; the full domain (numerics.domain = "
+                          "\"full\") is uniform around")
     step = nu["crank_step"]
     n = 720.0 / step if step > 0 else 0
     if step < MIN_CRANK_STEP or step > 10 or abs(n - round(n)) > 1e-9:

@@ -7,8 +7,8 @@
 - ``parse_grid``: ``"NTxNY"`` to ``(NT, NY)``;
 - ``window_means``: exact means of a piecewise-linear nodal field over windows of a fixed width
   (the contact's patch mean, ``film.skirt.PatchMean``);
-- ``graded_axis``: nodes along the skirt refined toward its free lower edge
-  (``numerics.axial_grading``).
+- ``graded_axis``, ``graded_arc``: nodes along the skirt refined toward its free lower edge
+  (``numerics.axial_grading``), angles refined toward the thrust line (``numerics.theta_grading``).
 
 Here so that ``film`` and ``solid`` import neither each other (docs/architecture.md).
 """
@@ -101,6 +101,13 @@ def window_means(nodes, width, centres, even=False, period=None):
     # int_hi^b f(2 hi - t) dt = int_(2 hi - b)^hi f (the primitive is 0 at lo)
     rows = Fb - Fa + (a < lo)[:, None] * Flo + (b > hi)[:, None] * (whole - Fhi)
     return rows / width
+
+
+def graded_arc(n, ratio):
+    """``n`` angles on [0, pi], refined toward 0 (the thrust line, where the contact sits): the
+    spacing ``ratio`` times finer there than at pi, ``theta/pi = sinh(b s)/sinh(b)`` at uniform s
+    with ``cosh(b) = ratio`` (``graded_axis`` mirrored); ``ratio`` 1: uniform. They nest too."""
+    return np.pi * (1.0 - graded_axis(1.0, n, ratio)[::-1])
 
 
 def graded_axis(length, n, ratio):

@@ -10,10 +10,23 @@ import pytest
 from taichi_lube import ConfigError, load_config
 from taichi_lube.film import FilmProblem, solve
 from taichi_lube.film.skirt import SkirtGrid
-from taichi_lube.grid import graded_axis
+from taichi_lube.grid import graded_arc, graded_axis
 from taichi_lube.reference import ReferenceSolutions as RS
 
 SIDES = {"x-": "symmetry", "x+": "symmetry"}
+
+
+def test_the_graded_angles():
+    t = graded_arc(37, 4.0)
+    d = np.diff(t)
+    assert t[0] == 0.0 and t[-1] == np.pi and (np.diff(d) > 0).all()     # finer toward the thrust line
+    assert 3.5 < d[-1] / d[0] < 4.0
+    assert np.array_equal(graded_arc(73, 4.0)[::2], t)
+    g = SkirtGrid.from_case(load_config(**{"numerics.theta_grading": 4.0, "numerics.axial_grading": 3.0}))
+    assert g.graded_theta and g.graded
+    assert 2 * g.area.sum() == pytest.approx(2 * math.pi * g.R * g.L, rel=1e-12)
+    with pytest.raises(ConfigError, match="numerics.theta_grading=4.*full domain"):
+        load_config(**{"numerics.theta_grading": 4.0, "numerics.domain": "full"})
 
 
 def test_the_graded_nodes():
@@ -44,6 +57,25 @@ def _slider(n, ratio, solver="auto", backend="taichi"):
 def test_the_slider_on_a_graded_grid_converges_at_second_order(ratio):
     err = {n: _slider(n, ratio)[0] for n in (50, 100)}
     assert abs(err[100]) < 5e-4
+    assert math.log2(err[50] / err[100]) == pytest.approx(2.0, abs=0.15)
+
+
+@pytest.mark.parametrize("ratio", [1.0, 6.0])
+def test_the_slider_across_a_graded_x_axis_converges_at_second_order(ratio):
+    """The same slider along x (the circumferential axis), on x nodes graded toward x = 0."""
+    K, mu, U, B, h0 = 1.0, 0.01, 5.0, 0.01, 10e-6
+    err = {}
+    for n in (50, 100):
+        x = B * graded_arc(n + 1, ratio) / np.pi
+        h = np.repeat(RS.slider_gap(x / B, K=K, h0=h0)[:, None], 3, axis=1)
+        pb = FilmProblem.build(h.shape, B / n, 1e-3, mu=mu, cavitation="none", x_nodes=x,
+                               bc={"x-": 0.0, "x+": 0.0, "y-": "symmetry", "y+": "symmetry"})
+        sol = solve(pb, h, (U, 0.0), tol=1e-11)
+        w = np.empty(x.size)
+        w[1:-1], w[0], w[-1] = 0.5 * (x[2:] - x[:-2]), 0.5 * (x[1] - x[0]), 0.5 * (x[-1] - x[-2])
+        err[n] = float(sol.p[:, 1] @ w) / RS.slider_load(K=K, mu=mu, U=U, B=B, h0=h0) - 1.0
+    # coarser cells at the outlet, where the pressure falls steeply: a larger constant, the same order
+    assert abs(err[100]) < (5e-4 if ratio == 1.0 else 1.5e-3)
     assert math.log2(err[50] / err[100]) == pytest.approx(2.0, abs=0.15)
 
 

@@ -46,8 +46,8 @@ def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wa
     """dR/dh from the balance's terms (``linearise.thickness_jacobian``) against central
     differences of the whole assembly, one node's h at a time, at a JFO solution with a
     cavitated zone: symmetry, fixed and periodic edges, upwinding either way along both axes,
-    waviness flow factors, Cross's shear thinning (a viscosity that moves with h), a graded y
-    axis and the BDF2 squeeze."""
+    waviness flow factors, Cross's shear thinning (a viscosity that moves with h), graded x and
+    y axes and the BDF2 squeeze."""
     import sys
 
     import taichi_lube.film.linearise  # noqa: F401  (the module: the package exports the function)
@@ -69,7 +69,8 @@ def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wa
     pr = FilmProblem.build(h.shape, 1e-3, 1e-3, mu=0.01, bc=bc, cavitation="jfo",
                            flow_factors=SinusoidalWaviness(8e-6) if wavy else None,
                            thinning=CrossThinning(0.6, 3e5, 0.8) if thin is True else None,
-                           y_nodes=graded_axis(8e-3, ny, 5.0) if graded else None)
+                           y_nodes=graded_axis(8e-3, ny, 5.0) if graded else None,
+                           x_nodes=12e-3 * graded_axis(1.0, nx, 3.0) if graded else None)
     tr = pr.transient(1e-4, 1.01 * h, None, 1.02 * h, None)
     s = solve(pr, h, U, transient=tr, tol=1e-11)
     assert (s.g < 1).any()

@@ -102,6 +102,7 @@ class RunSetup:
         problem = FilmProblem.build(grid.theta.shape + grid.y.shape, grid.dx, grid.dy, mu=film_viscosity(case, grid),
                                     alpha=case.lubricant.pressure_viscosity, thinning=film_thinning(case),
                                     y_nodes=grid.y if grid.graded else None,
+                                    x_nodes=grid.R * grid.theta if grid.graded_theta else None,
                                     bc=Edges(*(2 * (Periodic() if grid.full else Symmetry(),)), Pressure(0.0),
                                              Pressure(0.0)),
                                     cavitation=nu.cavitation, fixed=grid.relief,

@@ -117,10 +117,12 @@ def assemble(problem, h, U, transient) -> Discretisation:
     kx, hx = faces(ffv.phi_x * base, ffv.hc_x, U[0], 0, ax.periodic)
     ky, hy = faces(ffv.phi_y * base, ffv.hc_y, U[1], 1, ay.periodic)
     sq, s0 = _squeeze(h, transient)
-    if problem.grading is not None:             # a graded y axis, scaled onto the uniform balance
-        row, face = problem.grading
-        kx, hx, sq, s0 = kx * row, hx * row, sq * row, s0 * row
-        ky = ky * face
+    if problem.grading is not None:             # graded axes, scaled onto the uniform balance
+        (rx, fx), (ry, fy) = problem.grading
+        kx, hx = kx * fx[:, None] * ry[None, :], hx * ry[None, :]
+        ky, hy = ky * rx[:, None] * fy[None, :], hy * rx[:, None]
+        row = rx[:, None] * ry[None, :]
+        sq, s0 = sq * row, s0 * row
     nodes = problem.nodes
     return Discretisation(kx, ky, hx, hy, sq, s0, nodes.fixed, nodes.p_fixed, ax, ay, float(problem.g_in), MODES[cav],
                           float(problem.p_cav), cav == "half-sommerfeld", workspaces=problem.workspaces)

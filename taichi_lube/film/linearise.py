@@ -70,14 +70,17 @@ def thickness_jacobian(problem: FilmProblem, d, h, U, p, g, transient):
     for axis, a, u, phi, hc in ((0, d.x, U[0], "phi_x", "hc_x"), (1, d.y, U[1], "phi_y", "hc_y")):
         dK = (getattr(f1, phi) * base1 - getattr(f0, phi) * base0) / eps
         dHc = (getattr(f1, hc) - getattr(f0, hc)) / eps
-        grading = problem.grading               # the scales of a graded y axis, as assemble's
-        if grading is not None and axis == 0:
-            dK, dHc = dK * grading[0], dHc * grading[0]
+        grading = problem.grading               # the scales of graded axes, as assemble's
+        if grading is not None:                 # the other axis's row scale, on the nodes
+            other = grading[1 - axis][0]
+            dK, dHc = (dK * other[None, :], dHc * other[None, :]) if axis == 0 else \
+                (dK * other[:, None], dHc * other[:, None])
         sk, sh, ka = (np.moveaxis(x, axis, 0) for x in (dRdk, dRdh, k))
         for sides in _face_derivatives(dK, dHc, float(u), axis, a):
             for side, (kf, hf, node) in zip((0, 1), sides):
-                if grading is not None and axis == 1:   # the low faces' scales, or the high ones'
-                    kf = kf * (grading[1][:-1] if side == 0 else grading[1][1:])[:, None]
+                if grading is not None:             # this axis's face scales: the low faces', or the high
+                    face = grading[axis][1]
+                    kf = kf * (face[:-1] if side == 0 else face[1:])[:, None]
                 f = 2 * axis + side          # W, E, S, N
                 rows.append(ka.ravel())
                 cols.append(ka[node].ravel())
@@ -85,7 +88,8 @@ def thickness_jacobian(problem: FilmProblem, d, h, U, p, g, transient):
     if transient is not None:
         rows.append(k.ravel())
         cols.append(k.ravel())
-        sq = transient.coefficients[0] * g * (1.0 if problem.grading is None else problem.grading[0])
+        row = 1.0 if problem.grading is None else problem.grading[0][0][:, None] * problem.grading[1][0][None, :]
+        sq = transient.coefficients[0] * g * row
         vals.append(-sq.ravel())
     n = h.size
     return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))

@@ -71,6 +71,7 @@ class FilmProblem:
     alpha: float = 0.0          # Barus's pressure-viscosity coefficient [1/Pa]
     thinning: object = None     # None, or a callable (h, U) -> the shear thinning's factor on mu
     y_nodes: np.ndarray | None = None   # the nodes' positions along y [m] on a graded axis; None: j dy
+    x_nodes: np.ndarray | None = None   # the same along x; None: i dx
     workspaces: dict = field(default_factory=dict, repr=False, compare=False)
     """The kernels' arrays and argument packs, per Taichi runtime (``workspace.py``): owned here,
     so the solves of one problem reuse them and nothing is shared between problems."""
@@ -117,24 +118,18 @@ class FilmProblem:
 
     @cached_property
     def grading(self):
-        """(row, face) scales of a graded y axis, None on a uniform one. The balance of node j
-        with its control volume w_j and the face spacings D_f is the uniform one's (spacing dy,
-        volume w0_j: dy, dy/2 at an edge) with its row times ``row[j] = w_j/w0_j``: every term
-        along x, the squeeze and the Couette flux along y unchanged per row, and the y faces'
-        conductances times ``face[f] = dy/D_f``, the same in both rows a face joins. So the
-        kernels, the multigrid's coarse levels and the host paths solve a graded film as it is."""
-        if self.y_nodes is None:
+        """The scales of graded axes, ``((row_x, face_x), (row_y, face_y))``, None where both are
+        uniform (an axis that is: ones). The balance of node (i, j) with its control volume
+        w_i w_j and face spacings D_f is the uniform one's (spacings dx, dy; volumes dx, dx/2 at
+        an edge, and so for y) with its row times ``row_x[i] row_y[j]`` (row = w/w0): the
+        squeeze, and each axis's Couette flux, times the other axis's row scale; each axis's
+        face conductances times ``face[f] = d/D_f`` of that axis and the other's row scale, the
+        same in both rows a face joins. So the kernels, the multigrid's coarse levels and the
+        host paths solve a graded film as they solve a uniform one."""
+        if self.x_nodes is None and self.y_nodes is None:
             return None
-        y = self.y_nodes
-        D = np.diff(y)
-        w = np.empty(y.size)
-        w[1:-1] = 0.5 * (D[1:] + D[:-1])
-        w[0], w[-1] = 0.5 * D[0], 0.5 * D[-1]
-        w0 = np.full(y.size, self.dy)
-        w0[[0, -1]] *= 0.5
-        face = np.ones(y.size + 1)
-        face[1:-1] = self.dy / D
-        return w / w0, face
+        return tuple(_axis_scales(nodes, n, d) for nodes, n, d in
+                     ((self.x_nodes, self.shape[0], self.dx), (self.y_nodes, self.shape[1], self.dy)))
 
     def conductance(self, h, U):
         """h^3/(12 mu) [m^3/(Pa s)] of the film ``h`` sliding at ``U`` (the flow factors apart)."""
@@ -143,7 +138,7 @@ class FilmProblem:
 
     @classmethod
     def build(cls, shape, dx, dy, *, mu, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, flow_factors=None,
-              fixed=None, p_fixed=0.0, alpha=0.0, thinning=None, y_nodes=None) -> "FilmProblem":
+              fixed=None, p_fixed=0.0, alpha=0.0, thinning=None, y_nodes=None, x_nodes=None) -> "FilmProblem":
         """Check every input (a ValueError names the argument) and build the problem.
 
         ``bc``: :class:`Edges` of ``Periodic()`` (both edges of the axis), ``Symmetry()`` or
@@ -153,19 +148,15 @@ class FilmProblem:
         coefficient, mu exp(alpha p) (0: none). ``thinning``: a shear thinning, a callable
         ``(h, U) -> factor`` on mu (``film.viscosity.CrossThinning``), None for a Newtonian oil.
         ``y_nodes`` [m]: the nodes' positions along y, increasing, for a graded axis (not
-        periodic; ``dy`` is then its first spacing); None: evenly at ``dy``. The other
-        arguments as in ``solve_reynolds``.
+        periodic; ``dy`` is then its first spacing); None: evenly at ``dy``; ``x_nodes`` the
+        same along x. The other arguments as in ``solve_reynolds``.
         """
         shape = grid_shape(shape)
         dx = positive_scalar("dx", dx)
         dy = positive_scalar("dy", dy)
-        if y_nodes is not None:
-            y_nodes = as_float_array("y_nodes", y_nodes)
-            if y_nodes.shape != (shape[1],) or shape[1] < 2 or not (np.diff(y_nodes) > 0).all():
-                raise ValueError(f"y_nodes: expected {shape[1]} increasing positions [m], one per node along y")
-            if isinstance(Edges.of(bc).y_lo, Periodic):
-                raise ValueError("y_nodes: a graded axis cannot be periodic; give y edges that are not")
-            dy = float(y_nodes[1] - y_nodes[0])       # the reference spacing of the grading's scales
+        edges = Edges.of(bc)
+        x_nodes, dx = _graded("x_nodes", x_nodes, shape[0], dx, edges.x_lo)
+        y_nodes, dy = _graded("y_nodes", y_nodes, shape[1], dy, edges.y_lo)
         if np.ndim(mu) == 0:
             mu = positive_scalar("mu", mu) if isinstance(mu, numbers.Real) else positive_scalar("mu", float(mu))
         else:
@@ -200,7 +191,7 @@ class FilmProblem:
             raise ValueError(f"thinning={thinning!r}: expected None or a callable (h, U) -> factor on mu, "
                              "e.g. taichi_lube.film.viscosity.CrossThinning")
         out = cls(shape, dx, dy, ax, ay, mu, cavitation, float(p_cav), float(g_in), ff, fixed, p_fixed, float(alpha),
-                  thinning, y_nodes)
+                  thinning, y_nodes, x_nodes)
         if alpha == 0.0:
             return out
         q = out.reduced
@@ -337,8 +328,37 @@ def parse_bc(bc, nx, ny, dx, dy) -> tuple[Axis, Axis]:
     return Edges.of(bc).axes(nx, ny, dx, dy)
 
 
+def _graded(name, nodes, n, d, lo):
+    """(nodes or None, the reference spacing): a graded axis's positions checked, its spacing
+    the first cell's."""
+    if nodes is None:
+        return None, d
+    nodes = as_float_array(name, nodes)
+    if nodes.shape != (n,) or n < 2 or not (np.diff(nodes) > 0).all():
+        raise ValueError(f"{name}: expected {n} increasing positions [m], one per node along {name[0]}")
+    if isinstance(lo, Periodic):
+        raise ValueError(f"{name}: a graded axis cannot be periodic; give {name[0]} edges that are not")
+    return nodes, float(nodes[1] - nodes[0])
+
+
+def _axis_scales(nodes, n, d):
+    """(row (n,), face (n + 1,)) of one axis: w/w0 per node and d/D per inner face; ones on a
+    uniform axis."""
+    if nodes is None:
+        return np.ones(n), np.ones(n + 1)
+    D = np.diff(nodes)
+    w = np.empty(n)
+    w[1:-1] = 0.5 * (D[1:] + D[:-1])
+    w[0], w[-1] = 0.5 * D[0], 0.5 * D[-1]
+    w0 = np.full(n, d)
+    w0[[0, -1]] *= 0.5
+    face = np.ones(n + 1)
+    face[1:-1] = d / D
+    return w / w0, face
+
+
 PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed", "alpha", "thinning",
-                   "y_nodes")
+                   "y_nodes", "x_nodes")
 TRANSIENT_OPTIONS = ("dt", "h_old", "g_old", "h_older", "g_older")
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import geometry
-from ..grid import graded_axis, window_means
+from ..grid import graded_arc, graded_axis, window_means
 
 
 @dataclass(frozen=True)
@@ -60,12 +60,17 @@ class SkirtGrid:
         """Whether the axial nodes are not evenly spaced (``numerics.axial_grading`` above 1)."""
         return not np.allclose(np.diff(self.y), self.y[1] - self.y[0], rtol=1e-12, atol=0.0)
 
+    @property
+    def graded_theta(self) -> bool:
+        """Whether the angles are not evenly spaced (``numerics.theta_grading`` above 1)."""
+        return not np.allclose(np.diff(self.theta), self.theta[1] - self.theta[0], rtol=1e-12, atol=0.0)
+
     @classmethod
     def from_case(cls, case) -> "SkirtGrid":
         nt, ny = case.numerics.grid_theta, case.numerics.grid_axial
         sk = case.skirt
         full = case.numerics.domain == "full"
-        theta = np.linspace(0.0, np.pi, nt)
+        theta = graded_arc(nt, case.numerics.theta_grading)
         if full:            # the same nodes and their mirror images, 2 (nt - 1) of them, periodic
             theta = np.arange(2 * (nt - 1)) * (np.pi / (nt - 1))
             nt = theta.size
@@ -75,9 +80,12 @@ class SkirtGrid:
         # nodes strictly inside the relief (both pin bosses) carry no film; its edges stay film nodes
         for d in (deg, 360.0 - deg):
             relief[(d > sk.relief_start + 1e-9) & (d < sk.relief_end - 1e-9), :] = True
-        wt = np.full(nt, theta[1] - theta[0])
-        if not full:
-            wt[[0, -1]] *= 0.5
+        if full:
+            wt = np.full(nt, theta[1] - theta[0])
+        else:                               # trapezoid weights, on a graded arc too
+            wt = np.empty(nt)
+            wt[1:-1] = 0.5 * (theta[2:] - theta[:-2])
+            wt[0], wt[-1] = 0.5 * (theta[1] - theta[0]), 0.5 * (theta[-1] - theta[-2])
         wy = np.empty(ny)                   # trapezoid weights, on a graded axis too
         wy[1:-1] = 0.5 * (y[2:] - y[:-2])
         wy[0], wy[-1] = 0.5 * (y[1] - y[0]), 0.5 * (y[-1] - y[-2])

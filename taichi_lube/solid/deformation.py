@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..grid import graded_axis, tensor_interpolation
+from ..grid import graded_arc, graded_axis, tensor_interpolation
 
 METHODS = ("auto", "numpy", "taichi", "lowrank")
 AUTO_LOWRANK_NODES = 2000
@@ -311,7 +311,8 @@ class Elasticity:
         L = grid.L
         shells = case_shells(case, grid)
         nt_fe, ny_fe = fe_grid(case)
-        theta_fe, y_fe = np.linspace(0.0, np.pi, nt_fe), graded_axis(L, ny_fe, case.numerics.axial_grading)
+        theta_fe = graded_arc(nt_fe, case.numerics.theta_grading)
+        y_fe = graded_axis(L, ny_fe, case.numerics.axial_grading)
         if grid.full:                       # the same nodes and their mirror images, periodic
             theta_fe = np.arange(2 * (nt_fe - 1)) * (np.pi / (nt_fe - 1))
         nt_fe = theta_fe.size
