@@ -58,8 +58,9 @@ def plan(amplitudes=(12, 14, 16), quick=False, grids=None, laws=("paper",), step
     return [(k, *v) for k, v in out.items()]
 
 
-def run_one(out_dir, name, grid, step, amplitude, law="paper", case=None):
-    """One ``taichi-lube run`` into ``out_dir/name``; returns its summary (None if it wrote none)."""
+def run_one(out_dir, name, grid, step, amplitude, law="paper", case=None, theta_grading=1.0):
+    """One ``taichi-lube run`` into ``out_dir/name``; returns its summary (None if it wrote none).
+    ``theta_grading``: the circumferential grading of every grid (``numerics.theta_grading``)."""
     folder = os.path.join(out_dir, name)
     summary = os.path.join(folder, "summary.json")
     if not os.path.exists(summary):
@@ -68,7 +69,8 @@ def run_one(out_dir, name, grid, step, amplitude, law="paper", case=None):
                "--set", f"numerics.grid_theta={grid[0]}", "--set", f"numerics.grid_axial={grid[1]}",
                "--set", f"numerics.crank_step={step:g}", "--set", "output.fields=false",
                # each grid on its own FE model (the point of the series), and the contact law
-               "--set", "compliance.fe_grid=film", "--set", f"surface.contact_law={law}"]
+               "--set", "compliance.fe_grid=film", "--set", f"surface.contact_law={law}",
+               "--set", f"numerics.theta_grading={theta_grading:g}"]
         with open(os.path.join(out_dir, name + ".log"), "w") as log:
             subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, check=False)
     return load(summary)
@@ -144,6 +146,8 @@ def main(argv=None):
     ap.add_argument("--grids", default=None)
     ap.add_argument("--laws", default="paper", help="contact laws, comma-separated (surface.contact_law)")
     ap.add_argument("--no-steps", action="store_true", help="the grid series only")
+    ap.add_argument("--theta-grading", type=float, default=1.0,
+                    help="numerics.theta_grading of every run (1: uniform; give each grading its own --out)")
     a = ap.parse_args(argv)
     amps = tuple(float(x) for x in a.amplitudes.split(","))
     grids = None
@@ -162,7 +166,7 @@ def main(argv=None):
     # the finest runs first, so the two workers end together
     todo.sort(key=lambda r: -(r[1][0] * r[1][1] / r[2]))
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        list(pool.map(lambda r: run_one(a.out, *r, case=a.case), todo))
+        list(pool.map(lambda r: run_one(a.out, *r, case=a.case, theta_grading=a.theta_grading), todo))
     print(tables(a.out, amps, a.quick, grids, laws, not a.no_steps))
 
 
