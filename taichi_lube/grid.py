@@ -107,7 +107,11 @@ def graded_arc(n, ratio):
     """``n`` angles on [0, pi], refined toward 0 (the thrust line, where the contact sits): the
     spacing ``ratio`` times finer there than at pi, ``theta/pi = sinh(b s)/sinh(b)`` at uniform s
     with ``cosh(b) = ratio`` (``graded_axis`` mirrored); ``ratio`` 1: uniform. They nest too."""
-    return np.pi * (1.0 - graded_axis(1.0, n, ratio)[::-1])
+    if ratio == 1.0:
+        return np.linspace(0.0, np.pi, n)
+    t = np.pi * (1.0 - graded_axis(1.0, n, ratio)[::-1])
+    t[0], t[-1] = 0.0, np.pi
+    return t
 
 
 def graded_axis(length, n, ratio):

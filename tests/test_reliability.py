@@ -928,7 +928,7 @@ def test_an_unconverged_result_is_marked_in_every_view(capsys, unconverged, tmp_
     nc = out / "results.nc"
     titles = []
     save = rep.save
-    monkeypatch.setattr(rep, "save", lambda fig, path: (save(fig, path), titles.append(
+    monkeypatch.setattr(rep, "save", lambda fig, path, **kw: (save(fig, path, **kw), titles.append(
         fig._suptitle.get_text() if fig._suptitle else ""))[0])
     rc, _, err = cli(capsys, "report", nc, "--out", tmp_path / "figs")
     assert rc == 0

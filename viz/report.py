@@ -156,12 +156,13 @@ def pressure_maps(res, out_dir, angles):
                               vmin=0.0, vmax=max(top, 1.0) / 1e6)          # 1 Pa: a scale where none is
             fig.colorbar(m, ax=ax, label=f"{what} [MPa]")
             ax.set_xlabel("theta [deg] (0: thrust side; grey: no skirt)")
-            ax.set_title(what)
+            near = "" if abs(crank[i] - asked) < 1e-9 else f"\n(the step nearest {asked:g} deg)"
+            ax.set_title(f"{what} at {crank[i]:g} deg{near}", fontsize=10)
         axes[0].set_ylabel("y [mm] from the skirt top")
         axes[0].invert_yaxis()                              # shared: once
-        near = "" if abs(crank[i] - asked) < 1e-9 else f" (the step nearest {asked:g} deg)"
-        fig.suptitle(f"Skirt at {crank[i]:g} deg{near}: one scale per quantity over "
-                     f"{', '.join(f'{crank[j]:g}' for _, j in steps)} deg", fontsize=10)
+        # a run's warning (save) takes the figure's title; the scales' note stays below the maps
+        fig.text(0.5, 0.005, f"one scale per quantity over {', '.join(f'{crank[j]:g}' for _, j in steps)} deg",
+                 ha="center", va="bottom", fontsize=8, color="0.3")
         paths.append(save(fig, os.path.join(out_dir, f"pressure_{crank[i]:g}deg.png"),
                           text={"film_pressure_max_MPa": f"{tops[0] / 1e6:.6g}",
                                 "contact_pressure_max_MPa": f"{tops[1] / 1e6:.6g}",
