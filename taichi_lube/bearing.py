@@ -148,6 +148,9 @@ class JournalBearing:
         if self.supply_pressure is not None:
             object.__setattr__(self, "supply_pressure", units.to_si("supply_pressure", self.supply_pressure,
                                                                     "pressure"))
+            if self.supply_pressure < 0.0:
+                raise ValueError(f"supply_pressure={self.supply_pressure!r} Pa: expected a gauge pressure >= 0 "
+                                 "(ambient and the cavitation pressure are 0)")
         try:
             nt, nz = (int(n) for n in self.grid)
         except (TypeError, ValueError):
@@ -155,6 +158,9 @@ class JournalBearing:
         if nt < 16 or nz < 5 or (nt, nz) != tuple(self.grid):
             raise ValueError(f"grid={self.grid!r}: expected whole node counts, n_theta >= 16 and n_z >= 5")
         object.__setattr__(self, "grid", (nt, nz))
+        if not (isinstance(self.tol, float) and 0.0 < self.tol < 1.0):
+            raise ValueError(f"tol={self.tol!r}: expected the film solves' relative residual, in (0, 1)")
+        self.problem                        # the film's own checks (cavitation=...), now, not at the first solve
 
     # --- derived quantities -----------------------------------------------------------
     @property

@@ -128,6 +128,10 @@ def test_units_and_bad_inputs():
         JournalBearing(length=0.05, grid=(8, 3), **GEOMETRY)
     with pytest.raises(ValueError, match="supply_pressure=None"):
         JournalBearing(length=0.05, supply_pressure=None, **GEOMETRY)
+    with pytest.raises(ValueError, match="cavitation='jf'"):
+        JournalBearing(length=0.05, cavitation="jf", **GEOMETRY)
+    with pytest.raises(ValueError, match="supply_pressure=-100000.0 Pa"):
+        JournalBearing(length=0.05, supply_pressure="-1 bar", **GEOMETRY)
     with pytest.raises(ValueError, match="eccentricity=1.2"):
         b.at(1.2)
     with pytest.raises(ValueError, match="load=1000000000.0 N: more than"):
