@@ -28,6 +28,7 @@ import numpy as np
 from . import units
 from .errors import ConvergenceError
 from .film import Edges, FilmProblem, Periodic, Pressure, solve
+from .grid import trapezoid_weights
 
 STEP = 1e-4
 """The perturbation of the coefficients, in clearances (positions) and clearances per radian
@@ -184,9 +185,7 @@ class JournalBearing:
     @functools.cached_property
     def _area(self) -> np.ndarray:
         """Each node's share of the bearing's surface [m^2] (trapezoidal along z)."""
-        wz = np.full(self.grid[1], self.length / (self.grid[1] - 1))
-        wz[[0, -1]] *= 0.5
-        return np.outer(np.full(self.grid[0], self.radius * 2.0 * math.pi / self.grid[0]), wz)
+        return np.outer(np.full(self.grid[0], self.radius * 2.0 * math.pi / self.grid[0]), trapezoid_weights(self.z))
 
     @functools.cached_property
     def problem(self) -> FilmProblem:

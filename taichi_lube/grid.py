@@ -7,6 +7,7 @@
 - ``parse_grid``: ``"NTxNY"`` to ``(NT, NY)``;
 - ``window_means``: exact means of a piecewise-linear nodal field over windows of a fixed width
   (the contact's patch mean, ``film.skirt.PatchMean``);
+- ``trapezoid_weights``: the integration weights of a grid's nodes, evenly spaced or graded;
 - ``graded_axis``, ``graded_arc``: nodes along the skirt refined toward its free lower edge
   (``numerics.axial_grading``), angles refined toward the thrust line (``numerics.theta_grading``).
 
@@ -101,6 +102,22 @@ def window_means(nodes, width, centres, even=False, period=None):
     # int_hi^b f(2 hi - t) dt = int_(2 hi - b)^hi f (the primitive is 0 at lo)
     rows = Fb - Fa + (a < lo)[:, None] * Flo + (b > hi)[:, None] * (whole - Fhi)
     return rows / width
+
+
+def trapezoid_weights(nodes):
+    """The trapezoid rule's weights on ``nodes`` (increasing): half of each neighbouring cell,
+    a half cell at each end. On evenly spaced nodes the spacing itself (bit for bit what a
+    uniform grid always had), on graded ones from their cells."""
+    nodes = np.asarray(nodes, float)
+    d = np.diff(nodes)
+    if np.allclose(d, d[0], rtol=1e-12, atol=0.0):
+        w = np.full(nodes.size, d[0])
+    else:
+        w = np.empty(nodes.size)
+        w[1:-1] = 0.5 * (d[1:] + d[:-1])
+        w[[0, -1]] = d[0], d[-1]
+    w[[0, -1]] *= 0.5
+    return w
 
 
 def graded_arc(n, ratio):

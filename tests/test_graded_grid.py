@@ -10,7 +10,7 @@ import pytest
 from taichi_lube import ConfigError, load_config
 from taichi_lube.film import FilmProblem, solve
 from taichi_lube.film.skirt import SkirtGrid
-from taichi_lube.grid import graded_arc, graded_axis
+from taichi_lube.grid import graded_arc, graded_axis, trapezoid_weights
 from taichi_lube.reference import ReferenceSolutions as RS
 
 SIDES = {"x-": "symmetry", "x+": "symmetry"}
@@ -48,9 +48,7 @@ def _slider(n, ratio, solver="auto", backend="taichi"):
     pb = FilmProblem.build(h.shape, 1e-3, B / n, mu=mu, cavitation="none", y_nodes=y,
                            bc={**SIDES, "y-": 0.0, "y+": 0.0})
     sol = solve(pb, h, (0.0, U), tol=1e-11, solver=solver, backend=backend)
-    w = np.empty(y.size)
-    w[1:-1], w[0], w[-1] = 0.5 * (y[2:] - y[:-2]), 0.5 * (y[1] - y[0]), 0.5 * (y[-1] - y[-2])
-    return float(sol.p[1] @ w) / RS.slider_load(K=K, mu=mu, U=U, B=B, h0=h0) - 1.0, sol
+    return float(sol.p[1] @ trapezoid_weights(y)) / RS.slider_load(K=K, mu=mu, U=U, B=B, h0=h0) - 1.0, sol
 
 
 @pytest.mark.parametrize("ratio", [1.0, 4.0, 12.0])
@@ -71,9 +69,7 @@ def test_the_slider_across_a_graded_x_axis_converges_at_second_order(ratio):
         pb = FilmProblem.build(h.shape, B / n, 1e-3, mu=mu, cavitation="none", x_nodes=x,
                                bc={"x-": 0.0, "x+": 0.0, "y-": "symmetry", "y+": "symmetry"})
         sol = solve(pb, h, (U, 0.0), tol=1e-11)
-        w = np.empty(x.size)
-        w[1:-1], w[0], w[-1] = 0.5 * (x[2:] - x[:-2]), 0.5 * (x[1] - x[0]), 0.5 * (x[-1] - x[-2])
-        err[n] = float(sol.p[:, 1] @ w) / RS.slider_load(K=K, mu=mu, U=U, B=B, h0=h0) - 1.0
+        err[n] = float(sol.p[:, 1] @ trapezoid_weights(x)) / RS.slider_load(K=K, mu=mu, U=U, B=B, h0=h0) - 1.0
     # coarser cells at the outlet, where the pressure falls steeply: a larger constant, the same order
     assert abs(err[100]) < (5e-4 if ratio == 1.0 else 1.5e-3)
     assert math.log2(err[50] / err[100]) == pytest.approx(2.0, abs=0.15)

@@ -18,7 +18,7 @@ import tempfile
 
 import numpy as np
 
-from .scene import load_result, mirror
+from .scene import load_result, mirror, ring_quads
 
 FIELDS = {"film_pressure": "p", "contact_pressure": "P_c", "film_thickness": "h", "fill_fraction": "g"}
 """Point data written at every step: the export's name -> the results.nc variable."""
@@ -35,9 +35,7 @@ def surface_mesh(res):
     for k, (r0, shape) in enumerate(((res.R, "skirt_shape"), (res.R + res.c, "bore_shape"))):
         r = r0 + mirror(theta, res.shape(shape)[None])[0]
         pts.append(np.column_stack([(-r * np.cos(T)).ravel(), (r * np.sin(T)).ravel(), -Y.ravel()]))
-        idx = k * nt * ny + np.arange(nt * ny).reshape(nt, ny)
-        a, b = idx, np.roll(idx, -1, axis=0)              # the ring closed
-        quads.append(np.stack([a[:, :-1], b[:, :-1], b[:, 1:], a[:, 1:]], axis=-1).reshape(-1, 4))
+        quads.append(ring_quads(nt, ny, first=k * nt * ny))
     surface = np.repeat([0.0, 1.0], nt * ny)
     return np.vstack(pts), np.vstack(quads), surface
 

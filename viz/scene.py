@@ -147,11 +147,17 @@ def skirt_mesh(theta, y, R, dr=None, exaggeration=EXAGGERATION):
     T, Y = np.meshgrid(th, y, indexing="ij")
     r = R if dr is None else R + exaggeration * mirror(theta, np.asarray(dr)[None])[0]
     V = np.column_stack([(-r * np.cos(T)).ravel(), (r * np.sin(T)).ravel(), -Y.ravel()]) * 1e3
-    idx = np.arange(nt * ny).reshape(nt, ny)
-    a, b = idx, np.roll(idx, -1, axis=0)                  # close the ring
-    quads = np.stack([a[:, :-1], b[:, :-1], b[:, 1:], a[:, 1:]], axis=-1).reshape(-1, 4)
+    quads = ring_quads(nt, ny)
     F = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
     return V, F
+
+
+def ring_quads(nt, ny, first=0):
+    """(m, 4) vertex indices of the quadrilaterals of a closed ring of ``nt`` x ``ny`` vertices
+    (rows of theta by y, numbered from ``first``): the last theta row joins the first."""
+    idx = first + np.arange(nt * ny).reshape(nt, ny)
+    a, b = idx, np.roll(idx, -1, axis=0)
+    return np.stack([a[:, :-1], b[:, :-1], b[:, 1:], a[:, 1:]], axis=-1).reshape(-1, 4)
 
 
 def bore_rings(R, L, c, n=96, shape=None, exaggeration=EXAGGERATION):

@@ -346,15 +346,13 @@ def _axis_scales(nodes, n, d):
     uniform axis."""
     if nodes is None:
         return np.ones(n), np.ones(n + 1)
-    D = np.diff(nodes)
-    w = np.empty(n)
-    w[1:-1] = 0.5 * (D[1:] + D[:-1])
-    w[0], w[-1] = 0.5 * D[0], 0.5 * D[-1]
+    from ..grid import trapezoid_weights
+
     w0 = np.full(n, d)
     w0[[0, -1]] *= 0.5
     face = np.ones(n + 1)
-    face[1:-1] = d / D
-    return w / w0, face
+    face[1:-1] = d / np.diff(nodes)
+    return trapezoid_weights(nodes) / w0, face
 
 
 PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed", "alpha", "thinning",

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import geometry
-from ..grid import graded_arc, graded_axis, window_means
+from ..grid import graded_arc, graded_axis, trapezoid_weights, window_means
 
 
 @dataclass(frozen=True)
@@ -80,16 +80,9 @@ class SkirtGrid:
         # nodes strictly inside the relief (both pin bosses) carry no film; its edges stay film nodes
         for d in (deg, 360.0 - deg):
             relief[(d > sk.relief_start + 1e-9) & (d < sk.relief_end - 1e-9), :] = True
-        if full:
-            wt = np.full(nt, theta[1] - theta[0])
-        else:                               # trapezoid weights, on a graded arc too
-            wt = np.empty(nt)
-            wt[1:-1] = 0.5 * (theta[2:] - theta[:-2])
-            wt[0], wt[-1] = 0.5 * (theta[1] - theta[0]), 0.5 * (theta[-1] - theta[-2])
-        wy = np.empty(ny)                   # trapezoid weights, on a graded axis too
-        wy[1:-1] = 0.5 * (y[2:] - y[:-2])
-        wy[0], wy[-1] = 0.5 * (y[1] - y[0]), 0.5 * (y[-1] - y[-2])
-        area = case.R * np.outer(wt, wy)
+        # a periodic arc has no ends: every node its whole cell
+        wt = np.full(nt, theta[1] - theta[0]) if full else trapezoid_weights(theta)
+        area = case.R * np.outer(wt, trapezoid_weights(y))
         geo = geometry.from_case(case, theta, y)
         dry = relief | geo.windows
         if (~dry).sum() < 3 * ny:
