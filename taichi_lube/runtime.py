@@ -9,7 +9,9 @@ launch, or it re-initialises Taichi), then environment variables
 
 - ``TAICHI_LUBE_ARCH``: ``cpu`` (default), ``cuda``, ``vulkan``, ``metal`` or ``gpu``;
 - ``TAICHI_LUBE_THREADS``: CPU thread count (default: all cores);
-- ``TAICHI_LUBE_CACHE``: kernel cache folder (default ``$XDG_CACHE_HOME/taichi-lube/ticache``).
+- ``TAICHI_LUBE_CACHE``: kernel cache folder (default ``$XDG_CACHE_HOME/taichi-lube/ticache``);
+- ``TAICHI_LUBE_KERNEL_SOURCE=full``: Taichi's own source excerpts in kernel compile errors
+  (default: file, line and function only; :func:`_short_source_info`).
 """
 
 from __future__ import annotations
@@ -104,8 +106,35 @@ def configure(arch: str | None = None, threads: int | None = None, cache_dir: st
         _start(cfg)
 
 
+def _short_source_info() -> None:
+    """Where a kernel's compile error points: file, line and function, without Taichi's excerpt.
+
+    Why: Taichi 1.7 turns every kernel's Python into its IR afresh in each process, even when
+    the compiled kernel comes from the offline cache, and for each AST node it formats the
+    source line with a caret underline (``ASTTransformerContext.get_pos_info``, through
+    ``textwrap``) in case that node fails to compile. That formatting is about 40% of the
+    first solve's compile time in a new process. The one-line form keeps what an error
+    message needs to find the node. ``TAICHI_LUBE_KERNEL_SOURCE=full`` keeps Taichi's."""
+    if os.environ.get("TAICHI_LUBE_KERNEL_SOURCE", "").strip().lower() == "full":
+        return
+    try:
+        from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
+    except ImportError:         # another Taichi layout: leave it as it is
+        return
+    if getattr(ASTTransformerContext, "_taichi_lube_short", False) or not hasattr(ASTTransformerContext,
+                                                                                   "get_pos_info"):
+        return
+
+    def get_pos_info(self, node):
+        return f'File "{self.file}", line {node.lineno + self.lineno_offset}, in {self.func.func.__name__}:\n'
+
+    ASTTransformerContext.get_pos_info = get_pos_info
+    ASTTransformerContext._taichi_lube_short = True
+
+
 def _start(cfg: RuntimeConfig) -> None:
     global _started, _starts
+    _short_source_info()
     kwargs = dict(
         arch=getattr(ti, cfg.arch),
         default_fp=ti.f64,
@@ -163,3 +192,134 @@ def generation() -> tuple:
 def current() -> RuntimeConfig | None:
     """The configuration Taichi runs with, or None before the first kernel launch."""
     return _started
+
+
+
+class PreparedLaunch:
+    """``kernel(*args)`` again and again on the same arrays and argument packs, without
+    Taichi's per-call handling of them.
+
+    Why: Taichi 1.7 spends about 0.3 ms of Python on each launch of a kernel that takes a
+    ``Film`` pack (matching the template instance, checking and setting each array of the
+    pack, building the returned vector), as long as a converged solve's sweeps on the engine
+    cycle's grid, and the cycle launches its serial solve about 6,000 times a cycle. The
+    first call goes through Taichi's own path and records the compiled kernel and the launch
+    context that path filled. A later call whose arrays and packs are the same objects (a
+    workspace's: they live as long as it does and are updated in place, so the pointers in
+    the context stay right) and whose template arguments are equal only sets the scalar
+    arguments on that context and launches it. Anything else (other arrays, a restarted
+    runtime) takes Taichi's path and records afresh; a kernel whose signature or return this
+    does not know always does. Returns what ``kernel(*args)`` returns, a vector as a tuple
+    of its entries (tests/test_prepared_launch.py: the same results bit for bit).
+    """
+
+    def __init__(self, kernel):
+        self.kernel = kernel
+        self._record = None     # (generation, the arguments, compiled kernel, launch context)
+        self._layout = _launch_layout(getattr(kernel, "_primal", None))
+
+    def __call__(self, *args):
+        lay, rec = self._layout, self._record
+        if lay is None:
+            return self.kernel(*args)
+        if (rec is not None and rec[0] == generation()
+                and all(args[i] is rec[1][i] for i in lay.objects)
+                and all(args[i] == rec[1][i] for i in lay.templates)):
+            ctx = rec[3]
+            for i, index, setter in lay.scalars:
+                getattr(ctx, setter)(index, args[i])
+            from taichi.lang import impl
+
+            rt = impl.get_runtime()
+            rt.prog.launch_kernel(rec[2], ctx)
+            if lay.ret is None:
+                return None
+            rt.sync()
+            get, n = getattr(ctx, lay.ret[0]), lay.ret[1]
+            return get((0,)) if n == 0 else tuple(get((0, k)) for k in range(n))
+        return self._first(args)
+
+    def _first(self, args):
+        """Taichi's own launch, recording the compiled kernel and the context it filled."""
+        import numpy as np
+        from taichi.lang import impl
+
+        lay = self._layout
+        self._record = None
+        if any(isinstance(args[i], np.ndarray) and not args[i].flags.c_contiguous for i in lay.objects):
+            return self.kernel(*args)           # Taichi copies such an array in and out each launch
+        rt = impl.get_runtime()
+        prog, seen = rt.prog, []
+
+        class _Recorder:
+            def __getattr__(self, name):
+                return getattr(prog, name)
+
+            def launch_kernel(self, compiled, ctx):
+                seen.append((compiled, ctx))
+                return prog.launch_kernel(compiled, ctx)
+
+        rt.prog = _Recorder()
+        try:
+            out = self.kernel(*args)
+        finally:
+            rt.prog = prog
+        if len(seen) == 1:
+            self._record = (generation(), args, *seen[0])
+        if lay.ret is not None and lay.ret[1]:
+            return tuple(out[k] for k in range(lay.ret[1]))
+        return out
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """A kernel's arguments by kind (positions in the call): ``scalars`` (position, launch
+    index, the context's setter), ``objects`` (arrays and packs), ``templates``; ``ret``
+    (the context's getter, entries: 0 for a scalar) or None."""
+
+    scalars: tuple
+    objects: tuple
+    templates: tuple
+    ret: tuple | None
+
+
+def _launch_layout(primal) -> _Layout | None:
+    """The :class:`_Layout` of a Taichi kernel, or None where its signature or return has
+    something :class:`PreparedLaunch` does not handle."""
+    if primal is None:
+        return None
+    from taichi.lang.argpack import ArgPackType
+    from taichi.lang.matrix import MatrixType
+    from taichi.lang.util import cook_dtype
+    from taichi.types import primitive_types as pt
+    from taichi.types.annotations import template
+    from taichi.types.ndarray_type import NdarrayType
+    from taichi.types.utils import is_signed
+
+    scalars, objects, templates, slot = [], [], [], 0
+    for i, arg in enumerate(primal.arguments):
+        anno = arg.annotation
+        if isinstance(anno, template):
+            templates.append(i)
+            continue
+        if id(anno) in pt.real_type_ids:
+            scalars.append((i, (slot,), "set_arg_float"))
+        elif id(anno) in pt.integer_type_ids:
+            scalars.append((i, (slot,), "set_arg_int" if is_signed(cook_dtype(anno)) else "set_arg_uint"))
+        elif isinstance(anno, (ArgPackType, NdarrayType)):
+            objects.append(i)
+        else:
+            return None
+        slot += 1
+    ret = primal.return_type
+    if ret is not None:
+        if len(ret) != 1:
+            return None
+        r = ret[0]
+        if id(r) in pt.real_type_ids:
+            ret = ("get_struct_ret_float", 0)
+        elif isinstance(r, MatrixType) and r.ndim == 1 and id(r.dtype) in pt.real_type_ids:
+            ret = ("get_struct_ret_float", r.n)
+        else:
+            return None
+    return _Layout(tuple(scalars), tuple(objects), tuple(templates), ret)

@@ -66,6 +66,15 @@ class Workspace:
         self.levels = {}
         """The multigrid levels, per ``device`` flag (``multigrid.solve_multigrid``)."""
         self._packs = {}
+        self._launches = {}
+
+    def prepared(self, kernel):
+        """``kernel`` as a :class:`~taichi_lube.runtime.PreparedLaunch` of this workspace:
+        launched on its arrays and packs, it skips Taichi's per-call argument handling."""
+        got = self._launches.get(kernel)
+        if got is None:
+            got = self._launches[kernel] = runtime.PreparedLaunch(kernel)
+        return got
 
     def _film(self, which: str, d):
         """The ``Film`` pack on the arrays ``which`` ("arrays" or "host"), built once for d's
