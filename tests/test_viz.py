@@ -58,7 +58,7 @@ def test_rrd_reads_back_with_rerun_and_equals_the_result(result_nc, tmp_path):
         assert np.allclose(got, r.array(name) * k, rtol=1e-12, atol=0), entity
     for e in ("/world/piston", "/world/piston/skirt", "/maps/pressure", "/maps/fill"):
         assert rows[e] == n, e
-    assert {"/world/bore", "/summary", "/world/piston/skirt", "/maps/scale"} <= static
+    assert {"/world/bore", "/summary", "/world/piston/skirt", "/maps/pressure/colourbar", "/world/orientation"} <= static
 
 
 @pytest.mark.slow
@@ -106,10 +106,46 @@ def _empty_scene_shot(tmp_path):
     return _screenshot(empty, tmp_path / "empty.png")
 
 
+def _check_orientation_and_body(commands, anim, r, nc):
+    """Issue 40's orientation in the page's scene: a labelled mark (a text texture) for the
+    thrust and anti-thrust sides, the pin axis and up; the crown, pin and rod; the rod turned
+    at each frame by the rod angle of the crank slider's kinematics; the relief a hole."""
+    from taichi_lube.engine.kinematics import CrankSlider
+    from viz.meshcat_view import _frames
+    from viz.scene import load_result
+
+    by_path = {c["path"]: c for c in commands if c.get("type") == "set_object"}
+    for mark in ("thrust", "anti-thrust", "pin-axis", "up"):
+        label = by_path[f"/meshcat/cycle/orientation/{mark}/label"]["object"]
+        assert label["images"][0]["url"].startswith("data:image/png;base64,")
+        assert f"/meshcat/cycle/orientation/{mark}/arrow" in by_path
+    assert {"/meshcat/cycle/piston/body/crown", "/meshcat/cycle/piston/body/pin",
+            "/meshcat/cycle/piston/body/rod/bar"} <= set(by_path)
+    res = load_result(nc)
+    eng = res.summary["case"]["engine"]
+    frames = _frames(res.crank.size, 24, res.series("p_max"))
+    phi = CrankSlider(eng["crank_radius"], eng["rod_length"]).phi(np.radians(res.crank[frames]))
+    (rod,) = [t for t in anim["animations"] if t["path"].endswith("/piston/body/rod")]
+    (quat,) = [t["keys"] for t in rod["clip"]["tracks"] if t["name"] == ".quaternion"]
+    got = {k["time"]: k["value"] for k in quat}
+    for n in range(frames.size):        # a turn by -phi about +Y: (0, -sin(phi/2), 0, cos(phi/2))
+        assert np.allclose(got[n], [0.0, -np.sin(phi[n] / 2), 0.0, np.cos(phi[n] / 2)], atol=1e-7), n
+    # the pin-boss relief (60 to 120 deg) is a hole: no triangle has every vertex inside it
+    geo = by_path["/meshcat/cycle/piston/frame000"]["object"]["geometries"][0]["data"]
+    V = np.frombuffer(geo["attributes"]["position"]["array"].data, np.float32).reshape(-1, 3)
+    F = np.frombuffer(geo["index"]["array"].data, np.uint32).reshape(-1, 3)
+    theta = np.degrees(np.abs(np.arctan2(V[:, 1], -V[:, 0])))
+    inside = (theta > 61.0) & (theta < 119.0)
+    assert inside.any() and not inside[F].all(axis=1).any()
+    assert inside[F].any(axis=1).any()          # while the relief's edges keep their skirt
+    n_y = np.unique(V[:, 2].round(9)).size
+    assert F.shape[0] < 2 * (V.shape[0] // n_y) * (n_y - 1)     # fewer than the closed ring's
+
+
 def test_static_html_has_the_frames_and_no_external_request(result_nc, tmp_path):
     from viz.meshcat_view import write_html
 
-    _, nc = result_nc
+    r, nc = result_nc
     html = tmp_path / "cycle.html"
     p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "view", nc, "--html", str(html), "--frames", "24"],
                        capture_output=True, text=True, env=ENV, timeout=300)
@@ -128,6 +164,7 @@ def test_static_html_has_the_frames_and_no_external_request(result_nc, tmp_path)
     assert {f"/meshcat/cycle/piston/frame{k:03d}" for k in range(24)} <= meshes
     anim = [c for c in commands if c.get("type") == "set_animation"]
     assert anim and len(anim[0]["animations"]) >= 24
+    _check_orientation_and_body(commands, anim[0], r, nc)
     # every script and resource is inline: no src/href to a network address
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", text)
     if CHROMIUM is None:
@@ -301,6 +338,64 @@ def test_recording_holds_a_blueprint_whose_panels_all_have_data(result_nc, tmp_p
     assert {"/world/piston/contact", "/maps/contact"} <= entities
 
 
+def test_recording_opens_at_the_peak_with_the_maps_as_the_report_draws_them(result_nc, tmp_path):
+    """Issue 40 in the .rrd read back: the crank timeline ends at the cycle's peak film pressure
+    (where Rerun opens a recording; the Meshcat page opens there too) and holds every crank
+    angle of the cycle once (the steps after the peak a cycle earlier); each map is an image
+    theta across, height down (the report's orientation), the relief grey, with a colour bar
+    below it; the skirt's nodes in contact carry the contact colour; the summary is a table."""
+    from rerun.chunk import RrdReader
+
+    from viz.rerun_rec import record
+    from viz.scene import CONTACT_RGB, load_result, mirror
+
+    r, nc = result_nc
+    store = RrdReader(record(nc, tmp_path / "cycle.rrd")).stream().collect()
+    res = load_result(nc)
+    Pc, theta = res.ds["P_c"].values, res.ds["theta"].values
+    nt, ny = Pc.shape[1:]
+    relief = res.relief
+    assert relief.any()
+    rows, static = {}, {}
+    for ch in store.stream():
+        b = ch.to_record_batch()
+        e = str(ch.entity_path)
+        if ch.is_static:
+            static.setdefault(e, []).append(b)
+        else:
+            rows.setdefault(e, []).append(b)
+    crank = np.concatenate([np.asarray(b.column("crank_angle").to_pylist()) for b in rows["/series/motion/h_min_um"]])
+    steps = np.concatenate([np.asarray(b.column("step").to_pylist()) for b in rows["/series/motion/h_min_um"]])
+    peak = int(np.argmax(r.array("p_max")))
+    assert crank.max() == round(r.crank[peak]) and crank[steps == peak][0] == crank.max()
+    assert np.array_equal(np.sort(np.mod(crank, 720)), np.sort(np.round(r.crank).astype(int) % 720))
+    for b in rows["/maps/pressure"][:1]:
+        fmt = b.column("Image:format").to_pylist()[0]
+        fmt = fmt[0] if isinstance(fmt, list) else fmt
+        assert (fmt["width"], fmt["height"]) == (nt, ny)
+        buf = b.column("Image:buffer").to_pylist()[0]
+        img = np.asarray(buf[0] if isinstance(buf[0], list) else buf, np.uint8).reshape(ny, nt, 3)
+        assert (img[relief.T] == 153).all() and not (img[~relief.T] == 153).all(axis=-1).all()
+    for m in ("pressure", "contact", "fill"):
+        names = {n for b in static[f"/maps/{m}/colourbar"] for n in b.schema.names}
+        assert {"Image:buffer", "Transform3D:translation"} <= names
+    # the skirt's vertex colours at a step with contact: the contact colour on its nodes only
+    k = int(np.argmax(r.array("contact_nodes")))
+    assert r.array("contact_nodes")[k] > 0
+    skirt = [b for b in rows["/world/piston/skirt"] if "Mesh3D:vertex_colors" in b.schema.names]
+    cols = np.concatenate([np.asarray([c for c in b.column("Mesh3D:vertex_colors").to_pylist()], dtype=object)
+                           for b in skirt])
+    sk_steps = np.concatenate([np.asarray(b.column("step").to_pylist()) for b in skirt])
+    c = np.asarray(cols[sk_steps == k][0], np.uint32)
+    rgb = np.stack([(c >> 24) & 255, (c >> 16) & 255, (c >> 8) & 255], axis=-1).astype(float)
+    pink = np.all(np.abs(rgb - np.asarray(CONTACT_RGB) * 255) <= 1, axis=-1)
+    on = mirror(theta, Pc[k][None])[0].ravel() > 0
+    assert on.any() and np.array_equal(pink, on)
+    text = static["/summary"][0].column("TextDocument:text").to_pylist()[0]
+    text = text[0] if isinstance(text, list) else text
+    assert "| h_min | " in text and f"| {res.summary['h_min_um']:.4g} | um |" in text and "|---|" in text
+
+
 def _dom(html, fragment="", budget=4000):
     p = subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--use-angle=swiftshader",
                         "--enable-unsafe-swiftshader", "--disable-background-networking", "--disable-component-update",
@@ -342,6 +437,12 @@ def test_static_page_reads_at_a_glance(result_nc, tmp_path):
         assert (f"contact: {nodes} nodes" in text) if nodes else ("no contact" in text)
         if k == 0:
             assert p_max[i] == p_max[steps].max()            # opens on the peak
+        # the crank-angle control: in degrees, at the frame on screen
+        ctl = re.search(r'<input id="tl-crank"[^>]*>', dom).group(0)
+        assert 'data-unit="deg"' in ctl and f'max="{steps.size - 1}"' in ctl
+        assert re.search(r'id="tl-crank-label">([^<]*)<', dom).group(1) == f"{r.crank[i]:.1f} deg"
+    marks = re.findall(r'class="tl-orient" data-mark="([^"]+)"', dom)
+    assert marks == ["thrust", "anti-thrust", "pin axis", "up"]
     legend = re.search(r'id="tl-legend".*?</div>\s*</div>', dom, re.S).group(0)
     assert f"{vmax:.3g} MPa" in legend and "x200" in legend
     shots = []
@@ -417,7 +518,8 @@ def test_run_streams_every_step_live_to_a_rerun_server_on_loopback(tmp_path):
     rows, logs = {}, []
     for ch in RrdReader(str(saved)).stream().collect().stream():
         e = str(ch.entity_path)
-        rows[e] = rows.get(e, 0) + ch.num_rows
+        if not ch.is_static:            # the series' styles (names, colours) are static rows
+            rows[e] = rows.get(e, 0) + ch.num_rows
         if e == "/log":
             logs += [v[0] if isinstance(v, list) else v for v in ch.to_record_batch().column("TextLog:text").to_pylist()]
     assert rows["/series/motion/h_min_um"] == s["cycles"] * 180          # every step of every cycle
@@ -495,3 +597,29 @@ def test_kill_9_of_record_serve_takes_rerun_s_server_with_it(result_nc, tmp_path
     while time.time() - t0 < 20 and any(_alive(k) for k in kids):
         time.sleep(0.2)
     assert not any(_alive(k) for k in kids)
+
+
+@pytest.mark.slow
+def test_rerun_web_viewer_renders_the_recording_offline_in_headless_chromium(result_nc, tmp_path):
+    """examples/screenshots.py's Rerun shot, as the README's is made: the web viewer that
+    `record --serve` starts, opened at the address it prints (the WebGL renderer, an empty
+    examples manifest) in headless Chromium for 60 s of real time. The screenshot is drawn
+    (not the loading screen's single colour), and the console's only errors are the viewer's
+    requests to hosts this offline machine cannot reach that taichi-lube does not control
+    (Rerun's telemetry, its release check, a web font): not its examples list."""
+    if CHROMIUM is None:
+        pytest.skip("Debian's chromium is not installed (.ci/run installs it)")
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "examples"))
+    from screenshots import rerun_shot
+
+    _, nc = result_nc
+    png = tmp_path / "rerun.png"
+    errors = rerun_shot(nc, str(png), wait=60.0)
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(png)[..., :3]
+    colours = np.unique((img * 255).astype(np.uint8).reshape(-1, 3), axis=0)
+    assert colours.shape[0] > 500, colours.shape           # panels, curves and the skirt, not a blank page
+    outside = ("tel.rerun.io", "api.github.com", "fonts.googleapis.com", "Failed to fetch")
+    assert all(any(h in e for h in outside) for e in errors), [e[:200] for e in errors]
+    assert not any("manifest" in e or "examples" in e for e in errors)

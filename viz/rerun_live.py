@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rerun_rec import SERIES, Scene, blueprint
+from .rerun_rec import SERIES, Scene, blueprint, series_styles
 from .scene import EXAGGERATION
 
 P_SCALE = 3e6
@@ -65,11 +65,12 @@ class LiveStream:
         skirt = -(geo.skirt_drop + geo.skirt_growth[None, :]) if geo is not None else None
         bore = geo.bore_deviation + geo.bore_growth[None, :] if geo is not None else None
         rec.send_blueprint(blueprint("step", exaggeration, p_scale, pc_scale, True, live=True))
+        series_styles(rec)
         self.mdeg = abs(sim.step_deg - round(sim.step_deg)) > 1e-12
         rec.log("summary", rr.TextDocument(f"{sim.case.source} at {sim.rpm:g} rpm, streaming live: the summary "
                                            "follows in the log when the run ends"), static=True)
         self.scene = Scene(rec, info.theta, info.y, sim.case.R, sim.case.skirt.length, sim.c, skirt, bore,
-                           exaggeration, p_scale, pc_scale)
+                           exaggeration, p_scale, pc_scale, relief=np.asarray(sim.grid.relief, bool))
 
     def on_step(self, cycle, n, values, fields):
         rr, rec = self.rr, self.rec

@@ -60,6 +60,14 @@ class Result:
         """Film plus contact pressure [Pa], (crank, theta, y)."""
         return self.ds["p"].values + self.ds["P_c"].values
 
+    @property
+    def relief(self):
+        """(theta, y) bool: the nodes without skirt (the pin-boss relief, windows); none for a
+        results.nc written before it held the mask."""
+        if "relief" in self.ds:
+            return self.ds["relief"].values.astype(bool)
+        return np.zeros((self.ds["theta"].size, self.ds["y"].size), bool)
+
 
 SERIES_USED = ("e_t", "e_b", "h_min", "F_h", "F_c", "F_side", "F_f", "F_fc", "p_max", "p_c_max")
 """The series the views read; a results.nc without one of them is refused before any output."""
@@ -138,16 +146,21 @@ def mirror(theta, field=None):
     return np.concatenate([field, field[..., -2:0:-1, :]], axis=-2)
 
 
-def skirt_mesh(theta, y, R, dr=None, exaggeration=EXAGGERATION):
+def skirt_mesh(theta, y, R, dr=None, exaggeration=EXAGGERATION, hole=None):
     """Vertices (n, 3) [mm] and triangles (m, 3) of the full skirt surface, rows of theta_full.
     ``dr`` (nt, ny) [m]: the skirt's change of radius on the half domain (``skirt_shape``: its
-    drop, ovality and thermal growth), drawn ``exaggeration`` times, as the motion is."""
+    drop, ovality and thermal growth), drawn ``exaggeration`` times, as the motion is.
+    ``hole`` (nt, ny) bool: nodes without skirt (``Result.relief``); a cell whose four corners
+    are all such nodes is left out, so the relief shows as a hole."""
     th = mirror(theta)
     nt, ny = th.size, y.size
     T, Y = np.meshgrid(th, y, indexing="ij")
     r = R if dr is None else R + exaggeration * mirror(theta, np.asarray(dr)[None])[0]
     V = np.column_stack([(-r * np.cos(T)).ravel(), (r * np.sin(T)).ravel(), -Y.ravel()]) * 1e3
     quads = ring_quads(nt, ny)
+    if hole is not None:
+        dry = mirror(theta, np.asarray(hole, bool)[None])[0].ravel()
+        quads = quads[~dry[quads].all(axis=1)]
     F = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
     return V, F
 
@@ -199,6 +212,27 @@ def colour_scale(values, vmax):
     x = np.clip(np.asarray(values, float) / vmax, 0.0, None)
     rgb = colormaps["viridis"](np.minimum(x, 1.0))[..., :3]
     return np.where((x > 1.0)[..., None], 1.0, rgb)
+
+
+ORIENTATION = (("thrust", "thrust side (theta = 0)", 0xd62728),
+               ("anti-thrust", "anti-thrust side (theta = 180 deg)", 0xff7f0e),
+               ("pin axis", "pin axis (theta = 90 deg)", 0x1f77b4),
+               ("up", "up, toward the crown", 0x2ca02c))
+"""The 3-D views' orientation marks: (label, what the legend says, colour 0xRRGGBB)."""
+
+CONTACT_RGB = (0.93, 0.17, 0.55)
+"""The colour of a skirt node in asperity contact, in every view: outside the film's map."""
+
+
+def skirt_colours(p, P_c, vmax):
+    """RGB in [0, 1] of the skirt's nodes: the film pressure ``p`` on viridis from 0 to
+    ``vmax`` (held at its top above it), and every node with contact pressure ``P_c`` > 0 in
+    ``CONTACT_RGB``, so that the contact shows wherever it is, not only where it is large."""
+    from matplotlib import colormaps
+
+    x = np.clip(np.asarray(p, float) / vmax, 0.0, 1.0)
+    rgb = colormaps["viridis"](x)[..., :3]
+    return np.where((np.asarray(P_c) > 0.0)[..., None], np.asarray(CONTACT_RGB), rgb)
 
 
 def pressure_scale(result):
