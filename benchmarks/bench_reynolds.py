@@ -26,10 +26,13 @@ Two more families, each against the host (scipy) path in the same run:
   V-cycles or sweeps and work, the growth exponent of its time from 128x128 to 512x512;
 - the pockets family (``--no-pockets`` leaves it out): films with steps and pockets (1-D strips of 400 to 2000 nodes and a 400x33
   slider), at depth ratios 2 to 10: the default solve against the host path.
+- ``--linear``: the linear models (no cavitation, half-Sommerfeld) on a cosine film, n x n,
+  every edge ambient, from a cold start: the default solve against each of the project's own
+  paths (SOR, multigrid, the direct sparse solve), the median of 3 each.
 
     python benchmarks/bench_reynolds.py [--grids 64,128,256,512] [--scipy-max 512] [--sor-max 512]
                                         [--square 64,100,128,200,256,384,512] [--no-pockets]
-                                        [--skip-journal]
+                                        [--skip-journal] [--linear 32,64,128,256]
 """
 
 from __future__ import annotations
@@ -87,6 +90,7 @@ def main(argv=None):
     ap.add_argument("--no-pockets", dest="pockets", action="store_false",
                     help="leave out the steps-and-pockets family")
     ap.add_argument("--skip-journal", action="store_true")
+    ap.add_argument("--linear", default="", help="sizes of the linear-model table (e.g. 32,64,128,256)")
     args = ap.parse_args(argv)
     grids = [int(g) for g in args.grids.split(",")]
     cfg = runtime.ensure_init()
@@ -103,6 +107,40 @@ def main(argv=None):
         square(args, [int(g) for g in args.square.split(",")], bw)
     if args.pockets:
         pockets(args)
+    if args.linear:
+        linear(args, [int(g) for g in args.linear.split(",")])
+
+
+def linear(args, sizes):
+    """The linear models from a cold start: the default solve against each path."""
+    from taichi_lube.film import FilmProblem, solve
+
+    paths = (("default", {}), ("sor", {"solver": "sor"}), ("multigrid", {"solver": "multigrid"}),
+             ("direct", {"solver": "newton"}))
+    print("\n**Linear models, cosine film n x n** (cold starts, median of 3, ms; the default's pick in brackets)\n")
+    print("| model | grid | " + " | ".join(k for k, _ in paths) + " | default / best | max abs(dp)/p_max |")
+    print("|---|---|" + "---|" * len(paths) + "---|---|", flush=True)
+    for cav in ("none", "half-sommerfeld"):
+        for n in sizes:
+            x = np.linspace(0.0, 2 * np.pi, n)[:, None]
+            h = np.repeat(50e-6 * (1 + 0.6 * np.cos(x)), n, axis=1)
+            pb = FilmProblem.build((n, n), 2 * np.pi * 0.025 / (n - 1), 0.025 / (n - 1), mu=0.02, cavitation=cav,
+                                   bc={"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0})
+            times, sols = {}, {}
+            for name, kw in paths:
+                if name == "sor" and n > args.sor_max:
+                    continue
+                try:
+                    solve(pb, h, (10.0, 0.0), tol=args.tol, **kw)
+                except ValueError:          # a grid multigrid cannot coarsen
+                    continue
+                times[name], sols[name] = timed(lambda: solve(pb, h, (10.0, 0.0), tol=args.tol, **kw), 3)
+            best = min(v for k, v in times.items() if k != "default")
+            ref = sols["direct"].p
+            dp = max(np.abs(s.p - ref).max() for s in sols.values()) / ref.max()
+            cells = " | ".join(f"{1e3 * times[k]:.1f}" if k in times else "-" for k, _ in paths)
+            print(f"| {cav} | {n}x{n} | {cells} ({sols['default'].solver}) | {times['default'] / best:.2f} | "
+                  f"{dp:.1e} |", flush=True)
 
 
 def smoother(grids, bw):

@@ -166,6 +166,12 @@ def _parser():
     rep.add_argument("--out", required=True, help="folder for the figures")
     rep.add_argument("--angles", type=_finite("--angles", 0.0, 720.0), nargs="+", default=[360.0, 395.0, 450.0],
                      help="crank angles [deg] of the pressure maps (360 395 450)")
+    cmp = sub.add_parser("compare", help="two or more saved results side by side in one report (PNG figures)")
+    cmp.add_argument("results", nargs="+", help="results.nc of two or more runs")
+    cmp.add_argument("--out", required=True, help="folder for the figures")
+    cmp.add_argument("--labels", nargs="+", default=None, help="one label per result (default: their folders' names)")
+    cmp.add_argument("--angles", type=_finite("--angles", 0.0, 720.0), nargs="+", default=[360.0, 395.0, 450.0],
+                     help="crank angles [deg] of the pressure maps (360 395 450)")
     exp = sub.add_parser("export", help="the cycle's fields as a ParaView time series (XDMF + HDF5)")
     exp.add_argument("results", help="results.nc of a run (with its fields)")
     exp.add_argument("--out", required=True, help="the .xdmf file to write (its .h5 beside it)")
@@ -482,6 +488,15 @@ def _report(args):
     return 0
 
 
+def _compare(args):
+    from viz.compare import compare
+
+    _not_a_file(args.out)
+    for path in compare(args.results, args.out, labels=args.labels, angles=args.angles):
+        print(path)
+    return 0
+
+
 def _export(args):
     from viz.export import export
 
@@ -522,7 +537,7 @@ def _demo(args):
 
 
 COMMANDS = {"run": _run, "check": _check, "tribometer": _tribometer, "record": _record, "view": _view,
-            "report": _report, "export": _export, "sweep": _sweep, "sweep-report": _sweep_report, "demo": _demo}
+            "report": _report, "compare": _compare, "export": _export, "sweep": _sweep, "sweep-report": _sweep_report, "demo": _demo}
 """Each subcommand's function of the parsed arguments, returning the exit status."""
 
 

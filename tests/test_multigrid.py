@@ -103,6 +103,35 @@ def test_auto_picks_multigrid_on_large_coarsenable_grids_only():
     assert solve_reynolds(h, dx, dy, **kw).solver == "sor"
 
 
+def test_auto_solves_a_cold_linear_film_directly_between_sor_and_multigrid():
+    """A linear model (no cavitation, or half-Sommerfeld) from a cold start: auto takes one sparse
+    direct solve from LINEAR_DIRECT_MIN_NODES up to multigrid's range, where it is faster than
+    either iteration (benchmarks/bench_reynolds.py), with the pressures SOR converges to; a warm
+    start, and grids below that size, stay on SOR."""
+    from taichi_lube.film import FilmProblem, solve
+    from taichi_lube.film import tolerances as T
+
+    def film(n, cav):
+        x = np.linspace(0.0, 2 * np.pi, n)[:, None]
+        h = np.repeat(50e-6 * (1 + 0.6 * np.cos(x)), n, axis=1)
+        pb = FilmProblem.build((n, n), 2 * np.pi * 0.025 / (n - 1), 0.025 / (n - 1), mu=0.02, cavitation=cav,
+                               bc={"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0})
+        return pb, h
+
+    assert 48 * 48 >= T.LINEAR_DIRECT_MIN_NODES > 40 * 40
+    for cav in ("none", "half-sommerfeld"):
+        pb, h = film(64, cav)
+        a = solve(pb, h, (10.0, 0.0), tol=1e-10)
+        b = solve(pb, h, (10.0, 0.0), tol=1e-10, solver="sor")
+        assert a.solver == "direct" and b.solver == "sor" and a.converged
+        assert np.abs(a.p - b.p).max() <= 1e-7 * b.p.max()
+        assert solve(pb, h * 1.001, (10.0, 0.0), p0=a.p, g0=a.g).solver == "sor"       # warm: the iteration
+        pb, h = film(40, cav)
+        assert solve(pb, h, (10.0, 0.0)).solver == "sor"
+        pb, h = film(64, "jfo")
+        assert solve(pb, h, (10.0, 0.0)).solver == "sor"                                # cavitation: not linear
+
+
 def test_multigrid_refuses_a_grid_it_cannot_coarsen():
     _, h, dx, dy, kw, _ = setup(6, 4)                    # 6 round a periodic axis, 4 across
     with pytest.raises(ValueError, match="solver='multigrid'.*cannot be coarsened.*solver='sor'"):

@@ -254,6 +254,48 @@ def test_report_maps_share_one_scale_per_quantity_and_grey_the_relief(result_nc,
     ds.close()
 
 
+def test_compare_puts_runs_on_one_scale_and_refuses_what_it_cannot_compare(result_nc, shared_simulate, tmp_path):
+    """`taichi-lube compare` of two runs (the coarse case at 12 um and at 16 um): a series
+    figure, the energy split and, per angle, the runs' maps whose PNG text gives one colour
+    scale per quantity, equal to the largest film and contact pressures over both runs at the
+    angles' nearest steps (read back from results.nc with xarray); one result alone, or a label
+    count that does not match, is refused with a message naming the argument, exit 2."""
+    import xarray as xr
+    from PIL import Image
+
+    _, nc12 = result_nc
+    r16 = shared_simulate(load_config(**{**COARSE, "surface.waviness_amplitude": "16 um", "numerics.periodic_tol": 0.05}))
+    assert r16.converged
+    nc16 = r16.write(str(tmp_path / "o16"))["results.nc"]
+    out = tmp_path / "cmp"
+    angles = [300.0, float(r16.crank[int(np.argmax(r16.array("p_c_max")))])]        # the contact's peak
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "compare", nc12, nc16, "--out", str(out),
+                        "--labels", "12 um", "16 um", "--angles", *map(str, angles)],
+                       capture_output=True, text=True, env=ENV, timeout=300)
+    assert p.returncode == 0, p.stderr
+    names = sorted(os.listdir(out))
+    assert names == sorted(["compare_series.png", "compare_energy.png"] + [f"compare_maps_{a:g}deg.png" for a in angles])
+    tops = {"p": 0.0, "P_c": 0.0}
+    for nc in (nc12, nc16):
+        with xr.open_dataset(nc) as ds:
+            crank = ds["crank"].values
+            for a in angles:
+                i = int(np.argmin(np.abs(crank - a)))
+                for v in tops:
+                    tops[v] = max(tops[v], float(ds[v].values[i].max()))
+    assert tops["P_c"] > 0
+    for a in angles:
+        text = Image.open(out / f"compare_maps_{a:g}deg.png").text
+        assert text["film_pressure_max_MPa"] == f"{tops['p'] / 1e6:.6g}"
+        assert text["contact_pressure_max_MPa"] == f"{tops['P_c'] / 1e6:.6g}"
+        assert text["runs"] == "12 um | 16 um"
+    for args, what in (([nc12], "two or more"), ([nc12, nc16, "--labels", "a"], "--labels")):
+        p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "compare", *args, "--out", str(tmp_path / "x")],
+                           capture_output=True, text=True, env=ENV, timeout=120)
+        assert p.returncode != 0 and what in p.stderr, p.stderr
+        assert not (tmp_path / "x").exists()            # nothing written
+
+
 def test_export_reads_back_in_meshio_with_the_results_fields(result_nc, tmp_path):
     """``taichi-lube export``: the XDMF time series read back with meshio (what ParaView's
     reader reads): one time per recorded crank angle, the skirt and bore surfaces over the full

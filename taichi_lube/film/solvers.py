@@ -46,7 +46,9 @@ class ReynoldsSolution:
     p : (nx, ny) pressure [Pa]; g : (nx, ny) fill fraction [-] (1 in full film, g_in on
     fixed-pressure nodes); iterations : sweeps (taichi SOR), V-cycles (taichi multigrid) or
     active-set passes (scipy); residual : relative residual reached; converged : residual <=
-    tol; solver : "sor", "multigrid" or "direct"; sweep_equivalents : the work in sweeps of
+    tol; solver : "sor", "multigrid", "newton" (the host path of a cavitation model), "direct"
+    (one sparse solve of a linear model), or an iteration finished by the host path
+    ("sor+newton"); sweep_equivalents : the work in sweeps of
     the finest grid (all levels' sweeps weighted by their node counts; SOR: its sweeps).
     """
 
@@ -159,7 +161,7 @@ def _taichi_path(problem, d: Discretisation, h, p, g, cfg: Settings, cold):
     the smoothing Newton where the iteration diverges or stagnates. Returns (p, g, iterations,
     residual, work, omega, solver)."""
     tol, solver, omega = cfg.tol, cfg.solver, cfg.omega
-    kind = _choose_solver(d, solver, h)
+    kind = _choose_solver(d, solver, h, cold)
     if kind == "multigrid":
         w = 1.0 if omega is None else float(omega)
         n_it = min(int(cfg.max_iter), T.MULTIGRID_MAX_CYCLES)
@@ -167,7 +169,7 @@ def _taichi_path(problem, d: Discretisation, h, p, g, cfg: Settings, cold):
         w = omega_auto(d) if omega is None else float(omega)
         n_it = int(cfg.max_iter)
     if kind == "newton":
-        return (*_solve_direct(d, p, g, tol, cold=cold), w, "newton")
+        return (*_solve_direct(d, p, g, tol, cold=cold), w, "direct" if d.mode == MODE_LINEAR else "newton")
     start, diverged = (p.copy(), g.copy()), False
     try:
         p, g, it, res, work = _solve_taichi(d, p, g, tol, n_it, w, kind, cold=cold, stall=solver == "auto",
@@ -240,9 +242,11 @@ def solve_reynolds(h, dx, dy, *, mu, U, bc, **options):
     solver : {"auto", "sor", "multigrid"}
         Taichi backend: single-grid red-black SOR, or FAS multigrid with the same update as
         smoother (``multigrid.py``), on any node count; "auto" takes multigrid from
-        ``MULTIGRID_MIN_NODES`` nodes and three levels up, solves strips on the host, and
-        finishes by the smoothing Newton where the iteration stagnates. "newton": the host
-        path (``newton.py``) directly.
+        ``MULTIGRID_MIN_NODES`` nodes and three levels up, solves strips on the host, a linear
+        model from a cold start by one sparse direct solve from ``LINEAR_DIRECT_MIN_NODES`` up
+        to multigrid's range, and finishes by the smoothing Newton where the iteration
+        stagnates. "newton": the host path (``newton.py``; a linear model's direct solve)
+        directly.
     raise_on_failure : bool
         If False, a solve that misses ``tol`` returns ``converged=False`` instead of
         raising :class:`~taichi_lube.errors.ConvergenceError`.
@@ -279,8 +283,12 @@ def _step_ratio(h) -> float:
     return out
 
 
-def _choose_solver(d: Discretisation, solver: str, h=None) -> str:
+def _choose_solver(d: Discretisation, solver: str, h=None, cold=False) -> str:
     if solver == "newton":
+        return "newton"
+    n = d.x.n * d.y.n
+    if solver == "auto" and d.mode == MODE_LINEAR and cold and T.LINEAR_DIRECT_MIN_NODES <= n < T.MULTIGRID_MIN_NODES:
+        # a linear model from scratch: one sparse direct solve beats the iterations here
         return "newton"
     if solver == "auto" and min(d.x.n, d.y.n) <= T.STRIP_MAX_WIDTH:
         # a strip is a 1-D problem: a direct solve costs O(n), SOR O(n^2) sweeps

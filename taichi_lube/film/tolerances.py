@@ -66,6 +66,12 @@ STEP_RATIO = 1.5
 or a pocket: ``auto`` solves it by the smoothing Newton where the grid allows a direct solve.
 The engine cycle's converged skirt films stay below it; only a few trial films inside the
 elastic coupling exceed it and are solved so."""
+LINEAR_DIRECT_MIN_NODES = 2048
+"""From this many nodes up to ``MULTIGRID_MIN_NODES``, ``auto`` solves a linear model (full or
+half-Sommerfeld, g = 1) from a cold start by one sparse direct solve: on a 64x64 cosine film 16
+against 23 ms for SOR, on 128x128 77 against 171 ms (multigrid 121 ms); below it SOR's one
+launch is faster (32x32: 2.9 against 4.2 ms), above it multigrid (256x256: 0.24 against 0.40 s).
+A warm start stays on the iteration, which then needs few sweeps."""
 DIRECT_MAX_NODES = 100_000
 """The largest grid ``auto`` gives to the direct (host) path for a film with steps: its sparse
 factorisation grows as N^1.5, and beyond this a step takes too long."""
