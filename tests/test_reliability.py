@@ -948,7 +948,7 @@ def test_an_unconverged_result_is_marked_in_every_view(capsys, unconverged, tmp_
                 v = b.column(col).to_pylist()[0]
                 texts[str(ch.entity_path)] = str(v[0] if isinstance(v, list) else v)
     assert texts.get("/warning", "").startswith("NOT CONVERGED: not periodic"), texts.keys()
-    assert texts["/summary"].startswith("NOT CONVERGED")
+    assert texts["/summary"].startswith("**NOT CONVERGED")         # the summary table's first line, in bold
 
 
 def test_a_converged_result_carries_no_mark(capsys, converged, tmp_path):

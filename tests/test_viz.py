@@ -337,6 +337,65 @@ def test_export_reads_back_in_meshio_with_the_results_fields(result_nc, tmp_path
     assert p.returncode != 0 and ".xdmf" in p.stderr
 
 
+PVPYTHON = shutil.which("pvpython")
+
+PV_READ = """
+import json, sys
+import numpy as np
+from paraview.simple import Xdmf3ReaderT
+from paraview import servermanager as sm
+from vtk.numpy_interface import dataset_adapter as dsa
+r = Xdmf3ReaderT(FileName=[sys.argv[1]])
+r.UpdatePipelineInformation()
+times = list(r.TimestepValues)
+out = {"times": times, "steps": {}}
+for k in map(int, sys.argv[2:]):
+    r.UpdatePipeline(times[k])
+    d = dsa.WrapDataObject(sm.Fetch(r))
+    out["class"] = d.VTKObject.GetClassName()
+    out["steps"][k] = {name: np.asarray(d.PointData[name]).tolist() for name in d.PointData.keys()}
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_export_opens_in_paraview_with_the_results_fields(result_nc, tmp_path):
+    """The export opened in ParaView itself (Debian's pvpython, its XDMF reader Xdmf3ReaderT):
+    one time step per recorded crank angle, the crank angle as time, and at three steps the
+    film and contact pressure, film thickness and fill of results.nc (read with xarray)
+    mirrored onto the skirt and bore surfaces, to 1e-6."""
+    import json
+
+    import xarray as xr
+
+    if PVPYTHON is None:
+        pytest.skip("Debian's paraview is not installed (.ci/run installs it)")
+    _, nc = result_nc
+    out = tmp_path / "cycle.xdmf"
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "export", nc, "--out", str(out)],
+                       capture_output=True, text=True, env=ENV, timeout=300)
+    assert p.returncode == 0, p.stderr
+    script = tmp_path / "read.py"
+    script.write_text(PV_READ)
+    ds = xr.open_dataset(nc)
+    crank = ds["crank"].values
+    steps = (0, crank.size // 2, crank.size - 1)
+    p = subprocess.run([PVPYTHON, str(script), str(out), *map(str, steps)], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    np.testing.assert_allclose(got["times"], crank, rtol=0, atol=1e-9)
+    for k in steps:
+        pd = got["steps"][str(k)]
+        for name, var in (("film_pressure", "p"), ("contact_pressure", "P_c"), ("film_thickness", "h"),
+                          ("fill_fraction", "g")):
+            f = ds[var].values[k]
+            full = np.concatenate([f, f[-2:0:-1]]).ravel()
+            np.testing.assert_allclose(pd[name], np.concatenate([full, full]), rtol=1e-6,
+                                       atol=1e-6 * max(np.abs(f).max(), 1e-30))
+    ds.close()
+
+
 def test_physics_never_imports_viz():
     code = ("import sys, taichi_lube, taichi_lube.engine.cycle, taichi_lube.solid.coupling, taichi_lube.sweep, "
             "taichi_lube.cli; print(any(m.startswith('viz') for m in sys.modules))")

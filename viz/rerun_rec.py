@@ -102,7 +102,7 @@ SUMMARY_ROWS = (("h_min_um", "h_min", "um"), ("h_min_crank_deg", "h_min at", "de
                 ("p_h_max_MPa", "film p_max", "MPa"), ("p_c_max_MPa", "contact P_c,max", "MPa"),
                 ("F_c_max_N", "contact F_c,max", "N"), ("E_h_J", "film friction loss E_h", "J"),
                 ("E_c_J", "contact friction loss E_c", "J"), ("E_f_J", "total friction loss E_f", "J"),
-                ("E_c_over_E_f", "contact share E_c/E_f", ""), ("cycles", "cycles to periodic", ""),
+                ("E_c_over_E_f", "contact share E_c/E_f", ""), ("cycles", "cycles run", ""),
                 ("rpm", "engine speed", "rpm"))
 
 
