@@ -208,13 +208,13 @@ def series_styles(rec):
                 static=True)
 
 
-def colour_bar(cmap, top, label, width=360, height=64):
+def colour_bar(cmap, top, label, width=360, height=84):
     """An RGB image of a horizontal colour bar with ticks from 0 to ``top`` and its ``label``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(width / 100, height / 100), dpi=100)
-    ax = fig.add_axes([0.04, 0.55, 0.92, 0.3])
+    ax = fig.add_axes([0.04, 0.62, 0.92, 0.22])
     ax.imshow(np.linspace(0, 1, 256)[None], cmap=cmap, aspect="auto", extent=[0, top, 0, 1])
     ax.set_yticks([])
     ax.tick_params(labelsize=8, pad=1)
@@ -247,7 +247,7 @@ class Scene:
         for entity, cmap, top, label in (("maps/pressure", "viridis", p_scale / 1e6, "film pressure [MPa]"),
                                          ("maps/contact", "magma", pc_scale / 1e6, "contact pressure [MPa]"),
                                          ("maps/fill", "cividis", 1.0, "fill fraction (1: full film)")):
-            bar = colour_bar(cmap, top, label)
+            bar = colour_bar(cmap, top, f"{label}\nleft: theta = 0, the thrust side; top: the skirt's top")
             s = nt / bar.shape[1]
             rec.log(f"{entity}/colourbar", rr.Transform3D(translation=[0.0, ny + 0.5, 0.0], scale=s), static=True)
             rec.log(f"{entity}/colourbar", rr.Image(bar), static=True)
