@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import threading
 from dataclasses import dataclass
 
 # Taichi reads these at import time: set them before anything imports taichi.
@@ -247,28 +248,38 @@ class PreparedLaunch:
         lay = self._layout
         self._record = None
         if any(isinstance(args[i], np.ndarray) and not args[i].flags.c_contiguous for i in lay.objects):
-            return self.kernel(*args)           # Taichi copies such an array in and out each launch
+            return self._entries(self.kernel(*args))    # Taichi copies such an array in and out each launch
         rt = impl.get_runtime()
-        prog, seen = rt.prog, []
+        seen = []
+        with _RECORDING:        # one recording at a time: it swaps the runtime's program
+            prog = rt.prog
 
-        class _Recorder:
-            def __getattr__(self, name):
-                return getattr(prog, name)
+            class _Recorder:
+                def __getattr__(self, name):
+                    return getattr(prog, name)
 
-            def launch_kernel(self, compiled, ctx):
-                seen.append((compiled, ctx))
-                return prog.launch_kernel(compiled, ctx)
+                def launch_kernel(self, compiled, ctx):
+                    seen.append((compiled, ctx))
+                    return prog.launch_kernel(compiled, ctx)
 
-        rt.prog = _Recorder()
-        try:
-            out = self.kernel(*args)
-        finally:
-            rt.prog = prog
-        if len(seen) == 1:
+            rt.prog = _Recorder()
+            try:
+                out = self.kernel(*args)
+            finally:
+                rt.prog = prog
+        if len(seen) == 1:      # another thread's launch in between: not this kernel's context alone
             self._record = (generation(), args, *seen[0])
-        if lay.ret is not None and lay.ret[1]:
-            return tuple(out[k] for k in range(lay.ret[1]))
+        return self._entries(out)
+
+    def _entries(self, out):
+        """A returned vector as the tuple of its entries, as the recorded launch returns it."""
+        ret = self._layout.ret
+        if ret is not None and ret[1]:
+            return tuple(out[k] for k in range(ret[1]))
         return out
+
+
+_RECORDING = threading.Lock()
 
 
 @dataclass(frozen=True)

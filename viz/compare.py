@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 
-from .report import _pyplot, map_steps, mark_strokes, save
+from .report import _pyplot, map_panel, map_steps, mark_strokes, save
 from .scene import load_result
 
 
@@ -106,11 +106,7 @@ def maps_figures(runs, labels, out_dir, angles):
             near = "" if abs(res.crank[i] - asked) < 1e-9 else f" (nearest step to {asked:g})"
             for ax, name, top, cmap, what in zip(axes[row], ("p", "P_c"), tops, ("viridis", "magma"),
                                                  ("film pressure", "contact pressure")):
-                cm = plt.get_cmap(cmap).copy()
-                cm.set_bad("0.8")
-                m = ax.pcolormesh(theta, y, np.ma.masked_where(dry, res.ds[name].values[i] / 1e6).T, shading="auto",
-                                  cmap=cm, vmin=0.0, vmax=max(top, 1.0) / 1e6)
-                fig.colorbar(m, ax=ax, label=f"{what} [MPa]")
+                map_panel(fig, ax, theta, y, res.ds[name].values[i], dry, top, cmap, what)
                 ax.invert_yaxis()
                 ax.set_title(f"{lab}: {what} at {res.crank[i]:g} deg{near}", fontsize=9)
                 ax.set_ylabel("y [mm] from the skirt top")

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import (CONTACT_RGB, EXAGGERATION, ORIENTATION, bore_rings, full_domain, load_result, mirror, piston_pose,
-                    pressure_scale, skirt_colours, skirt_mesh)
+from .scene import (CONTACT_RGB, EXAGGERATION, ORIENTATION, bore_rings, full_domain, load_result, mirror,
+                    orientation_arrows, piston_pose, pressure_scale, skirt_colours, skirt_mesh)
 
 
 def _frames(n, max_frames, p_max=None):
@@ -151,13 +151,11 @@ def _orientation(root, res, mg, mt):
     thin plate whose face toward the camera's side (-Y) alone is drawn (from behind, three.js
     shows a texture mirrored)."""
     R = res.R
-    z0 = 0.5 * R                       # above the crown
-    ends = {"thrust": [-1.35 * R, 0.0, z0], "anti-thrust": [1.35 * R, 0.0, z0], "pin axis": [0.0, -1.35 * R, z0],
-            "up": [0.0, 0.0, z0 + 0.45 * R]}
+    arrows = orientation_arrows(R)
     for label, _, colour in ORIENTATION:
-        end = np.array(ends[label])
+        start, end = arrows[label]
         key = label.replace(" ", "-")
-        seg = np.array([[0.0, 0.0, z0], end]).T
+        seg = np.array([start, end]).T
         root["orientation"][key]["arrow"].set_object(mg.Line(mg.PointsGeometry(seg), mg.LineBasicMaterial(color=colour,
                                                                                                           linewidth=3)))
         root["orientation"][key]["tip"].set_object(mg.Sphere(0.025 * R), mg.MeshBasicMaterial(color=colour))

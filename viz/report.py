@@ -133,6 +133,20 @@ def map_steps(crank, angles):
     return [(float(a), int(np.argmin(np.abs(crank - a)))) for a in angles]
 
 
+def map_panel(fig, ax, theta_deg, y_mm, field, dry, top, cmap, what):
+    """One map of ``field`` [Pa] over (theta, y) on ``ax``: 0 to ``top`` [Pa] on ``cmap`` with
+    its colour bar in MPa, the nodes ``dry`` (no skirt) grey; theta across, y down the axis
+    (the caller inverts a shared y axis once)."""
+    import matplotlib.pyplot as plt
+
+    cm = plt.get_cmap(cmap).copy()
+    cm.set_bad("0.8")
+    m = ax.pcolormesh(theta_deg, y_mm, np.ma.masked_where(dry, field / 1e6).T, shading="auto", cmap=cm,
+                      vmin=0.0, vmax=max(top, 1.0) / 1e6)          # 1 Pa: a scale where none is
+    fig.colorbar(m, ax=ax, label=f"{what} [MPa]")
+    return m
+
+
 def pressure_maps(res, out_dir, angles):
     """``pressure_<deg>deg.png`` per angle: the film pressure and the contact pressure over
     (theta, y), side by side, each on one colour scale over all the angles (0 to the largest
@@ -150,11 +164,7 @@ def pressure_maps(res, out_dir, angles):
         fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=110, sharey=True)
         for ax, field, top, cmap, what in zip(axes, (film, contact), tops, ("viridis", "magma"),
                                               ("film pressure", "contact pressure")):
-            cm = plt.get_cmap(cmap).copy()
-            cm.set_bad("0.8")
-            m = ax.pcolormesh(theta, y, np.ma.masked_where(dry, field[i] / 1e6).T, shading="auto", cmap=cm,
-                              vmin=0.0, vmax=max(top, 1.0) / 1e6)          # 1 Pa: a scale where none is
-            fig.colorbar(m, ax=ax, label=f"{what} [MPa]")
+            map_panel(fig, ax, theta, y, field[i], dry, top, cmap, what)
             ax.set_xlabel("theta [deg] (0: thrust side; grey: no skirt)")
             near = "" if abs(crank[i] - asked) < 1e-9 else f"\n(the step nearest {asked:g} deg)"
             ax.set_title(f"{what} at {crank[i]:g} deg{near}", fontsize=10)

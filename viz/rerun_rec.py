@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import (CONTACT_RGB, EXAGGERATION, ORIENTATION, bore_rings, colour_scale, load_result, mirror, piston_pose, pressure_scale,
-                    skirt_colours, skirt_mesh)
+from .scene import (CONTACT_RGB, EXAGGERATION, ORIENTATION, bore_rings, colour_scale, load_result, mirror,
+                    orientation_arrows, piston_pose, pressure_scale, skirt_colours, skirt_mesh)
 
 # series name in the result -> (entity, factor to the unit in the entity name), by panel
 SERIES = {"e_t": ("series/motion/e_t_um", 1e6), "e_b": ("series/motion/e_b_um", 1e6),
@@ -187,10 +187,10 @@ def orientation(rec, R):
     (-X), the anti-thrust side (+X), along the pin axis (Y) and up, as on the Meshcat page."""
     import rerun as rr
 
-    r, z = 1.35 * R * 1e3, 0.5 * R * 1e3
-    vectors = {"thrust": [-r, 0, 0], "anti-thrust": [r, 0, 0], "pin axis": [0, -r, 0], "up": [0, 0, 0.45 * R * 1e3]}
+    arrows = orientation_arrows(R)
     labels = [label for label, _, _ in ORIENTATION]
-    rec.log("world/orientation", rr.Arrows3D(origins=[[0.0, 0.0, z]] * len(labels), vectors=[vectors[k] for k in labels],
+    rec.log("world/orientation", rr.Arrows3D(origins=[arrows[k][0] * 1e3 for k in labels],
+                                             vectors=[(arrows[k][1] - arrows[k][0]) * 1e3 for k in labels],
                                              labels=labels, colors=[[(c >> 16) & 255, (c >> 8) & 255, c & 255]
                                                                     for _, _, c in ORIENTATION],
                                              show_labels=True), static=True)

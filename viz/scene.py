@@ -220,6 +220,16 @@ ORIENTATION = (("thrust", "thrust side (theta = 0)", 0xd62728),
                ("up", "up, toward the crown", 0x2ca02c))
 """The 3-D views' orientation marks: (label, what the legend says, colour 0xRRGGBB)."""
 
+def orientation_arrows(R):
+    """{label: (origin, end)} [m] of the orientation marks (``ORIENTATION``), from the bore's
+    axis above the skirt (Z = 0.5 R, above the drawn crown): to the thrust side (-X), the
+    anti-thrust side (+X), along the pin axis (toward -Y, the cameras' side) and up."""
+    o = np.array([0.0, 0.0, 0.5 * R])
+    d = {"thrust": [-1.35 * R, 0, 0], "anti-thrust": [1.35 * R, 0, 0], "pin axis": [0, -1.35 * R, 0],
+         "up": [0, 0, 0.45 * R]}
+    return {label: (o, o + np.asarray(d[label], float)) for label, _, _ in ORIENTATION}
+
+
 CONTACT_RGB = (0.93, 0.17, 0.55)
 """The colour of a skirt node in asperity contact, in every view: outside the film's map."""
 
