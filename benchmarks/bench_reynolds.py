@@ -30,6 +30,12 @@ Two more families, each against the host (scipy) path in the same run:
   every edge ambient, from a cold start: the default solve against each of the project's own
   paths (SOR, multigrid, the direct sparse solve), the median of 3 each.
 
+- ``--faces``: only the accuracy of the two face rules (``face_thickness``, docs/model.md): a
+  journal at eps = 0.8 (``JournalBearing``, L/D = 1), n x n from 16 to 256, half-Sommerfeld and
+  JFO, each rule's Sommerfeld number against Richardson's estimate from the two finest grids,
+  and the time of each solve.
+
+    python benchmarks/bench_reynolds.py --faces
     python benchmarks/bench_reynolds.py [--grids 64,128,256,512] [--scipy-max 512] [--sor-max 512]
                                         [--square 64,100,128,200,256,384,512] [--no-pockets]
                                         [--skip-journal] [--linear 32,64,128,256]
@@ -91,7 +97,10 @@ def main(argv=None):
                     help="leave out the steps-and-pockets family")
     ap.add_argument("--skip-journal", action="store_true")
     ap.add_argument("--linear", default="", help="sizes of the linear-model table (e.g. 32,64,128,256)")
+    ap.add_argument("--faces", action="store_true", help="only the face rules' accuracy on a journal")
     args = ap.parse_args(argv)
+    if args.faces:
+        return face_rules()
     grids = [int(g) for g in args.grids.split(",")]
     cfg = runtime.ensure_init()
     bw = bandwidth_gbs()
@@ -109,6 +118,28 @@ def main(argv=None):
         pockets(args)
     if args.linear:
         linear(args, [int(g) for g in args.linear.split(",")])
+
+
+def face_rules(sizes=(16, 32, 64, 128, 256), eps=0.8):
+    """Each face rule's Sommerfeld number at ``eps`` on n x n grids, against Richardson's
+    estimate of its limit from the two finest (second order), and each solve's time."""
+    from taichi_lube import JournalBearing
+
+    geo = dict(radius="25 mm", length="50 mm", clearance="50 um", viscosity="20 mPa s", speed="3000 rpm")
+    print(f"journal, L/D = 1, eps = {eps}: Sommerfeld number and its error against each rule's limit")
+    for cav in ("half-sommerfeld", "jfo"):
+        for face in ("mean", "interpolated"):
+            S, t = [], []
+            for n in sizes:
+                b = JournalBearing(grid=(n, n), cavitation=cav, face_thickness=face, **geo)
+                b.at(eps, coefficients=False)                              # compiles, first solve
+                t0 = time.perf_counter()
+                S.append(b.at(eps, coefficients=False).sommerfeld)
+                t.append(time.perf_counter() - t0)
+            ref = S[-1] + (S[-1] - S[-2]) / 3.0
+            cells = "  ".join(f"{n}: {s:.6f} ({100 * (s / ref - 1):+.2f}%, {1e3 * dt:.0f} ms)"
+                              for n, s, dt in zip(sizes, S, t))
+            print(f"{cav:16s} {face:12s} limit {ref:.6f}  {cells}", flush=True)
 
 
 def linear(args, sizes):

@@ -115,7 +115,10 @@ class JournalBearing:
     ``viscosity`` [Pa s], the journal's ``speed`` [rpm]; each a number in that unit or a string
     with its unit (``"25 mm"``, ``"20 mPa s"``, ``"3000 rpm"``). ``supply_pressure`` [Pa] on the
     feed line at the largest gap (None: no feed line, the oil enters by the ends); ``grid``:
-    (n_theta, n_z) nodes; ``cavitation`` as the film solver's; ``tol``: the film solves'.
+    (n_theta, n_z) nodes; ``cavitation`` as the film solver's; ``tol``: the film solves';
+    ``face_thickness`` as ``FilmProblem.build``'s (``"interpolated"``: the film's faces at their
+    own thickness, within 1% of the converged Sommerfeld number on 32 x 32 at eps = 0.8, where
+    the nodes' mean is 4% off).
 
     >>> b = JournalBearing(radius="25 mm", length="25 mm", clearance="50 um",
     ...                    viscosity="20 mPa s", speed="3000 rpm")
@@ -132,6 +135,7 @@ class JournalBearing:
     grid: tuple = (192, 49)
     cavitation: str = "jfo"
     tol: float = 1e-10
+    face_thickness: str = "interpolated"
 
     def __post_init__(self):
         for name, dim in (("radius", "length"), ("length", "length"), ("clearance", "length"),
@@ -197,7 +201,8 @@ class JournalBearing:
         return FilmProblem.build((nt, nz), 2.0 * math.pi * self.radius / nt, self.length / (nz - 1),
                                  mu=self.viscosity, cavitation=self.cavitation,
                                  bc=Edges(x_lo=Periodic(), x_hi=Periodic(), y_lo=Pressure(0.0), y_hi=Pressure(0.0)),
-                                 fixed=feed, p_fixed=0.0 if feed is None else self.supply_pressure)
+                                 fixed=feed, p_fixed=0.0 if feed is None else self.supply_pressure,
+                                 face_thickness=self.face_thickness)
 
     # --- the film at a journal position ----------------------------------------------------
     def gap(self, X, Y) -> np.ndarray:

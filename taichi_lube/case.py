@@ -198,6 +198,10 @@ class Numerics:
                                "refined toward the thrust line (grid.graded_arc; the half domain only)")
     crank_step: float = key("angle", 1.0, "crank-angle step; 720 must be a whole multiple")
     cavitation: str = key("choice", "jfo", "film cavitation model", CAVITATION)
+    face_thickness: str = key("choice", "mean", "the film's cell faces: mean (each face's conductance the mean "
+                              "of its two nodes') or interpolated (the conductance of the film thickness "
+                              "interpolated to the face: a smaller error where the film narrows fast; "
+                              "docs/model.md)", ("mean", "interpolated"))
     elastic: bool = key("bool", True, "elastic skirt and cylinder ([compliance]); false: rigid")
     elastic_tol: float = key("ratio", 1e-6, "deformation fixed point: max |G(d) - d| / clearance")
     elastic_relax: float = key("ratio", 1.0, "step of the deformation fixed point, in (0, 1]: 1 is the Newton "

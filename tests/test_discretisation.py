@@ -212,3 +212,67 @@ def test_the_serial_solve_finds_the_residual_scale_of_the_host_stencil(bc, U, st
     st = d.stencil
     floor = FT.GROSS_FLOOR * float((np.abs(st.bP) + np.abs(st.rc))[d.fixed == 0].max())
     assert (d.scale == floor) == cancel             # the floor decides exactly where the source cancels
+
+
+def _faces_of(h, a, x=None):
+    from taichi_lube.film.discretisation import face_thickness
+
+    return face_thickness(h, a, x)[0]
+
+
+@pytest.mark.parametrize("graded", [False, True])
+def test_the_interpolated_face_thickness_is_exact_for_a_parabola(graded):
+    """``face_thickness`` at the midpoints between nodes: a parabola's own value there (its
+    second divided differences agree, so the limiter takes them), on an even and on a graded
+    axis; a bounded axis's edge faces are their nodes."""
+    from taichi_lube.film.discretisation import Axis
+    from taichi_lube.grid import graded_axis
+
+    n = 17
+    x = graded_axis(2e-3, n, 4.0) if graded else np.linspace(0.0, 2e-3, n)
+    h = lambda s: 20e-6 - 8e-3 * s + 3.0 * s ** 2                    # noqa: E731
+    a = Axis(n, float(x[1] - x[0]), False, None, None)
+    hf = _faces_of(h(x)[:, None] * np.ones((1, 3)), a, x if graded else None)
+    mid = 0.5 * (x[:-1] + x[1:])
+    np.testing.assert_allclose(hf[1:-1, 1], h(mid), rtol=1e-12)
+    assert hf[0, 0] == h(x[0]) and hf[-1, 0] == h(x[-1])
+
+
+def test_the_interpolated_face_thickness_converges_at_third_order_on_a_periodic_film():
+    """On a periodic film the error at the faces falls by at least 2^2.8 a halving (minmod's
+    choice of one side's difference: third order), against 2^2 for the nodes' mean."""
+    from taichi_lube.film.discretisation import Axis
+
+    errs, mean_errs = [], []
+    for n in (32, 64, 128):
+        d = 1.0 / n
+        x = d * np.arange(n)
+        h = lambda s: 1.0 + 0.8 * np.cos(2 * np.pi * s)               # noqa: E731
+        hf = _faces_of(h(x)[:, None], Axis(n, d, True, None, None))[:, 0]
+        exact = h(d * (np.arange(n + 1) - 0.5))
+        errs.append(np.abs(hf - exact).max())
+        hn = h(x)
+        mean_errs.append(np.abs(0.5 * (hn + np.roll(hn, 1)) - exact[:-1]).max())
+    assert min(errs[0] / errs[1], errs[1] / errs[2]) > 2 ** 2.8, errs
+    assert 2 ** 1.9 < mean_errs[1] / mean_errs[2] < 2 ** 2.1
+    assert errs[0] < 0.2 * mean_errs[0]                 # 32 nodes a period: a tenth of the mean's error
+
+
+def test_the_interpolated_face_thickness_does_not_overshoot_a_step():
+    """At a step (a pocket's edge) the faces near it take the plain mean: no face thinner than
+    the thinner of its nodes, none thicker than the thicker (a parabola through a step would
+    be 1/16 of the step off)."""
+    from taichi_lube.film.discretisation import Axis
+
+    n = 20
+    h = np.where(np.arange(n) < 10, 5e-6, 25e-6)[:, None]
+    hf = _faces_of(h, Axis(n, 1e-4, False, None, None))[:, 0]
+    lo, hi = np.minimum(h[:-1, 0], h[1:, 0]), np.maximum(h[:-1, 0], h[1:, 0])
+    assert np.all(hf[1:-1] >= lo) and np.all(hf[1:-1] <= hi)
+    assert hf[10] == pytest.approx(15e-6, rel=1e-14)
+
+
+def test_face_thickness_bad_value_is_named():
+    with pytest.raises(ValueError, match="face_thickness='exact'.*mean, interpolated"):
+        FilmProblem.build((8, 8), 1e-3, 1e-3, mu=0.01, bc={"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0},
+                          face_thickness="exact")

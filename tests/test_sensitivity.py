@@ -17,11 +17,13 @@ def _squeeze_film(cavitation):
     return h, 1e-3, 1e-3, kw, x, y
 
 
+@pytest.mark.parametrize("face", ["mean", "interpolated"])
 @pytest.mark.parametrize("cavitation", ["jfo", "none", "half-sommerfeld"])
-def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
+def test_film_sensitivity_matches_differences_of_real_solves(cavitation, face):
     from taichi_lube.film import film_linearisation
 
     h, dx, dy, kw, x, y = _squeeze_film(cavitation)
+    kw["face_thickness"] = face
     s = solve_reynolds(h, dx, dy, tol=1e-12, **kw)
     if cavitation == "jfo":
         assert 0.2 < (s.g < 1).mean() < 0.6           # a cavitated zone the linearisation keeps
@@ -35,6 +37,7 @@ def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
     assert np.abs(J @ dh.ravel() - fd).max() <= 1e-4 * np.abs(fd).max()
 
 
+@pytest.mark.parametrize("face", ["mean", "interpolated"])
 @pytest.mark.parametrize("bc, U, wavy, thin", [
     ({"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 0.0}, (0.0, 5.0), False, False),
     ({"x-": 2e5, "x+": 0.0, "y-": "periodic", "y+": "periodic"}, (-4.0, 2.0), True, False),
@@ -42,12 +45,12 @@ def test_film_sensitivity_matches_differences_of_real_solves(cavitation):
     ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": "symmetry"}, (2.0, 5.0), True, True),
     ({"x-": "symmetry", "x+": 0.0, "y-": 0.0, "y+": 0.0}, (2.0, 5.0), True, "graded"),
 ])
-def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wavy, thin):
+def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wavy, thin, face):
     """dR/dh from the balance's terms (``linearise.thickness_jacobian``) against central
     differences of the whole assembly, one node's h at a time, at a JFO solution with a
     cavitated zone: symmetry, fixed and periodic edges, upwinding either way along both axes,
     waviness flow factors, Cross's shear thinning (a viscosity that moves with h), graded x and
-    y axes and the BDF2 squeeze."""
+    y axes and the BDF2 squeeze; for both face rules (``FilmProblem.build(face_thickness=)``)."""
     import sys
 
     import taichi_lube.film.linearise  # noqa: F401  (the module: the package exports the function)
@@ -60,7 +63,9 @@ def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wa
     nx, ny = 13, 9
     x = np.linspace(0, 1, nx)[:, None]
     y = np.linspace(0, 1, ny)[None, :]
-    h = 10e-6 * (1 + 0.7 * np.cos(2 * np.pi * y)) * (1 + 0.2 * x) * (1 + 0.1 * np.sin(6 * x))
+    # the phase keeps the nodes off the cosine's symmetric samples, where the interpolated face's
+    # two second differences would tie or vanish: its limiter's kinks, which no derivative has
+    h = 10e-6 * (1 + 0.7 * np.cos(2 * np.pi * y + 0.3)) * (1 + 0.2 * x) * (1 + 0.1 * np.sin(6 * x))
     from taichi_lube.film.viscosity import CrossThinning
 
     from taichi_lube.grid import graded_axis
@@ -70,7 +75,7 @@ def test_thickness_jacobian_is_the_derivative_of_the_assembled_balance(bc, U, wa
                            flow_factors=SinusoidalWaviness(8e-6) if wavy else None,
                            thinning=CrossThinning(0.6, 3e5, 0.8) if thin is True else None,
                            y_nodes=graded_axis(8e-3, ny, 5.0) if graded else None,
-                           x_nodes=12e-3 * graded_axis(1.0, nx, 3.0) if graded else None)
+                           x_nodes=12e-3 * graded_axis(1.0, nx, 3.0) if graded else None, face_thickness=face)
     tr = pr.transient(1e-4, 1.01 * h, None, 1.02 * h, None)
     s = solve(pr, h, U, transient=tr, tol=1e-11)
     assert (s.g < 1).any()

@@ -101,21 +101,111 @@ def faces(k, hc, u, axis, periodic):
     return kf, hf
 
 
+FACE_THICKNESS = ("mean", "interpolated")
+"""How a face's coefficients are taken (``FilmProblem.build(face_thickness=...)``): ``mean``, the
+mean of its two nodes' conductances and Couette thicknesses; ``interpolated``, the conductance
+and Couette thickness of the film thickness interpolated to the face (``face_thickness``). Both
+are second order; the mean of h^3 carries (h^3)'' dx^2/8, 3 h h'^2 dx^2/4 more than h^3 of the
+face's own thickness, which dominates where the film narrows fast (a journal at eps = 0.8)."""
+
+
+def _second_differences(x, n, periodic):
+    """Per node j (n,) the weights (on nodes j-1, j, j+1) of the second divided difference
+    h[x_j-1, x_j, x_j+1] at x (positions (n,), increasing; a periodic axis evenly spaced, its
+    period n (x_1 - x_0)); on a bounded axis the end nodes take their neighbour's, so
+    ``(node offset, weight)`` triples are returned as (offsets (3, n), weights (3, n))."""
+    j = np.arange(n)
+    if periodic:
+        d = float(x[1] - x[0])
+        off = np.tile(np.array([-1, 0, 1])[:, None], (1, n))
+        w = np.tile(np.array([1.0, -2.0, 1.0])[:, None] / (2.0 * d * d), (1, n))
+        return off, w
+    c = np.clip(j, 1, n - 2)                        # the centre each node's difference uses
+    a, b, e = x[c - 1], x[c], x[c + 1]
+    w = np.stack([1.0 / ((b - a) * (e - a)), -(1.0 / (e - b) + 1.0 / (b - a)) / (e - a), 1.0 / ((e - b) * (e - a))])
+    off = np.stack([c - 1 - j, c - j, c + 1 - j])
+    return off, w
+
+
+def face_thickness(h, a: Axis, x=None):
+    """The film thickness at the faces along axis 0 of ``h`` (n+1 faces, face f between nodes
+    f-1 and f; a bounded axis's faces 0 and n its end nodes, a periodic axis's both the face
+    between n-1 and 0), and its derivatives: ``(hf, cols, W)``, ``W[k]`` = dhf/dh at the node
+    ``cols[k]`` (k over the four nodes f-2..f+1; zero weights where a node is outside).
+
+    hf is the mean of the two nodes plus the quadratic's correction -D^2/4 h[., ., .], the
+    second divided difference of the nodes f-2..f or f-1..f+1 taken by minmod (the smaller of
+    the two where they agree in sign, else none): exact for a parabola, third order on a smooth
+    film, the plain mean at a step or a kink (no overshoot), and never below half the smaller
+    node. ``x``: the nodes' positions [m] (a graded axis); None: evenly spaced at ``a.d``."""
+    n = h.shape[0]
+    x = a.d * np.arange(n) if x is None else np.asarray(x, float)
+    f = np.arange(n + 1)
+    cols = f[None, :] + np.arange(-2, 2)[:, None]              # nodes f-2, f-1, f, f+1
+    cols = cols % n if a.periodic else np.clip(cols, 0, n - 1)
+    tail = (slice(None),) + (None,) * (h.ndim - 1)
+    W = np.zeros((4, n + 1) + h.shape[1:])
+    if n < 3:
+        lo, hi = np.clip(f - 1, 0, n - 1), np.clip(f, 0, n - 1)
+        W[1] += 0.5
+        W[2] += 0.5
+        return 0.5 * (h[lo] + h[hi]), cols, W
+    off, wd = _second_differences(x, n, a.periodic)
+    node = np.arange(n)
+    D = sum(wd[k][tail] * h[(node + off[k]) % n] for k in range(3))       # (n, ...)
+    # face f: the differences centred on nodes f-1 (left) and f (right)
+    left, right = (f - 1) % n, f % n
+    Dl, Dr = D[left], D[right]
+    agree = Dl * Dr > 0.0
+    use_left = agree & (np.abs(Dl) <= np.abs(Dr))
+    use_right = agree & ~use_left
+    if a.periodic:
+        spacing = np.full(n + 1, x[1] - x[0])
+    else:
+        spacing = np.concatenate([[0.0], np.diff(x), [0.0]])       # the edge faces sit on their nodes
+    q = -0.25 * spacing[tail] ** 2                                 # dhf/dD
+    lo, hi = cols[1], cols[2]
+    mean = 0.5 * (h[lo] + h[hi])
+    corr = q * np.where(use_left, Dl, np.where(use_right, Dr, 0.0))
+    hf = mean + corr
+    W[1] += 0.5
+    W[2] += 0.5
+    for centre, use in ((left, use_left), (right, use_right)):
+        for k in range(3):
+            col = (centre + off[k][centre]) % n                    # the node this weight is on
+            w = np.where(use, q * wd[k][centre][tail], 0.0)
+            slot = col[:, None] == cols.T                           # its place among f-2..f+1
+            # (on a bounded axis, cols clips; the weight goes to the one slot that is the node)
+            first = np.argmax(slot, axis=1)
+            W[first, f] += w
+    if not a.periodic:                                             # the edge faces are their nodes
+        hf[0], hf[n] = h[0], h[n - 1]
+        W[:, 0], W[:, n] = 0.0, 0.0
+        W[2, 0] = W[1, n] = 1.0
+    floor = 0.5 * np.minimum(h[lo], h[hi])
+    low = hf < floor
+    if low.any():                                                  # a narrow valley's parabola: held
+        hf = np.where(low, floor, hf)
+        lo_min = h[lo] <= h[hi]
+        W = np.where(low[None], 0.0, W)
+        W[1] = np.where(low & lo_min, 0.5, W[1])
+        W[2] = np.where(low & ~lo_min, 0.5, W[2])
+    return hf, cols, W
+
+
 def assemble(problem, h, U, transient) -> Discretisation:
     """The coefficients of ``problem`` (a ``problem.FilmProblem``, its inputs validated once
     there) at the film ``h`` [m]; ``U`` (Ux, Uy) [m/s]; ``transient`` a ``problem.Transient``,
     None when steady. Its stencil and residual scale are laid out when first asked for."""
     cav, ax, ay = problem.cavitation, problem.x, problem.y
-    ffv = problem.flow_factors(h)
-    if not isinstance(ffv, FlowFactors):
-        raise ValueError(f"flow_factors: the model must return FlowFactors, got {type(ffv).__name__}")
-    for name in ("phi_x", "phi_y", "hc_x", "hc_y"):
-        arr = as_float_array(f"flow_factors.{name}", getattr(ffv, name), h.shape)
-        if (arr < 0.0).any():
-            raise ValueError(f"flow_factors.{name}: negative values (min {arr.min():g})")
-    base = problem.conductance(h, U)
-    kx, hx = faces(ffv.phi_x * base, ffv.hc_x, U[0], 0, ax.periodic)
-    ky, hy = faces(ffv.phi_y * base, ffv.hc_y, U[1], 1, ay.periodic)
+    if problem.face_thickness == "interpolated":
+        kx, hx = face_coefficients(problem, thickness_at_faces(problem, h, 0)[0], U, 0)
+        ky, hy = face_coefficients(problem, thickness_at_faces(problem, h, 1)[0], U, 1)
+    else:
+        ffv = flow_factors_of(problem, h)
+        base = problem.conductance(h, U)
+        kx, hx = faces(ffv.phi_x * base, ffv.hc_x, U[0], 0, ax.periodic)
+        ky, hy = faces(ffv.phi_y * base, ffv.hc_y, U[1], 1, ay.periodic)
     sq, s0 = _squeeze(h, transient)
     if problem.grading is not None:             # graded axes, scaled onto the uniform balance
         (rx, fx), (ry, fy) = problem.grading
@@ -126,6 +216,49 @@ def assemble(problem, h, U, transient) -> Discretisation:
     nodes = problem.nodes
     return Discretisation(kx, ky, hx, hy, sq, s0, nodes.fixed, nodes.p_fixed, ax, ay, float(problem.g_in), MODES[cav],
                           float(problem.p_cav), cav == "half-sommerfeld", workspaces=problem.workspaces)
+
+
+def flow_factors_of(problem, h):
+    """The problem's flow factors at the film ``h`` (nodes or faces), checked: FlowFactors of
+    arrays of h's shape, none negative."""
+    ffv = problem.flow_factors(h)
+    if not isinstance(ffv, FlowFactors):
+        raise ValueError(f"flow_factors: the model must return FlowFactors, got {type(ffv).__name__}")
+    for name in ("phi_x", "phi_y", "hc_x", "hc_y"):
+        arr = as_float_array(f"flow_factors.{name}", getattr(ffv, name), h.shape)
+        if (arr < 0.0).any():
+            raise ValueError(f"flow_factors.{name}: negative values (min {arr.min():g})")
+    return ffv
+
+
+def thickness_at_faces(problem, h, axis):
+    """``face_thickness`` along ``axis`` of the film ``h`` [m] on the problem's grid: (hf with
+    n+1 faces on that axis, cols (4, n+1), W (4, n+1, other axis) along axis 0 of the swapped
+    view)."""
+    a, x = (problem.x, problem.x_nodes) if axis == 0 else (problem.y, problem.y_nodes)
+    hf, cols, W = face_thickness(h.swapaxes(0, axis), a, x)
+    return np.ascontiguousarray(hf.swapaxes(0, axis)), cols, W
+
+
+def face_coefficients(problem, hf, U, axis):
+    """(conductance phi h^3/(12 mu) [m^3/(Pa s)], Couette coefficient U/2 hc [m^2/s]) of the
+    faces along ``axis`` at their film ``hf`` [m]: the flow factors and the shear thinning at the
+    face's own thickness, the viscosity the mean of the two nodes'. A bounded axis's edge faces
+    conduct nothing (as ``faces``)."""
+    a = problem.x if axis == 0 else problem.y
+    ffv = flow_factors_of(problem, hf)
+    mu = problem.mu
+    if np.ndim(mu):
+        m = np.moveaxis(mu, axis, 0)
+        mf = np.concatenate([m[-1:] if a.periodic else m[:1], m, m[:1] if a.periodic else m[-1:]])
+        mu = np.moveaxis(0.5 * (mf[:-1] + mf[1:]), 0, axis)
+    k = (ffv.phi_x, ffv.phi_y)[axis] * problem.conductance(hf, U, mu=mu)
+    if not a.periodic:
+        edge = [slice(None), slice(None)]
+        for i in (0, -1):
+            edge[axis] = i
+            k[tuple(edge)] = 0.0
+    return k, 0.5 * U[axis] * (ffv.hc_x, ffv.hc_y)[axis]
 
 
 def _squeeze(h, transient):

@@ -15,38 +15,42 @@ import scipy.sparse.linalg as spla
 
 from . import tolerances as T
 from .balance import MODE_JFO, MODE_PROJECTED
-from .discretisation import balance, faces, sparse_operators
+from .discretisation import balance, sparse_operators
 from .inputs import film_thickness
 from .workspace import workspace_of
 from .problem import FilmProblem, one_call
 
 
-def _colours(a) -> np.ndarray:
-    """A colour per node along axis ``a`` such that the two nodes beside any face differ: every
-    other node, and on a periodic axis of odd count the last node a third colour."""
-    c = np.arange(a.n) % 2
-    if a.periodic and a.n % 2 == 1 and a.n > 1:
-        c[-1] = 2
-    return c
+def _face_derivatives(problem, h, U, axis, a, f0, f1, base0, base1, eps):
+    """The faces' coefficients' derivatives by the nodal film along ``axis``, in the layout of
+    axis 0 of the swapped view: ``(dk, dh, cols)``, entry ``[m, f]`` the derivative of face f's
+    conductance and Couette coefficient by the film at node ``cols[m, f]`` (m over the nodes a
+    face depends on). ``mean``: half the node's own derivative for each of the two nodes (a
+    bounded axis's edge face, which is its node's, the whole); ``interpolated``: the face's own
+    derivative at its thickness times the interpolation's weights (``face_thickness``)."""
+    n, u = a.n, float(U[axis])
+    if problem.face_thickness == "interpolated":
+        from .discretisation import face_coefficients, thickness_at_faces
 
-
-def _face_derivatives(dK, dHc, u, axis, a):
-    """Per colour of ``_colours``: (the low faces' and the high faces' d(k, h)/dh of each node,
-    the node they come from), from ``discretisation.faces`` itself: it is linear in the nodal
-    values and each face depends on the two nodes beside it, so applied to the derivatives on
-    the nodes of one colour it gives each face's derivative by its one node of that colour."""
-    colour = _colours(a)
-    n = a.n
-    idx = np.arange(n)
-    lo, hi = (idx - 1) % n, (idx + 1) % n
-    shape = [1, 1]
-    shape[axis] = n
-    for c in np.unique(colour):
-        m = (colour == c).reshape(shape)
-        kf, hf = faces(dK * m, dHc * m, u, axis, a.periodic)
-        kf, hf = np.moveaxis(kf, axis, 0), np.moveaxis(hf, axis, 0)
-        own = colour == c
-        yield (kf[:-1], hf[:-1], np.where(own, idx, lo)), (kf[1:], hf[1:], np.where(own, idx, hi))
+        hf, cols, W = thickness_at_faces(problem, h, axis)
+        step = T.LINEARISATION_STEP * hf
+        k0, c0 = face_coefficients(problem, hf, U, axis)
+        k1, c1 = face_coefficients(problem, hf + step, U, axis)
+        dk, dc = (np.moveaxis((v1 - v0) / step, axis, 0) for v0, v1 in ((k0, k1), (c0, c1)))
+        return dk[None] * W, dc[None] * W, cols
+    phi, hc = ("phi_x", "hc_x") if axis == 0 else ("phi_y", "hc_y")
+    dK = np.moveaxis((getattr(f1, phi) * base1 - getattr(f0, phi) * base0) / eps, axis, 0)
+    dHc = np.moveaxis((getattr(f1, hc) - getattr(f0, hc)) / eps, axis, 0)
+    f = np.arange(n + 1)
+    cols = np.stack([(f - 1) % n, f % n]) if a.periodic else np.stack([np.clip(f - 1, 0, n - 1), np.clip(f, 0, n - 1)])
+    dk = 0.5 * dK[cols]
+    dh = 0.25 * u * dHc[cols]
+    if not a.periodic:                      # the edge faces: no conductance, the node's Couette
+        dk[:, [0, n]] = 0.0
+        dh[:, [0, n]] = 0.0
+        dh[1, 0] = 0.5 * u * dHc[0]
+        dh[0, n] = 0.5 * u * dHc[n - 1]
+    return dk, dh, cols
 
 
 def thickness_jacobian(problem: FilmProblem, d, h, U, p, g, transient):
@@ -55,40 +59,37 @@ def thickness_jacobian(problem: FilmProblem, d, h, U, p, g, transient):
     each node's R by its face coefficients (``kernels.face_sensitivities``) times the faces'
     derivatives by the nodal film (``_face_derivatives``); the squeeze adds -c_now g on the
     diagonal. The flow factors are differentiated pointwise, one-sided by
-    ``LINEARISATION_STEP``: the differences coloured re-assemblies would take, from one more
-    evaluation of the flow factors."""
+    ``LINEARISATION_STEP``."""
     from . import kernels
 
     eps = T.LINEARISATION_STEP * h
-    f0, f1 = problem.flow_factors(h), problem.flow_factors(h + eps)
-    base0, base1 = problem.conductance(h, U), problem.conductance(h + eps, U)
+    f0 = f1 = base0 = base1 = None
+    if problem.face_thickness != "interpolated":
+        f0, f1 = problem.flow_factors(h), problem.flow_factors(h + eps)
+        base0, base1 = problem.conductance(h, U), problem.conductance(h + eps, U)
     dRdk, dRdh = np.zeros(h.shape + (4,)), np.zeros(h.shape + (4,))
     ws = workspace_of(d.workspaces, h.shape)
     kernels.face_sensitivities(ws.host_film(d, p, g), int(d.x.periodic), int(d.y.periodic), dRdk, dRdh, ws.serial)
     k = np.arange(h.size).reshape(h.shape)
     rows, cols, vals = [], [], []
-    for axis, a, u, phi, hc in ((0, d.x, U[0], "phi_x", "hc_x"), (1, d.y, U[1], "phi_y", "hc_y")):
-        dK = (getattr(f1, phi) * base1 - getattr(f0, phi) * base0) / eps
-        dHc = (getattr(f1, hc) - getattr(f0, hc)) / eps
-        grading = problem.grading               # the scales of graded axes, as assemble's
-        if grading is not None:                 # the other axis's row scale, on the nodes
-            other = grading[1 - axis][0]
-            dK, dHc = (dK * other[None, :], dHc * other[None, :]) if axis == 0 else \
-                (dK * other[:, None], dHc * other[:, None])
+    grading = problem.grading                   # the scales of graded axes, as assemble's
+    for axis, a in ((0, d.x), (1, d.y)):
+        dk, dh, node = _face_derivatives(problem, h, U, axis, a, f0, f1, base0, base1, eps)
+        if grading is not None:
+            other = grading[1 - axis][0]        # the other axis's row scale, on the nodes
+            dk, dh = dk * other, dh * other
+            dk = dk * grading[axis][1][None, :, None]   # this axis's face scales
         sk, sh, ka = (np.moveaxis(x, axis, 0) for x in (dRdk, dRdh, k))
-        for sides in _face_derivatives(dK, dHc, float(u), axis, a):
-            for side, (kf, hf, node) in zip((0, 1), sides):
-                if grading is not None:             # this axis's face scales: the low faces', or the high
-                    face = grading[axis][1]
-                    kf = kf * (face[:-1] if side == 0 else face[1:])[:, None]
-                f = 2 * axis + side          # W, E, S, N
+        for side, faces_of in ((0, slice(None, -1)), (1, slice(1, None))):   # each node's low face, high face
+            f = 2 * axis + side          # W, E, S, N
+            for m in range(node.shape[0]):
                 rows.append(ka.ravel())
-                cols.append(ka[node].ravel())
-                vals.append((sk[..., f] * kf + sh[..., f] * hf).ravel())
+                cols.append(ka[node[m, faces_of]].ravel())
+                vals.append((sk[..., f] * dk[m, faces_of] + sh[..., f] * dh[m, faces_of]).ravel())
     if transient is not None:
         rows.append(k.ravel())
         cols.append(k.ravel())
-        row = 1.0 if problem.grading is None else problem.grading[0][0][:, None] * problem.grading[1][0][None, :]
+        row = 1.0 if grading is None else grading[0][0][:, None] * grading[1][0][None, :]
         sq = transient.coefficients[0] * g * row
         vals.append(-sq.ravel())
     n = h.size

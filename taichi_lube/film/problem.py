@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from .balance import MODE_LINEAR, MODES
-from .discretisation import Axis, Discretisation, Nodes, assemble, fixed_nodes
+from .discretisation import FACE_THICKNESS, Axis, Discretisation, Nodes, assemble, fixed_nodes
 from .inputs import grid_shape
 from .flow_factors import Smooth
 from .inputs import as_float_array, film_thickness, positive_scalar
@@ -72,6 +72,7 @@ class FilmProblem:
     thinning: object = None     # None, or a callable (h, U) -> the shear thinning's factor on mu
     y_nodes: np.ndarray | None = None   # the nodes' positions along y [m] on a graded axis; None: j dy
     x_nodes: np.ndarray | None = None   # the same along x; None: i dx
+    face_thickness: str = "mean"        # discretisation.FACE_THICKNESS
     workspaces: dict = field(default_factory=dict, repr=False, compare=False)
     """The kernels' arrays and argument packs, per Taichi runtime (``workspace.py``): owned here,
     so the solves of one problem reuse them and nothing is shared between problems."""
@@ -131,14 +132,17 @@ class FilmProblem:
         return tuple(_axis_scales(nodes, n, d) for nodes, n, d in
                      ((self.x_nodes, self.shape[0], self.dx), (self.y_nodes, self.shape[1], self.dy)))
 
-    def conductance(self, h, U):
-        """h^3/(12 mu) [m^3/(Pa s)] of the film ``h`` sliding at ``U`` (the flow factors apart)."""
-        mu = self.mu if self.thinning is None else self.mu * self.thinning(h, U)
+    def conductance(self, h, U, mu=None):
+        """h^3/(12 mu) [m^3/(Pa s)] of the film ``h`` sliding at ``U`` (the flow factors apart);
+        ``mu`` the viscosity where it is not the nodes' (at the faces)."""
+        mu = self.mu if mu is None else mu
+        mu = mu if self.thinning is None else mu * self.thinning(h, U)
         return h ** 3 / (12.0 * mu)
 
     @classmethod
     def build(cls, shape, dx, dy, *, mu, bc, cavitation="jfo", p_cav=0.0, g_in=1.0, flow_factors=None,
-              fixed=None, p_fixed=0.0, alpha=0.0, thinning=None, y_nodes=None, x_nodes=None) -> "FilmProblem":
+              fixed=None, p_fixed=0.0, alpha=0.0, thinning=None, y_nodes=None, x_nodes=None,
+              face_thickness="mean") -> "FilmProblem":
         """Check every input (a ValueError names the argument) and build the problem.
 
         ``bc``: :class:`Edges` of ``Periodic()`` (both edges of the axis), ``Symmetry()`` or
@@ -149,7 +153,9 @@ class FilmProblem:
         ``(h, U) -> factor`` on mu (``film.viscosity.CrossThinning``), None for a Newtonian oil.
         ``y_nodes`` [m]: the nodes' positions along y, increasing, for a graded axis (not
         periodic; ``dy`` is then its first spacing); None: evenly at ``dy``; ``x_nodes`` the
-        same along x. The other arguments as in ``solve_reynolds``.
+        same along x. ``face_thickness``: ``"mean"`` (a face's coefficients the mean of its
+        nodes') or ``"interpolated"`` (those of the film thickness interpolated to the face:
+        ``discretisation.FACE_THICKNESS``). The other arguments as in ``solve_reynolds``.
         """
         shape = grid_shape(shape)
         dx = positive_scalar("dx", dx)
@@ -190,8 +196,10 @@ class FilmProblem:
         if thinning is not None and not callable(thinning):
             raise ValueError(f"thinning={thinning!r}: expected None or a callable (h, U) -> factor on mu, "
                              "e.g. taichi_lube.film.viscosity.CrossThinning")
+        if face_thickness not in FACE_THICKNESS:
+            raise ValueError(f"face_thickness={face_thickness!r}: expected one of {', '.join(FACE_THICKNESS)}")
         out = cls(shape, dx, dy, ax, ay, mu, cavitation, float(p_cav), float(g_in), ff, fixed, p_fixed, float(alpha),
-                  thinning, y_nodes, x_nodes)
+                  thinning, y_nodes, x_nodes, face_thickness)
         if alpha == 0.0:
             return out
         q = out.reduced
@@ -356,7 +364,7 @@ def _axis_scales(nodes, n, d):
 
 
 PROBLEM_OPTIONS = ("cavitation", "p_cav", "g_in", "flow_factors", "fixed", "p_fixed", "alpha", "thinning",
-                   "y_nodes", "x_nodes")
+                   "y_nodes", "x_nodes", "face_thickness")
 TRANSIENT_OPTIONS = ("dt", "h_old", "g_old", "h_older", "g_older")
 
 

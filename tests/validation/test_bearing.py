@@ -138,3 +138,21 @@ def test_units_and_bad_inputs():
         b.under(1e9)
     with pytest.raises(ValueError, match="load=-5"):
         b.under(-5)
+
+
+def test_the_interpolated_faces_reach_the_converged_sommerfeld_number_within_one_percent_on_32x32():
+    """eps = 0.8, half-Sommerfeld, L/D = 1: both face rules converge at second order to the same
+    Sommerfeld number (Richardson's, from 128 and 256 a side: 0.1037); the interpolated faces
+    carry a quarter of the nodes' mean's error, within 1% on 32 x 32 where the mean is 3.7% off."""
+    geo = dict(GEOMETRY, length=0.05, cavitation="half-sommerfeld")
+    S = {face: [JournalBearing(grid=(n, n), face_thickness=face, **geo).at(0.8, coefficients=False).sommerfeld
+                for n in (32, 64, 128, 256)] for face in ("mean", "interpolated")}
+    limits = {}
+    for face, s in S.items():
+        order = math.log2((s[1] - s[2]) / (s[2] - s[3]))
+        assert 1.8 < order < 2.2, (face, order)
+        limits[face] = s[3] + (s[3] - s[2]) / (2 ** order - 1)
+    assert limits["interpolated"] == pytest.approx(limits["mean"], rel=2e-4)
+    ref = limits["interpolated"]
+    assert abs(S["interpolated"][0] / ref - 1) < 0.01
+    assert abs(S["mean"][0] / ref - 1) > 0.03
