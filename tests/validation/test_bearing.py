@@ -142,8 +142,8 @@ def test_units_and_bad_inputs():
 
 def test_the_interpolated_faces_reach_the_converged_sommerfeld_number_within_one_percent_on_32x32():
     """eps = 0.8, half-Sommerfeld, L/D = 1: both face rules converge at second order to the same
-    Sommerfeld number (Richardson's, from 128 and 256 a side: 0.1037); the interpolated faces
-    carry a quarter of the nodes' mean's error, within 1% on 32 x 32 where the mean is 3.7% off."""
+    Sommerfeld number (Richardson's, from 128 and 256 a side: 0.0528); the interpolated faces
+    carry a sixth of the nodes' mean's error, within 1% on 32 x 32 where the mean is 4.1% off."""
     geo = dict(GEOMETRY, length=0.05, cavitation="half-sommerfeld")
     S = {face: [JournalBearing(grid=(n, n), face_thickness=face, **geo).at(0.8, coefficients=False).sommerfeld
                 for n in (32, 64, 128, 256)] for face in ("mean", "interpolated")}
