@@ -217,7 +217,7 @@ def test_the_serial_solve_finds_the_residual_scale_of_the_host_stencil(bc, U, st
 def _faces_of(h, a, x=None):
     from taichi_lube.film.discretisation import face_thickness
 
-    return face_thickness(h, a, x)[0]
+    return face_thickness(h, a, x)
 
 
 @pytest.mark.parametrize("graded", [False, True])

@@ -109,84 +109,93 @@ are second order; the mean of h^3 carries (h^3)'' dx^2/8, 3 h h'^2 dx^2/4 more t
 face's own thickness, which dominates where the film narrows fast (a journal at eps = 0.8)."""
 
 
-def _second_differences(x, n, periodic):
-    """Per node j (n,) the weights (on nodes j-1, j, j+1) of the second divided difference
-    h[x_j-1, x_j, x_j+1] at x (positions (n,), increasing; a periodic axis evenly spaced, its
-    period n (x_1 - x_0)); on a bounded axis the end nodes take their neighbour's, so
-    ``(node offset, weight)`` triples are returned as (offsets (3, n), weights (3, n))."""
-    j = np.arange(n)
+@functools.lru_cache(maxsize=64)
+def _interpolation(n, d, periodic, x_bytes):
+    """What ``face_thickness`` needs of an axis, built once per axis: the nodes' positions'
+    second-divided-difference weights (``wd`` (3, n), on the nodes ``node + off`` (3, n); a
+    bounded axis's end nodes take their neighbour's difference), each face's two nodes (``lo``,
+    ``hi``), the differences centred on its left and right node, ``q`` = dhf/dD = -(spacing/2)^2
+    (0 on a bounded axis's edge faces) and ``cols`` (4, n+1), the nodes f-2..f+1 (wrapped, or
+    clipped to the axis)."""
+    x = d * np.arange(n) if x_bytes is None else np.frombuffer(x_bytes)
+    j, f = np.arange(n), np.arange(n + 1)
     if periodic:
-        d = float(x[1] - x[0])
         off = np.tile(np.array([-1, 0, 1])[:, None], (1, n))
-        w = np.tile(np.array([1.0, -2.0, 1.0])[:, None] / (2.0 * d * d), (1, n))
-        return off, w
-    c = np.clip(j, 1, n - 2)                        # the centre each node's difference uses
-    a, b, e = x[c - 1], x[c], x[c + 1]
-    w = np.stack([1.0 / ((b - a) * (e - a)), -(1.0 / (e - b) + 1.0 / (b - a)) / (e - a), 1.0 / ((e - b) * (e - a))])
-    off = np.stack([c - 1 - j, c - j, c + 1 - j])
-    return off, w
+        wd = np.tile(np.array([1.0, -2.0, 1.0])[:, None] / (2.0 * d * d), (1, n))
+        spacing = np.full(n + 1, d)
+    else:
+        c = np.clip(j, 1, n - 2)                    # the centre each node's difference uses
+        xa, xb, xc = x[c - 1], x[c], x[c + 1]
+        wd = np.stack([1.0 / ((xb - xa) * (xc - xa)), -(1.0 / (xc - xb) + 1.0 / (xb - xa)) / (xc - xa),
+                       1.0 / ((xc - xb) * (xc - xa))])
+        off = np.stack([c - 1 - j, c - j, c + 1 - j])
+        spacing = np.concatenate([[0.0], np.diff(x), [0.0]])   # the edge faces sit on their nodes
+    cols = f[None, :] + np.arange(-2, 2)[:, None]
+    cols = cols % n if periodic else np.clip(cols, 0, n - 1)
+    out = dict(nodes=(j + off) % n, wd=wd, left=(f - 1) % n, right=f % n, q=-0.25 * spacing ** 2, cols=cols,
+               lo=cols[1], hi=cols[2])
+    for v in out.values():
+        v.flags.writeable = False
+    return out
 
 
-def face_thickness(h, a: Axis, x=None):
+def face_thickness(h, a: Axis, x=None, weights=False):
     """The film thickness at the faces along axis 0 of ``h`` (n+1 faces, face f between nodes
     f-1 and f; a bounded axis's faces 0 and n its end nodes, a periodic axis's both the face
-    between n-1 and 0), and its derivatives: ``(hf, cols, W)``, ``W[k]`` = dhf/dh at the node
-    ``cols[k]`` (k over the four nodes f-2..f+1; zero weights where a node is outside).
+    between n-1 and 0); with ``weights`` also its derivatives, ``(hf, cols, W)``: ``W[k]`` =
+    dhf/dh at the node ``cols[k]`` (k over the four nodes f-2..f+1; zero weights where a node is
+    outside).
 
-    hf is the mean of the two nodes plus the quadratic's correction -D^2/4 h[., ., .], the
+    hf is the mean of the two nodes plus the quadratic's correction -(D/2)^2 h[., ., .], the
     second divided difference of the nodes f-2..f or f-1..f+1 taken by minmod (the smaller of
     the two where they agree in sign, else none): exact for a parabola, third order on a smooth
     film, the plain mean at a step or a kink (no overshoot), and never below half the smaller
-    node. ``x``: the nodes' positions [m] (a graded axis); None: evenly spaced at ``a.d``."""
+    node. Where the two differences tie or one vanishes it has a kink, and ``W`` is one side's
+    derivative there. ``x``: the nodes' positions [m] (a graded axis); None: evenly spaced at
+    ``a.d``."""
     n = h.shape[0]
-    x = a.d * np.arange(n) if x is None else np.asarray(x, float)
-    f = np.arange(n + 1)
-    cols = f[None, :] + np.arange(-2, 2)[:, None]              # nodes f-2, f-1, f, f+1
-    cols = cols % n if a.periodic else np.clip(cols, 0, n - 1)
+    xb = None if x is None else np.ascontiguousarray(x, dtype=float).tobytes()
+    it = _interpolation(n, float(a.d), bool(a.periodic), xb) if n >= 3 else None
     tail = (slice(None),) + (None,) * (h.ndim - 1)
-    W = np.zeros((4, n + 1) + h.shape[1:])
-    if n < 3:
+    if it is None:                                  # too few nodes for a curvature: the mean
+        f = np.arange(n + 1)
         lo, hi = np.clip(f - 1, 0, n - 1), np.clip(f, 0, n - 1)
+        hf = 0.5 * (h[lo] + h[hi])
+        if not weights:
+            return hf
+        W = np.zeros((4, n + 1) + h.shape[1:])
         W[1] += 0.5
         W[2] += 0.5
-        return 0.5 * (h[lo] + h[hi]), cols, W
-    off, wd = _second_differences(x, n, a.periodic)
-    node = np.arange(n)
-    D = sum(wd[k][tail] * h[(node + off[k]) % n] for k in range(3))       # (n, ...)
-    # face f: the differences centred on nodes f-1 (left) and f (right)
-    left, right = (f - 1) % n, f % n
-    Dl, Dr = D[left], D[right]
+        return hf, np.stack([lo, lo, hi, hi]), W
+    wd, nodes = it["wd"], it["nodes"]
+    D = wd[0][tail] * h[nodes[0]] + wd[1][tail] * h[nodes[1]] + wd[2][tail] * h[nodes[2]]
+    Dl, Dr = D[it["left"]], D[it["right"]]
     agree = Dl * Dr > 0.0
     use_left = agree & (np.abs(Dl) <= np.abs(Dr))
     use_right = agree & ~use_left
-    if a.periodic:
-        spacing = np.full(n + 1, x[1] - x[0])
-    else:
-        spacing = np.concatenate([[0.0], np.diff(x), [0.0]])       # the edge faces sit on their nodes
-    q = -0.25 * spacing[tail] ** 2                                 # dhf/dD
-    lo, hi = cols[1], cols[2]
-    mean = 0.5 * (h[lo] + h[hi])
-    corr = q * np.where(use_left, Dl, np.where(use_right, Dr, 0.0))
-    hf = mean + corr
+    q = it["q"][tail]
+    hlo, hhi = h[it["lo"]], h[it["hi"]]
+    hf = 0.5 * (hlo + hhi) + q * np.where(use_left, Dl, np.where(use_right, Dr, 0.0))
+    floor = 0.5 * np.minimum(hlo, hhi)
+    low = hf < floor                                # a narrow valley's parabola: held there
+    hf = np.where(low, floor, hf)
+    if not weights:
+        return hf
+    cols = it["cols"]
+    W = np.zeros((4, n + 1) + h.shape[1:])
     W[1] += 0.5
     W[2] += 0.5
-    for centre, use in ((left, use_left), (right, use_right)):
+    f = np.arange(n + 1)
+    for centre, use in ((it["left"], use_left), (it["right"], use_right)):
         for k in range(3):
-            col = (centre + off[k][centre]) % n                    # the node this weight is on
-            w = np.where(use, q * wd[k][centre][tail], 0.0)
-            slot = col[:, None] == cols.T                           # its place among f-2..f+1
-            # (on a bounded axis, cols clips; the weight goes to the one slot that is the node)
-            first = np.argmax(slot, axis=1)
-            W[first, f] += w
-    if not a.periodic:                                             # the edge faces are their nodes
-        hf[0], hf[n] = h[0], h[n - 1]
+            col = nodes[k][centre]                  # the node this weight is on
+            slot = np.argmax(col[:, None] == cols.T, axis=1)    # its place among f-2..f+1
+            W[slot, f] += np.where(use, q * wd[k][centre][tail], 0.0)
+    if not a.periodic:                              # the edge faces are their nodes (q = 0 there)
         W[:, 0], W[:, n] = 0.0, 0.0
         W[2, 0] = W[1, n] = 1.0
-    floor = 0.5 * np.minimum(h[lo], h[hi])
-    low = hf < floor
-    if low.any():                                                  # a narrow valley's parabola: held
-        hf = np.where(low, floor, hf)
-        lo_min = h[lo] <= h[hi]
+    if low.any():
+        lo_min = hlo <= hhi
         W = np.where(low[None], 0.0, W)
         W[1] = np.where(low & lo_min, 0.5, W[1])
         W[2] = np.where(low & ~lo_min, 0.5, W[2])
@@ -199,8 +208,8 @@ def assemble(problem, h, U, transient) -> Discretisation:
     None when steady. Its stencil and residual scale are laid out when first asked for."""
     cav, ax, ay = problem.cavitation, problem.x, problem.y
     if problem.face_thickness == "interpolated":
-        kx, hx = face_coefficients(problem, thickness_at_faces(problem, h, 0)[0], U, 0)
-        ky, hy = face_coefficients(problem, thickness_at_faces(problem, h, 1)[0], U, 1)
+        kx, hx = face_coefficients(problem, thickness_at_faces(problem, h, 0), U, 0)
+        ky, hy = face_coefficients(problem, thickness_at_faces(problem, h, 1), U, 1)
     else:
         ffv = flow_factors_of(problem, h)
         base = problem.conductance(h, U)
@@ -231,13 +240,15 @@ def flow_factors_of(problem, h):
     return ffv
 
 
-def thickness_at_faces(problem, h, axis):
-    """``face_thickness`` along ``axis`` of the film ``h`` [m] on the problem's grid: (hf with
-    n+1 faces on that axis, cols (4, n+1), W (4, n+1, other axis) along axis 0 of the swapped
-    view)."""
+def thickness_at_faces(problem, h, axis, weights=False):
+    """``face_thickness`` along ``axis`` of the film ``h`` [m] on the problem's grid: hf with n+1
+    faces on that axis; with ``weights`` (hf, cols (4, n+1), W (4, n+1, other axis) along axis 0
+    of the swapped view)."""
     a, x = (problem.x, problem.x_nodes) if axis == 0 else (problem.y, problem.y_nodes)
-    hf, cols, W = face_thickness(h.swapaxes(0, axis), a, x)
-    return np.ascontiguousarray(hf.swapaxes(0, axis)), cols, W
+    out = face_thickness(h.swapaxes(0, axis), a, x, weights)
+    hf = out[0] if weights else out
+    hf = np.ascontiguousarray(hf.swapaxes(0, axis))
+    return (hf,) + tuple(out[1:]) if weights else hf
 
 
 def face_coefficients(problem, hf, U, axis):

@@ -32,7 +32,7 @@ def _face_derivatives(problem, h, U, axis, a, f0, f1, base0, base1, eps):
     if problem.face_thickness == "interpolated":
         from .discretisation import face_coefficients, thickness_at_faces
 
-        hf, cols, W = thickness_at_faces(problem, h, axis)
+        hf, cols, W = thickness_at_faces(problem, h, axis, weights=True)
         step = T.LINEARISATION_STEP * hf
         k0, c0 = face_coefficients(problem, hf, U, axis)
         k1, c1 = face_coefficients(problem, hf + step, U, axis)
