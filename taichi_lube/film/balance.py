@@ -16,8 +16,10 @@ Mass balance at a free node, per unit area [m/s] (docs/derivations.md; docs/mode
     R(p_P, g_P) = R0 - aP p_P - bP g_P = 0,
     R0 = sum_X aX p_X - sum_X cX g_X + rc      (X the neighbours E, W, N, S)
 
-- face conductance: arithmetic mean of the two nodes' phi h^3/(12 mu);
-- Couette flux through a face: U/2 * (mean hc of the two nodes) * g taken upwind of the face
+- face conductance: arithmetic mean of the two nodes' phi h^3/(12 mu), or (``face_thickness =
+  "interpolated"``) phi h^3/(12 mu) at the face's own film thickness (``discretisation.face_thickness``);
+- Couette flux through a face: U/2 * (mean hc of the two nodes, or hc at the face's thickness) * g
+  taken upwind of the face
   (upwinding acts on g only, so full-film solutions keep second order); an edge that is not
   periodic has a half-wide control volume, and fluid entering through it carries ``g_in``;
 - squeeze by backward Euler, (g h - g_old h_old)/dt, or BDF2,
