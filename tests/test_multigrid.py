@@ -56,12 +56,13 @@ def test_multigrid_transient_with_flow_factors_and_warm_start():
     cold = solve_reynolds(h, 1e-3, 1e-3, solver="multigrid", tol=1e-11, **kw)
     ref = solve_reynolds(h, 1e-3, 1e-3, backend="scipy", **kw)
     assert np.abs(cold.p - ref.p).max() <= 1e-7 * np.abs(ref.p).max()
-    # a warm start from a nearby state (the next crank-angle step) needs fewer cycles
+    # a warm start from a nearby state (the next crank-angle step) skips the full-multigrid start
+    # and needs no more cycles (both take about 3 here: each truncated cycle gains 3 to 4 decades)
     h2 = h * (1 + 1e-3 * np.cos(np.arange(nx) * 2 * np.pi / nx))[:, None]
     warm = solve_reynolds(h2, 1e-3, 1e-3, solver="multigrid", tol=1e-11, p0=cold.p, g0=cold.g, **kw)
     ref2 = solve_reynolds(h2, 1e-3, 1e-3, backend="scipy", **kw)
     assert np.abs(warm.p - ref2.p).max() <= 1e-7 * np.abs(ref2.p).max()
-    assert warm.iterations < cold.iterations
+    assert warm.iterations <= cold.iterations <= 4
 
 
 def _work(n, solver):
@@ -161,3 +162,57 @@ def test_the_device_path_of_the_hierarchy_gives_the_host_path_answer(shape, all_
     (p0, g0, c0, r0, _, _), (p1, g1, c1, r1, _, _) = out
     assert c0 == c1 and r0 == r1 and r0 <= 1e-9
     assert np.array_equal(p0, p1) and np.array_equal(g0, g1)
+
+
+def _cosine_film(n, cavitation, fixed=None):
+    """h = c (1 + 0.6 cos x) over one period on n x n nodes, every edge ambient, sliding along x
+    at 10 m/s: under JFO a cavity over 45% of the film, from the rupture past the narrowest gap
+    to the outlet."""
+    x = np.linspace(0.0, 2 * np.pi, n)[:, None]
+    h = np.repeat(50e-6 * (1 + 0.6 * np.cos(x)), n, axis=1)
+    from taichi_lube.film import FilmProblem
+
+    pb = FilmProblem.build((n, n), 2 * np.pi * 0.025 / (n - 1), 0.025 / (n - 1), mu=0.02, cavitation=cavitation,
+                           bc={"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0}, fixed=fixed, p_fixed=0.0)
+    return pb, h
+
+
+@pytest.mark.parametrize("shift", [1, 3])
+def test_v_cycles_do_not_grow_with_a_fixed_region_off_the_coarse_nodes(shift):
+    """A fixed region whose edge falls between coarse nodes: the coarse problems place their
+    boundary where the fine one's is (``multigrid._boundary_scales``), so the V-cycle count
+    stays that of a region on the coarse nodes, and does not grow from 129 to 513 a side
+    (without the placement: 40 cycles, rate 0.61 a cycle, at 513 with the edge one node off)."""
+    from taichi_lube.film import solve
+
+    cycles = []
+    for n in (129, 257, 513):
+        fixed = np.zeros((n, n), bool)
+        fixed[(n - 1) // 2 + shift:, :] = True
+        pb, h = _cosine_film(n, "none", fixed)
+        s = solve(pb, h, (10.0, 0.0), tol=1e-9, solver="multigrid")
+        cycles.append(s.iterations)
+        if n == 129:
+            ref = solve(pb, h, (10.0, 0.0), tol=1e-9, backend="scipy")
+            assert np.abs(s.p - ref.p).max() <= 1e-7 * np.abs(ref.p).max()
+    assert max(cycles) <= 8 and cycles[-1] <= cycles[0] + 1, cycles
+
+
+def test_jfo_v_cycles_do_not_grow_with_the_grid_on_a_large_cavity():
+    """The cosine film under JFO (45% cavity): once the free boundary has settled the V-cycles
+    are truncated with the boundary placed, and converge as the linear film's do, 5 or 6 cycles
+    to 1e-8 from 129 to 513 a side, even (non-nested transfers) or 2^k + 1 (they took 7 to 17
+    with the coarse problems' own free boundaries); the answer is the host path's."""
+    from taichi_lube.film import solve
+
+    cycles = {}
+    for n in (128, 129, 256, 257, 512, 513):
+        pb, h = _cosine_film(n, "jfo")
+        s = solve(pb, h, (10.0, 0.0), tol=1e-8, solver="multigrid")
+        cycles[n] = s.iterations
+        assert 0.4 < (s.g < 1).mean() < 0.5
+        if n == 129:
+            ref = solve(pb, h, (10.0, 0.0), tol=1e-10, solver="newton")
+            assert np.abs(s.p - ref.p).max() <= 1e-6 * np.abs(ref.p).max()
+            assert np.abs(s.g - ref.g).max() <= 1e-5
+    assert max(cycles.values()) <= 10, cycles

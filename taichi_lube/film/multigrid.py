@@ -44,6 +44,7 @@ import numpy as np
 from .. import runtime
 from . import kernels
 from . import tolerances as T
+from .balance import MODE_LINEAR
 from .discretisation import Axis, omega_for
 from .workspace import put
 
@@ -72,6 +73,8 @@ class Level:
     cy: int = 0
     maps: tuple | None = None   # (AxisMap x, AxisMap y) to the next level where one is not nested
     od: int = 0             # 1: interpolate corrections by the operator (rough coefficients)
+    kx0: np.ndarray | None = None   # a coarse level's conductances before ``_placed`` (host arrays)
+    ky0: np.ndarray | None = None
     packs: dict = field(default_factory=dict, repr=False, compare=False)
     """The kernels' argument packs of this level, built on first use (``_film``) and kept with
     the level's arrays (``solve_multigrid``'s ``store``)."""
@@ -79,6 +82,8 @@ class Level:
 
 INPUTS = ("kx", "ky", "hx", "hy", "sq", "src", "fixed", "p", "g")
 """The arrays of a level that a solve sets; the others are work arrays."""
+HOST = ("kx0", "ky0")
+"""A solve's arrays that stay on the host where the levels are on a device (read by numpy)."""
 
 
 @dataclass(frozen=True)
@@ -226,11 +231,12 @@ def _coarse_axis(a):
     return Axis(n, (a.n - 1) * a.d / (n - 1), False, a.lo, a.hi)
 
 
-def _level(coefficients, src, fixed, p, g, axes):
+def _level(coefficients, src, fixed, p, g, axes, unplaced=(None, None)):
     """A level of the coefficients (kx, ky, hx, hy, sq), source, fixed mask and state p, g on
-    the axes (ax, ay), its work arrays zero."""
+    the axes (ax, ay), its work arrays zero; ``unplaced``: a coarse level's (kx0, ky0)."""
     z = lambda: np.zeros(p.shape)  # noqa: E731
-    return Level(*coefficients, z(), np.ascontiguousarray(src), fixed, p, g, z(), z(), z(), fixed.copy(), *axes)
+    return Level(*coefficients, z(), np.ascontiguousarray(src), fixed, p, g, z(), z(), z(), fixed.copy(), *axes,
+                 kx0=unplaced[0], ky0=unplaced[1])
 
 
 def _plan(ax, ay, coarsest=T.COARSEST_NODES):
@@ -283,9 +289,125 @@ def _roughness(L: Level) -> float:
     return out
 
 
+def _fixed_runs(fixed, periodic):
+    """Per node of the finest grid along axis 0 of ``fixed``: the index of the nearest fixed
+    node at or after it (``after``; n, or beyond on a periodic axis, where none) and at or
+    before it (``before``; -1 where none), a periodic axis unrolled over two periods."""
+    n = fixed.shape[0]
+    f = np.concatenate([fixed, fixed]) if periodic else fixed
+    idx = np.arange(f.shape[0])[:, None]
+    big = f.shape[0] + n
+    after = np.where(f, idx, big)
+    after = np.minimum.accumulate(after[::-1], axis=0)[::-1]
+    before = np.where(f, idx, -big)
+    before = np.maximum.accumulate(before, axis=0)
+    return after, before
+
+
+def _boundary_scales(fixed0, a0: Axis, b0: Axis, fixed_c, ac: Axis, bc: Axis, runs):
+    """Shortley-Weller factors on the coarse faces along axis 0 (the fine grid's axis a0,
+    rows along b0): a face between a free coarse node and a held one carries ``H/delta``, delta
+    the distance from the free node to the first fixed node of the finest grid between them,
+    so the coarse problem's Dirichlet boundary sits where the fine one's does. Without it the
+    boundary of a fixed region that does not fall on coarse nodes moves by up to half a coarse
+    cell on each level, and the V-cycle's rate degrades with every level added. Returns the
+    factors (nc+1, mc) (1 elsewhere)."""
+    nc, mc = fixed_c.shape
+    H, h = ac.d, a0.d
+    after, before = runs
+    out = np.ones((nc + 1, mc))
+    rows = np.clip(np.rint(np.arange(mc) * bc.d / b0.d).astype(np.int64), 0, fixed0.shape[1] - 1)
+    I = np.arange(nc)
+    J = np.arange(mc)
+    nxt = (I + 1) % nc if ac.periodic else np.minimum(I + 1, nc - 1)
+    held, held_next = fixed_c != 0, fixed_c[nxt] != 0
+    last = nc if ac.periodic else nc - 1             # the faces between nodes: 1..nc-1 (or 0..nc)
+    for free_side in (0, 1):                         # 0: node I free, I+1 held; 1: the reverse
+        m = (~held & held_next) if free_side == 0 else (held & ~held_next)
+        m[last:] = False
+        ii, jj = np.nonzero(m)
+        if ii.size == 0:
+            continue
+        x_lo = ii * H                                # node I's position; node I+1 at x_lo + H
+        if free_side == 0:
+            start = np.floor(x_lo / h + 1e-9).astype(np.int64) + 1
+            first = after[np.minimum(start, after.shape[0] - 1), rows[jj]]
+            delta = first * h - x_lo
+        else:
+            x_hi = x_lo + H
+            stop = np.ceil(x_hi / h - 1e-9).astype(np.int64) - 1
+            if ac.periodic:
+                stop = stop + fixed0.shape[0]        # the unrolled second period
+                x_hi = x_hi + fixed0.shape[0] * h
+            lastf = before[np.clip(stop, 0, before.shape[0] - 1), rows[jj]]
+            delta = x_hi - lastf * h
+        ok = (delta > 0.0) & (delta < H * (1.0 - 1e-9))
+        face = (ii + 1) % (nc + 1) if not ac.periodic else (ii + 1)
+        out[face[ok], jj[ok]] = H / delta[ok]
+    if ac.periodic:
+        out[0] = out[nc]
+    return out
+
+
+def _runs(blocked, d):
+    """``_fixed_runs`` of the finest grid's ``blocked`` nodes along x and along y."""
+    return _fixed_runs(blocked, d.x.periodic), _fixed_runs(blocked.T, d.y.periodic)
+
+
+def _placed(kx0, ky0, blocked0, held, ax: Axis, ay: Axis, d, runs):
+    """A coarse level's conductances (kx0, ky0) with its Dirichlet boundaries placed where
+    the finest grid's ``blocked0`` ones are (``_boundary_scales``); ``held``: the level's held
+    nodes."""
+    kx = kx0 * _boundary_scales(blocked0, d.x, d.y, held, ax, ay, runs[0])
+    ky = ky0 * _boundary_scales(blocked0.T, d.y, d.x, held.T, ay, ax, runs[1]).T
+    return kx, ky
+
+
+def _fixed_of(L: Level) -> np.ndarray:
+    """L's fixed mask on the host."""
+    return L.fixed if isinstance(L.fixed, np.ndarray) else L.fixed.to_numpy()
+
+
+def _blocked_set(L: Level, d) -> np.ndarray:
+    """The nodes of L that a truncated coarse problem holds (``kernels._blocked``): fixed, and
+    under a cavitation model those not in full film; on the host."""
+    fixed = _fixed_of(L) != 0
+    if d.mode == MODE_LINEAR:
+        return fixed
+    p, g = (L.p, L.g) if isinstance(L.p, np.ndarray) else (L.p.to_numpy(), L.g.to_numpy())
+    return fixed | (g < 1.0) | (p <= d.p_cav)
+
+
+def _place_boundaries(levels, d, blocked=None):
+    """The truncated coarse problems' Dirichlet boundaries placed where the finest level's
+    blocked set ends (its fixed nodes and those not in full film, as ``kernels._blocked`` holds
+    them, after the cycle's first smoothing): each coarse level's held nodes are that set
+    injected, level by level, as the restriction's masks are, and its conductances are its
+    unplaced ones (``kx0``, ``ky0``) scaled by ``_placed``. A free boundary that does not fall
+    on coarse nodes otherwise moves by up to half a coarse cell on each level, and the V-cycle
+    count grows with the grid (5 V-cycles from 257x257 to 1025x1025 with this, 9 to 35
+    without, on a cosine film with 45% cavity)."""
+    blocked = (_blocked_set(levels[0], d) if blocked is None else blocked) != 0
+    runs = _runs(blocked, d) if blocked.any() else None
+    held = blocked
+    for k in range(1, len(levels)):
+        F, C = levels[k - 1], levels[k]
+        if F.maps is None:
+            held = held[::2 if F.cx else 1, ::2 if F.cy else 1]
+        else:
+            mx, my = F.maps
+            ix, iy = (m.inject if isinstance(m.inject, np.ndarray) else m.inject.to_numpy() for m in (mx, my))
+            held = held[np.ix_(ix, iy)]
+        kx, ky = (C.kx0, C.ky0) if runs is None else _placed(C.kx0, C.ky0, blocked, held, C.x, C.y, d, runs)
+        put(C.kx, kx)
+        put(C.ky, ky)
+
+
 def hierarchy(d, p, g, coarsest=T.COARSEST_NODES):
     """The levels, finest first, for the Discretisation ``d`` and the state arrays p, g."""
     levels = [_level((d.kx, d.ky, d.hx, d.hy, d.sq), d.s0, d.fixed, p, g, (d.x, d.y))]
+    fixed0 = d.fixed != 0
+    runs = _runs(fixed0, d) if fixed0.any() else None
     for cx, cy, ax, ay in _plan(d.x, d.y, coarsest):
         L = levels[-1]
         maps = (_axis_map(L.x, ax, cx), _axis_map(L.y, ay, cy))
@@ -294,8 +416,11 @@ def hierarchy(d, p, g, coarsest=T.COARSEST_NODES):
         levels[-1] = Level(**{**L.__dict__, "cx": cx, "cy": cy, "maps": None if nested else maps,
                               "od": int(_roughness(L) > T.OD_ROUGHNESS)})
         kx, ky, hx, hy, sq, fixed, src, s = _coarsen_general(L, ax, ay, *maps, cx, cy)
+        kx0, ky0 = kx, ky
+        if runs is not None:
+            kx, ky = _placed(kx0, ky0, fixed0, fixed, ax, ay, d, runs)
         levels.append(_level((kx, ky, hx, hy, sq), src, fixed, np.ascontiguousarray(L.p[s]),
-                             np.ascontiguousarray(L.g[s]), (ax, ay)))
+                             np.ascontiguousarray(L.g[s]), (ax, ay), (kx0, ky0)))
     return levels
 
 
@@ -310,43 +435,48 @@ def _level_shapes(ax, ay, coarsest):
     return ((ax.n, ay.n),) + tuple((cax.n, cay.n) for _, _, cax, cay in _plan(ax, ay, coarsest))
 
 
-def _keeps_model(d) -> bool:
-    """Whether the coarse problems keep the cavitation model (FAS proper: JFO, whose coarse
-    grids then move the free boundary and the fill fraction) or are linear on the current
-    full-film set (truncated multigrid: the projected model, whose FAS cycles alternated)."""
-    return d.mode == 2
+def _keeps_model(d, moving: bool) -> bool:
+    """Whether a V-cycle's coarse problems keep the cavitation model (FAS proper) or are
+    linear on the current full-film set (truncated multigrid). JFO keeps it while its free
+    boundary moves (``moving``: nodes changed between full film and cavity over the last
+    cycle), so the coarse grids move it too; once it has settled the cycles are truncated, with
+    the boundaries placed (``_place_boundaries``), and converge at the linear film's rate (the
+    coarse problems' own free boundaries sit up to a coarse cell off the fine one's, and slowed
+    the cycles with every level). The projected model is always truncated (its FAS cycles
+    alternated between two states)."""
+    return d.mode == 2 and moving
 
 
-def _held(L: Level, d, top):
+def _held(L: Level, d, top, keep=True):
     """(mask, mode) of level L's problem: its own on the cycle's finest level (top); below it
-    the coarse problem of ``_keeps_model``."""
-    keep = top or _keeps_model(d)
-    return (L.fixed, d.mode) if keep else (L.mask, 0)
+    the coarse problem: the model kept (``keep``, ``_keeps_model``) or truncated."""
+    return (L.fixed, d.mode) if top or keep else (L.mask, 0)
 
 
-def _film(L: Level, d, top=True):
+def _film(L: Level, d, top=True, keep=True):
     """Level L's ``Film`` pack: its own source and fixed nodes on the cycle's finest level
     (``top``), below it the FAS source and the nodes of ``_held``; built once per level."""
-    pack = L.packs.get(top)
+    key = True if top else ("coarse", keep)
+    pack = L.packs.get(key)
     if pack is None:
-        mask, _ = _held(L, d, top)
-        pack = L.packs[top] = kernels.Film(p=L.p, g=L.g, kx=L.kx, ky=L.ky, hx=L.hx, hy=L.hy, sq=L.sq,
+        mask, _ = _held(L, d, top, keep)
+        pack = L.packs[key] = kernels.Film(p=L.p, g=L.g, kx=L.kx, ky=L.ky, hx=L.hx, hy=L.hy, sq=L.sq,
                                            s0=L.src if top else L.s0, fixed=mask, inv_dx=1.0 / L.x.d,
                                            inv_dy=1.0 / L.y.d, g_in=d.g_in, p_cav=d.p_cav)
     return pack
 
 
-def _edges(L: Level, d, top=True):
+def _edges(L: Level, d, top=True, keep=True):
     """The kernels' (px, py, mode) for level L (see ``_held``)."""
-    return int(L.x.periodic), int(L.y.periodic), _held(L, d, top)[1]
+    return int(L.x.periodic), int(L.y.periodic), _held(L, d, top, keep)[1]
 
 
-def _restriction(L: Level, C: Level, d, top):
+def _restriction(L: Level, C: Level, d, top, keep):
     """The fine side of the restriction from L to C (``kernels.Restriction``), built once."""
-    key = ("restriction", top)
+    key = ("restriction", top, keep)
     pack = L.packs.get(key)
     if pack is None:
-        pack = L.packs[key] = kernels.Restriction(r=L.r, pf=L.p, gf=L.g, fm=_held(L, d, top)[0], pc0=C.p0,
+        pack = L.packs[key] = kernels.Restriction(r=L.r, pf=L.p, gf=L.g, fm=_held(L, d, top, keep)[0], pc0=C.p0,
                                                   gc0=C.g0, mask=C.mask, s0c=C.s0)
     return pack
 
@@ -370,10 +500,10 @@ def _blocks(nodes, rows):
     return (min(runtime.cpu_threads(), rows) if nodes >= T.PARALLEL_MIN_NODES else 1), True
 
 
-def _smooth(L: Level, d, n, omega, top=True, residual=False):
+def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):
     """n sweeps, then (``residual``) the signed residual into L.r: one launch where the
     periodic axes have even node counts."""
-    film, edges = _film(L, d, top), _edges(L, d, top)
+    film, edges = _film(L, d, top, keep), _edges(L, d, top, keep)
     leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
     if not leftover:
         chunks, stream = _blocks(L.x.n * L.y.n, L.x.n)
@@ -386,42 +516,47 @@ def _smooth(L: Level, d, n, omega, top=True, residual=False):
         kernels.reynolds_residual_field(film, *edges, L.r)
 
 
-def _coarsest(L: Level, d, tol_abs, counts, k, top=True):
-    w = omega_for(L.x, L.y, _held(L, d, top)[1])
-    it, _, _, _ = kernels.reynolds_solve_serial(_film(L, d, top), *_edges(L, d, top), w, tol_abs, 0.0, 0.0,
+def _coarsest(L: Level, d, tol_abs, counts, k, top=True, keep=True):
+    w = omega_for(L.x, L.y, _held(L, d, top, keep)[1])
+    it, _, _, _ = kernels.reynolds_solve_serial(_film(L, d, top, keep), *_edges(L, d, top, keep), w, tol_abs, 0.0, 0.0,
                                                 4 * max(L.x.n, L.y.n) + 40, kernels.Serial(T.CHECK_EVERY, False))
     counts[k] += int(it)
 
 
-def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow):
+def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow, keep=True):
     """One V(NU_PRE, NU_POST) cycle from level ``k``. Level ``top`` (the cycle's finest) is
     smoothed on its own problem, cavitation and all; the levels below it carry the coarse
-    problems of ``_keeps_model``. Under JFO the cycle ends with one sweep downstream along
-    ``flow`` (``flow_direction``), which carries the fill fraction across cavitated zones."""
+    problems: the model kept (``keep``) or truncated, with the boundaries placed
+    (``_keeps_model``). Under JFO the cycle ends with one sweep downstream along ``flow``
+    (``flow_direction``), which carries the fill fraction across cavitated zones."""
     L = levels[k]
     is_top = k == top
     if k == len(levels) - 1:
-        _coarsest(L, d, coarse_tol, counts, k, is_top)
+        _coarsest(L, d, coarse_tol, counts, k, is_top, keep)
         return
-    _smooth(L, d, T.NU_PRE, omega, is_top, residual=True)
+    _smooth(L, d, T.NU_PRE, omega, is_top, residual=True, keep=keep)
+    if k == 0 and top == 0 and not keep and d.mode != MODE_LINEAR:
+        _place_boundaries(levels, d)            # the free boundary as this smoothing left it
     C = levels[k + 1]
-    fm, mode = _held(L, d, is_top)
-    # the nodes the coarse problem holds: the fixed ones, and under a linear coarse problem
+    fm, mode = _held(L, d, is_top, keep)
+    # the nodes the coarse problem holds: the fixed ones, and under a truncated coarse problem
     # those whose fine node is not in full film
-    block_mode = 0 if _keeps_model(d) else mode
+    block_mode = 0 if keep else mode
     px, py = int(C.x.periodic), int(C.y.periodic)
     if L.maps is None:
-        kernels.fas_restrict(_film(C, d), _restriction(L, C, d, is_top), block_mode, px, py, L.cx, L.cy)
+        kernels.fas_restrict(_film(C, d, False, keep), _restriction(L, C, d, is_top, keep), block_mode, px, py,
+                             L.cx, L.cy)
     else:
-        kernels.fas_restrict_mapped(_film(C, d), _restriction(L, C, d, is_top), _maps(L), block_mode, px, py)
-    _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts, flow)
+        kernels.fas_restrict_mapped(_film(C, d, False, keep), _restriction(L, C, d, is_top, keep), _maps(L),
+                                    block_mode, px, py)
+    _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts, flow, keep)
+    coarse_mode = _held(C, d, False, keep)[1]
     if L.maps is None:
         kernels.fas_correct(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, int(L.x.periodic), int(L.y.periodic),
-                            L.cx, L.cy, mode, d.p_cav, _held(C, d, False)[1], L.kx, L.ky, L.od)
+                            L.cx, L.cy, mode, d.p_cav, coarse_mode, L.kx, L.ky, L.od)
     else:
-        kernels.fas_correct_mapped(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, _maps(L), mode, d.p_cav,
-                                   _held(C, d, False)[1])
-    _smooth(L, d, T.NU_POST, omega, is_top)
+        kernels.fas_correct_mapped(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, _maps(L), mode, d.p_cav, coarse_mode)
+    _smooth(L, d, T.NU_POST, omega, is_top, keep=keep)
     counts[k] += T.NU_PRE + T.NU_POST
     if is_top and d.mode == 2:
         kernels.reynolds_sweep_downstream(_film(L, d), *_edges(L, d), 1.0, *flow)
@@ -448,7 +583,7 @@ def _fmg(levels, d, omega, counts, flow, cycles=T.FMG_CYCLES):
         else:
             kernels.fmg_interpolate_mapped(L.p, L.g, C.p, C.g, L.fixed, _maps(L), d.mode, d.p_cav)
         for _ in range(cycles if k > 0 else 0):
-            _vcycle(levels, k, k, d, omega, 0.0, counts, flow)
+            _vcycle(levels, k, k, d, omega, 0.0, counts, flow, _keeps_model(d, True))
 
 
 @dataclass(frozen=True)
@@ -478,7 +613,10 @@ def _kept(L: Level, device: bool) -> Level:
         out.from_numpy(np.ascontiguousarray(a))
         return out
 
-    out = {k: (own(v) if isinstance(v, np.ndarray) else v) for k, v in L.__dict__.items()}
+    out = {k: (own(v) if isinstance(v, np.ndarray) and k not in HOST else v) for k, v in L.__dict__.items()}
+    for k in HOST:
+        if out[k] is not None:
+            out[k] = out[k].copy()
     out["packs"] = {}
     if L.maps is not None:
         out["maps"] = tuple(AxisMap(**{k: own(v) for k, v in m.__dict__.items()}) for m in L.maps)
@@ -490,6 +628,9 @@ def _reload(K: Level, L: Level) -> Level:
     K's packs see them); its transfers (the axes') stay."""
     for name in INPUTS:
         put(getattr(K, name), getattr(L, name))
+    for name in HOST:
+        if getattr(K, name) is not None:
+            np.copyto(getattr(K, name), getattr(L, name))
     return K if K.od == L.od else Level(**{**K.__dict__, "od": L.od})
 
 
@@ -527,10 +668,28 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
     r_abs, nbad = residual()
     cycles = 0
     history = [r_abs]
+    blocked = _blocked_set(fine, d)
+    # a warm start's free boundary is where the last solve left it: truncated from the first cycle
+    moving, placed, kept_rate, truncate = fmg, False, 1.0, True
     while r_abs > tol * d.scale and nbad == 0 and cycles < max_cycles:
-        _vcycle(levels, 0, 0, d, omega, 0.01 * r_abs, counts, flow)
+        keep = _keeps_model(d, moving or not truncate)
+        if keep and placed:                     # back to the coarse problems' own boundaries
+            _place_boundaries(levels, d, _fixed_of(fine))
+        placed = not keep and d.mode != MODE_LINEAR
+        r_before = r_abs
+        _vcycle(levels, 0, 0, d, omega, 0.01 * r_abs, counts, flow, keep)
         cycles += 1
         r_abs, nbad = residual()
+        rate = r_abs / r_before if r_before > 0.0 else 0.0
+        if d.mode == 2:
+            now = _blocked_set(fine, d)
+            moving, blocked = int(np.count_nonzero(now != blocked)) > T.SETTLED_FLIPS * now.size, now
+            if keep:
+                kept_rate = rate
+            elif rate > max(kept_rate, T.TRUNCATED_RATE):
+                # the cavity feeds the full film (a reformation): the truncated coarse problems,
+                # which hold it, leave that coupling to the smoother; FAS proper for the rest
+                truncate = False
         history.append(r_abs)
         if stall and cycles >= T.STALL_CYCLES and r_abs > T.STALL_RATIO * history[-1 - T.STALL_CYCLES]:
             break       # stagnating: the caller finishes by another method

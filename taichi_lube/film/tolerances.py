@@ -117,3 +117,14 @@ BARUS_CAP = 1.0 - 1e-9
 (``FilmProblem.pressure``): q = 1/alpha is the film's infinite pressure, which a trial position
 too close for the film reaches; held there, its pressure (about 21/alpha) pushes the Newton
 step back instead of failing it."""
+
+
+SETTLED_FLIPS = 0.0
+"""A JFO multigrid's free boundary counts as settled, and its V-cycles turn truncated
+(``multigrid._keeps_model``), once a cycle moves at most this share of the nodes between full
+film and cavity."""
+TRUNCATED_RATE = 0.2
+"""A truncated JFO V-cycle that reduces the residual by less than this (and less than the last
+cycle that kept the model) turns the solve back to FAS proper: where the cavity's fill fraction
+feeds a full film downstream (a reformation), the truncated coarse problems hold the cavity
+and leave that coupling to the smoother (a journal with a feed groove: 0.6 to 0.8 a cycle)."""
