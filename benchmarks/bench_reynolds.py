@@ -30,11 +30,17 @@ Two more families, each against the host (scipy) path in the same run:
   every edge ambient, from a cold start: the default solve against each of the project's own
   paths (SOR, multigrid, the direct sparse solve), the median of 3 each.
 
+- ``--films``: only the three films of issue 37's multigrid target, n x n (n from 64 to 1024,
+  the even sizes through non-nested transfers, the 2^k + 1 ones nested): the cosine film under
+  JFO with a 45% cavity, the skirt-like film at the paper's waviness (phi_y near 0 beside the
+  narrowest gap: anisotropic) and the demo journal with its feed groove (n x (n+1)); multigrid's
+  V-cycles to tol 1e-8 and time, and the default solve's pick and time.
 - ``--faces``: only the accuracy of the two face rules (``face_thickness``, docs/model.md): a
   journal at eps = 0.8 (``JournalBearing``, L/D = 1), n x n from 16 to 256, half-Sommerfeld and
   JFO, each rule's Sommerfeld number against Richardson's estimate from the two finest grids,
   and the time of each solve.
 
+    python benchmarks/bench_reynolds.py --films [--films-max 1025]
     python benchmarks/bench_reynolds.py --faces
     python benchmarks/bench_reynolds.py [--grids 64,128,256,512] [--scipy-max 512] [--sor-max 512]
                                         [--square 64,100,128,200,256,384,512] [--no-pockets]
@@ -98,9 +104,13 @@ def main(argv=None):
     ap.add_argument("--skip-journal", action="store_true")
     ap.add_argument("--linear", default="", help="sizes of the linear-model table (e.g. 32,64,128,256)")
     ap.add_argument("--faces", action="store_true", help="only the face rules' accuracy on a journal")
+    ap.add_argument("--films", action="store_true", help="only the multigrid target's three films")
+    ap.add_argument("--films-max", type=int, default=1025, help="largest n of --films")
     args = ap.parse_args(argv)
     if args.faces:
         return face_rules()
+    if args.films:
+        return films(args.films_max)
     grids = [int(g) for g in args.grids.split(",")]
     cfg = runtime.ensure_init()
     bw = bandwidth_gbs()
@@ -118,6 +128,68 @@ def main(argv=None):
         pockets(args)
     if args.linear:
         linear(args, [int(g) for g in args.linear.split(",")])
+
+
+def _cosine(n):
+    from taichi_lube.film import FilmProblem
+
+    x = np.linspace(0.0, 2 * np.pi, n)[:, None]
+    h = np.repeat(50e-6 * (1 + 0.6 * np.cos(x)), n, axis=1)
+    pb = FilmProblem.build((n, n), 2 * np.pi * 0.025 / (n - 1), 0.025 / (n - 1), mu=0.02, cavitation="jfo",
+                           bc={"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0})
+    return pb, h, (10.0, 0.0)
+
+
+def _skirt(n):
+    """Half a skirt's circumference (symmetry edges) by its height (ambient edges), the gap
+    0.2 um above the waviness at the thrust line and barrelled along the height, the paper's
+    waviness factors (12 um), the piston sliding down at 10 m/s."""
+    from taichi_lube.film import FilmProblem
+    from taichi_lube.film.flow_factors import PaperWaviness
+
+    R, L = 0.0413, 0.05
+    th = np.linspace(0.0, np.pi, n)[:, None]
+    y = np.linspace(0.0, L, n)[None, :]
+    h = 12.2e-6 + 10e-6 * (1 - np.cos(th)) + 3e-6 * ((y - 0.5 * L) / (0.5 * L)) ** 2
+    pb = FilmProblem.build((n, n), R * np.pi / (n - 1), L / (n - 1), mu=0.01, cavitation="jfo",
+                           bc={"x-": "symmetry", "x+": "symmetry", "y-": 0.0, "y+": 0.0},
+                           flow_factors=PaperWaviness(12e-6))
+    return pb, h, (0.0, -10.0)
+
+
+def _journal(n):
+    from taichi_lube.film.problem import one_call
+
+    _, h, dx, dy, kw, _ = setup(n, n + 1)
+    kw = dict(kw)
+    U = kw.pop("U")
+    pb, _, _ = one_call(h, dx, dy, kw.pop("mu"), kw.pop("bc"), kw)
+    return pb, h, U
+
+
+def films(n_max, sizes=(64, 65, 128, 129, 256, 257, 512, 513, 1024, 1025), max_cycles=300):
+    """Multigrid's V-cycles and time on the three films, and the default solve's."""
+    from taichi_lube.film import solve
+
+    print("| film | grid | cavity | V-cycles | multigrid [s] | default | default [s] |")
+    print("|---|---|---|---|---|---|---|", flush=True)
+    for name, make in (("cosine, JFO", _cosine), ("skirt, paper waviness", _skirt), ("journal, feed groove", _journal)):
+        for n in sizes:
+            if n > n_max:
+                continue
+            if name.startswith("journal") and n % 2:       # the journal's n is round it (periodic): even
+                continue
+            pb, h, U = make(n)
+            solve(pb, h, U, tol=1e-8, solver="multigrid", max_iter=2, raise_on_failure=False)   # compiles
+            t0 = time.perf_counter()
+            mg = solve(pb, h, U, tol=1e-8, solver="multigrid", max_iter=max_cycles, raise_on_failure=False)
+            t_mg = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            de = solve(pb, h, U, tol=1e-8, raise_on_failure=False)
+            t_de = time.perf_counter() - t0
+            cyc = f"{mg.iterations}" if mg.converged else f">{max_cycles} (res {mg.residual:.0e})"
+            print(f"| {name} | {h.shape[0]}x{h.shape[1]} | {float((mg.g < 1).mean()):.0%} | {cyc} | {t_mg:.2f} | "
+                  f"{de.solver} | {t_de:.2f} |", flush=True)
 
 
 def face_rules(sizes=(16, 32, 64, 128, 256), eps=0.8):

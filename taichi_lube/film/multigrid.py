@@ -14,19 +14,31 @@ terms by injection), and the coarse problem carries the FAS source
 
 so the coarse solution is the injected fine one exactly when the fine residual vanishes.
 
-- JFO: the coarse problems keep the cavitation model, so the coarse grids move the free
-  boundary too; the correction acts on p where the fine film is full and on g where it is
-  cavitated (``kernels.fas_correct``). After each V-cycle one Gauss-Seidel sweep in the order
-  of the Couette flow (``kernels.reynolds_sweep_downstream``) carries the fill fraction across
-  a cavitated zone, which red-black sweeps move two nodes at a time (25 V-cycles at 256x257
-  without it, 11 with it).
-- Projected (Swift-Stieber): the coarse problems are linear, on the nodes whose fine node is
-  in full film (``mask``; a truncated multigrid), and correct p there only: with the obstacle
-  on the coarse grids the FAS cycles alternated between two states.
+- JFO: while the free boundary moves, the coarse problems keep the cavitation model, so the
+  coarse grids move it too; the correction acts on p where the fine film is full and on g where
+  it is cavitated (``kernels.fas_correct``). Once a V-cycle leaves every node on its side
+  (``_keeps_model``), the cycles are truncated: the coarse problems are linear on the full-film
+  nodes, with the cavity held, and their conductances beside a held node scaled so that their
+  Dirichlet boundary lies where the fine one's does (``_place_boundaries``, Shortley-Weller).
+  Then they converge at the linear film's rate, 0.03 a cycle, on any grid; the coarse
+  problems' own free boundaries sat up to a coarse cell off the fine one's, which cost more
+  cycles on every level added (a cosine film with 45% cavity: 9, 17 and 35 V-cycles at 256,
+  512 and 1024 a side; 5, 8 and 9 now). Where the cavity feeds a full film downstream (a
+  reformation), holding it leaves the coupling to the smoother, and a truncated cycle slower
+  than ``TRUNCATED_RATE`` turns the solve back to the model's own coarse problems. After each
+  V-cycle one Gauss-Seidel sweep in the order of the Couette flow
+  (``kernels.reynolds_sweep_downstream``) carries the fill fraction across a cavitated zone,
+  which red-black sweeps move two nodes at a time.
+- Projected (Swift-Stieber): always truncated, the boundaries placed (with the obstacle on the
+  coarse grids the FAS cycles alternated between two states).
 - Linear (full and half-Sommerfeld): plain FAS, the same as the correction scheme.
+- Fixed nodes (a feed groove, a relief) are held on every level, their boundaries placed once
+  per solve (``hierarchy``): a fixed region whose edge falls between coarse nodes otherwise
+  stalls the cycles (rate 0.61 at 513 a side with the edge one node off the coarse nodes).
 
 A cold start begins by full multigrid (FMG): the coarsest level solved, then each finer one
-started from the coarser one's solution, with one V-cycle there.
+started from the coarser one's solution, with one V-cycle there. A warm start takes its free
+boundary as settled, and its first V-cycle is truncated.
 
 Coarsening: a periodic axis with an even node count, a bounded axis with an odd one
 (n = 2^k + 1 keeps coarsening); the axis with the finer spacing is coarsened first
