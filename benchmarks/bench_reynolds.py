@@ -106,11 +106,12 @@ def main(argv=None):
     ap.add_argument("--faces", action="store_true", help="only the face rules' accuracy on a journal")
     ap.add_argument("--films", action="store_true", help="only the multigrid target's three films")
     ap.add_argument("--films-max", type=int, default=1025, help="largest n of --films")
+    ap.add_argument("--films-only", default="cosine,skirt,journal", help="which of --films' films")
     args = ap.parse_args(argv)
     if args.faces:
         return face_rules()
     if args.films:
-        return films(args.films_max)
+        return films(args.films_max, args.films_only.split(","))
     grids = [int(g) for g in args.grids.split(",")]
     cfg = runtime.ensure_init()
     bw = bandwidth_gbs()
@@ -167,13 +168,17 @@ def _journal(n):
     return pb, h, U
 
 
-def films(n_max, sizes=(64, 65, 128, 129, 256, 257, 512, 513, 1024, 1025), max_cycles=300):
-    """Multigrid's V-cycles and time on the three films, and the default solve's."""
+def films(n_max, which=("cosine", "skirt", "journal"), sizes=(64, 65, 128, 129, 256, 257, 512, 513, 1024, 1025),
+          max_cycles=300):
+    """Multigrid's V-cycles and time on the three films (``which``), and the default solve's."""
     from taichi_lube.film import solve
 
     print("| film | grid | cavity | V-cycles | multigrid [s] | default | default [s] |")
     print("|---|---|---|---|---|---|---|", flush=True)
-    for name, make in (("cosine, JFO", _cosine), ("skirt, paper waviness", _skirt), ("journal, feed groove", _journal)):
+    for key, name, make in (("cosine", "cosine, JFO", _cosine), ("skirt", "skirt, paper waviness", _skirt),
+                            ("journal", "journal, feed groove", _journal)):
+        if key not in which:
+            continue
         for n in sizes:
             if n > n_max:
                 continue
