@@ -303,8 +303,8 @@ def _roughness(L: Level) -> float:
 
 def _fixed_runs(fixed, periodic):
     """Per node of the finest grid along axis 0 of ``fixed``: the index of the nearest fixed
-    node at or after it (``after``; n, or beyond on a periodic axis, where none) and at or
-    before it (``before``; -1 where none), a periodic axis unrolled over two periods."""
+    node at or after it (``after``; past the end where none) and at or
+    before it (``before``; below 0 where none), a periodic axis unrolled over two periods."""
     n = fixed.shape[0]
     f = np.concatenate([fixed, fixed]) if periodic else fixed
     idx = np.arange(f.shape[0])[:, None]
@@ -330,7 +330,6 @@ def _boundary_scales(fixed0, a0: Axis, b0: Axis, fixed_c, ac: Axis, bc: Axis, ru
     out = np.ones((nc + 1, mc))
     rows = np.clip(np.rint(np.arange(mc) * bc.d / b0.d).astype(np.int64), 0, fixed0.shape[1] - 1)
     I = np.arange(nc)
-    J = np.arange(mc)
     nxt = (I + 1) % nc if ac.periodic else np.minimum(I + 1, nc - 1)
     held, held_next = fixed_c != 0, fixed_c[nxt] != 0
     last = nc if ac.periodic else nc - 1             # the faces between nodes: 1..nc-1 (or 0..nc)
