@@ -353,8 +353,7 @@ def _boundary_scales(fixed0, a0: Axis, b0: Axis, fixed_c, ac: Axis, bc: Axis, ru
             lastf = before[np.clip(stop, 0, before.shape[0] - 1), rows[jj]]
             delta = x_hi - lastf * h
         ok = (delta > 0.0) & (delta < H * (1.0 - 1e-9))
-        face = (ii + 1) % (nc + 1) if not ac.periodic else (ii + 1)
-        out[face[ok], jj[ok]] = H / delta[ok]
+        out[ii[ok] + 1, jj[ok]] = H / delta[ok]     # the face between nodes I and I + 1
     if ac.periodic:
         out[0] = out[nc]
     return out
