@@ -206,7 +206,8 @@ def test_the_serial_solve_finds_the_residual_scale_of_the_host_stencil(bc, U, st
     d = problem.discretise(h, U, tr)
     p, g = _start(d, (nx, ny), 1e5 * rng.random((nx, ny)), rng.random((nx, ny)))
     out = kernels.reynolds_solve_serial(film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.5,
-                                        0.0, 1e-8, FT.GROSS_FLOOR, 0, kernels.Serial(8, True))
+                                        0.0, 1e-8, FT.GROSS_FLOOR, 0, kernels.Serial(8), np.zeros((nx * ny, 11)),
+                                        np.zeros((nx * ny, 6), np.int32))
     assert out[0] == 0.0                            # no sweep: the scale of the start's problem
     assert abs(out[3] - d.scale) <= 1e-12 * d.scale
     st = d.stencil

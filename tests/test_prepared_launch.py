@@ -22,14 +22,20 @@ def _film(nx=21, ny=11, seed=5, cavitation="jfo"):
     return problem.discretise(h, (5.0, 0.0), None)
 
 
+def _listed(d):
+    """The serial solve's arrays for the nodes' terms."""
+    n = d.fixed.size
+    return np.zeros((n, 11)), np.zeros((n, 6), np.int32)
+
+
 def _run(call, d, sequence):
     """The kernel's results over a sequence of (omega, tol_rel, max_sweeps) on one pack, from
     p = 0, g = 1, and the state it leaves."""
     p, g = np.zeros(d.fixed.shape), np.ones(d.fixed.shape)
-    pack = film_pack(d, p, g)
+    pack, listed = film_pack(d, p, g), _listed(d)
     edges = (int(d.x.periodic), int(d.y.periodic), d.mode)
     out = [tuple(float(v) for v in call(pack, *edges, w, 0.0, tol, T.GROSS_FLOOR, n,
-                                        kernels.Serial(T.CHECK_EVERY, True)))
+                                        kernels.Serial(T.CHECK_EVERY), *listed))
            for w, tol, n in sequence]
     return out, p.copy(), g.copy()
 
@@ -57,9 +63,9 @@ def test_new_arrays_or_templates_are_recorded_afresh():
     # a template argument that differs (the check interval) is another kernel instance
     d = _film(seed=1)
     p, g = np.zeros(d.fixed.shape), np.ones(d.fixed.shape)
-    pack, edges = film_pack(d, p, g), (0, 0, d.mode)
-    a = prepared(pack, *edges, 1.7, 0.0, 1e-14, T.GROSS_FLOOR, 9, kernels.Serial(8, True))
-    b = prepared(pack, *edges, 1.7, 0.0, 1e-14, T.GROSS_FLOOR, 9, kernels.Serial(3, True))
+    pack, edges, listed = film_pack(d, p, g), (0, 0, d.mode), _listed(d)
+    a = prepared(pack, *edges, 1.7, 0.0, 1e-14, T.GROSS_FLOOR, 9, kernels.Serial(8), *listed)
+    b = prepared(pack, *edges, 1.7, 0.0, 1e-14, T.GROSS_FLOOR, 9, kernels.Serial(3), *listed)
     assert (a[0], b[0]) == (16.0, 9.0)          # 9 sweeps asked: whole checks of 8, and of 3
 
 

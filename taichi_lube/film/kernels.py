@@ -23,10 +23,9 @@ import taichi as ti  # noqa: E402
 
 class Serial(NamedTuple):
     """How ``reynolds_solve_serial`` runs (compiled in): a residual check every ``check_every``
-    sweeps; ``streamed``: the streamed sweep (needs a consistent colouring)."""
+    sweeps."""
 
     check_every: int
-    streamed: bool
 
 
 class Sweeps(NamedTuple):
@@ -42,6 +41,13 @@ class Sweeps(NamedTuple):
 @ti.func
 def _update(F: ti.template(), i, j, px, py, mode, omega):
     R0, aP, bP = _node_terms(F, i, j, px, py, True, STATE)
+    _relax(F, i, j, R0, aP, bP, mode, omega)
+
+
+@ti.func
+def _relax(F: ti.template(), i, j, R0, aP, bP, mode, omega):
+    """Node (i, j) moved toward its local solution from its terms (R0, aP, bP): over-relaxed in
+    the full film, set where it cavitates or is held at p_cav."""
     p_loc, g_loc = _local_solution(R0, aP, bP, F.p[i, j], F.g[i, j], mode, F.p_cav)
     if mode == MODE_LINEAR:
         F.p[i, j] = F.p[i, j] + omega * (p_loc - F.p[i, j])
@@ -178,6 +184,12 @@ def _residual_at(F: ti.template(), i, j, px, py, mode):
     R(p, g) where the local complementarity solution is interior and measures the violation
     otherwise (|R| itself under the linear model)."""
     R0, aP, bP = _node_terms(F, i, j, px, py, True, STATE)
+    return _residual_of(F, i, j, R0, aP, bP, mode)
+
+
+@ti.func
+def _residual_of(F: ti.template(), i, j, R0, aP, bP, mode):
+    """``_residual_at`` from the node's terms (R0, aP, bP)."""
     r = 0.0
     if mode == MODE_LINEAR:
         r = ti.abs(R0 - aP * F.p[i, j] - bP * F.g[i, j])
@@ -245,16 +257,19 @@ def _scale(F: ti.template(), px, py, gross_floor):
 @ti.kernel
 def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
                           tol_abs: ti.f64, tol_rel: ti.f64, gross_floor: ti.f64, max_sweeps: ti.i32,
-                          serial: ti.template()) -> ti.types.vector(4, ti.f64):
+                          serial: ti.template(), S: F64_2D, nb: I32_2D) -> ti.types.vector(4, ti.f64):
     """A whole solve in one launch, single-threaded: for small grids, where launch costs
-    dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``.
-    The edges (``px``, ``py``) and the cavitation model (``mode``) are compiled in (one kernel
-    per combination), which takes their branches out of the node update: 13 to 60% more node
-    updates per second on this CPU. It stops where max |residual| [m/s] <= ``tol_abs`` or,
-    with ``tol_rel`` > 0, ``tol_rel`` times the residual's scale, which it then finds itself
-    (``_scale``: the engine cycle's solves need no host stencil to be assembled for it), or
-    after ``max_sweeps`` (checked every ``serial.check_every``); scalars, not a struct, which
-    would cost a tenth of a 19x11 solve to build and pass.
+    dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``, on the
+    node terms of the host stencil (``_stencil_terms``), laid out once per launch for the free
+    nodes alone, red then black, in ``S`` (nx ny, 11) with each node's neighbours (ie, iw, jn, js)
+    and itself (i, j) in ``nb`` (nx ny, 6): a sweep then reads each node's terms instead of
+    forming them from its faces, and skips the fixed nodes (a third of the cycle's), 2.6 times
+    fewer operations a node. The edges (``px``, ``py``) and the cavitation model (``mode``) are
+    compiled in. It stops where max |residual| [m/s] <= ``tol_abs`` or, with ``tol_rel`` > 0,
+    ``tol_rel`` times the residual's scale, which it then finds itself (``_scale``: the engine
+    cycle's solves need no host stencil to be assembled for it), or after ``max_sweeps``
+    (checked every ``serial.check_every``); scalars, not a struct, which would cost a tenth of a
+    19x11 solve to build and pass.
 
     Returns (sweeps done, max |residual| [m/s], non-finite count, the scale [m/s], 1 without
     ``tol_rel``).
@@ -266,6 +281,27 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
     if tol_rel > 0.0:
         scale = _scale(F, px, py, gross_floor)
         tol = ti.max(tol_abs, tol_rel * scale)
+    n = 0
+    ti.loop_config(serialize=True)
+    for colour in range(2):
+        for i in range(nx):
+            for jj in range((ny + 1) // 2):
+                j = 2 * jj + (i + colour) % 2
+                if j < ny and F.fixed[i, j] == 0:
+                    iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
+                    v = _stencil_terms(F.kx[i, j], F.kx[i + 1, j], F.ky[i, j], F.ky[i, j + 1], F.hx[i + 1, j],
+                                       F.hx[i, j], F.hy[i, j + 1], F.hy[i, j], F.sq[i, j], F.s0[i, j], inv_wx, inv_wy,
+                                       F.inv_dx, F.inv_dy, px == 1 or i < nx - 1, px == 1 or i > 0,
+                                       py == 1 or j < ny - 1, py == 1 or j > 0, F.g_in)
+                    for q in ti.static(range(11)):
+                        S[n, q] = v[q]
+                    nb[n, 0] = ie
+                    nb[n, 1] = iw
+                    nb[n, 2] = jn
+                    nb[n, 3] = js
+                    nb[n, 4] = i
+                    nb[n, 5] = j
+                    n += 1
     it = 0
     rmax = 1e300
     nbad = 0.0
@@ -273,19 +309,36 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
     while first == 1 or (rmax > tol and nbad == 0.0 and it < max_sweeps):
         if first == 0:
             for _s in range(serial.check_every):
-                if ti.static(serial.streamed):
-                    _streamed(F, 1, px, py, mode, omega)
-                else:
-                    for colour in range(2):
-                        for i in range(nx):
-                            for jj in range((ny + 1) // 2):
-                                j = 2 * jj + (i + colour) % 2
-                                if j < ny and F.fixed[i, j] == 0:
-                                    _update(F, i, j, px, py, mode, omega)
+                for k in range(n):
+                    R0, aP, bP = _listed_terms(F, S, nb, k)
+                    _relax(F, nb[k, 4], nb[k, 5], R0, aP, bP, mode, omega)
             it += serial.check_every
         first = 0
-        rmax, nbad = _residual_max(F, px, py, mode)
+        rmax = 0.0
+        nbad = 0.0
+        for k in range(n):
+            R0, aP, bP = _listed_terms(F, S, nb, k)
+            r = _residual_of(F, nb[k, 4], nb[k, 5], R0, aP, bP, mode)
+            if r == r and r < 1e300:
+                rmax = ti.max(rmax, r)
+            else:
+                nbad += 1.0
     return ti.Vector([ti.cast(it, ti.f64), rmax, nbad, scale])
+
+
+@ti.func
+def _listed_terms(F: ti.template(), S: ti.template(), nb: ti.template(), k):
+    """(R0, aP, bP) of the k-th listed node of ``reynolds_solve_serial`` from its stencil: the host
+    balance's R0 = sum aX p_X - sum cX g_X + rc (``discretisation.balance``)."""
+    ie = nb[k, 0]
+    iw = nb[k, 1]
+    jn = nb[k, 2]
+    js = nb[k, 3]
+    i = nb[k, 4]
+    j = nb[k, 5]
+    R0 = (S[k, 0] * F.p[ie, j] + S[k, 1] * F.p[iw, j] + S[k, 2] * F.p[i, jn] + S[k, 3] * F.p[i, js]
+          - S[k, 5] * F.g[ie, j] - S[k, 6] * F.g[iw, j] - S[k, 7] * F.g[i, jn] - S[k, 8] * F.g[i, js] + S[k, 10])
+    return R0, S[k, 4], S[k, 9]
 
 
 # --------------------------------------------------------------------------- multigrid
@@ -629,36 +682,45 @@ _AE, _AW, _AN, _AS, _AP, _CE, _CW, _CN, _CS, _BP, _RC = range(6, 17)
 
 
 @ti.func
-def _couette_into(S: ti.template(), i, j, kind, f, g_in, lo_side: ti.template(), axis: ti.template()):
-    """One face's Couette term (``couette_face_ti``) into the stencil: f times the carried g,
-    the node's own (bP -= f), the neighbour's (its c = -f) or g_in (rc += f g_in)."""
-    if kind == OUTFLOW:
-        S[_BP, i, j] -= f
-    elif kind == INFLOW:
-        if ti.static(axis == 0 and lo_side):
-            S[_CW, i, j] = -f
-        elif ti.static(axis == 0):
-            S[_CE, i, j] = -f
-        elif ti.static(lo_side):
-            S[_CS, i, j] = -f
+def _stencil_terms(kw, ke, ks, kn, he, hw, hn, hs, sq, s0, inv_wx, inv_wy, inv_dx, inv_dy, in_e, in_w, in_n, in_s,
+                   g_in):
+    """One node's stencil, in ``STENCIL_TERMS``' order (aE, aW, aN, aS, aP, cE, cW, cN, cS, bP,
+    rc), from its faces' conductances k and Couette coefficients h (E, W: the high and low x
+    faces; N, S: y), its control-volume widths (``node_cell_ti``) and whether each face has a
+    neighbour (``in_``): aX = inv_w/d k, aP their sum as ``node_terms_ti`` forms it, and each
+    face's Couette term (``couette_face_ti``), f times the carried g: the node's own (bP -= f),
+    the neighbour's (its c = -f) or g_in (rc += f g_in)."""
+    sx = inv_wx * inv_dx
+    sy = inv_wy * inv_dy
+    bP = sq
+    rc = s0
+    c = ti.Vector([0.0, 0.0, 0.0, 0.0])
+    h = (he, hw, hn, hs)
+    inner = (in_e, in_w, in_n, in_s)
+    for q in ti.static(range(4)):
+        kind, f = couette_face_ti(h[q], q % 2 == 0, inner[q], inv_wx if q < 2 else inv_wy)
+        if kind == OUTFLOW:
+            bP -= f
+        elif kind == INFLOW:
+            c[q] = -f
         else:
-            S[_CN, i, j] = -f
-    else:
-        S[_RC, i, j] += f * g_in
+            rc += f * g_in
+    return ti.Vector([sx * ke, sx * kw, sy * kn, sy * ks, sx * (ke + kw) + sy * (kn + ks), c[0], c[1], c[2], c[3],
+                      bP, rc])
 
 
 @ti.kernel
 def fill_stencil(A: F64_3D, nb: I32_2D, px: ti.i32, py: ti.i32, inv_dx: ti.f64, inv_dy: ti.f64, g_in: ti.f64,
                  serial: ti.template()):
-    """Every node's terms of the balance from ``axis_neighbours_ti`` and ``couette_face_ti``
-    (the sweeps' definition, as ``node_cell_ti`` and ``node_terms_ti`` form them): aX = inv_w/d
-    k_face, aP their sum as the sweeps form it, the Couette coefficients cX of the neighbours'
-    g, bP and rc (module docstring of ``discretisation.py``); the neighbours iw, ie, js, jn into
-    the rows of nb. ``A`` (17, nx+1, ny+1) holds the coefficients (``STENCIL_INPUTS``, each in
-    its own shape from the corner) and receives the stencil (``STENCIL_TERMS``, (nx, ny) each):
-    one array rather than seventeen, since a launch costs about 20 us per array and this one is
-    made at every solve. ``serial``: one thread (a small grid, where waking the threads costs
-    more than the loop; ``workspace.Workspace.serial``)."""
+    """Every node's terms of the balance (``_stencil_terms``: the sweeps' definition, as
+    ``node_cell_ti`` and ``node_terms_ti`` form it): the coefficients aX of the neighbours' p, aP,
+    the Couette coefficients cX of the neighbours' g, bP and rc (module docstring of
+    ``discretisation.py``); the neighbours iw, ie, js, jn into the rows of nb. ``A`` (17, nx+1,
+    ny+1) holds the coefficients (``STENCIL_INPUTS``, each in its own shape from the corner) and
+    receives the stencil (``STENCIL_TERMS``, (nx, ny) each): one array rather than seventeen,
+    since a launch costs about 20 us per array and this one is made at every solve. ``serial``:
+    one thread (a small grid, where waking the threads costs more than the loop;
+    ``workspace.Workspace.serial``)."""
     nx, ny = A.shape[1] - 1, A.shape[2] - 1
     ti.loop_config(serialize=serial)
     for i, j in ti.ndrange(nx, ny):
@@ -670,28 +732,12 @@ def fill_stencil(A: F64_3D, nb: I32_2D, px: ti.i32, py: ti.i32, inv_dx: ti.f64, 
         if i == 0:
             nb[2, j] = nb_s
             nb[3, j] = nb_n
-        kw, ke, ks, kn = A[_KX, i, j], A[_KX, i + 1, j], A[_KY, i, j], A[_KY, i, j + 1]
-        sx = inv_wx * inv_dx
-        sy = inv_wy * inv_dy
-        A[_AW, i, j] = sx * kw
-        A[_AE, i, j] = sx * ke
-        A[_AS, i, j] = sy * ks
-        A[_AN, i, j] = sy * kn
-        A[_AP, i, j] = sx * (ke + kw) + sy * (kn + ks)
-        A[_BP, i, j] = A[_SQ, i, j]
-        A[_RC, i, j] = A[_S0, i, j]
-        A[_CE, i, j] = 0.0
-        A[_CW, i, j] = 0.0
-        A[_CN, i, j] = 0.0
-        A[_CS, i, j] = 0.0
-        kind, f = couette_face_ti(A[_HX, i + 1, j], True, px == 1 or i < nx - 1, inv_wx)
-        _couette_into(A, i, j, kind, f, g_in, False, 0)
-        kind, f = couette_face_ti(A[_HX, i, j], False, px == 1 or i > 0, inv_wx)
-        _couette_into(A, i, j, kind, f, g_in, True, 0)
-        kind, f = couette_face_ti(A[_HY, i, j + 1], True, py == 1 or j < ny - 1, inv_wy)
-        _couette_into(A, i, j, kind, f, g_in, False, 1)
-        kind, f = couette_face_ti(A[_HY, i, j], False, py == 1 or j > 0, inv_wy)
-        _couette_into(A, i, j, kind, f, g_in, True, 1)
+        v = _stencil_terms(A[_KX, i, j], A[_KX, i + 1, j], A[_KY, i, j], A[_KY, i, j + 1], A[_HX, i + 1, j],
+                           A[_HX, i, j], A[_HY, i, j + 1], A[_HY, i, j], A[_SQ, i, j], A[_S0, i, j], inv_wx, inv_wy,
+                           inv_dx, inv_dy, px == 1 or i < nx - 1, px == 1 or i > 0, py == 1 or j < ny - 1,
+                           py == 1 or j > 0, g_in)
+        for q in ti.static(range(11)):
+            A[_AE + q, i, j] = v[q]
 
 
 @ti.func

@@ -329,7 +329,7 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
     edges = (int(d.x.periodic), int(d.y.periodic), d.mode)
     leftover = (d.x.periodic and nx % 2 == 1) or (d.y.periodic and ny % 2 == 1)
     if cfg.arch == "cpu" and nx * ny <= T.SERIAL_MAX_NODES:
-        it, res, nbad = _serial(film, edges, d, tol, max_iter, omega, stall, leftover,
+        it, res, nbad = _serial(film, edges, d, tol, max_iter, omega, stall, ws.listed(),
                                 ws.prepared(kernels.reynolds_solve_serial))
     else:
         it, res, nbad = _parallel(film, edges, d, tol, max_iter, omega, stall, leftover, cfg.arch == "cpu")
@@ -338,18 +338,19 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
     return p_out, g_out, it, res, float(it)
 
 
-def _serial(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftover, launch=None):
+def _serial(film, edges, d: Discretisation, tol, max_iter, omega, stall, listed, launch=None):
     """The whole solve in single-threaded launches: (sweeps, relative residual, non-finite count).
-    ``launch``: ``kernels.reynolds_solve_serial`` as the workspace's prepared launch (None:
-    Taichi's own call)."""
+    ``listed``: the kernel's arrays for the nodes' terms (``Workspace.listed``); ``launch``:
+    ``kernels.reynolds_solve_serial`` as the workspace's prepared launch (None: Taichi's own
+    call)."""
     launch = launch or kernels.reynolds_solve_serial
     it, prev = 0, np.inf
     chunk = int(max_iter) if not stall else T.STALL_SWEEPS
-    serial = kernels.Serial(T.CHECK_EVERY, not leftover)
+    serial = kernels.Serial(T.CHECK_EVERY)
     while True:
         # a relaunch continues the same red-black sequence (chunks are whole checks)
         n, r, nbad, scale = launch(film, *edges, omega, 0.0, tol, T.GROSS_FLOOR, min(chunk, int(max_iter) - it),
-                                   serial)
+                                   serial, *listed)
         it, res, nbad = it + int(n), r / scale, int(nbad)
         if res <= tol or nbad or it >= max_iter or res > T.STALL_RATIO * prev:
             return it, res, nbad

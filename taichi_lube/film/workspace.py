@@ -67,6 +67,16 @@ class Workspace:
         """The multigrid levels, per ``device`` flag (``multigrid.solve_multigrid``)."""
         self._packs = {}
         self._launches = {}
+        self._listed = None
+
+    def listed(self):
+        """The serial solve's arrays for the free nodes' terms and neighbours
+        (``kernels.reynolds_solve_serial``), made on first use: host arrays, as that solve runs
+        on the CPU alone."""
+        if self._listed is None:
+            n = self.host["p"].size
+            self._listed = (np.zeros((n, 11)), np.zeros((n, 6), np.int32))
+        return self._listed
 
     def prepared(self, kernel):
         """``kernel`` as a :class:`~taichi_lube.runtime.PreparedLaunch` of this workspace:
