@@ -57,8 +57,9 @@ def _fe_scale(case, nt_fe, ny_fe):
             / fe_mesh_nodes(73, 41, 70e-3, ref["layers"], ref["liner_extension"]))
 
 
-STEP_SECONDS = {"rigid": 3.7e-3, "elastic": 35e-3}
-"""Time per crank step at 777 nodes (README's cycle benchmarks), growing as N^STEP_EXPONENT."""
+STEP_SECONDS = {"rigid": 3.7e-3, "elastic": 17e-3}
+"""Time per crank step at 777 nodes (docs/performance.md, the engine cycle: the default case's
+4 cycles in 43 to 48 s), growing as N^STEP_EXPONENT."""
 STEP_EXPONENT = 1.2
 CYCLES = 4
 """Cycles a run takes to become periodic (the default case's)."""
