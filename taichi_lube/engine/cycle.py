@@ -254,6 +254,8 @@ class Simulation:
         # the setup's parts a user reads most
         self.grid, self.piston, self.kin, self.elastic = su.grid, su.piston, su.kin, su.elasticity
         self.c, self.dt, self.step_deg, self.n_steps = su.clearance, su.dt, su.step_deg, su.n_steps
+        # the imposed motion and gas load repeat every cycle: each step's, once per analysis
+        self.cranks = tuple(su.crank(n * su.step_deg) for n in range(1, su.n_steps + 1))
         self.E, self.mu_p, self.rpm = su.E, su.mu_p, case.operating.rpm
         self.start = None           # the coarse-grid start of the last run (start_state)
         self.final_state = None     # the state after the last run's last step
@@ -354,7 +356,7 @@ class Simulation:
         where a step fails."""
         scheme = self.setup.scheme
         for n in range(1, self.n_steps + 1):
-            crank = self.crank(n * self.step_deg)
+            crank = self.cranks[n - 1]
             try:
                 out = self.stepper.step(crank, state, warm)
                 at = state

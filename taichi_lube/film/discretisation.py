@@ -82,22 +82,29 @@ class Discretisation:
 # --------------------------------------------------------------------------- the host side
 
 def faces(k, hc, u, axis, periodic):
-    """Face conductance and Couette coefficient along ``axis`` (length n+1 on that axis)."""
-    if axis != 0:
-        # the same along axis 0 of the swapped views (no moveaxis: every solve comes here twice)
-        kf, hf = faces(k.swapaxes(0, axis), hc.swapaxes(0, axis), u, 0, periodic)
-        return np.ascontiguousarray(kf.swapaxes(0, axis)), np.ascontiguousarray(hf.swapaxes(0, axis))
-    n = k.shape[0]
-    kf = np.zeros((n + 1,) + k.shape[1:])
-    hf = np.zeros_like(kf)
-    kf[1:n] = 0.5 * (k[:-1] + k[1:])
-    hf[1:n] = 0.25 * u * (hc[:-1] + hc[1:])
+    """Face conductance and Couette coefficient along ``axis`` (length n+1 on that axis), written
+    on an index along ``axis`` (``at``) so both axes fill C-ordered arrays in place (every
+    solve comes here twice)."""
+    n = k.shape[axis]
+    shape = list(k.shape)
+    shape[axis] = n + 1
+    kf = np.zeros(shape)
+    hf = np.zeros(shape)
+
+    def at(i):
+        ix = [slice(None)] * k.ndim
+        ix[axis] = i
+        return tuple(ix)
+
+    lo, hi = at(slice(None, -1)), at(slice(1, None))
+    kf[at(slice(1, n))] = 0.5 * (k[lo] + k[hi])
+    hf[at(slice(1, n))] = 0.25 * u * (hc[lo] + hc[hi])
     if periodic:
-        kf[0] = kf[n] = 0.5 * (k[-1] + k[0])
-        hf[0] = hf[n] = 0.25 * u * (hc[-1] + hc[0])
+        kf[at(0)] = kf[at(n)] = 0.5 * (k[at(-1)] + k[at(0)])
+        hf[at(0)] = hf[at(n)] = 0.25 * u * (hc[at(-1)] + hc[at(0)])
     else:
-        hf[0] = 0.5 * u * hc[0]
-        hf[n] = 0.5 * u * hc[-1]
+        hf[at(0)] = 0.5 * u * hc[at(0)]
+        hf[at(n)] = 0.5 * u * hc[at(-1)]
     return kf, hf
 
 

@@ -29,12 +29,15 @@ def grid_shape(shape, name="shape"):
 
 def as_float_array(name, value, shape=None):
     """``value`` as a float64 array, real, finite, of ``shape`` when given."""
-    if np.iscomplexobj(value):
-        raise ValueError(f"{name}: expected real numbers, got a complex array")
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected an array of numbers, got {type(value).__name__}") from None
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        arr = value             # the solvers' own arrays: a repeated solve's fast path
+    else:
+        if np.iscomplexobj(value):
+            raise ValueError(f"{name}: expected real numbers, got a complex array")
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: expected an array of numbers, got {type(value).__name__}") from None
     if shape is not None and arr.shape != shape:
         raise ValueError(f"{name}: expected shape {shape} (the shape of h), got {arr.shape}")
     if not np.isfinite(arr).all():
