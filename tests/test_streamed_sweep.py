@@ -35,6 +35,21 @@ def _args(d, p, g):
     return (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode)
 
 
+def _two_pass(bc, cavitation, nx, ny, sweeps):
+    """A case (sizes evened where a periodic axis needs a consistent colouring), its start and
+    the two-pass sweep's iterates after ``sweeps`` sweeps, which must have moved it."""
+    if bc == "periodic-both" and ny % 2:
+        ny += 1
+    if bc != "bounded" and nx % 2:
+        nx += 1
+    d, p0, g0 = _case(bc, cavitation, nx, ny)
+    ref_p, ref_g = p0.copy(), g0.copy()
+    for _ in range(sweeps):
+        kernels.reynolds_sweep(*_args(d, ref_p, ref_g), 1.7)
+    assert not np.array_equal(ref_p, p0)
+    return d, p0, g0, ref_p, ref_g
+
+
 @pytest.fixture(autouse=True)
 def _taichi():
     if runtime.ensure_init().arch != "cpu":
@@ -45,15 +60,8 @@ def _taichi():
 @pytest.mark.parametrize("bc", list(BCS))
 @pytest.mark.parametrize("nx, ny", [(18, 12), (7, 9), (40, 5)])
 def test_streamed_sweep_gives_the_two_pass_iterates(bc, cavitation, nx, ny):
-    if bc == "periodic-both" and ny % 2:
-        ny += 1
-    if bc != "bounded" and nx % 2:
-        nx += 1
-    d, p0, g0 = _case(bc, cavitation, nx, ny)
-    ref_p, ref_g = p0.copy(), g0.copy()
-    for _ in range(5):
-        kernels.reynolds_sweep(*_args(d, ref_p, ref_g), 1.7)
-    assert not np.array_equal(ref_p, p0)
+    d, p0, g0, ref_p, ref_g = _two_pass(bc, cavitation, nx, ny, 5)
+    nx = d.fixed.shape[0]
     for chunks in sorted({1, 2, 3, nx // 2, nx}):
         p, g = p0.copy(), g0.copy()
         for _ in range(5):
@@ -81,23 +89,15 @@ def test_serial_solve_on_its_listed_terms_gives_the_two_pass_iterates(bc, cavita
     """``reynolds_solve_serial`` sweeps the free nodes from their terms laid out once per launch
     (the host stencil's form of the balance, ``_stencil_terms``), the parallel sweeps form them
     from the faces at each update: the same iterates to round-off, and the same residual."""
-    if bc == "periodic-both" and ny % 2:
-        ny += 1
-    if bc != "bounded" and nx % 2:
-        nx += 1
-    d, p0, g0 = _case(bc, cavitation, nx, ny)
-    ref_p, ref_g = p0.copy(), g0.copy()
-    for _ in range(6):
-        kernels.reynolds_sweep(*_args(d, ref_p, ref_g), 1.7)
+    d, p0, g0, ref_p, ref_g = _two_pass(bc, cavitation, nx, ny, 6)
     p, g = p0.copy(), g0.copy()
-    n = nx * ny
+    n = d.fixed.size
     listed = np.full((n, 11), np.nan), np.full((n, 6), -1, np.int32)
     out = kernels.reynolds_solve_serial(*_args(d, p, g), 1.7, 0.0, 0.0, 0.0, 6, kernels.Serial(3), *listed)
     assert out[0] == 6.0
     scale = np.abs(ref_p).max()
     np.testing.assert_allclose(p, ref_p, rtol=0.0, atol=1e-12 * scale)
     np.testing.assert_allclose(g, ref_g, rtol=0.0, atol=1e-12)
-    assert not np.array_equal(ref_p, p0)
     r = kernels.reynolds_residual(*_args(d, ref_p, ref_g))
     assert abs(out[1] - r[0]) <= 1e-9 * r[0]
     assert (listed[1][:, 4] >= 0).sum() == (d.fixed == 0).sum()      # every free node listed, once
