@@ -263,8 +263,8 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
     node terms of the host stencil (``_stencil_terms``), laid out once per launch for the free
     nodes alone, red then black, in ``S`` (nx ny, 11) with each node's neighbours (ie, iw, jn, js)
     and itself (i, j) in ``nb`` (nx ny, 6): a sweep then reads each node's terms instead of
-    forming them from its faces, and skips the fixed nodes (a third of the cycle's), 2.6 times
-    fewer operations a node. The edges (``px``, ``py``) and the cavitation model (``mode``) are
+    forming them from its faces (neighbours, Couette carriers, products) at every update, and
+    skips the fixed nodes. The edges (``px``, ``py``) and the cavitation model (``mode``) are
     compiled in. It stops where max |residual| [m/s] <= ``tol_abs`` or, with ``tol_rel`` > 0,
     ``tol_rel`` times the residual's scale, which it then finds itself (``_scale``: the engine
     cycle's solves need no host stencil to be assembled for it), or after ``max_sweeps``
