@@ -528,11 +528,19 @@ def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):
 
 def _coarsest(L: Level, d, tol_abs, counts, k, top=True, keep=True):
     w = omega_for(L.x, L.y, _held(L, d, top, keep)[1])
-    n = L.x.n * L.y.n       # the serial solve's list of the level's nodes (a few dozen)
     it, _, _, _ = kernels.reynolds_solve_serial(_film(L, d, top, keep), *_edges(L, d, top, keep), w, tol_abs, 0.0, 0.0,
-                                                4 * max(L.x.n, L.y.n) + 40, kernels.Serial(T.CHECK_EVERY),
-                                                np.zeros((n, 11)), np.zeros((n, 6), np.int32))
+                                                4 * max(L.x.n, L.y.n) + 40, kernels.Serial(T.CHECK_EVERY), *_listed(L))
     counts[k] += int(it)
+
+
+def _listed(L: Level):
+    """The serial solve's arrays for the level's nodes' terms (``kernels.reynolds_solve_serial``),
+    made once and kept with the level's packs: the coarsest level is solved at every V-cycle."""
+    got = L.packs.get("listed")
+    if got is None:
+        n = L.x.n * L.y.n
+        got = L.packs["listed"] = (np.zeros((n, 11)), np.zeros((n, 6), np.int32))
+    return got
 
 
 def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow, keep=True):
