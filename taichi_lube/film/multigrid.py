@@ -55,6 +55,7 @@ import numpy as np
 
 from .. import runtime
 from . import kernels
+from . import lines
 from . import tolerances as T
 from .balance import MODE_LINEAR
 from .discretisation import Axis, omega_for
@@ -512,8 +513,16 @@ def _blocks(nodes, rows):
 
 def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):
     """n sweeps, then (``residual``) the signed residual into L.r: one launch where the
-    periodic axes have even node counts."""
+    periodic axes have even node counts. On a level with line scratch (``_line_smoothed``) the
+    n sweeps are n/2 alternating zebra line sweeps (``lines.alternating``: x-lines then y-lines,
+    each as much work as about two point sweeps)."""
     film, edges = _film(L, d, top, keep), _edges(L, d, top, keep)
+    scratch = L.packs.get("lines")
+    if scratch is not None:
+        lines.alternating(film, *edges, L.x.n, L.y.n, scratch, sweeps=max(1, n // 2))
+        if residual:
+            kernels.reynolds_residual_field(film, *edges, L.r)
+        return
     leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
     if not leftover:
         chunks, stream = _blocks(L.x.n * L.y.n, L.x.n)
@@ -524,6 +533,40 @@ def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):
         kernels.reynolds_sweep_leftover(film, *edges, omega)
     if residual:
         kernels.reynolds_residual_field(film, *edges, L.r)
+
+
+def line_smoothed(d) -> bool:
+    """Whether the film ``d`` is smoothed by lines: its nodes' anisotropy, the ratio of the x to
+    the y conductances over the spacings squared, varies over the free nodes by more than
+    ``LINE_SPREAD`` (a face that carries no flow counts as infinitely anisotropic)."""
+    ax = (d.kx[:-1, :] + d.kx[1:, :]) / d.x.d ** 2
+    ay = (d.ky[:, :-1] + d.ky[:, 1:]) / d.y.d ** 2
+    free = d.fixed == 0
+    if d.x.n < 3 or d.y.n < 3 or not free.any():
+        return False
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = (ax / ay)[free]
+    ratio = ratio[~np.isnan(ratio)]
+    if ratio.size == 0:
+        return False
+    lo, hi = float(ratio.min()), float(ratio.max())
+    return not (lo > 0.0 and hi < np.inf and hi <= T.LINE_SPREAD * lo)
+
+
+def _line_smoothed(levels, on: bool, device: bool):
+    """Give each level its line sweeps' scratch (``lines.scratch``), or take it away."""
+    import taichi as ti
+
+    for L in levels:
+        if not on:
+            L.packs.pop("lines", None)
+        elif "lines" not in L.packs:
+            a = lines.scratch(L.x.n, L.y.n)
+            if device:
+                t = ti.ndarray(ti.f64, shape=a.shape)
+                t.from_numpy(a)
+                a = t
+            L.packs["lines"] = a
 
 
 def _coarsest(L: Level, d, tol_abs, counts, k, top=True, keep=True):
@@ -675,6 +718,7 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
         levels = kept
     else:
         levels = [_reload(K, L) for K, L in zip(kept, built)]
+    _line_smoothed(levels, line_smoothed(d), device)
     counts = [0] * len(levels)
     fine = levels[0]
 

@@ -44,6 +44,14 @@ ANISOTROPY = 1.5
 NU_PRE = 2
 NU_POST = 2
 """Smoothing sweeps before and after each coarse-grid correction: V(2,2)."""
+LINE_SPREAD = 100.0
+"""Where the ratio of a node's x to y conductances (each over its spacing squared) varies over
+the film's free nodes by more than this factor, the multigrid smooths by lines (``lines.py``):
+a uniform anisotropy (a grid's aspect) is semi-coarsening's, a local one (the waviness factor
+phi_y falling to 0 where h nears Omega) leaves a point smoother's V-cycles growing with the
+grid (80, 141 and 273 at 65, 129 and 257 a side on the skirt's film; 8, 6 and 8 by lines). On
+an isotropic film lines cost more than they save (the journal: 12 against 14 V-cycles at 256
+a side, in twice the time)."""
 OD_ROUGHNESS = 4.0
 """Where neighbouring face conductances differ more than this factor on a level (a step or a
 pocket in the film), its corrections are interpolated by the fine operator
