@@ -698,7 +698,7 @@ def _reload(K: Level, L: Level) -> Level:
 
 
 def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True, stall=False, store=None):
-    """V(2,2) cycles until the relative residual of the finest level is <= ``tol``.
+    """V(NU_PRE, NU_POST) cycles until the relative residual of the finest level is <= ``tol``.
 
     ``p``, ``g``: the start (not changed); ``device``: the levels in Taichi ndarrays (GPU
     arches); ``fmg``: start by full multigrid from the coarsest level (for a cold start; a warm

@@ -42,8 +42,12 @@ ANISOTROPY = 1.5
 """Cells more than this much longer one way than the other coarsen the finer-spaced axis alone
 (a point smoother leaves the weakly coupled direction rough)."""
 NU_PRE = 2
-NU_POST = 2
-"""Smoothing sweeps before and after each coarse-grid correction: V(2,2)."""
+NU_POST = 3
+"""Smoothing sweeps before and after each coarse-grid correction: V(2,3). The third sweep after
+the correction keeps the journal's V-cycles (a reformation upstream of its feed groove, which
+the truncated cycles leave to the smoother) at 14 and 15 at 512 and 1024 a side, against 17 and
+20 for V(2,2), for the same work in sweeps (157 against 155 fine-sweep equivalents at 512, 168
+against 181 at 1024); the cosine film takes 5 cycles instead of 6 for 4% more."""
 LINE_SPREAD = 100.0
 """Where the ratio of a node's x to y conductances (each over its spacing squared) varies over
 the film's free nodes by more than this factor, the multigrid smooths by lines (``lines.py``):
