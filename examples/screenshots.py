@@ -110,13 +110,15 @@ def rerun_shot(nc, png, wait=60.0):
 
     from viz.rerun_rec import record, serve_web
 
-    with tempfile.TemporaryDirectory() as tmp:
+    # Chromium's helper processes may still write to its profile as the browser exits, so the
+    # profile's folder is cleaned up as far as it can be rather than failing the shot
+    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         rrd = record(nc, os.path.join(tmp, "cycle.rrd"))
         server, url = serve_web(rrd)
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]
-        browser = subprocess.Popen([chromium(), *FLAGS, f"--user-data-dir={tmp}/profile",
+        browser = subprocess.Popen([chromium(), *FLAGS, f"--user-data-dir={profile}",
                                     f"--window-size={SIZE[0]},{SIZE[1]}", f"--remote-debugging-port={port}",
                                     "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
