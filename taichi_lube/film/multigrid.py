@@ -6,7 +6,8 @@ x-faces (nx+1, ny), y-faces (nx, ny+1)).
 Method: the full approximation scheme (Brandt), with the single-grid solver's projected
 red-black Gauss-Seidel update as the smoother, in the manner of Brandt & Cryer's projected
 multigrid for complementarity problems and Venner & Lubrecht's multilevel lubrication
-solvers. On each coarser level the same discretisation is built from the fine one's
+solvers; where the film's anisotropy varies over its nodes (``line_smoothed``: the waviness
+factor phi_y falling to 0), alternating zebra line relaxation instead (``lines.py``). On each coarser level the same discretisation is built from the fine one's
 coefficients (face conductances in series: harmonic means; Couette coefficients and node
 terms by injection), and the coarse problem carries the FAS source
 
