@@ -322,6 +322,15 @@ def _check(args):
     print(f"{args.case or case.source}: ok ({case.operating.rpm:g} rpm, clearance {case.skirt.clearance * 1e6:g} um, "
           f"{case.numerics.cavitation} cavitation, grid {case.numerics.grid_theta}x{case.numerics.grid_axial}; "
           f"needs {est.describe()})")
+    import numpy as np
+
+    from . import geometry
+
+    for name, edge, value in geometry.edges_between_nodes(geometry.dry_regions(case), np.degrees(grid.theta),
+                                                          grid.y, grid.full):
+        print(f"note: {name}: its {edge} at {value} falls between two nodes of the grid, so the film's p = 0 "
+              "sits up to half a cell from it (an error of first order in the grid; on a node it is second "
+              "order): a grid with a node there converges faster", file=sys.stderr)
     return 0
 
 

@@ -20,7 +20,8 @@ each + where it opens the gap:
 
 Windows and cut-outs (``skirt.windows``, rectangles in (theta, y), on both sides of the thrust
 plane; ``skirt.windows_asymmetric`` on one side, theta to 360 deg, full domain) carry no film, as
-the pin-boss relief does. On the full domain an ovality table over 0 to 180 deg is mirrored, one
+the pin-boss relief does: ``dry_regions`` lists them all, ``dry_area`` cuts each node's cell at
+their edges (the part of the cell on the skirt is what the node carries). On the full domain an ovality table over 0 to 180 deg is mirrored, one
 over 0 to 360 deg taken as it is. Table files: a header row naming each column with its unit (``height_mm``,
 ``drop_um``), one number per cell; errors name the key and the file.
 """
@@ -55,7 +56,6 @@ class Geometry:
     bore_deviation: np.ndarray   # b (nt, ny) [m]
     skirt_growth: np.ndarray     # g_s (ny,) [m]
     bore_growth: np.ndarray      # g_b (ny,) [m]
-    windows: np.ndarray          # (nt, ny) bool: no film
     skirt_temperature: np.ndarray | None = None     # (ny,) [degC]
     bore_temperature: np.ndarray | None = None      # (ny,) [degC]
 
@@ -103,20 +103,84 @@ def from_case(case, theta, y) -> Geometry:
             raise GeometryError(f"{keys}: {what} reaches {np.abs(a).max() * 1e3:.3g} mm, beyond the "
                                 f"{MAX_SHAPE * 1e3:g} mm a skirt's shape or a bore's can mean; expected drops of "
                                 "micrometres to tens of micrometres")
-    windows = window_mask(sk.windows, theta, y, mirrored=True) | window_mask(sk.windows_asymmetric, theta, y)
-    return Geometry(drop, bore, g_s, g_b, windows, T_s, T_b)
+    return Geometry(drop, bore, g_s, g_b, T_s, T_b)
 
 
-def window_mask(windows, theta, y, mirrored=False):
-    """The nodes inside ``windows`` [(theta_1, theta_2, y_1, y_2)] (deg, m); ``mirrored``: and
-    inside their mirror images about the thrust plane (360 - theta), which the full domain holds."""
-    deg = np.degrees(theta)
-    mask = np.zeros((theta.size, y.size), bool)
-    for d in (deg, 360.0 - deg) if mirrored else (deg,):
-        for t1, t2, y1, y2 in windows:
-            # as the relief: nodes strictly inside carry no film, its edges stay film nodes
-            mask |= ((d > t1 + 1e-9) & (d < t2 - 1e-9))[:, None] & ((y > y1 + 1e-12) & (y < y2 - 1e-12))[None, :]
-    return mask
+# --------------------------------------------------------------------------- regions without film
+
+def dry_regions(case) -> list:
+    """The skirt's regions without film as named rectangles ``(name, theta_1, theta_2, y_1,
+    y_2)`` [deg, m] over theta in [0, 360): the pin-boss relief at both bosses, each window and
+    its mirror image about the thrust plane, each one-sided window as it is."""
+    sk, L = case.skirt, case.skirt.length
+    out = [("skirt.relief_start/relief_end", sk.relief_start, sk.relief_end, 0.0, L),
+           ("skirt.relief_start/relief_end", 360.0 - sk.relief_end, 360.0 - sk.relief_start, 0.0, L)]
+    for i, (t1, t2, y1, y2) in enumerate(sk.windows):
+        out += [(f"skirt.windows[{i}]", t1, t2, y1, y2), (f"skirt.windows[{i}]", 360.0 - t2, 360.0 - t1, y1, y2)]
+    out += [(f"skirt.windows_asymmetric[{i}]", *w) for i, w in enumerate(sk.windows_asymmetric)]
+    return out
+
+
+def cell_edges(nodes, lo=None, hi=None):
+    """The edges of the nodes' cells (n + 1,): midway between nodes, and ``lo``/``hi`` at the
+    ends (the ends of the span: a half cell there, as the trapezoid rule has it); ``None``:
+    the end cell as wide as its neighbouring half spacing on the other side (a periodic axis)."""
+    nodes = np.asarray(nodes, float)
+    mid = 0.5 * (nodes[1:] + nodes[:-1])
+    first = nodes[0] - 0.5 * (nodes[1] - nodes[0]) if lo is None else lo
+    last = nodes[-1] + 0.5 * (nodes[-1] - nodes[-2]) if hi is None else hi
+    return np.concatenate([[first], mid, [last]])
+
+
+def dry_area(theta_edges, y_edges, regions):
+    """(nt, ny): the area of each cell ``[theta_edges[i], theta_edges[i+1]] x [y_edges[j],
+    y_edges[j+1]]`` [rad m] inside the union of ``regions`` (as ``dry_regions``, angles in deg,
+    also taken 360 deg either way, for cells past 0 or 360): exact, an overlap counted once.
+    The plane is cut at every cell edge and every region edge; each piece lies wholly inside or
+    outside each region and each cell, so summing the dry pieces per cell is exact."""
+    te, ye = np.asarray(theta_edges, float), np.asarray(y_edges, float)
+    rects = [(np.radians(t1) + s, np.radians(t2) + s, y1, y2) for _, t1, t2, y1, y2 in regions
+             for s in (-2 * np.pi, 0.0, 2 * np.pi)]
+    rects = [r for r in rects if r[1] > te[0] and r[0] < te[-1] and r[3] > ye[0] and r[2] < ye[-1]]
+    out = np.zeros((te.size - 1, ye.size - 1))
+    if not rects:
+        return out
+    tc = np.unique(np.clip(np.concatenate([te, [v for r in rects for v in r[:2]]]), te[0], te[-1]))
+    yc = np.unique(np.clip(np.concatenate([ye, [v for r in rects for v in r[2:]]]), ye[0], ye[-1]))
+    tm, ym = 0.5 * (tc[1:] + tc[:-1]), 0.5 * (yc[1:] + yc[:-1])
+    dry = np.zeros((tm.size, ym.size), bool)
+    for t1, t2, y1, y2 in rects:
+        dry |= ((tm > t1) & (tm < t2))[:, None] & ((ym > y1) & (ym < y2))[None, :]
+    piece = np.outer(np.diff(tc), np.diff(yc)) * dry
+    it = np.searchsorted(te, tm, side="right") - 1      # the cell each piece lies in
+    jy = np.searchsorted(ye, ym, side="right") - 1
+    np.add.at(out, (it[:, None], jy[None, :]), piece)
+    return out
+
+
+def edges_between_nodes(regions, theta_deg, y, full=False):
+    """The region edges that fall between two nodes of the grid [(region name, edge, value
+    with its unit)]: there the film's p = 0 edge sits up to half a cell from the region's edge,
+    an error of first order in the grid, where an edge on a node gives second order (docs/model.md
+    s. 1). Angle edges are compared over the domain's span (0-180 deg or 0-360 deg)."""
+    theta_deg, y = np.asarray(theta_deg, float), np.asarray(y, float)
+    top = 360.0 if full else 180.0
+    out, seen = [], set()
+    for name, t1, t2, y1, y2 in regions:
+        for what, v, nodes, unit in (("theta_1", t1, theta_deg, "deg"), ("theta_2", t2, theta_deg, "deg"),
+                                      ("y_1", y1, y, "m"), ("y_2", y2, y, "m")):
+            if unit == "deg":
+                if not 0.0 < v < top:
+                    continue        # a region's edge on the domain's end, or a mirror image beyond it
+                tol = 1e-9
+            else:
+                if not y[0] < v < y[-1]:
+                    continue        # the skirt's own edge
+                tol = 1e-9 * (y[-1] - y[0])
+            if np.min(np.abs(nodes - v)) > tol and (name, what) not in seen:
+                seen.add((name, what))
+                out.append((name, what, f"{v:g} deg" if unit == "deg" else f"{v * 1e3:g} mm"))
+    return out
 
 
 # --------------------------------------------------------------------------- tables

@@ -101,7 +101,9 @@ def test_one_sided_windows_and_both_pin_bosses():
     assert g.relief[col(210), j] and not g.relief[col(150), j]          # one side only
     assert g.relief[col(90), j] and g.relief[col(270), j]                 # both pin bosses
     assert not g.relief[col(0), j] and not g.relief[col(180), j]
-    assert g.mirror == 1.0 and g.area.sum() == pytest.approx(2 * math.pi * g.R * g.L, rel=1e-12)
+    # the skirt's area: the circumference less both bosses' relief (60 deg each) and the window
+    skirt = g.R * (math.radians(240.0) * g.L - math.radians(30.0) * 30e-3)
+    assert g.mirror == 1.0 and g.area.sum() == pytest.approx(skirt, rel=1e-12)
 
 
 def test_the_periodic_patch_mean_is_the_even_one_of_a_symmetric_field():

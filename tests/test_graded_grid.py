@@ -24,7 +24,8 @@ def test_the_graded_angles():
     assert np.array_equal(graded_arc(73, 4.0)[::2], t)
     g = SkirtGrid.from_case(load_config(**{"numerics.theta_grading": 4.0, "numerics.axial_grading": 3.0}))
     assert g.graded_theta and g.graded
-    assert 2 * g.area.sum() == pytest.approx(2 * math.pi * g.R * g.L, rel=1e-12)
+    # the skirt outside the relief (60-120 deg), exact although its edges fall between nodes
+    assert 2 * g.area.sum() == pytest.approx(2 * (2 * math.pi / 3) * g.R * g.L, rel=1e-12)
     with pytest.raises(ConfigError, match="numerics.theta_grading=4.*full domain"):
         load_config(**{"numerics.theta_grading": 4.0, "numerics.domain": "full"})
 

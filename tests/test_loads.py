@@ -12,9 +12,12 @@ from scipy.integrate import quad
 from conftest import COARSE
 from taichi_lube import load_config
 from taichi_lube.engine.cycle import Simulation
+from taichi_lube.engine.setup import RunSetup
 from taichi_lube.engine.analysis import energy_loss
 from taichi_lube.engine.state import StepState
+from taichi_lube.film import solve
 from taichi_lube.film.skirt import SkirtGrid, film_loads
+from taichi_lube.grid import trapezoid_weights
 from taichi_lube.solid.contact import contact_loads
 
 
@@ -43,7 +46,8 @@ def _grid(nt, ny, relief=True):
     g = SkirtGrid.from_case(load_config(**{"numerics.grid_theta": nt, "numerics.grid_axial": ny}))
     if relief:
         return g
-    return SkirtGrid(g.theta, g.y, g.R, g.L, g.f, np.zeros_like(g.relief), g.area)
+    area = g.R * np.outer(trapezoid_weights(g.theta), trapezoid_weights(g.y))
+    return SkirtGrid(g.theta, g.y, g.R, g.L, g.f, np.zeros_like(g.relief), area)
 
 
 def _film_closed_forms(R, L, a, C_p, P0, h0, eps, mu, v):
@@ -93,12 +97,34 @@ def test_film_loads_cavity_shears_its_fraction_and_relief_carries_nothing():
     g = np.where(grid.y[None, :] > 0.5 * grid.L, 0.4, 1.0) * np.ones_like(h)
     mu, v = 0.01, -5.0
     fl = film_loads(grid, np.zeros_like(h), g, h, mu, v, 0.03, 0.0)
-    # relief 60-120 deg: the film nodes' cells cover [0, 62.5] and [117.5, 180] deg at 37 nodes
-    wet = 2 * grid.R * (2 * np.pi / 3 + np.radians(5.0))
+    # relief 60-120 deg: the skirt's [0, 60] and [120, 180] deg, the nodes on the edges
+    # carrying their half cells outside the relief
+    wet = 2 * grid.R * (2 * np.pi / 3)
     # the node at y = L/2 has g = 1, so g = 1 holds over [0, L/2 + dy/2]
     expected = -mu * v / 30e-6 * wet * ((0.5 * grid.L + 0.5 * grid.dy) + 0.4 * (0.5 * grid.L - 0.5 * grid.dy))
     assert fl.F_f == pytest.approx(expected, rel=1e-12)
     assert fl.F == 0.0 and fl.M == 0.0
+
+
+def test_film_load_at_the_relief_edge_converges_at_second_order():
+    """A steady film on the default skirt, eccentric toward the thrust side, whose pressure
+    reaches the pin-boss relief at 60 deg: its load on 37 to 289 angles (the axial nodes kept,
+    so that only the edge's treatment changes) converges at second order, the relief's p = 0
+    held on the edge nodes, each carrying the half of its cell on the skirt. (Holding p = 0 only
+    from the first node inside the relief, with whole cells on the film's side, gave the film a
+    cell more than the skirt has: first order.)"""
+    F = []
+    for nt in (37, 73, 145, 289):
+        case = load_config(**{"numerics.grid_theta": nt, "numerics.grid_axial": 21})
+        s = RunSetup.from_case(case)
+        h = s.grid.thickness(case.skirt.clearance, 12e-6, 8e-6)
+        sol = solve(s.problem, h, (0.0, 8.0))
+        F.append(film_loads(s.grid, sol.p, sol.g, h, 0.01, 8.0, s.piston.a, s.piston.C_p).F)
+    assert np.all(s.grid.rim[np.isclose(np.degrees(s.grid.theta), 60.0)])     # the edge is a node
+    d = np.abs(np.diff(F))
+    order = np.log2(d[:-1] / d[1:])
+    assert np.all(order > 1.8), (F, order)
+    assert abs(F[-1]) > 500.0                          # a film that carries a load
 
 
 def test_contact_loads_closed_forms():
@@ -122,9 +148,8 @@ def test_contact_loads_closed_forms():
 def test_concentric_skirt_friction_energy_is_the_couette_closed_form():
     """A centred skirt with a straight profile: h = c everywhere, so the film carries no
     pressure and the friction is Couette, F_f = -mu v A_wet/c. Over the cycle
-    E = mu (A_wet/c) int v^2 dt, with A_wet = 2 R L (pi - relief + dtheta) (the film nodes'
-    cells reach half a cell into the relief at each edge) and int v^2 dt from the crank-slider's
-    exact velocity by quadrature."""
+    E = mu (A_wet/c) int v^2 dt, with A_wet = 2 R L (pi - relief), the skirt's area outside the
+    relief, and int v^2 dt from the crank-slider's exact velocity by quadrature."""
     case = load_config(**{**COARSE, "skirt.profile": ["0 um"], "numerics.crank_step": 2})
     sim = Simulation(case, build_progress=False)
     c, mu = case.skirt.clearance, case.lubricant.viscosity
@@ -136,8 +161,7 @@ def test_concentric_skirt_friction_energy_is_the_couette_closed_form():
         F.append(sim.model.loads(ev, cr).film.F_f)
         v.append(cr.v)
     F, v = np.array(F), np.array(v)
-    dtheta = sim.grid.theta[1] - sim.grid.theta[0]
-    A_wet = 2 * case.R * case.skirt.length * (np.pi - np.radians(case.skirt.relief_end - case.skirt.relief_start) + dtheta)
+    A_wet = 2 * case.R * case.skirt.length * (np.pi - np.radians(case.skirt.relief_end - case.skirt.relief_start))
     np.testing.assert_allclose(F, -mu * v * A_wet / c, rtol=1e-6, atol=1e-9)
     r, l, om = case.engine.stroke / 2, case.engine.rod_length, case.operating.omega
 

@@ -105,7 +105,7 @@ class RunSetup:
                                     x_nodes=grid.R * grid.theta if grid.graded_theta else None,
                                     bc=Edges(*(2 * (Periodic() if grid.full else Symmetry(),)), Pressure(0.0),
                                              Pressure(0.0)),
-                                    cavitation=nu.cavitation, fixed=grid.relief, face_thickness=nu.face_thickness,
+                                    cavitation=nu.cavitation, fixed=grid.held, face_thickness=nu.face_thickness,
                                     flow_factors=flow_factors.model_of(surf.flow_factors, amp, surf.roughness))
         elasticity = None
         if nu.elastic:

@@ -6,10 +6,19 @@ along the skirt from its top edge (0) to its bottom edge (L); arrays are (n_thet
 x = R theta as the solver's first axis. Loads are twice the half-domain integrals (symmetry
 about the thrust plane), with trapezoid weights. On the full domain (``numerics.domain =
 "full"``) ``theta`` covers [0, 2 pi) at the same spacing, periodic, and the loads are its
-integrals once (their components along the pin axis are the pin's to carry, not the model's). The film covers the cells of the nodes outside
-the pin-boss relief: its edge nodes keep their whole cell, as the film solve's control volumes
-do (the fixed p = 0 sits on the first relief node), so the wetted arc exceeds the relief's
-complement by up to one cell (5 deg at 37 nodes), an error of first order in the grid.
+integrals once (their components along the pin axis are the pin's to carry, not the model's).
+
+Regions without film (the pin-boss relief, windows; ``geometry.dry_regions``): each node
+carries the part of its cell that lies on the skirt (``SkirtGrid.area``, cut exactly at the
+regions' edges). A node whose cell lies wholly in a region has no film (``relief``); a node
+whose cell reaches into one (``rim``) holds p = 0, the region's pressure, and carries contact
+and shear on its part of the cell. Where a region's edge falls on a node (the default relief on
+the default grids), that node holds p = 0 on the edge itself and the loads converge at second
+order; an edge between nodes puts p = 0 up to half a cell off, first order, which ``taichi-lube
+check`` points out. (Holding p = 0 only from the first node inside the region instead gives the
+film up to a cell more than the skirt has: the film's load a few per cent too large on 37
+angles, and the contact, the difference between the side force and the film's load, a quarter
+to two thirds too small.)
 
 Frames (docs/cycle.md): lateral X + toward the anti-thrust side, axial Z + up, moments
 counter-clockwise in the X-Z plane about the pin axis (+ raises the tilt (e_b - e_t)/L).
@@ -36,10 +45,17 @@ class SkirtGrid:
     R: float
     L: float
     f: np.ndarray          # (nt, ny) shape terms [m]: skirt drop, bore deviation, thermal growth (geometry.py)
-    relief: np.ndarray     # (nt, ny) bool: pin-boss relief, windows: no film
-    area: np.ndarray       # (nt, ny) trapezoid area weights of the domain [m^2]
+    relief: np.ndarray     # (nt, ny) bool: the node's cell lies wholly in the relief or a window: no film
+    area: np.ndarray       # (nt, ny) the part of each node's trapezoid cell on the skirt [m^2]
     geometry: object = None  # the geometry.Geometry that f is made of
     full: bool = False     # theta over the full circumference, periodic (else the half, mirrored)
+    rim: np.ndarray | None = None   # (nt, ny) bool: the cell reaches into a region: p = 0 held there
+
+    @property
+    def held(self) -> np.ndarray:
+        """The nodes where the film's p = 0 is held (the film problem's ``fixed``): the regions'
+        nodes and their rims."""
+        return self.relief if self.rim is None else self.relief | self.rim
 
     @property
     def mirror(self) -> float:
@@ -75,21 +91,22 @@ class SkirtGrid:
             theta = np.arange(2 * (nt - 1)) * (np.pi / (nt - 1))
             nt = theta.size
         y = graded_axis(sk.length, ny, case.numerics.axial_grading)
-        deg = np.degrees(theta)
-        relief = np.zeros((nt, ny), bool)
-        # nodes strictly inside the relief (both pin bosses) carry no film; its edges stay film nodes
-        for d in (deg, 360.0 - deg):
-            relief[(d > sk.relief_start + 1e-9) & (d < sk.relief_end - 1e-9), :] = True
+        geo = geometry.from_case(case, theta, y)
         # a periodic arc has no ends: every node its whole cell
         wt = np.full(nt, theta[1] - theta[0]) if full else trapezoid_weights(theta)
-        area = case.R * np.outer(wt, trapezoid_weights(y))
-        geo = geometry.from_case(case, theta, y)
-        dry = relief | geo.windows
-        if (~dry).sum() < 3 * ny:
+        cell = case.R * np.outer(wt, trapezoid_weights(y))
+        te = geometry.cell_edges(theta, None, None) if full else geometry.cell_edges(theta, 0.0, np.pi)
+        dry = case.R * geometry.dry_area(te, geometry.cell_edges(y, 0.0, sk.length), geometry.dry_regions(case))
+        tiny = 1e-9 * cell
+        relief, rim = dry >= cell - tiny, dry > tiny
+        rim &= ~relief
+        area = np.where(relief, 0.0, np.where(rim, cell - dry, cell))
+        free = int((~(relief | rim)).sum())
+        if free < 3 * ny:
             raise geometry.GeometryError(
-                f"skirt.relief_start/relief_end and skirt.windows: leave {int((~dry).sum())} of {dry.size} film nodes "
+                f"skirt.relief_start/relief_end and skirt.windows: leave {free} of {relief.size} film nodes "
                 "on the skirt; expected a skirt that carries a film (less relief, smaller windows)")
-        return cls(theta, y, case.R, sk.length, geo.gap, dry, area, geo, full)
+        return cls(theta, y, case.R, sk.length, geo.gap, relief, area, geo, full, rim)
 
     def thickness(self, c, e_t, e_b):
         """h(theta, y) [m] = c + (e_t + (e_b - e_t) y/L) cos(theta) + f(theta, y) (docs/model.md eq. 4,
@@ -159,8 +176,7 @@ def film_loads(grid: SkirtGrid, p, g, h, viscosity, v, a, pin_offset, shear=None
     which is the wall shear ``g mu v/h - (h/2) dp/dy`` of a smooth skirt, and on a wavy skirt
     includes the pressure on the ridges' flanks. A cavity shears only its fraction g of the gap.
     """
-    wet = ~grid.relief
-    A = grid.mirror * grid.area * wet
+    A = grid.mirror * grid.area
     cos = np.cos(grid.theta)[:, None]
     lever = (grid.y - a)[None, :]
     F = float(np.sum(A * p * cos))

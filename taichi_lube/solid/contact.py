@@ -131,7 +131,7 @@ def contact_loads(grid, P, v, mu_c, a, pin_offset) -> ContactLoads:
     upward speed (equal to the barrel's speed along +y in the piston frame); ``mu_c`` the
     contact friction coefficient.
     """
-    A = grid.mirror * grid.area * ~grid.relief
+    A = grid.mirror * grid.area
     cos = np.cos(grid.theta)[:, None]
     dN = A * P
     F = float(np.sum(dN * cos))

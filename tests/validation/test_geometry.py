@@ -101,15 +101,50 @@ def test_profile_table_is_reproduced_at_its_points_and_does_not_overshoot(tmp_pa
         assert seg.min() >= min(drop[k], drop[k + 1]) - 1e-15 and seg.max() <= max(drop[k], drop[k + 1]) + 1e-15
 
 
-def test_windows_carry_no_film():
-    case, g = grid_of(**{"skirt.windows": [["20 deg", "40 deg", "30 mm", "60 mm"]]})
-    deg, y = np.degrees(g.theta), g.y
-    inside = ((deg > 20) & (deg < 40))[:, None] & ((y > 0.030) & (y < 0.060))[None, :]
-    assert inside.sum() > 0
-    assert np.all(g.relief[inside])
-    relief = ((deg > case.skirt.relief_start + 1e-9) & (deg < case.skirt.relief_end - 1e-9))[:, None] \
-        & np.ones(y.size, bool)
-    assert np.array_equal(g.relief, inside | relief)
+def _overlap(a0, a1, b0, b1):
+    return np.clip(np.minimum(a1, b1) - np.maximum(a0, b0), 0.0, None)
+
+
+@pytest.mark.parametrize("nt", [37, 41])
+def test_windows_and_the_relief_leave_each_node_the_part_of_its_cell_on_the_skirt(nt, capsys):
+    """A window overlapping the relief, on a grid whose nodes lie on the edges (37 angles,
+    2 mm apart axially) and one where the angles do not (41): each node's area is its trapezoid cell
+    less its overlaps with the relief and the window, the overlap of the two counted once (an
+    independent sum of interval overlaps); the nodes whose cell lies in them carry no film, the
+    nodes whose cell reaches into them hold p = 0, and the skirt's area is exact on both."""
+    # the window (20-70 deg, 30-60 mm) reaches 10 deg into the relief (60-120 deg)
+    over = {"skirt.windows": [["20 deg", "70 deg", "30 mm", "60 mm"]], "numerics.grid_theta": nt,
+            "numerics.grid_axial": 36}
+    case, g = grid_of(**over)
+    t, y = np.degrees(g.theta), g.y
+    te = np.concatenate([[0.0], 0.5 * (t[1:] + t[:-1]), [180.0]])
+    ye = np.concatenate([[0.0], 0.5 * (y[1:] + y[:-1]), [g.L]])
+    rel = _overlap(te[:-1], te[1:], 60.0, 120.0)[:, None] * np.diff(ye)[None, :]
+    win = _overlap(te[:-1], te[1:], 20.0, 70.0)[:, None] * _overlap(ye[:-1], ye[1:], 30e-3, 60e-3)[None, :]
+    both = _overlap(te[:-1], te[1:], 60.0, 70.0)[:, None] * _overlap(ye[:-1], ye[1:], 30e-3, 60e-3)[None, :]
+    cell = np.diff(te)[:, None] * np.diff(ye)[None, :]
+    want = np.radians(cell - rel - win + both) * g.R
+    np.testing.assert_allclose(g.area, want, rtol=0, atol=1e-12 * want.max())
+    skirt = g.R * (np.radians(120.0) * g.L - np.radians(40.0) * 30e-3)   # 20-60 deg of the window
+    assert g.area.sum() == pytest.approx(skirt, rel=1e-12)
+    dry = np.radians(rel + win - both) * g.R
+    assert np.array_equal(g.relief, want < 1e-9 * np.radians(cell) * g.R)
+    assert np.array_equal(g.rim, (dry > 1e-9 * np.radians(cell) * g.R) & ~g.relief)
+    assert np.array_equal(g.held, g.relief | g.rim)
+    # on 37 angles the edges are nodes: those nodes hold p = 0 on their half cells
+    assert main(["check", "--set", 'skirt.windows=[["20 deg", "70 deg", "30 mm", "60 mm"]]',
+                 "--grid", f"{nt}x36"]) == 0
+    err = capsys.readouterr().err
+    if nt == 37:
+        j = np.flatnonzero(np.isclose(y, 30e-3))
+        beside = (y < 30e-3 - 1e-12) | (y > 60e-3 + 1e-12)           # the relief's edge beside the window
+        assert j.size == 1 and g.rim[np.isclose(t, 20.0), j].all() and g.rim[np.isclose(t, 60.0), beside].all()
+        assert "falls between two nodes" not in err
+    else:
+        # 41 angles (4.5 deg): 20, 60 and 70 deg fall between nodes; the window's heights,
+        # on the axial nodes 2 mm apart, do not
+        assert "skirt.relief_start/relief_end: its theta_1 at 60 deg falls between two nodes" in err
+        assert "skirt.windows[0]: its theta_1 at 20 deg" in err and "y_1" not in err
 
 
 @pytest.mark.parametrize("name, text, words", [
