@@ -20,6 +20,7 @@ import contextlib
 import io
 import os
 import threading
+import weakref
 from dataclasses import dataclass
 
 # Taichi reads these at import time: set them before anything imports taichi.
@@ -103,8 +104,23 @@ def configure(arch: str | None = None, threads: int | None = None, cache_dir: st
     _validate(cfg)
     _config = cfg
     if _started is not None and _started != cfg:
+        _before_restart()
         ti.reset()
         _start(cfg)
+
+
+def _before_restart() -> None:
+    """What must go while the program in force still lives: the launch contexts recorded by
+    every :class:`PreparedLaunch`, and the garbage cycles holding Taichi objects made on it.
+    Why: a launch context or a pack destroyed after ``ti.reset`` frees its memory through a
+    program that is gone (or through the new one), and the new program's packs, at the same
+    addresses, are freed with it: kernels then read another pack's arguments, or crash
+    (tests/test_prepared_launch.py)."""
+    import gc
+
+    for launch in list(_PREPARED):
+        launch._record = None
+    gc.collect()
 
 
 def _short_source_info() -> None:
@@ -133,9 +149,42 @@ def _short_source_info() -> None:
     ASTTransformerContext._taichi_lube_short = True
 
 
+def _freed_by_their_own_runtime() -> None:
+    """Argument packs and ndarrays of an earlier runtime left alone when they are collected.
+
+    Why: Taichi 1.7 frees an ``ArgPack``'s or an ``Ndarray``'s memory in its ``__del__``
+    through the program in force *then*. One collected after a restart (``ti.init``,
+    ``ti.reset``, :func:`configure`) hands the new program a pointer the old one freed with
+    itself; the new program frees whatever now lives at that address, a live pack, whose
+    kernels then read another pack's arrays or crash the process (tests/test_prepared_launch.py).
+    Each object is tagged with the runtime it was made in, and one of an earlier runtime is
+    left to the program that already freed it."""
+    try:
+        from taichi.lang import impl
+        from taichi.lang._ndarray import ScalarNdarray
+        from taichi.lang.argpack import ArgPack
+    except ImportError:         # another Taichi layout: leave it as it is
+        return
+    for cls in (ArgPack, ScalarNdarray):       # the classes whose __del__ frees through the program
+        if getattr(cls, "_taichi_lube_owned", False) or "__del__" not in vars(cls):
+            continue
+
+        def __init__(self, *args, _init=cls.__init__, **kwargs):
+            self.__dict__["_taichi_lube_owner"] = impl.get_runtime()
+            _init(self, *args, **kwargs)
+
+        def __del__(self, _del=cls.__del__):
+            owner = self.__dict__.get("_taichi_lube_owner")
+            if owner is None or owner is impl.get_runtime():
+                _del(self)
+
+        cls.__init__, cls.__del__, cls._taichi_lube_owned = __init__, __del__, True
+
+
 def _start(cfg: RuntimeConfig) -> None:
     global _started, _starts
     _short_source_info()
+    _freed_by_their_own_runtime()
     kwargs = dict(
         arch=getattr(ti, cfg.arch),
         default_fp=ti.f64,
@@ -218,6 +267,7 @@ class PreparedLaunch:
         self.kernel = kernel
         self._record = None     # (generation, the arguments, compiled kernel, launch context)
         self._layout = _launch_layout(getattr(kernel, "_primal", None))
+        _PREPARED.add(self)     # a restart drops the record first (_before_restart)
 
     def __call__(self, *args):
         lay, rec = self._layout, self._record
@@ -250,25 +300,14 @@ class PreparedLaunch:
         if any(isinstance(args[i], np.ndarray) and not args[i].flags.c_contiguous for i in lay.objects):
             return self._entries(self.kernel(*args))    # Taichi copies such an array in and out each launch
         rt = impl.get_runtime()
-        seen = []
         with _RECORDING:        # one recording at a time: it swaps the runtime's program
-            prog = rt.prog
-
-            class _Recorder:
-                def __getattr__(self, name):
-                    return getattr(prog, name)
-
-                def launch_kernel(self, compiled, ctx):
-                    seen.append((compiled, ctx))
-                    return prog.launch_kernel(compiled, ctx)
-
-            rt.prog = _Recorder()
+            recorder = rt.prog = _Recorder(rt.prog)
             try:
                 out = self.kernel(*args)
             finally:
-                rt.prog = prog
-        if len(seen) == 1:      # another thread's launch in between: not this kernel's context alone
-            self._record = (generation(), args, *seen[0])
+                rt.prog = recorder.prog
+        if len(recorder.seen) == 1:     # another thread's launch in between: not this kernel's context alone
+            self._record = (generation(), args, *recorder.seen[0])
         return self._entries(out)
 
     def _entries(self, out):
@@ -279,7 +318,24 @@ class PreparedLaunch:
         return out
 
 
+class _Recorder:
+    """The runtime's program, passing everything through and keeping each launch's (compiled
+    kernel, launch context). A plain class, not one made per call: a class is a reference
+    cycle, and the contexts it held would outlive a restart (``_before_restart``)."""
+
+    def __init__(self, prog):
+        self.prog, self.seen = prog, []
+
+    def __getattr__(self, name):
+        return getattr(self.prog, name)
+
+    def launch_kernel(self, compiled, ctx):
+        self.seen.append((compiled, ctx))
+        return self.prog.launch_kernel(compiled, ctx)
+
+
 _RECORDING = threading.Lock()
+_PREPARED = weakref.WeakSet()
 
 
 @dataclass(frozen=True)

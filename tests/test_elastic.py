@@ -11,6 +11,9 @@ from taichi_lube import load_config
 from taichi_lube.solid.contact import Johnson
 from taichi_lube.solid.coupling import barrel_contact
 from taichi_lube.engine.cycle import Simulation
+from taichi_lube.film.skirt import SkirtGrid
+
+_GRID_FROM_CASE = SkirtGrid.from_case
 
 ELASTIC = {**COARSE, "numerics.elastic": True}
 
@@ -170,6 +173,23 @@ def test_contact_response_is_the_derivative_of_the_barrel_contact():
     assert np.max(np.abs(lin[a])) < 0.5 * np.max(np.abs(dx[a]))
 
 
+def _grid_of_the_captures(case):
+    """The skirt grid the captures below were made on: the relief's p = 0 held from the first
+    node inside it, each node outside keeping its whole cell. A capture is a state of that
+    film; replayed on today's grid, whose edge nodes hold p = 0, it is another problem."""
+    from dataclasses import replace
+
+    from taichi_lube.grid import trapezoid_weights
+
+    g = _GRID_FROM_CASE(case)
+    deg, sk = np.degrees(g.theta), case.skirt
+    inside = np.zeros(g.relief.shape, bool)
+    for d in (deg, 360.0 - deg):
+        inside[(d > sk.relief_start + 1e-9) & (d < sk.relief_end - 1e-9), :] = True
+    cell = g.R * np.outer(trapezoid_weights(g.theta), trapezoid_weights(g.y))
+    return replace(g, relief=inside, area=cell * ~inside, rim=None)
+
+
 def _captured(name, **overrides):
     """A coupled solve captured from a run (``data/<name>.npz``: the rigid film, the start and
     warm starts, the film history, its tolerance; a fallback start where the run had one) on
@@ -184,8 +204,11 @@ def _captured(name, **overrides):
     from taichi_lube.film import Transient, linearise, solve
     from taichi_lube.solid.coupling import CoupledProblem, CoupledSettings, CoupledStart, solve_elastic
 
+    from unittest import mock
+
     D = np.load(os.path.join(os.path.dirname(__file__), "data", f"{name}.npz"))
-    sim = Simulation(load_config(**overrides), build_progress=False)
+    with mock.patch.object(SkirtGrid, "from_case", _grid_of_the_captures):
+        sim = Simulation(load_config(**overrides), build_progress=False)
     m = sim.model
     older = (D["h_older"], D["g_older"]) if "h_older" in D else ()
     tr = Transient(float(D["dt"]) if "dt" in D else sim.dt, D["h_old"], D["g_old"], *older)

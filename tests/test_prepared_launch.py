@@ -81,7 +81,7 @@ def _scaled_sum(a: ti.f64, x: ti.types.ndarray(dtype=ti.f64, ndim=2)) -> ti.f64:
 
 
 def test_restart_and_copied_arrays_take_taichis_path():
-    x = np.arange(12.0).reshape(3, 4)
+    runtime.ensure_init()
     prepared = runtime.PreparedLaunch(_scaled_sum)
     x, y = np.arange(12.0).reshape(3, 4), np.arange(12.0).reshape(3, 4)
     for a in (1.5, 0.5, 2.0):
@@ -118,3 +118,47 @@ def test_the_solve_uses_it_and_agrees_with_a_fresh_problem():
         assert a.iterations == b.iterations and np.array_equal(a.p, b.p) and np.array_equal(a.g, b.g)
     ws = next(iter(kept.workspaces.values()))
     assert ws.prepared(kernels.reynolds_solve_serial)._record is not None
+
+
+_Pack = ti.types.argpack(a=ti.types.ndarray(dtype=ti.f64, ndim=1), s=ti.f64)
+
+
+@ti.kernel
+def _pack_sum(pk: _Pack) -> ti.f64:
+    t = 0.0
+    for i in range(pk.a.shape[0]):
+        t += pk.a[i] * pk.s
+    return t
+
+
+def test_what_an_earlier_runtime_made_leaves_the_new_runtime_alone():
+    """Packs and a solved problem (its workspace's packs and recorded launches) made, the
+    runtime restarted (runtime.configure), new packs made, the old objects dropped and more
+    packs made: each new pack still gives its own sum, and a new problem the old one's answer.
+    (Taichi alone frees an old object's memory through the new program, or after its own is
+    gone: the new pack that took its address goes with it, and a kernel reads a later pack's
+    scalar, or the process crashes.)"""
+    import gc
+
+    x = np.ones(10)
+    runtime.ensure_init()
+    old = [_Pack(a=x, s=float(i)) for i in range(50)]
+    assert _pack_sum(old[3]) == 30.0
+    build = dict(shape=(21, 11), dx=1e-3, dy=0.8e-3, mu=0.02, bc={"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 2e4})
+    kept = FilmProblem.build(**build)
+    h = 2e-5 * (1 + 0.6 * np.cos(np.linspace(0.0, 2 * np.pi, 21)))[:, None] * np.ones((1, 11))
+    before = solve(kept, h, (5.0, 0.0), solver="sor")
+    solve(kept, h, (5.0, 0.0), solver="sor")                # the prepared launch recorded and used
+    cache = runtime.current().cache_dir
+    runtime.configure(cache_dir=cache, threads=1)           # a restart
+    try:
+        new = [_Pack(a=x, s=float(i)) for i in range(50)]
+        del old, kept
+        gc.collect()
+        later = [_Pack(a=x, s=1000.0 + i) for i in range(200)]
+        assert [_pack_sum(p) for p in new] == [10.0 * i for i in range(50)]
+        assert _pack_sum(later[7]) == 10070.0
+        again = solve(FilmProblem.build(**build), h, (5.0, 0.0), solver="sor")
+        assert np.array_equal(again.p, before.p)
+    finally:
+        runtime.configure(cache_dir=cache, threads=None)
