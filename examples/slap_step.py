@@ -1,7 +1,7 @@
-"""How fine a crank step the piston's slap needs: the coarse rigid case (19x11) at 2, 1, 0.5 and
-0.25 deg, each step's largest impact (its crank angle, the pin's lateral speed and the kinetic
+"""How fine a crank step the piston's slap needs: the coarse rigid case (19x11) at 2 to 0.0625
+deg, each step's largest impact (its crank angle, the pin's lateral speed and the kinetic
 energy) and the work-energy balance over its transit (``analysis.impact_balance``). The table
-of docs/cycle.md, "Piston slap" (about 1.5 minutes):
+of docs/cycle.md, "Piston slap" (about 15 minutes):
 
     python examples/slap_step.py
 """
@@ -21,7 +21,7 @@ except ImportError:                 # run as a script
 def main():
     print("| crank step [deg] | impact [deg] | pin speed [mm/s] | E_kin [uJ] | gained [uJ] | work [uJ] | gap |")
     print("|---|---|---|---|---|---|---|")
-    for step in (2.0, 1.0, 0.5, 0.25):
+    for step in (2.0, 1.0, 0.5, 0.25, 0.125, 0.0625):
         sim = Simulation(load_config(**{**COARSE, **RIGID, "numerics.crank_step": step}), build_progress=False)
         res = sim.run()
         ev = max(res.summary()["slap"], key=lambda e: e["E_kin_J"])

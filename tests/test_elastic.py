@@ -262,9 +262,12 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     """Within a step, the deformation of a trial position is predicted from the last evaluated
     one by the sensitivity d(d_s)/de. A step's first evaluation must not secant-update it against
     the last step's: that difference is the step's motion in time, and the update put the next
-    trial's prediction 0.1 to 0.9 um off where Newton had moved the piston by nanometres. Here,
-    from the periodic cycle's end, the step's first evaluation and then a trial 35 nm away: the
-    prediction errs by less than a tenth of the deformation's change between the two."""
+    trial's prediction 0.1 to 0.9 um off where Newton had moved the piston by nanometres, 5 to
+    45 times the deformation's change. Here, from the periodic cycle's end, the step's first
+    evaluation and then trials 35 nm away in five directions: each prediction errs by less than
+    a third of the deformation's change. (The sensitivity is the cycle's secant estimate, 8 to
+    27% off the response here depending on the direction: no tighter bound holds in every
+    direction.)"""
     from taichi_lube.engine.models import extrapolate
 
     from dataclasses import replace
@@ -276,13 +279,15 @@ def test_deformation_prediction_follows_the_piston_not_the_clock(runs):
     # the memory the run ended with (its sensitivity measured over the cycle), at a step's start
     _, memory = m.evaluate(e1, state, crank, replace(sim.final_warm.memory, first=True))
     d1 = memory.warm.d_s.copy()
-    e2 = e1 + 1e-3 * sim.c * np.array([1.0, -0.5])
-    predicted = m.predicted_deformation(e2, state, d1, memory)
-    _, memory = m.evaluate(e2, state, crank, memory)
-    solved = memory.warm.d_s
-    change = np.abs(solved - d1).max()
-    assert change > 1e-10                   # the trial does move the deformation
-    assert np.abs(predicted - solved).max() < 0.1 * change
+    ratios = []
+    for direction in ([1.0, -0.5], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.5], [1.0, 1.0]):
+        e2 = e1 + 1e-3 * sim.c * np.array(direction)
+        predicted = m.predicted_deformation(e2, state, d1, memory)
+        _, trial = m.evaluate(e2, state, crank, memory)
+        change = np.abs(trial.warm.d_s - d1).max()
+        assert change > 1e-10                   # the trial does move the deformation
+        ratios.append(np.abs(predicted - trial.warm.d_s).max() / change)
+    assert max(ratios) < 1.0 / 3.0, ratios
 
 
 @pytest.mark.slow

@@ -154,17 +154,20 @@ def test_cycle_on_an_interpolated_compliance_is_its_influence_sum(interpolated_r
 
 
 @pytest.mark.slow
-def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles(monkeypatch):
+def test_coarse_start_reaches_the_same_periodic_cycle_closer_from_the_first_cycle(monkeypatch):
     """Elastic coarse case from rest against the same started by levels (``auto`` with the
     level threshold lowered so that 19x11 starts from 10x6, whose own level, 6x4, would be below
-    the 5 nodes a film axis needs, so it starts from rest): fewer cycles on the fine grid, and
-    the same periodic solution to the periodicity tolerance.
+    the 5 nodes a film axis needs, so it starts from rest): every cycle on the fine grid ends
+    at least 5 times closer to periodic than from rest, and at the same periodic solution to
+    the periodicity tolerance.
 
     Under backward Euler: the start is what is tested, and Euler's damping settles this coarse
-    mixed case in 4 cycles from rest. Under BDF2 its periodicity errors fall by only about 0.67
-    a cycle (8 cycles from rest, 9 from the 10x6 start, whose first error is 0.12 of the
-    clearance against 0.52 from rest), so the count would measure that slow mode; on the
-    grids the start is for, 73x41 from 37x21 took 1 cycle under BDF2 (README)."""
+    mixed case in 4 cycles from rest, each cycle's error about 7 times the next one's. The 10x6
+    start, whose film has 3 free angles a side, is worth a little less than a cycle here
+    (errors 0.048, 0.0081, 0.0012 and 0.00016 of the clearance against 0.36, 0.046, 0.0063 and
+    0.00088 from rest), so both counts are 4; on the grids the start is for, 73x41 from 37x21
+    took 1 cycle under BDF2 (README). Under BDF2 this coarse case's errors fall by only about
+    0.67 a cycle, a slow mode the comparison would measure instead of the start."""
     from taichi_lube.engine import tolerances as ET
     from taichi_lube.engine.cycle import auto_start_grid
 
@@ -176,7 +179,9 @@ def test_coarse_start_reaches_the_same_periodic_cycle_in_fewer_cycles(monkeypatc
     assert rest["converged"] and warm["converged"]
     assert warm["start"]["grid"] == "10x6" and warm["start"]["converged"]
     assert warm["start"]["start"] is None
-    assert warm["cycles"] < rest["cycles"]
+    assert warm["cycles"] <= rest["cycles"]
+    for w, r in zip(warm["periodicity_errors"], rest["periodicity_errors"]):
+        assert w < 0.2 * r, (warm["periodicity_errors"], rest["periodicity_errors"])
     c = 35.0
     assert abs(warm["h_min_um"] - rest["h_min_um"]) < 0.01 * c
     for k in ("e_t_range_um", "e_b_range_um"):

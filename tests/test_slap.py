@@ -85,19 +85,20 @@ def test_the_impact_energy_is_the_work_of_the_forces_once_the_step_resolves_it(s
     """The work-energy theorem over the slap's transit, from the recorded forces and rates: the
     kinetic energy the piston gains from leaving one side to its impact on the other equals the
     work of the lateral forces and moments (the equations' right-hand sides) over that time.
-    The discrete motion meets it once the crank step resolves the impact (docs/cycle.md: 34%
-    short at 1 deg, 5% at 0.5 deg, 1.4% at 0.25 deg on this grid), and the impact's energy then
-    settles with the step."""
+    The discrete motion meets it once the crank step resolves the impact, and the impact's
+    energy then settles with the step. On this grid the piston bounces on the thrust side's
+    film (three rebounds within 5 deg), which takes a fine step (docs/cycle.md: 15% short at 1
+    deg, 8.7% at 0.25 deg, 3.4% at 0.125 deg, 1.5% at 0.0625 deg)."""
     from conftest import COARSE
     from taichi_lube import load_config
     from taichi_lube.engine.analysis import impact_balance
     from taichi_lube.engine.cycle import Simulation
 
     out = {}
-    for step in (0.5, 0.25):
+    for step in (0.125, 0.0625):
         case = load_config(**{**COARSE, "numerics.crank_step": step})
         sim = Simulation(case, build_progress=False)
         out[step] = impact_balance(shared_simulate(case), sim.piston, sim.kin)
     gaps = {k: abs(b["gained_J"] - b["work_J"]) / b["work_J"] for k, b in out.items()}
-    assert gaps[0.25] < 0.03 and gaps[0.25] < 0.5 * gaps[0.5], gaps
-    assert out[0.25]["E_kin_J"] == pytest.approx(out[0.5]["E_kin_J"], rel=0.03)
+    assert gaps[0.0625] < 0.03 and gaps[0.0625] < 0.5 * gaps[0.125], gaps
+    assert out[0.0625]["E_kin_J"] == pytest.approx(out[0.125]["E_kin_J"], rel=0.03)
