@@ -33,16 +33,16 @@ def test_a_smooth_skirt_whose_corner_closes_fails_naming_the_closure_not_the_sol
 
 # The calibrated default on its own grid (37x21, 1 deg): rpm -> (h_min [um], crank [deg]) as the
 # fit's confirming run gave them (docs/validation.md, the calibrated baseline)
-FITTED = {600: (5.995, 395), 800: (7.647, 399), 1000: (9.611, 400), 1500: (15.301, 396), 2000: (20.517, 462)}
+FITTED = {600: (5.888, 393), 800: (7.506, 396), 1000: (9.441, 398), 1500: (15.025, 395), 2000: (19.046, 457)}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("rpm", sorted(FITTED))
 def test_the_calibrated_default_reproduces_table_1_where_the_fit_reached_it(rpm):
     """A regression of the fit, labelled as such: the profile and viscosity were fitted on these
-    minima, so agreement pins the fit, not the model. Every speed converges; 600 to 1000 rpm are
-    within the fit's targets (h_min within 10 % of the paper's, its angle within 15 deg), 1500 and
-    2000 rpm are where the docs show the targets are out of reach, and all five stay at the fit's
+    minima, so agreement pins the fit, not the model. Every speed converges; 600 to 1500 rpm are
+    within the fit's targets (h_min within 10 % of the paper's, its angle within 15 deg), 2000
+    rpm is where the docs show the targets are out of reach, and all five stay at the fit's
     values."""
     from examples import paper
 
@@ -52,7 +52,7 @@ def test_the_calibrated_default_reproduces_table_1_where_the_fit_reached_it(rpm)
     h, deg = FITTED[rpm]
     assert s["h_min_um"] == pytest.approx(h, rel=5e-3) and abs(s["h_min_crank_deg"] - deg) <= 2
     h_paper, deg_paper = paper.TABLE_1[rpm]
-    if rpm <= 1000:
+    if rpm <= 1500:
         assert abs(s["h_min_um"] / h_paper - 1) <= 0.10 and abs(s["h_min_crank_deg"] - deg_paper) <= 15
     else:
         assert s["h_min_um"] > 1.10 * h_paper       # out of reach of the fitted inputs (docs)
