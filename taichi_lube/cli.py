@@ -326,7 +326,7 @@ def _check(args):
 
     from . import geometry
 
-    for name, edge, value in geometry.edges_between_nodes(geometry.dry_regions(case), np.degrees(grid.theta),
+    for name, edge, value in geometry.edges_between_nodes(geometry.dry_regions(case, mirrors=False), np.degrees(grid.theta),
                                                           grid.y, grid.full):
         print(f"note: {name}: its {edge} at {value} falls between two nodes of the grid, so the film's p = 0 "
               "sits up to half a cell from it (an error of first order in the grid; on a node it is second "

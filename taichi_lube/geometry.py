@@ -108,15 +108,16 @@ def from_case(case, theta, y) -> Geometry:
 
 # --------------------------------------------------------------------------- regions without film
 
-def dry_regions(case) -> list:
+def dry_regions(case, mirrors=True) -> list:
     """The skirt's regions without film as named rectangles ``(name, theta_1, theta_2, y_1,
     y_2)`` [deg, m] over theta in [0, 360): the pin-boss relief at both bosses, each window and
-    its mirror image about the thrust plane, each one-sided window as it is."""
+    (``mirrors``) its mirror image about the thrust plane, each one-sided window as it is."""
     sk, L = case.skirt, case.skirt.length
-    out = [("skirt.relief_start/relief_end", sk.relief_start, sk.relief_end, 0.0, L),
-           ("skirt.relief_start/relief_end", 360.0 - sk.relief_end, 360.0 - sk.relief_start, 0.0, L)]
-    for i, (t1, t2, y1, y2) in enumerate(sk.windows):
-        out += [(f"skirt.windows[{i}]", t1, t2, y1, y2), (f"skirt.windows[{i}]", 360.0 - t2, 360.0 - t1, y1, y2)]
+    mirrored = [("skirt.relief_start/relief_end", sk.relief_start, sk.relief_end, 0.0, L)]
+    mirrored += [(f"skirt.windows[{i}]", *w) for i, w in enumerate(sk.windows)]
+    out = []
+    for name, t1, t2, y1, y2 in mirrored:
+        out += [(name, t1, t2, y1, y2)] + ([(name, 360.0 - t2, 360.0 - t1, y1, y2)] if mirrors else [])
     out += [(f"skirt.windows_asymmetric[{i}]", *w) for i, w in enumerate(sk.windows_asymmetric)]
     return out
 
@@ -152,8 +153,9 @@ def dry_area(theta_edges, y_edges, regions):
     for t1, t2, y1, y2 in rects:
         dry |= ((tm > t1) & (tm < t2))[:, None] & ((ym > y1) & (ym < y2))[None, :]
     piece = np.outer(np.diff(tc), np.diff(yc)) * dry
-    it = np.searchsorted(te, tm, side="right") - 1      # the cell each piece lies in
-    jy = np.searchsorted(ye, ym, side="right") - 1
+    # the cell each piece lies in, by its left end (a sliver's midpoint can round onto the last edge)
+    it = np.searchsorted(te, tc[:-1], side="right") - 1
+    jy = np.searchsorted(ye, yc[:-1], side="right") - 1
     np.add.at(out, (it[:, None], jy[None, :]), piece)
     return out
 
@@ -162,7 +164,9 @@ def edges_between_nodes(regions, theta_deg, y, full=False):
     """The region edges that fall between two nodes of the grid [(region name, edge, value
     with its unit)]: there the film's p = 0 edge sits up to half a cell from the region's edge,
     an error of first order in the grid, where an edge on a node gives second order (docs/model.md
-    s. 1). Angle edges are compared over the domain's span (0-180 deg or 0-360 deg)."""
+    s. 1). Angle edges are compared over the domain's span (0-180 deg or 0-360 deg); give the
+    regions without their mirror images (``dry_regions(case, mirrors=False)``): on the
+    symmetric nodes an image's edge is on a node where the original's is."""
     theta_deg, y = np.asarray(theta_deg, float), np.asarray(y, float)
     top = 360.0 if full else 180.0
     out, seen = [], set()

@@ -149,9 +149,10 @@ def test_what_an_earlier_runtime_made_leaves_the_new_runtime_alone():
     h = 2e-5 * (1 + 0.6 * np.cos(np.linspace(0.0, 2 * np.pi, 21)))[:, None] * np.ones((1, 11))
     before = solve(kept, h, (5.0, 0.0), solver="sor")
     solve(kept, h, (5.0, 0.0), solver="sor")                # the prepared launch recorded and used
-    cache = runtime.current().cache_dir
-    runtime.configure(cache_dir=cache, threads=1)           # a restart
+    cache, gen = runtime.current().cache_dir, runtime.generation()
+    runtime.configure(cache_dir=cache, threads=1 if runtime.current().threads != 1 else 2)
     try:
+        assert runtime.generation() != gen                  # it did restart
         new = [_Pack(a=x, s=float(i)) for i in range(50)]
         del old, kept
         gc.collect()

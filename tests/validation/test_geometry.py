@@ -147,6 +147,38 @@ def test_windows_and_the_relief_leave_each_node_the_part_of_its_cell_on_the_skir
         assert "skirt.windows[0]: its theta_1 at 20 deg" in err and "y_1" not in err
 
 
+def test_a_region_edge_a_rounding_below_the_domain_end_is_cut_exactly():
+    """A window reaching to one ulp below the skirt's bottom edge, and on the full domain a relief
+    starting half a cell past 0 deg, whose mirror image ends half a cell before 360 deg: slivers
+    whose midpoints round onto the last cell edge still land in the last cell, and the dry area
+    is the regions' own."""
+    from taichi_lube.geometry import cell_edges, dry_area
+
+    L = 0.07
+    y = np.linspace(0.0, L, 21)
+    te, ye = cell_edges(np.linspace(0.0, np.pi, 37), 0.0, np.pi), cell_edges(y, 0.0, L)
+    a = dry_area(te, ye, [("w", 20.0, 40.0, 0.03, np.nextafter(L, 0.0))])
+    assert a.sum() == pytest.approx(np.radians(20.0) * (L - 0.03), rel=1e-12)
+    theta = np.arange(72) * (np.pi / 36)
+    start = 2.5                                  # half a cell of 5 deg
+    a = dry_area(cell_edges(theta, None, None), ye, [("r", start, 60.0, 0.0, L), ("r", 360.0 - 60.0, 360.0 - start, 0.0, L)])
+    assert a.sum() == pytest.approx(2 * np.radians(60.0 - start) * L, rel=1e-12)
+    cell = np.radians(5.0) * L
+    # node 0's cell (-2.5 to 2.5 deg) lies between the two; node 1's and the last node's in them
+    assert a[0].sum() < 1e-12 * cell and a[1].sum() == pytest.approx(cell, rel=1e-12)
+    assert a[-1].sum() == pytest.approx(cell, rel=1e-12)
+
+
+def test_check_names_the_edges_the_case_gives_on_the_full_domain(capsys):
+    """On the full circumference the relief's mirror image is there too, but the note names the
+    edge the case gives (61 deg), not its image's (299 deg), and not the end at 120 deg, a node."""
+    assert main(["check", "--set", 'skirt.relief_start="61 deg"', "--set", 'numerics.domain="full"',
+                 "--grid", "37x21"]) == 0
+    err = capsys.readouterr().err
+    assert "its theta_1 at 61 deg falls between two nodes" in err
+    assert "299" not in err and "theta_2" not in err
+
+
 @pytest.mark.parametrize("name, text, words", [
     ("non-monotonic", "height_mm,drop_um\n0,10\n40,0\n30,5\n70,20\n", ["heights must increase"]),
     ("nan", "height_mm,drop_um\n0,10\n35,nan\n70,20\n", ["NaN", "row 3"]),
