@@ -124,8 +124,8 @@ def dry_regions(case, mirrors=True) -> list:
 
 def cell_edges(nodes, lo=None, hi=None):
     """The edges of the nodes' cells (n + 1,): midway between nodes, and ``lo``/``hi`` at the
-    ends (the ends of the span: a half cell there, as the trapezoid rule has it); ``None``:
-    the end cell as wide as its neighbouring half spacing on the other side (a periodic axis)."""
+    ends (the ends of the span: a half cell there, as the trapezoid rule has it); ``None``: half
+    a spacing beyond the end node (a periodic axis, whose end cells are whole)."""
     nodes = np.asarray(nodes, float)
     mid = 0.5 * (nodes[1:] + nodes[:-1])
     first = nodes[0] - 0.5 * (nodes[1] - nodes[0]) if lo is None else lo
@@ -169,20 +169,19 @@ def edges_between_nodes(regions, theta_deg, y, full=False):
     symmetric nodes an image's edge is on a node where the original's is."""
     theta_deg, y = np.asarray(theta_deg, float), np.asarray(y, float)
     top = 360.0 if full else 180.0
-    out, seen = [], set()
+    out = []
     for name, t1, t2, y1, y2 in regions:
         for what, v, nodes, unit in (("theta_1", t1, theta_deg, "deg"), ("theta_2", t2, theta_deg, "deg"),
                                       ("y_1", y1, y, "m"), ("y_2", y2, y, "m")):
             if unit == "deg":
                 if not 0.0 < v < top:
-                    continue        # a region's edge on the domain's end, or a mirror image beyond it
+                    continue        # a region's edge on the domain's end
                 tol = 1e-9
             else:
                 if not y[0] < v < y[-1]:
                     continue        # the skirt's own edge
                 tol = 1e-9 * (y[-1] - y[0])
-            if np.min(np.abs(nodes - v)) > tol and (name, what) not in seen:
-                seen.add((name, what))
+            if np.min(np.abs(nodes - v)) > tol:
                 out.append((name, what, f"{v:g} deg" if unit == "deg" else f"{v * 1e3:g} mm"))
     return out
 
