@@ -77,10 +77,21 @@ def run_one(out_dir, name, grid, step, amplitude, law="paper", case=None, theta_
 
 
 def load(path):
+    """A run's summary; one written before the summary had the band's resolved share gets it
+    from the run's series (series.csv beside it)."""
     if not os.path.exists(path):
         return None
     with open(path) as f:
-        return json.load(f)
+        s = json.load(f)
+    series = os.path.join(os.path.dirname(path), "series.csv")
+    if "contact_band_resolved_share" not in s and os.path.exists(series):
+        import numpy as np
+        from taichi_lube.engine.analysis import _resolved_share
+        cols = np.genfromtxt(series, delimiter=",", names=True)
+        if "contact_band_1" in cols.dtype.names:
+            s["contact_band_resolved_share"] = _resolved_share(
+                {"F_c": cols["F_c_N"], "contact_band": cols["contact_band_1"]})
+    return s
 
 
 def richardson(coarse, middle, fine, ratio=2.0):
@@ -97,26 +108,31 @@ def _fmt(v):
     return "-" if v is None else f"{v:.5g}"
 
 
+def _share(v):
+    return "-" if v is None else f"{100 * v:.0f}%"
+
+
 def table(series, label):
     """A markdown table of one series [(label, summary)] (coarse to fine)."""
-    rows = [f"| {label} | " + " | ".join(h for _, h in QUANTITIES) + " | contact [deg] | band [nodes] | cycles |",
-            "|---" * (len(QUANTITIES) + 4) + "|"]
+    rows = [f"| {label} | " + " | ".join(h for _, h in QUANTITIES) + " | contact [deg] | band [nodes] | resolved | cycles |",
+            "|---" * (len(QUANTITIES) + 5) + "|"]
     for lab, s in series:
         if s is None or not s.get("converged"):
             rows.append(f"| {lab} | " + " | ".join("-" for _ in QUANTITIES)
-                        + (" | not run | - | - |" if s is None else f" | did not converge | - | {s['cycles']} |"))
+                        + (" | not run | - | - | - |" if s is None else f" | did not converge | - | - | {s['cycles']} |"))
             continue
         rows.append(f"| {lab} | " + " | ".join(_fmt(s[k]) for k, _ in QUANTITIES)
-                    + f" | {s['contact_ranges_deg'] or 'none'} | {s.get('contact_band_min_nodes', '-')} | {s['cycles']} |")
+                    + f" | {s['contact_ranges_deg'] or 'none'} | {s.get('contact_band_min_nodes', '-')}"
+                    + f" | {_share(s.get('contact_band_resolved_share'))} | {s['cycles']} |")
     ok = [s for _, s in series if s is not None and s.get("converged")]
     if len(ok) == len(series) and len(ok) >= 2:
         rows.append("| change, two finest | " + " | ".join(
             f"{100 * (ok[-1][k] - ok[-2][k]) / ok[-1][k]:.2g}%" if ok[-1][k] else "-" for k, _ in QUANTITIES)
-            + " | | | |")
+            + " | | | | |")
     if len(ok) == len(series) == 3:
         rich = [richardson(*(s[k] for s in ok)) for k, _ in QUANTITIES]
         rows.append("| Richardson (order) | " + " | ".join(
-            "-" if r is None else f"{r[1]:.4g} ({r[0]:.1f})" for r in rich) + " | | | |")
+            "-" if r is None else f"{r[1]:.4g} ({r[0]:.1f})" for r in rich) + " | | | | |")
     return "\n".join(rows)
 
 

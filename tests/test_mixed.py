@@ -192,3 +192,28 @@ def test_contact_ranges_follow_the_load_threshold():
     assert contact_ranges(crank, in_contact(F, nodes, 0.01), 1.0) == [[8.0, 12.0]]
     assert contact_ranges(crank, in_contact(-F, nodes, 0.2), 1.0) == [[9.0, 11.0]]   # |F_c|
     assert contact_ranges(crank, in_contact(np.zeros(20), np.zeros(20), 0.01), 1.0) == []
+
+
+def test_the_contact_band_counts_the_loaded_columns_only():
+    from taichi_lube.engine.results import contact_band
+
+    P = np.zeros((9, 11))
+    assert contact_band(P) == 0
+    P[2:7, -1] = 5e6                    # a line load along the free edge (last axial node)
+    assert contact_band(P) == 1
+    P[4, -4:] = 5e6                     # a band 4 nodes across in the middle column
+    # the other columns (one node, 1/8 of the load each) still carry 10% or more
+    assert contact_band(P) == 1
+    P[[2, 3, 5, 6], -1] = 1e6           # now 1/24 each: below the share, left out
+    assert contact_band(P) == 4
+    assert contact_band(P, share=0.01) == 1
+
+
+def test_the_resolved_share_weights_the_bands_by_the_contact_load():
+    from taichi_lube.engine.analysis import RESOLVED_BAND, _resolved_share
+
+    F = np.array([0.0, -20.0, 50.0, 400.0, 300.0, 30.0, 0.0])
+    band = np.array([0, 1, 2, 5, RESOLVED_BAND, 1, 0])
+    assert _resolved_share({"F_c": F, "contact_band": band}) == pytest.approx(700.0 / 800.0, rel=1e-15)
+    assert _resolved_share({"F_c": np.zeros(7), "contact_band": band}) is None
+    assert _resolved_share({"F_c": F}) is None          # a result recorded before the band

@@ -128,6 +128,23 @@ def _band(s, crank, threshold):
     return int(np.min(np.asarray(s["contact_band"])[on])) if on.any() else None
 
 
+RESOLVED_BAND = 3
+"""Nodes across a contact band that resolve it: fewer, and its pressure is a line load's,
+which grows as the grid narrows the row."""
+
+
+def _resolved_share(s):
+    """The share of the cycle's contact load, the integral of |F_c| over crank angle, carried at
+    steps whose band is at least RESOLVED_BAND nodes across (None: no contact, or no band)."""
+    if "contact_band" not in s:
+        return None
+    F = np.abs(np.asarray(s["F_c"], float))
+    total = F.sum()
+    if total <= 0.0:
+        return None
+    return float(F[np.asarray(s["contact_band"]) >= RESOLVED_BAND].sum() / total)
+
+
 def summary(result) -> dict:
     """The summary of ``result`` (a CycleResult): convergence, the extremes of the film and
     the contact with their crank angles, the energies lost to film and contact friction (eq.
@@ -166,6 +183,7 @@ def summary(result) -> dict:
                 result.info.crank_step_deg),
             contact_threshold=float(result.info.contact_threshold),
             contact_band_min_nodes=_band(s, crank, result.info.contact_threshold),
+            contact_band_resolved_share=_resolved_share(s),
             solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])),
             d_max_um=float(s["d_max"].max() * 1e6))
         pis = result.info.piston
