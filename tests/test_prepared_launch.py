@@ -163,3 +163,33 @@ def test_what_an_earlier_runtime_made_leaves_the_new_runtime_alone():
         assert np.array_equal(again.p, before.p)
     finally:
         runtime.configure(cache_dir=cache, threads=None)
+
+
+def test_the_device_copy_of_a_compliance_follows_a_restart():
+    """The dense influence sum's device path (a GPU arch's: the CPU arch takes the host arrays)
+    keeps its copy of C in Taichi ndarrays. After a restart those belong to a freed program: the
+    sum must make new ones, and still give C x."""
+    from dataclasses import replace
+    from unittest import mock
+
+    from taichi_lube.solid.deformation import InfluenceSum
+
+    rng = np.random.default_rng(3)
+    C = rng.random((40, 40))
+    x = rng.random(40)
+    s = InfluenceSum(C, "taichi")
+    runtime.ensure_init()
+    real = runtime.ensure_init
+    as_device = lambda: replace(real(), arch="device")      # noqa: E731  the device path on the CPU
+    cache = runtime.current().cache_dir
+    with mock.patch.object(runtime, "ensure_init", as_device):
+        assert np.allclose(s(x), C @ x, rtol=1e-13, atol=0)
+        gen = runtime.generation()
+    runtime.configure(cache_dir=cache, threads=1 if runtime.current().threads != 1 else 2)
+    try:
+        assert runtime.generation() != gen
+        with mock.patch.object(runtime, "ensure_init", as_device):
+            y = rng.random(40)
+            assert np.allclose(s(y), C @ y, rtol=1e-13, atol=0)
+    finally:
+        runtime.configure(cache_dir=cache, threads=None)

@@ -140,14 +140,17 @@ class InfluenceSum:
             return y
         import taichi as ti
 
-        if not hasattr(self, "_dev"):
-            self._dev = ti.ndarray(ti.f64, shape=self.C.shape)
-            self._dev.from_numpy(self.C)
-            self._xd = ti.ndarray(ti.f64, shape=(self.C.shape[1],))
-            self._yd = ti.ndarray(ti.f64, shape=(self.C.shape[0],))
-        self._xd.from_numpy(x)
-        kernels.dense_matvec(self._dev, self._xd, self._yd)
-        return self._yd.to_numpy()
+        # the device copy of C is kept with the runtime that made it: a restart frees it
+        dev = getattr(self, "_dev", None)
+        if dev is None or dev[0] != runtime.generation():
+            C = ti.ndarray(ti.f64, shape=self.C.shape)
+            C.from_numpy(self.C)
+            dev = self._dev = (runtime.generation(), C, ti.ndarray(ti.f64, shape=(self.C.shape[1],)),
+                               ti.ndarray(ti.f64, shape=(self.C.shape[0],)))
+        _, C, xd, yd = dev
+        xd.from_numpy(x)
+        kernels.dense_matvec(C, xd, yd)
+        return yd.to_numpy()
 
 
 class InterpolatedSum:
