@@ -101,3 +101,29 @@ def test_serial_solve_on_its_listed_terms_gives_the_two_pass_iterates(bc, cavita
     r = kernels.reynolds_residual(*_args(d, ref_p, ref_g))
     assert abs(out[1] - r[0]) <= 1e-9 * r[0]
     assert (listed[1][:, 4] >= 0).sum() == (d.fixed == 0).sum()      # every free node listed, once
+
+
+@pytest.mark.parametrize("cavitation", ["jfo", "reynolds"])
+@pytest.mark.parametrize("bc", list(BCS))
+@pytest.mark.parametrize("nx, ny", [(18, 12), (7, 9), (40, 5)])
+def test_listed_sweep_gives_the_serial_solves_iterates(bc, cavitation, nx, ny):
+    """The parallel sweep on the listed terms (kernels.list_terms, listed_smooth) against the
+    single-threaded solve on its own listed terms (reynolds_solve_serial), the same number of
+    sweeps, bit for bit; and within rounding of the sweep that forms the terms from the faces."""
+    d, p0, g0, ref_p, ref_g = _two_pass(bc, cavitation, nx, ny, 8)
+    nx, ny = d.fixed.shape
+    p, g = p0.copy(), g0.copy()
+    n = nx * ny
+    n_done, *_ = kernels.reynolds_solve_serial(*_args(d, p, g), 1.7, 0.0, 0.0, 1e-300, 8, kernels.Serial(8),
+                                               np.zeros((n, 11)), np.zeros((n, 6), np.int32))
+    assert int(n_done) == 8
+    S = np.zeros((2 * nx * ((ny + 1) // 2), 11))
+    lp, lg = p0.copy(), g0.copy()
+    kernels.list_terms(film_pack(d, lp, lg), int(d.x.periodic), int(d.y.periodic), S)
+    for sweeps in (3, 5):                       # two launches: the iterates carry on
+        kernels.listed_smooth(*_args(d, lp, lg), 1.7, S, sweeps)
+    np.testing.assert_array_equal(lp, p)
+    np.testing.assert_array_equal(lg, g)
+    scale = np.abs(ref_p).max()
+    assert np.abs(lp - ref_p).max() <= 1e-9 * scale
+    assert not np.array_equal(lp, p0)
