@@ -117,13 +117,34 @@ def test_listed_sweep_gives_the_serial_solves_iterates(bc, cavitation, nx, ny):
     n_done, *_ = kernels.reynolds_solve_serial(*_args(d, p, g), 1.7, 0.0, 0.0, 1e-300, 8, kernels.Serial(8),
                                                np.zeros((n, 11)), np.zeros((n, 6), np.int32))
     assert int(n_done) == 8
-    S = np.zeros((2 * nx * ((ny + 1) // 2), 11))
+    S, nb = np.zeros((n, 11)), np.zeros((n, 6), np.int32)
     lp, lg = p0.copy(), g0.copy()
-    kernels.list_terms(film_pack(d, lp, lg), int(d.x.periodic), int(d.y.periodic), S)
+    n_red, n_free = kernels.list_terms(film_pack(d, lp, lg), int(d.x.periodic), int(d.y.periodic), S, nb)
+    assert n_free == (d.fixed == 0).sum() and n_red == ((d.fixed == 0) & (np.indices((nx, ny)).sum(0) % 2 == 0)).sum()
     for sweeps in (3, 5):                       # two launches: the iterates carry on
-        kernels.listed_smooth(*_args(d, lp, lg), 1.7, S, sweeps)
+        kernels.listed_smooth(film_pack(d, lp, lg), d.mode, 1.7, S, nb, n_red, n_free, sweeps)
     np.testing.assert_array_equal(lp, p)
     np.testing.assert_array_equal(lg, g)
     scale = np.abs(ref_p).max()
     assert np.abs(lp - ref_p).max() <= 1e-9 * scale
     assert not np.array_equal(lp, p0)
+
+
+@pytest.mark.parametrize("cavitation", ["jfo", "reynolds"])
+def test_parallel_sor_gives_the_serial_solve(cavitation):
+    """SOR above ``SERIAL_MAX_NODES`` (here lowered to 0) sweeps the listed terms in parallel:
+    the serial solve's answer, bit for bit, in the same number of sweeps."""
+    from unittest import mock
+
+    from taichi_lube.film import solve
+    from taichi_lube.film import tolerances as T
+
+    problem = FilmProblem.build((24, 17), 1e-3, 0.6e-3, mu=0.01, bc=BCS["periodic-x"], cavitation=cavitation)
+    h = 1e-5 * (1 + 0.5 * np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False)))[:, None] * np.ones((1, 17))
+    serial = solve(problem, h, (3.0, 0.0), tol=1e-9, solver="sor")
+    with mock.patch.object(T, "SERIAL_MAX_NODES", 0):
+        parallel = solve(FilmProblem.build((24, 17), 1e-3, 0.6e-3, mu=0.01, bc=BCS["periodic-x"],
+                                           cavitation=cavitation), h, (3.0, 0.0), tol=1e-9, solver="sor")
+    assert serial.iterations == parallel.iterations > 8
+    np.testing.assert_array_equal(parallel.p, serial.p)
+    np.testing.assert_array_equal(parallel.g, serial.g)

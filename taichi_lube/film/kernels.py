@@ -281,27 +281,11 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
     if tol_rel > 0.0:
         scale = _scale(F, px, py, gross_floor)
         tol = ti.max(tol_abs, tol_rel * scale)
+    n_red = 0
     n = 0
     ti.loop_config(serialize=True)
-    for colour in range(2):
-        for i in range(nx):
-            for jj in range((ny + 1) // 2):
-                j = 2 * jj + (i + colour) % 2
-                if j < ny and F.fixed[i, j] == 0:
-                    iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
-                    v = _stencil_terms(F.kx[i, j], F.kx[i + 1, j], F.ky[i, j], F.ky[i, j + 1], F.hx[i + 1, j],
-                                       F.hx[i, j], F.hy[i, j + 1], F.hy[i, j], F.sq[i, j], F.s0[i, j], inv_wx, inv_wy,
-                                       F.inv_dx, F.inv_dy, px == 1 or i < nx - 1, px == 1 or i > 0,
-                                       py == 1 or j < ny - 1, py == 1 or j > 0, F.g_in)
-                    for q in ti.static(range(11)):
-                        S[n, q] = v[q]
-                    nb[n, 0] = ie
-                    nb[n, 1] = iw
-                    nb[n, 2] = jn
-                    nb[n, 3] = js
-                    nb[n, 4] = i
-                    nb[n, 5] = j
-                    n += 1
+    for _once in range(1):
+        n_red, n = _lay_out(F, px, py, S, nb)
     it = 0
     rmax = 1e300
     nbad = 0.0
@@ -327,6 +311,39 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
 
 
 @ti.func
+def _lay_out(F: ti.template(), px, py, S: ti.template(), nb: ti.template()):
+    """The free nodes' terms (``_stencil_terms``) into S and their neighbours (ie, iw, jn, js)
+    and selves (i, j) into nb, red then black, row by row (serial: inline it inside a loop);
+    returns (red nodes, all nodes) listed."""
+    nx = F.p.shape[0]
+    ny = F.p.shape[1]
+    n = 0
+    n_red = 0
+    for colour in range(2):
+        if colour == 1:
+            n_red = n
+        for i in range(nx):
+            for jj in range((ny + 1) // 2):
+                j = 2 * jj + (i + colour) % 2
+                if j < ny and F.fixed[i, j] == 0:
+                    iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
+                    v = _stencil_terms(F.kx[i, j], F.kx[i + 1, j], F.ky[i, j], F.ky[i, j + 1], F.hx[i + 1, j],
+                                       F.hx[i, j], F.hy[i, j + 1], F.hy[i, j], F.sq[i, j], F.s0[i, j], inv_wx, inv_wy,
+                                       F.inv_dx, F.inv_dy, px == 1 or i < nx - 1, px == 1 or i > 0,
+                                       py == 1 or j < ny - 1, py == 1 or j > 0, F.g_in)
+                    for q in ti.static(range(11)):
+                        S[n, q] = v[q]
+                    nb[n, 0] = ie
+                    nb[n, 1] = iw
+                    nb[n, 2] = jn
+                    nb[n, 3] = js
+                    nb[n, 4] = i
+                    nb[n, 5] = j
+                    n += 1
+    return n_red, n
+
+
+@ti.func
 def _listed_terms(F: ti.template(), S: ti.template(), nb: ti.template(), k):
     """(R0, aP, bP) of the k-th listed node of ``reynolds_solve_serial`` from its stencil: the host
     balance's R0 = sum aX p_X - sum cX g_X + rc (``discretisation.balance``)."""
@@ -341,62 +358,32 @@ def _listed_terms(F: ti.template(), S: ti.template(), nb: ti.template(), k):
     return R0, S[k, 4], S[k, 9]
 
 
-@ti.func
-def _listed_index(i, jj, colour, nx, nh):
-    """Row of node (i, j = 2 jj + (i + colour) % 2) in ``list_terms``' layout: the red nodes,
-    then the black, each row by row."""
-    return (colour * nx + i) * nh + jj
+@ti.kernel
+def list_terms(F: Film, px: ti.template(), py: ti.template(), S: F64_2D, nb: I32_2D) -> ti.types.vector(2, ti.i32):
+    """The free nodes' terms as ``reynolds_solve_serial`` lays them out (``_lay_out``), once per
+    solve, for ``listed_smooth``: returns (red nodes, all nodes) listed."""
+    n_red = 0
+    n = 0
+    ti.loop_config(serialize=True)
+    for _once in range(1):
+        n_red, n = _lay_out(F, px, py, S, nb)
+    return ti.Vector([n_red, n])
 
 
 @ti.kernel
-def list_terms(F: Film, px: ti.template(), py: ti.template(), S: F64_2D):
-    """Every node's stencil terms (``_stencil_terms``, as ``reynolds_solve_serial`` lays out the
-    free ones) into ``S`` (2 nx ceil(ny/2), 11), in parallel, at ``_listed_index``: once per
-    solve, for ``listed_smooth``."""
-    nx = F.p.shape[0]
-    ny = F.p.shape[1]
-    nh = (ny + 1) // 2
-    for colour, i, jj in ti.ndrange(2, nx, nh):
-        j = 2 * jj + (i + colour) % 2
-        if j < ny:
-            iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
-            v = _stencil_terms(F.kx[i, j], F.kx[i + 1, j], F.ky[i, j], F.ky[i, j + 1], F.hx[i + 1, j],
-                               F.hx[i, j], F.hy[i, j + 1], F.hy[i, j], F.sq[i, j], F.s0[i, j], inv_wx, inv_wy,
-                               F.inv_dx, F.inv_dy, px == 1 or i < nx - 1, px == 1 or i > 0,
-                               py == 1 or j < ny - 1, py == 1 or j > 0, F.g_in)
-            k = _listed_index(i, jj, colour, nx, nh)
-            for q in ti.static(range(11)):
-                S[k, q] = v[q]
-
-
-@ti.func
-def _listed_update(F: ti.template(), S: ti.template(), i, jj, colour, px, py, mode, omega):
-    nx = F.p.shape[0]
-    ny = F.p.shape[1]
-    j = 2 * jj + (i + colour) % 2
-    if j < ny and F.fixed[i, j] == 0:
-        iw, ie, js, jn, _wx, _wy = node_cell_ti(F, i, j, px, py)
-        k = _listed_index(i, jj, colour, nx, (ny + 1) // 2)
-        R0 = (S[k, 0] * F.p[ie, j] + S[k, 1] * F.p[iw, j] + S[k, 2] * F.p[i, jn] + S[k, 3] * F.p[i, js]
-              - S[k, 5] * F.g[ie, j] - S[k, 6] * F.g[iw, j] - S[k, 7] * F.g[i, jn] - S[k, 8] * F.g[i, js]
-              + S[k, 10])
-        _relax(F, i, j, R0, S[k, 4], S[k, 9], mode, omega)
-
-
-@ti.kernel
-def listed_smooth(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
-                  S: F64_2D, sweeps: ti.template()):
+def listed_smooth(F: Film, mode: ti.template(), omega: ti.f64, S: F64_2D, nb: I32_2D, n_red: ti.i32, n: ti.i32,
+                  sweeps: ti.template()):
     """``sweeps`` red-black sweeps on the terms ``list_terms`` laid out, each colour a parallel
-    loop: the iterates of ``reynolds_solve_serial`` bit for bit (the same terms, summed in the
-    same order, in the same red-black order), at its cost per update (it reads the node's terms
-    instead of forming them from its faces) on every core. For grids whose periodic axes have
-    even node counts (a consistent colouring)."""
-    nx = F.p.shape[0]
-    nh = (F.p.shape[1] + 1) // 2
+    loop over its listed nodes: the iterates of ``reynolds_solve_serial`` bit for bit (the same
+    terms in the same red-black order), at its cost per update on every core. For grids whose
+    periodic axes have even node counts (a consistent colouring)."""
     for _s in ti.static(range(sweeps)):
-        for colour in ti.static(range(2)):
-            for i, jj in ti.ndrange(nx, nh):
-                _listed_update(F, S, i, jj, colour, px, py, mode, omega)
+        for k in range(n_red):
+            R0, aP, bP = _listed_terms(F, S, nb, k)
+            _relax(F, nb[k, 4], nb[k, 5], R0, aP, bP, mode, omega)
+        for k in range(n_red, n):
+            R0, aP, bP = _listed_terms(F, S, nb, k)
+            _relax(F, nb[k, 4], nb[k, 5], R0, aP, bP, mode, omega)
 
 
 # --------------------------------------------------------------------------- multigrid

@@ -524,6 +524,12 @@ def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):
         if residual:
             kernels.reynolds_residual_field(film, *edges, L.r)
         return
+    terms = L.packs.get("top_terms") if top else None
+    if terms is not None:
+        kernels.listed_smooth(film, edges[2], omega, *terms, n)
+        if residual:
+            kernels.reynolds_residual_field(film, *edges, L.r)
+        return
     leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
     if not leftover:
         chunks, stream = _blocks(L.x.n * L.y.n, L.x.n)
@@ -575,6 +581,20 @@ def _coarsest(L: Level, d, tol_abs, counts, k, top=True, keep=True):
     it, _, _, _ = kernels.reynolds_solve_serial(_film(L, d, top, keep), *_edges(L, d, top, keep), w, tol_abs, 0.0, 0.0,
                                                 4 * max(L.x.n, L.y.n) + 40, kernels.Serial(T.CHECK_EVERY), *_listed(L))
     counts[k] += int(it)
+
+
+def _lay_out_top(L: Level, d, device: bool):
+    """The finest level's node terms for ``kernels.listed_smooth``, laid out at each solve (its
+    coefficients stay through one), where its point smoother runs in parallel on the CPU
+    (``PARALLEL_MIN_NODES`` and up, a consistent colouring); elsewhere none, and ``_smooth``
+    keeps the streamed sweep."""
+    L.packs.pop("top_terms", None)
+    odd = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
+    if device or "lines" in L.packs or odd or L.x.n * L.y.n < T.PARALLEL_MIN_NODES:
+        return
+    S, nb = _listed(L)
+    n_red, n = kernels.list_terms(_film(L, d), int(L.x.periodic), int(L.y.periodic), S, nb)
+    L.packs["top_terms"] = (S, nb, int(n_red), int(n))
 
 
 def _listed(L: Level):
@@ -722,6 +742,7 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
     _line_smoothed(levels, line_smoothed(d), device)
     counts = [0] * len(levels)
     fine = levels[0]
+    _lay_out_top(fine, d, device)
 
     def residual():
         r, nbad = kernels.reynolds_residual(_film(fine, d), *_edges(fine, d))

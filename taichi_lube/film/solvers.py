@@ -332,7 +332,8 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
         it, res, nbad = _serial(film, edges, d, tol, max_iter, omega, stall, ws.listed(),
                                 ws.prepared(kernels.reynolds_solve_serial))
     else:
-        it, res, nbad = _parallel(film, edges, d, tol, max_iter, omega, stall, leftover, cfg.arch == "cpu")
+        it, res, nbad = _parallel(film, edges, d, tol, max_iter, omega, stall, leftover, cfg.arch == "cpu",
+                                  ws.listed())
     p_out, g_out = ws.result()
     _check_finite(p_out, g_out, nbad, it, omega, solver, tol)
     return p_out, g_out, it, res, float(it)
@@ -357,11 +358,14 @@ def _serial(film, edges, d: Discretisation, tol, max_iter, omega, stall, listed,
         prev = res
 
 
-def _parallel(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftover, cpu):
+def _parallel(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftover, cpu, listed):
     """Parallel sweeps, a residual check every ``CHECK_EVERY``: (sweeps, relative residual,
-    non-finite count)."""
+    non-finite count). On the CPU the sweeps run on the nodes' terms laid out once
+    (``kernels.list_terms``, into ``listed``, the workspace's arrays): the serial solve's
+    iterates, on every core."""
     chunks = min(runtime.cpu_threads(), d.x.n)
     sweeps = kernels.Sweeps(T.CHECK_EVERY, False, cpu)
+    terms = (*listed, *kernels.list_terms(film, *edges[:2], *listed)) if cpu and not leftover else None
 
     def residual():
         r, nbad = kernels.reynolds_residual(film, *edges)
@@ -371,7 +375,9 @@ def _parallel(film, edges, d: Discretisation, tol, max_iter, omega, stall, lefto
     res, nbad = residual()
     mark = res
     while res > tol and nbad == 0 and it < max_iter:
-        if leftover:
+        if terms is not None:
+            kernels.listed_smooth(film, edges[2], omega, *terms, T.CHECK_EVERY)
+        elif leftover:
             for _ in range(T.CHECK_EVERY):
                 kernels.reynolds_sweep(film, *edges, omega)
                 kernels.reynolds_sweep_leftover(film, *edges, omega)

@@ -70,9 +70,9 @@ class Workspace:
         self._listed = None
 
     def listed(self):
-        """The serial solve's arrays for the free nodes' terms and neighbours
-        (``kernels.reynolds_solve_serial``), made on first use: host arrays, as that solve runs
-        on the CPU alone."""
+        """The arrays for the free nodes' terms and neighbours of the CPU's SOR paths
+        (``kernels.reynolds_solve_serial``, ``kernels.list_terms``), made on first use: host
+        arrays, as those paths run on the CPU alone."""
         if self._listed is None:
             n = self.host["p"].size
             self._listed = (np.zeros((n, 11)), np.zeros((n, 6), np.int32))
