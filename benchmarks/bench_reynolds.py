@@ -16,7 +16,10 @@ move. (The two-pass sweep before it read everything once per colour, 152 bytes; 
 in older tables were computed with 152.) Floating-point work of one node update
 (kernels._update, counted by hand: control-volume weights 2, aP 5, R0 10, the two Couette
 axes 14, the local JFO solution 7, the relaxed update 4): 42 flops. At 0.5 flop/byte the
-sweep would be bound by memory traffic, not arithmetic, so the bandwidth fraction is the measure. For multigrid the model counts its
+sweep would be bound by memory traffic, not arithmetic, so the bandwidth fraction is the measure.
+The sweep on the listed terms (kernels.listed_smooth: SOR above the serial range, multigrid's
+finest level) reads each node's 11 terms and 6 indices instead of forming them, and p and g in
+each colour's pass: LISTED_BYTES_PER_NODE, 160, for 11 flops of terms. For multigrid the model counts its
 sweeps on every level (weighted by node count) and leaves out the grid transfers and
 residuals, so its fraction is a lower bound.
 
@@ -261,35 +264,55 @@ def linear(args, sizes):
                   f"{dp:.1e} |", flush=True)
 
 
+LISTED_BYTES_PER_NODE = 11 * 8 + 6 * 4 + 2 * 2 * 8 + 2 * 8
+"""Traffic of one sweep on the listed terms (kernels.listed_smooth): the node's 11 terms and 6
+indices once, p and g of every node read in each colour's pass, its own p and g written."""
+
+
 def smoother(grids, bw):
     """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
-    per colour) against the streamed sweep in one block of rows and in one block per thread."""
+    per colour) against the streamed sweep in one block of rows and in one block per thread,
+    and the sweep on the listed terms (what SOR above the serial range and multigrid's finest
+    level run) on every thread and on one (a restart of the runtime between)."""
     from taichi_lube.film import kernels
     from taichi_lube.film.balance import film_pack
     from taichi_lube.film.problem import FilmProblem
 
     threads = runtime.cpu_threads()
-    print(f"**The smoother alone** (2 sweeps a launch; bandwidth fraction at {BYTES_PER_NODE_SWEEP} B/node)\n")
+    print(f"**The smoother alone** (2 sweeps a launch; bandwidth fraction at {BYTES_PER_NODE_SWEEP} B/node, "
+          f"listed at {LISTED_BYTES_PER_NODE})\n")
     print(f"| grid | two-pass [ms/sweep] | streamed, 1 block | streamed, {threads} blocks | "
-          f"speed-up 1 -> {threads} blocks | node updates/s | bandwidth fraction |")
-    print("|---|---|---|---|---|---|---|", flush=True)
+          f"speed-up 1 -> {threads} blocks | listed, 1 thread | listed, {threads} threads | "
+          f"speed-up 1 -> {threads} threads | node updates/s, streamed / listed | bandwidth fraction, streamed / listed |")
+    print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
     for n in grids:
         _, h, dx, dy, kw, _ = setup(n, n + 1)
         problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation=kw.get("cavitation", "jfo"))
         d = problem.discretise(h, kw["U"], None)
         s = solve_reynolds(h, dx, dy, tol=1e-6, **kw)       # a realistic state: film and cavity
         p, g, r = s.p.copy(), s.g.copy(), np.zeros_like(s.p)
-        a = (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0, r)
         nodes = n * (n + 1)
         reps = max(5, int(4e7 / nodes))
+        a = (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0, r)
         t = []
         for blocks, stream in ((1, False), (1, True), (threads, True)):
             sweeps = kernels.Sweeps(2, False, stream)
             kernels.reynolds_smooth(*a, sweeps, blocks)
             t.append(timed(lambda: kernels.reynolds_smooth(*a, sweeps, blocks), reps)[0] / 2)
-        ups = nodes / t[2]
+        S, nb = np.zeros((nodes, 11)), np.zeros((nodes, 6), np.int32)
+        listed = []
+        cfg = runtime.current()
+        for k in (threads, 1):
+            runtime.configure(cache_dir=cfg.cache_dir, threads=k)
+            f = film_pack(d, p, g)
+            n_red, n_all = kernels.list_terms(f, int(d.x.periodic), int(d.y.periodic), S, nb)
+            kernels.listed_smooth(f, d.mode, 1.0, S, nb, n_red, n_all, 2)
+            listed.append(timed(lambda: kernels.listed_smooth(f, d.mode, 1.0, S, nb, n_red, n_all, 2), reps)[0] / 2)
+        runtime.configure(cache_dir=cfg.cache_dir, threads=cfg.threads)
+        ups, upl = nodes / t[2], nodes / listed[0]
         print(f"| {n}x{n + 1} | {1e3 * t[0]:.3f} | {1e3 * t[1]:.3f} | {1e3 * t[2]:.3f} | {t[1] / t[2]:.2f} | "
-              f"{ups:.3g} | {ups * BYTES_PER_NODE_SWEEP / 1e9 / bw:.3f} |", flush=True)
+              f"{1e3 * listed[1]:.3f} | {1e3 * listed[0]:.3f} | {listed[1] / listed[0]:.2f} | {ups:.3g} / {upl:.3g} | "
+              f"{ups * BYTES_PER_NODE_SWEEP / 1e9 / bw:.3f} / {upl * LISTED_BYTES_PER_NODE / 1e9 / bw:.3f} |", flush=True)
     print()
 
 

@@ -4,7 +4,8 @@
    e_b = -30 um, the crank at 400 deg's sliding speed), warm-started from the solve at a
    nearby position, on the film grids given (the Taichi kernels' threads,
    ``TAICHI_LUBE_THREADS``), by multigrid, by SOR in one serial launch (what ``auto`` runs up
-   to ``film.tolerances.SERIAL_MAX_NODES``) and by SOR with parallel sweeps;
+   to ``film.tolerances.SERIAL_MAX_NODES``) and by SOR with parallel sweeps (on the listed
+   terms, the serial solve's iterates);
 2. the influence sum of a dense 2993-node compliance (OpenBLAS's threads; the cycle itself runs
    BLAS single-threaded, ``engine.tolerances.BLAS_THREADS``, its sums being small);
 3. a Dask sweep of four coarse elastic cases (19x11, 4 deg) on 1 and on 2 worker processes.
@@ -97,7 +98,8 @@ def main(argv):
     print("| work | 1 thread | 2 threads | speed-up |\n|---|---|---|---|")
     for spec in grids:
         one, two = child("film", 1, spec), child("film", 2, spec)
-        for k, name in ((0, "multigrid"), (3, "sor (one serial launch, the cycle's)"), (6, "sor, parallel sweeps")):
+        for k, name in ((0, "multigrid"), (3, "sor (one serial launch, the cycle's)"),
+                        (6, "sor, parallel sweeps on the listed terms")):
             t1, t2 = float(one[k + 1]), float(two[k + 1])
             print(f"| film solve {spec}, {name} ({one[k + 2]} cycles/sweeps) | {1e3 * t1:.1f} ms | {1e3 * t2:.1f} ms | "
                   f"{t1 / t2:.2f} |", flush=True)

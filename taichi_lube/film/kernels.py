@@ -274,8 +274,6 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
     Returns (sweeps done, max |residual| [m/s], non-finite count, the scale [m/s], 1 without
     ``tol_rel``).
     """
-    nx = F.p.shape[0]
-    ny = F.p.shape[1]
     scale = 1.0
     tol = tol_abs
     if tol_rel > 0.0:
