@@ -586,11 +586,11 @@ def _coarsest(L: Level, d, tol_abs, counts, k, top=True, keep=True):
 def _lay_out_top(L: Level, d, device: bool):
     """The finest level's node terms for ``kernels.listed_smooth``, laid out at each solve (its
     coefficients stay through one), where its point smoother runs in parallel on the CPU
-    (``PARALLEL_MIN_NODES`` and up, a consistent colouring); elsewhere none, and ``_smooth``
-    keeps the streamed sweep."""
+    (``PARALLEL_MIN_NODES`` to ``LISTED_MAX_NODES``, a consistent colouring); elsewhere none,
+    and ``_smooth`` keeps the streamed sweep."""
     L.packs.pop("top_terms", None)
     odd = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
-    if device or "lines" in L.packs or odd or L.x.n * L.y.n < T.PARALLEL_MIN_NODES:
+    if device or "lines" in L.packs or odd or not T.PARALLEL_MIN_NODES <= L.x.n * L.y.n <= T.LISTED_MAX_NODES:
         return
     S, nb = _listed(L)
     n_red, n = kernels.list_terms(_film(L, d), int(L.x.periodic), int(L.y.periodic), S, nb)

@@ -360,12 +360,13 @@ def _serial(film, edges, d: Discretisation, tol, max_iter, omega, stall, listed,
 
 def _parallel(film, edges, d: Discretisation, tol, max_iter, omega, stall, leftover, cpu, listed):
     """Parallel sweeps, a residual check every ``CHECK_EVERY``: (sweeps, relative residual,
-    non-finite count). On the CPU the sweeps run on the nodes' terms laid out once
-    (``kernels.list_terms``, into ``listed``, the workspace's arrays): the serial solve's
-    iterates, on every core."""
+    non-finite count). On the CPU, up to ``LISTED_MAX_NODES``, the sweeps run on the nodes'
+    terms laid out once (``kernels.list_terms``, into ``listed``, the workspace's arrays): the
+    serial solve's iterates, on every core."""
     chunks = min(runtime.cpu_threads(), d.x.n)
     sweeps = kernels.Sweeps(T.CHECK_EVERY, False, cpu)
-    terms = (*listed, *kernels.list_terms(film, *edges[:2], *listed)) if cpu and not leftover else None
+    listed_ok = cpu and not leftover and d.x.n * d.y.n <= T.LISTED_MAX_NODES
+    terms = (*listed, *kernels.list_terms(film, *edges[:2], *listed)) if listed_ok else None
 
     def residual():
         r, nbad = kernels.reynolds_residual(film, *edges)

@@ -24,6 +24,12 @@ PARALLEL_MIN_NODES = 16384
 parallel SOR solve), and whose host-path kernels (the stencil, the residual field) run on them:
 below it, waking the threads costs more than the sweep (on a loaded machine, more than the
 stencil's whole launch at 19x11)."""
+LISTED_MAX_NODES = 131072
+"""Largest grid whose parallel sweeps (SOR above ``SERIAL_MAX_NODES``, multigrid's finest level)
+run on the nodes' listed terms (``kernels.listed_smooth``, 160 bytes a node): at 256x257 they
+beat the streamed sweep (84 bytes a node, the terms formed at each update) on 1 and 2 threads;
+at 512x513, where they outgrow the cache, the streamed sweep's 2 blocks were faster
+(docs/performance.md, the smoother)."""
 CHECK_EVERY = 8
 """Sweeps between convergence checks (a check costs about one sweep)."""
 
