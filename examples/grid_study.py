@@ -86,10 +86,10 @@ def load(path):
     series = os.path.join(os.path.dirname(path), "series.csv")
     if "contact_band_resolved_share" not in s and os.path.exists(series):
         import numpy as np
-        from taichi_lube.engine.analysis import _resolved_share
+        from taichi_lube.engine.analysis import resolved_share
         cols = np.genfromtxt(series, delimiter=",", names=True)
         if "contact_band_1" in cols.dtype.names:
-            s["contact_band_resolved_share"] = _resolved_share(
+            s["contact_band_resolved_share"] = resolved_share(
                 {"F_c": cols["F_c_N"], "contact_band": cols["contact_band_1"]})
     return s
 

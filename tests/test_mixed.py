@@ -210,10 +210,10 @@ def test_the_contact_band_counts_the_loaded_columns_only():
 
 
 def test_the_resolved_share_weights_the_bands_by_the_contact_load():
-    from taichi_lube.engine.analysis import RESOLVED_BAND, _resolved_share
+    from taichi_lube.engine.analysis import RESOLVED_BAND, resolved_share
 
     F = np.array([0.0, -20.0, 50.0, 400.0, 300.0, 30.0, 0.0])
     band = np.array([0, 1, 2, 5, RESOLVED_BAND, 1, 0])
-    assert _resolved_share({"F_c": F, "contact_band": band}) == pytest.approx(700.0 / 800.0, rel=1e-15)
-    assert _resolved_share({"F_c": np.zeros(7), "contact_band": band}) is None
-    assert _resolved_share({"F_c": F}) is None          # a result recorded before the band
+    assert resolved_share({"F_c": F, "contact_band": band}) == pytest.approx(700.0 / 800.0, rel=1e-15)
+    assert resolved_share({"F_c": np.zeros(7), "contact_band": band}) is None
+    assert resolved_share({"F_c": F}) is None          # a result recorded before the band

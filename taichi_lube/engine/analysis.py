@@ -133,7 +133,7 @@ RESOLVED_BAND = 3
 which grows as the grid narrows the row."""
 
 
-def _resolved_share(s):
+def resolved_share(s):
     """The share of the cycle's contact load, the integral of |F_c| over crank angle, carried at
     steps whose band is at least RESOLVED_BAND nodes across (None: no contact, or no band)."""
     if "contact_band" not in s:
@@ -183,7 +183,7 @@ def summary(result) -> dict:
                 result.info.crank_step_deg),
             contact_threshold=float(result.info.contact_threshold),
             contact_band_min_nodes=_band(s, crank, result.info.contact_threshold),
-            contact_band_resolved_share=_resolved_share(s),
+            contact_band_resolved_share=resolved_share(s),
             solves_per_step=float(np.mean(s["solves"])), newton_per_step=float(np.mean(s["newton_iters"])),
             d_max_um=float(s["d_max"].max() * 1e6))
         pis = result.info.piston

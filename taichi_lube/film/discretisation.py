@@ -33,6 +33,12 @@ class Axis:
     lo: float | None
     hi: float | None
 
+    @property
+    def wraps_odd(self) -> bool:
+        """A periodic axis with an odd node count: a red-black colouring meets its own colour
+        across the wrap, so the sweeps that need a consistent colouring leave its last line."""
+        return self.periodic and self.n % 2 == 1
+
 
 @dataclass(frozen=True)
 class Discretisation:

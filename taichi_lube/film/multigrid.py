@@ -519,19 +519,16 @@ def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):
     each as much work as about two point sweeps)."""
     film, edges = _film(L, d, top, keep), _edges(L, d, top, keep)
     scratch = L.packs.get("lines")
-    if scratch is not None:
-        lines.alternating(film, *edges, L.x.n, L.y.n, scratch, sweeps=max(1, n // 2))
-        if residual:
-            kernels.reynolds_residual_field(film, *edges, L.r)
-        return
     terms = L.packs.get("top_terms") if top else None
-    if terms is not None:
-        kernels.listed_smooth(film, edges[2], omega, *terms, n)
+    if scratch is not None or terms is not None:
+        if scratch is not None:
+            lines.alternating(film, *edges, L.x.n, L.y.n, scratch, sweeps=max(1, n // 2))
+        else:
+            kernels.listed_smooth(film, edges[2], omega, *terms, n)
         if residual:
             kernels.reynolds_residual_field(film, *edges, L.r)
         return
-    leftover = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
-    if not leftover:
+    if not (L.x.wraps_odd or L.y.wraps_odd):
         chunks, stream = _blocks(L.x.n * L.y.n, L.x.n)
         kernels.reynolds_smooth(film, *edges, omega, L.r, kernels.Sweeps(n, residual, stream), chunks)
         return
@@ -589,8 +586,7 @@ def _lay_out_top(L: Level, d, device: bool):
     (``PARALLEL_MIN_NODES`` to ``LISTED_MAX_NODES``, a consistent colouring); elsewhere none,
     and ``_smooth`` keeps the streamed sweep."""
     L.packs.pop("top_terms", None)
-    odd = (L.x.periodic and L.x.n % 2 == 1) or (L.y.periodic and L.y.n % 2 == 1)
-    if device or "lines" in L.packs or odd or not T.PARALLEL_MIN_NODES <= L.x.n * L.y.n <= T.LISTED_MAX_NODES:
+    if device or "lines" in L.packs or L.x.wraps_odd or L.y.wraps_odd or not T.PARALLEL_MIN_NODES <= L.x.n * L.y.n <= T.LISTED_MAX_NODES:
         return
     S, nb = _listed(L)
     n_red, n = kernels.list_terms(_film(L, d), int(L.x.periodic), int(L.y.periodic), S, nb)

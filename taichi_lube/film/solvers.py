@@ -327,7 +327,7 @@ def _solve_taichi(d: Discretisation, p, g, tol, max_iter, omega, solver="sor", c
     film = ws.load(d, p, g)
     nx, ny = p.shape
     edges = (int(d.x.periodic), int(d.y.periodic), d.mode)
-    leftover = (d.x.periodic and nx % 2 == 1) or (d.y.periodic and ny % 2 == 1)
+    leftover = d.x.wraps_odd or d.y.wraps_odd
     if cfg.arch == "cpu" and nx * ny <= T.SERIAL_MAX_NODES:
         it, res, nbad = _serial(film, edges, d, tol, max_iter, omega, stall, ws.listed(),
                                 ws.prepared(kernels.reynolds_solve_serial))
