@@ -37,8 +37,9 @@ Two more families, each against the host (scipy) path in the same run:
   the even sizes through non-nested transfers, the 2^k + 1 ones nested): the cosine film under
   JFO with a 45% cavity, the skirt-like film at the paper's waviness (phi_y near 0 beside the
   narrowest gap: anisotropic) and the demo journal with its feed groove (n x (n+1)); multigrid's
-  V-cycles to tol 1e-8 and time, the default solve's pick and time, and the host path's time up
-  to 513 a side (``--films-only cosine,journal`` leaves the skirt's slow rows out).
+  V-cycles to tol 1e-8 and time, the default solve's pick and time, SOR's sweeps and time up to
+  257 a side (FILMS_SOR_MAX), the host path's time up to 513 a side, and the default's time
+  over the fastest of the others (``--films-only cosine,journal`` leaves the skirt's slow rows out).
 - ``--faces``: only the accuracy of the two face rules (``face_thickness``, docs/model.md): a
   journal at eps = 0.8 (``JournalBearing``, L/D = 1), n x n from 16 to 256, half-Sommerfeld and
   JFO, each rule's Sommerfeld number against Richardson's estimate from the two finest grids,
@@ -115,7 +116,7 @@ def main(argv=None):
     if args.faces:
         return face_rules()
     if args.films:
-        return films(args.films_max, args.films_only.split(","))
+        return films(args.films_max, args.films_only.split(","), sor_max=min(args.sor_max, FILMS_SOR_MAX))
     grids = [int(g) for g in args.grids.split(",")]
     cfg = runtime.ensure_init()
     bw = bandwidth_gbs()
@@ -172,14 +173,20 @@ def _journal(n):
     return pb, h, U
 
 
+FILMS_SOR_MAX = 257
+"""SOR's column of ``--films`` stops here: above it SOR takes minutes a solve (thousands of sweeps)."""
+
+
 def films(n_max, which=("cosine", "skirt", "journal"), sizes=(64, 65, 128, 129, 256, 257, 512, 513, 1024, 1025),
-          max_cycles=300, host_max=513):
-    """Multigrid's V-cycles and time on the three films (``which``), the default solve's, and
-    the host path's (the smoothing Newton's sparse direct steps) up to ``host_max`` a side."""
+          max_cycles=300, host_max=513, sor_max=FILMS_SOR_MAX):
+    """Multigrid's V-cycles and time on the three films (``which``), the default solve's, SOR's
+    up to ``sor_max`` a side and the host path's (the smoothing Newton's sparse direct steps) up
+    to ``host_max``: issue 37's point 3, the default against each of the project's own paths."""
     from taichi_lube.film import solve
 
-    print("| film | grid | cavity | V-cycles | multigrid [s] | default | default [s] | host [s] | host / default |")
-    print("|---|---|---|---|---|---|---|---|---|", flush=True)
+    print("| film | grid | cavity | V-cycles | multigrid [s] | sor sweeps | sor [s] | default | default [s] | "
+          "host [s] | host / default | default / best |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     for key, name, make in (("cosine", "cosine, JFO", _cosine), ("skirt", "skirt, paper waviness", _skirt),
                             ("journal", "journal, feed groove", _journal)):
         if key not in which:
@@ -197,17 +204,22 @@ def films(n_max, which=("cosine", "skirt", "journal"), sizes=(64, 65, 128, 129, 
             t0 = time.perf_counter()
             de = solve(pb, h, U, tol=1e-8, raise_on_failure=False)
             t_de = time.perf_counter() - t0
-            host = "-"
+            paths = {"multigrid": t_mg if mg.converged else np.inf}
+            sor = "- | -"
+            if n <= sor_max:
+                t0 = time.perf_counter()
+                so = solve(pb, h, U, tol=1e-8, solver="sor", raise_on_failure=False)
+                paths["sor"] = time.perf_counter() - t0 if so.converged else np.inf
+                sor = f"{so.iterations} | {paths['sor']:.2f}" if so.converged else f">{so.iterations} | -"
+            host = "- | -"
             if n <= host_max:
                 t0 = time.perf_counter()
                 solve(pb, h, U, tol=1e-8, solver="newton")
-                t_host = time.perf_counter() - t0
-                host = f"{t_host:.2f} | {t_host / t_de:.1f}"
-            else:
-                host = "- | -"
+                paths["host"] = time.perf_counter() - t0
+                host = f"{paths['host']:.2f} | {paths['host'] / t_de:.1f}"
             cyc = f"{mg.iterations}" if mg.converged else f">{max_cycles} (res {mg.residual:.0e})"
             print(f"| {name} | {h.shape[0]}x{h.shape[1]} | {float((mg.g < 1).mean()):.0%} | {cyc} | {t_mg:.2f} | "
-                  f"{de.solver} | {t_de:.2f} | {host} |", flush=True)
+                  f"{sor} | {de.solver} | {t_de:.2f} | {host} | {t_de / min(paths.values()):.2f} |", flush=True)
 
 
 def face_rules(sizes=(16, 32, 64, 128, 256), eps=0.8):

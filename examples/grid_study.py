@@ -11,8 +11,9 @@ values give a clean order.
 
     python examples/grid_study.py [--out DIR] [--jobs 2] [--amplitudes 12,14,16] [--quick]
                                   [--grids 37x21,73x41,145x81] [--laws paper,westergaard]
-                                  [--no-steps]
+                                  [--no-steps] [--windows 10]
 
+``--windows W``: E_c per W degrees of crank on each grid too (where in the cycle it moves).
 ``--quick``: the two coarse grids (19x11, 37x21) and the 2 and 1 deg steps only. ``--grids``:
 the grid series to run and tabulate. A grid's first run builds its compliance matrices, then
 cached (docs/performance.md: 73x41 in about 1.5 minutes, 145x81 in about 20, with the ``fe``
@@ -136,6 +137,52 @@ def table(series, label):
     return "\n".join(rows)
 
 
+def window_energies(out_dir, amplitude, law, grids, width=10.0):
+    """(window starts [deg], E_c [J] per window and grid, shape (grids, windows)): each run's
+    E_c by ``analysis.energy_loss`` over the crank windows of ``width`` degrees (from its
+    series.csv), so each row sums to the run's E_c. None where a grid has no converged run."""
+    import numpy as np
+    from taichi_lube.engine.analysis import energy_loss
+
+    series = []
+    for a, b in grids:
+        folder = os.path.join(out_dir, run_name((a, b), 1.0, amplitude, law))
+        s = load(os.path.join(folder, "summary.json"))
+        if s is None or not s.get("converged"):
+            return None
+        series.append((np.genfromtxt(os.path.join(folder, "series.csv"), delimiter=",", names=True),
+                       s["crank_step_deg"] / (6.0 * s["rpm"])))
+    lo = min(c["crank_deg"].min() for c, _ in series) // width * width
+    hi = max(c["crank_deg"].max() for c, _ in series)
+    edges = lo + width * np.arange(int((hi - lo) // width) + 1)     # each window holds a step
+    E = np.array([[energy_loss(c["F_fc_N"][m], c["v_ms"][m], dt)
+                   for m in ((c["crank_deg"] >= w) & (c["crank_deg"] < w + width) for w in edges)]
+                  for c, dt in series])
+    return edges, E
+
+
+def windows(out_dir, amplitude, law, grids, width=10.0):
+    """A markdown table of ``window_energies`` with the change between the two finest: where in
+    the cycle E_c moves with the grid, and whether a converged total is the sum of converged
+    parts or of changes that cancel. Windows under 0.1% of E_c on every grid are left out."""
+    got = window_energies(out_dir, amplitude, law, grids, width)
+    if got is None:
+        return "(windows: not every grid of the series has a converged run)"
+    edges, E = got
+    rows = ["| crank [deg] | " + " | ".join(f"E_c {a}x{b} [J]" for a, b in grids) + " | change, two finest |",
+            "|---" * (len(grids) + 2) + "|"]
+    for k, w in enumerate(edges):
+        v = E[:, k]
+        if v.max() < 1e-3 * E.sum(axis=1).max():
+            continue
+        ch = f"{100 * (v[-1] - v[-2]) / v[-1]:+.1f}%" if v[-1] else "-"
+        rows.append(f"| {w:g}-{w + width:g} | " + " | ".join(f"{x:.4g}" for x in v) + f" | {ch} |")
+    d = E[-1] - E[-2]
+    rows.append(f"| moved, two finest | gained {d[d > 0].sum():.4g} J, lost {abs(d[d < 0].sum()):.4g} J, "
+                f"net {d.sum():+.4g} J |" + " |" * len(grids))
+    return "\n".join(rows)
+
+
 def tables(out_dir, amplitudes=(12, 14, 16), quick=False, grids=None, laws=("paper",), steps=True):
     grids = grids or (GRIDS[:2] if quick else SERIES)
     steps = (STEPS[:2] if quick else STEPS) if steps else ()
@@ -162,6 +209,8 @@ def main(argv=None):
     ap.add_argument("--grids", default=None)
     ap.add_argument("--laws", default="paper", help="contact laws, comma-separated (surface.contact_law)")
     ap.add_argument("--no-steps", action="store_true", help="the grid series only")
+    ap.add_argument("--windows", type=float, default=0.0,
+                    help="also E_c per crank window of this many degrees on each grid (0: not)")
     ap.add_argument("--theta-grading", type=float, default=1.0,
                     help="numerics.theta_grading of every run (1: uniform; give each grading its own --out)")
     a = ap.parse_args(argv)
@@ -184,6 +233,10 @@ def main(argv=None):
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
         list(pool.map(lambda r: run_one(a.out, *r, case=a.case, theta_grading=a.theta_grading), todo))
     print(tables(a.out, amps, a.quick, grids, laws, not a.no_steps))
+    for law in laws if a.windows > 0 else ():
+        for om in amps:
+            print(f"\n{law} law, Omega = {om:g} um: E_c per {a.windows:g} deg of crank\n")
+            print(windows(a.out, om, law, grids or SERIES, a.windows))
 
 
 if __name__ == "__main__":

@@ -127,6 +127,21 @@ def test_film_load_at_the_relief_edge_converges_at_second_order():
     assert abs(F[-1]) > 500.0                          # a film that carries a load
 
 
+def test_skirt_film_load_converges_at_second_order_with_both_axes_refined():
+    """The default case's rigid skirt film (its profile, relief and JFO cavity, 2 um above the
+    waviness amplitude at the least gap) on 37x21, 73x41 and 145x81: the lateral load and its
+    moment converge at second order (examples/film_error.py, the film's part of the contact's
+    grid error in docs/validation.md)."""
+    from examples.film_error import film_loads_on
+
+    rows = np.array([film_loads_on(g, -14e-6, -26e-6, -8.0) for g in ((37, 21), (73, 41), (145, 81))])
+    assert rows[0, 0] - 12e-6 == pytest.approx(2e-6, abs=0.1e-6)      # the least gap
+    d = np.diff(rows[:, 1:3], axis=0)
+    order = np.log2(d[0] / d[1])
+    assert np.all(order > 1.8), (rows, order)
+    assert rows[-1, 1] > 1000.0                        # a film that carries a load
+
+
 def test_contact_loads_closed_forms():
     R, L, a, C_p = 0.06, 0.07, 0.03, -1e-3
     P0, mu = 30e6, 0.1

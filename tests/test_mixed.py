@@ -139,6 +139,31 @@ def test_grid_study_richardson_recovers_a_known_order():
     assert grid_study.richardson(1.0, 1.1, 1.3) is None        # diverging
 
 
+def test_grid_study_windows_split_each_runs_contact_energy_by_crank_angle(tmp_path):
+    """E_c per crank window from a run's series: a constant 2 N contact friction at 3 m/s over
+    crank 370-389 deg at 1000 rpm (dt = 1/6000 s) is 10 x 6 N m/s x dt = 0.01 J in each of
+    370-380 and 380-390, and a run sliding twice as fast gives twice that: the windows sum to
+    each run's E_c and each is its closed form."""
+    import json
+
+    from examples import grid_study
+
+    crank = np.arange(360.0, 400.0)
+    for (a, b), speed in (((37, 21), 3.0), ((73, 41), -6.0)):
+        folder = tmp_path / grid_study.run_name((a, b), 1.0, 12)
+        folder.mkdir()
+        F = np.where((crank >= 370) & (crank < 390), 2.0, 0.0)
+        np.savetxt(folder / "series.csv", np.column_stack([crank, F, np.full_like(crank, speed)]),
+                   delimiter=",", header="crank_deg,F_fc_N,v_m/s", comments="")
+        (folder / "summary.json").write_text(json.dumps(
+            {"converged": True, "crank_step_deg": 1.0, "rpm": 1000.0, "contact_band_resolved_share": 0.0}))
+    edges, E = grid_study.window_energies(str(tmp_path), 12, "paper", ((37, 21), (73, 41)), width=10.0)
+    assert list(edges) == [360.0, 370.0, 380.0, 390.0]
+    assert E[0] == pytest.approx([0.0, 0.01, 0.01, 0.0], abs=1e-15)
+    assert E[1] == pytest.approx([0.0, 0.02, 0.02, 0.0], abs=1e-15)
+    assert "gained 0.02 J, lost 0 J" in grid_study.windows(str(tmp_path), 12, "paper", ((37, 21), (73, 41)))
+
+
 @pytest.fixture(scope="module")
 def default_mixed():
     """The default case itself (elastic, Omega = 12 um, 37x21 grid) at 2 deg steps."""
