@@ -11,9 +11,10 @@ values give a clean order.
 
     python examples/grid_study.py [--out DIR] [--jobs 2] [--amplitudes 12,14,16] [--quick]
                                   [--grids 37x21,73x41,145x81] [--laws paper,westergaard]
-                                  [--no-steps] [--windows 10]
+                                  [--no-steps] [--windows 10] [--set KEY=VALUE ...]
 
-``--windows W``: E_c per W degrees of crank on each grid too (where in the cycle it moves).
+``--set KEY=VALUE``: an override of every run (each setting in its own ``--out``, as the runs
+are named by grid, step, amplitude and law only). ``--windows W``: E_c per W degrees of crank on each grid too (where in the cycle it moves).
 ``--quick``: the two coarse grids (19x11, 37x21) and the 2 and 1 deg steps only. ``--grids``:
 the grid series to run and tabulate. A grid's first run builds its compliance matrices, then
 cached (docs/performance.md: 73x41 in about 1.5 minutes, 145x81 in about 20, with the ``fe``
@@ -59,9 +60,10 @@ def plan(amplitudes=(12, 14, 16), quick=False, grids=None, laws=("paper",), step
     return [(k, *v) for k, v in out.items()]
 
 
-def run_one(out_dir, name, grid, step, amplitude, law="paper", case=None, theta_grading=1.0):
+def run_one(out_dir, name, grid, step, amplitude, law="paper", case=None, theta_grading=1.0, sets=()):
     """One ``taichi-lube run`` into ``out_dir/name``; returns its summary (None if it wrote none).
-    ``theta_grading``: the circumferential grading of every grid (``numerics.theta_grading``)."""
+    ``theta_grading``: the circumferential grading of every grid (``numerics.theta_grading``);
+    ``sets``: more ``KEY=VALUE`` overrides of every run."""
     folder = os.path.join(out_dir, name)
     summary = os.path.join(folder, "summary.json")
     if not os.path.exists(summary):
@@ -71,7 +73,7 @@ def run_one(out_dir, name, grid, step, amplitude, law="paper", case=None, theta_
                "--set", f"numerics.crank_step={step:g}", "--set", "output.fields=false",
                # each grid on its own FE model (the point of the series), and the contact law
                "--set", "compliance.fe_grid=film", "--set", f"surface.contact_law={law}",
-               "--set", f"numerics.theta_grading={theta_grading:g}"]
+               "--set", f"numerics.theta_grading={theta_grading:g}", *(a for kv in sets for a in ("--set", kv))]
         with open(os.path.join(out_dir, name + ".log"), "w") as log:
             subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, check=False)
     return load(summary)
@@ -209,6 +211,8 @@ def main(argv=None):
     ap.add_argument("--grids", default=None)
     ap.add_argument("--laws", default="paper", help="contact laws, comma-separated (surface.contact_law)")
     ap.add_argument("--no-steps", action="store_true", help="the grid series only")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a case override of every run (give each setting its own --out)")
     ap.add_argument("--windows", type=float, default=0.0,
                     help="also E_c per crank window of this many degrees on each grid (0: not)")
     ap.add_argument("--theta-grading", type=float, default=1.0,
@@ -221,6 +225,9 @@ def main(argv=None):
         bad = [g for g in grids if g not in GRIDS]
         if bad:
             ap.error(f"--grids={a.grids!r}: expected some of {', '.join(f'{m}x{n}' for m, n in GRIDS)}")
+    bad = [kv for kv in a.set if "=" not in kv]
+    if bad:
+        ap.error(f"--set {bad[0]!r}: expected KEY=VALUE, e.g. numerics.face_thickness=interpolated")
     from taichi_lube.solid.contact import LAWS
 
     laws = tuple(a.laws.split(","))
@@ -231,7 +238,7 @@ def main(argv=None):
     # the finest runs first, so the two workers end together
     todo.sort(key=lambda r: -(r[1][0] * r[1][1] / r[2]))
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        list(pool.map(lambda r: run_one(a.out, *r, case=a.case, theta_grading=a.theta_grading), todo))
+        list(pool.map(lambda r: run_one(a.out, *r, case=a.case, theta_grading=a.theta_grading, sets=a.set), todo))
     print(tables(a.out, amps, a.quick, grids, laws, not a.no_steps))
     for law in laws if a.windows > 0 else ():
         for om in amps:
