@@ -103,7 +103,7 @@ def interpolation_error(spec):
              "patch": np.exp(-((TH.ravel() - 0.3) ** 2 / 0.1 + (Y.ravel() - 0.8 * grid.L) ** 2 / (0.01 * grid.L ** 2)))}
     for part in ("skirt", "barrel"):
         for name, p in loads.items():
-            F = p * grid.area.ravel() * (~grid.relief).ravel()
+            F = p * grid.area.ravel()
             ref, d = getattr(out[0], part)(F), getattr(out[1], part)(F)
             print(f"| {spec} | {half} | {part} | {name} | {np.abs(d - ref).max() / np.abs(ref).max():.2e} |", flush=True)
 

@@ -40,6 +40,9 @@ Two more families, each against the host (scipy) path in the same run:
   V-cycles to tol 1e-8 and time, the default solve's pick and time, SOR's sweeps and time up to
   257 a side (FILMS_SOR_MAX), the host path's time up to 513 a side, and the default's time
   over the fastest of the others (``--films-only cosine,journal`` leaves the skirt's slow rows out).
+- ``--ross 32,64,128``: only a finite journal bearing (half-Sommerfeld, L/D = 1) against ROSS's
+  ``FluidFlow`` (``ross-rotordynamics``, the ``bench`` extra) on the same nodes: times and load
+  errors (ROSS assembles a dense matrix: up to ROSS_MAX_NODES).
 - ``--faces``: only the accuracy of the two face rules (``face_thickness``, docs/model.md): a
   journal at eps = 0.8 (``JournalBearing``, L/D = 1), n x n from 16 to 256, half-Sommerfeld and
   JFO, each rule's Sommerfeld number against Richardson's estimate from the two finest grids,
@@ -47,6 +50,7 @@ Two more families, each against the host (scipy) path in the same run:
 
     python benchmarks/bench_reynolds.py --films [--films-max 1025]
     python benchmarks/bench_reynolds.py --faces
+    python benchmarks/bench_reynolds.py --ross 32,64,128,256
     python benchmarks/bench_reynolds.py [--grids 64,128,256,512] [--scipy-max 512] [--sor-max 512]
                                         [--square 64,100,128,200,256,384,512] [--no-pockets]
                                         [--skip-journal] [--linear 32,64,128,256]
@@ -110,11 +114,14 @@ def main(argv=None):
     ap.add_argument("--linear", default="", help="sizes of the linear-model table (e.g. 32,64,128,256)")
     ap.add_argument("--faces", action="store_true", help="only the face rules' accuracy on a journal")
     ap.add_argument("--films", action="store_true", help="only the multigrid target's three films")
+    ap.add_argument("--ross", default="", help="only the journal against ROSS's FluidFlow at these n (e.g. 32,64,128)")
     ap.add_argument("--films-max", type=int, default=1025, help="largest n of --films")
     ap.add_argument("--films-only", default="cosine,skirt,journal", help="which of --films' films")
     args = ap.parse_args(argv)
     if args.faces:
         return face_rules()
+    if args.ross:
+        return ross_journal([int(n) for n in args.ross.split(",")])
     if args.films:
         return films(args.films_max, args.films_only.split(","), sor_max=min(args.sor_max, FILMS_SOR_MAX))
     grids = [int(g) for g in args.grids.split(",")]
@@ -274,6 +281,64 @@ def linear(args, sizes):
             cells = " | ".join(f"{1e3 * times[k]:.1f}" if k in times else "-" for k, _ in paths)
             print(f"| {cav} | {n}x{n} | {cells} ({sols['default'].solver}) | {times['default'] / best:.2f} | "
                   f"{dp:.1e} |", flush=True)
+
+
+ROSS_MAX_NODES = 20_000
+"""ROSS's FluidFlow assembles its system as a dense matrix, (nodes)^2 doubles: 2.2 GB at 129 x 129,
+34 GB at 257 x 257, so its column stops here."""
+
+
+def ross_journal(sizes=(32, 64, 128), eps=0.6, ref_n=512):
+    """A finite journal bearing (L/D = 1, both ends ambient, no feed line; half-Sommerfeld: the
+    linear film's pressure clipped at 0) by ROSS's ``FluidFlow`` (``ross-rotordynamics``, the
+    ``bench`` extra) and by ``JournalBearing`` on the same nodes (n round the journal, n + 1
+    across; ROSS repeats the first angle at 2 pi, so its ``ntheta`` is n + 1): the time from
+    the bearing's description to its pressure field and load (the second call, each warm), and
+    each load's error against this project's own ``ref_n`` x (``ref_n`` + 1) solve."""
+    try:
+        from ross.bearings.fluid_flow import FluidFlow
+    except ImportError:
+        print("ROSS's journal: ross-rotordynamics is not installed (pip install '.[bench]')")
+        return
+    from taichi_lube import JournalBearing
+
+    R, L, c, mu, rpm = 0.025, 0.05, 50e-6, 0.02, 3000.0
+    geo = dict(radius=R, length=L, clearance=c, viscosity=mu, speed=rpm, supply_pressure=None,
+               cavitation="half-sommerfeld")
+    ref = JournalBearing(grid=(ref_n, ref_n + 1), **geo).at(eps, coefficients=False).load
+
+    def ross(n):
+        ff = FluidFlow(n + 1, n + 1, L, rpm * np.pi / 30.0, 0.0, 0.0, R, R + c, mu, 860.0,
+                       attitude_angle=0.0, eccentricity=eps * c, immediately_calculate_pressure_matrix_numerically=False)
+        P = ff.calculate_pressure_matrix_numerical()[:, :-1]          # (nz, ntheta): the repeated angle off
+        w = np.full(n + 1, ff.dz)
+        w[[0, -1]] *= 0.5
+        gam = ff.gama[0, :-1]
+        return float(np.hypot(*(R * ff.dtheta * (w @ P) @ np.column_stack([np.cos(gam), np.sin(gam)]))))
+
+    print(f"**ROSS's FluidFlow and JournalBearing**, half-Sommerfeld, L/D = 1, eps = {eps:g}; load error "
+          f"against JournalBearing on {ref_n}x{ref_n + 1} ({ref:.6g} N)\n")
+    print("| grid | ROSS [s] | its load error | this, mean faces [s] | its load error | this, interpolated "
+          "faces [s] | its load error | ROSS / this (interpolated) |")
+    print("|---|---|---|---|---|---|---|---|", flush=True)
+    for n in sizes:
+        cells = []
+        t_ross = None
+        if (n + 1) ** 2 <= ROSS_MAX_NODES:
+            t0 = time.perf_counter()
+            W = ross(n)
+            t_ross = time.perf_counter() - t0
+            cells.append(f"{t_ross:.3f} | {100 * (W / ref - 1):+.2f}%")
+        else:
+            cells.append(f"- ({8 * (n + 1) ** 4 / 1e9:.0f} GB dense) | -")
+        for face in ("mean", "interpolated"):
+            b = JournalBearing(grid=(n, n + 1), face_thickness=face, **geo)
+            b.at(eps, coefficients=False)                                   # compiles
+            t, pt = timed(lambda: b.at(eps, coefficients=False), 3)
+            cells.append(f"{t:.3f} | {100 * (pt.load / ref - 1):+.2f}%")
+        ratio = f"{t_ross / t:.1f}" if t_ross is not None else "-"
+        print(f"| {n}x{n + 1} | " + " | ".join(cells) + f" | {ratio} |", flush=True)
+    print()
 
 
 LISTED_BYTES_PER_NODE = 11 * 8 + 6 * 4 + 2 * 2 * 8 + 2 * 8
