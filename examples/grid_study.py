@@ -14,7 +14,8 @@ values give a clean order.
                                   [--no-steps] [--windows 10] [--set KEY=VALUE ...]
 
 ``--set KEY=VALUE``: an override of every run (each setting in its own ``--out``, as the runs
-are named by grid, step, amplitude and law only). ``--windows W``: E_c per W degrees of crank on each grid too (where in the cycle it moves).
+are named by grid, step, amplitude and law only). ``--windows W``: E_c and the largest patch mean of P_c per W degrees of crank on each grid
+too (where in the cycle they move).
 ``--quick``: the two coarse grids (19x11, 37x21) and the 2 and 1 deg steps only. ``--grids``:
 the grid series to run and tabulate. A grid's first run builds its compliance matrices, then
 cached (docs/performance.md: 73x41 in about 1.5 minutes, 145x81 in about 20, with the ``fe``
@@ -140,9 +141,10 @@ def table(series, label):
 
 
 def window_energies(out_dir, amplitude, law, grids, width=10.0):
-    """(window starts [deg], E_c [J] per window and grid, shape (grids, windows)): each run's
-    E_c by ``analysis.energy_loss`` over the crank windows of ``width`` degrees (from its
-    series.csv), so each row sums to the run's E_c. None where a grid has no converged run."""
+    """(window starts [deg], E_c [J], the largest P_c,patch [Pa]), the last two per grid and
+    window, shape (grids, windows): each run's E_c by ``analysis.energy_loss`` over the crank
+    windows of ``width`` degrees (from its series.csv), so each row of E_c sums to the run's,
+    and the patch mean's largest value in each window. None where a grid has no converged run."""
     import numpy as np
     from taichi_lube.engine.analysis import energy_loss
 
@@ -157,31 +159,39 @@ def window_energies(out_dir, amplitude, law, grids, width=10.0):
     lo = min(c["crank_deg"].min() for c, _ in series) // width * width
     hi = max(c["crank_deg"].max() for c, _ in series)
     edges = lo + width * np.arange(int((hi - lo) // width) + 1)     # each window holds a step
-    E = np.array([[energy_loss(c["F_fc_N"][m], c["v_ms"][m], dt)
-                   for m in ((c["crank_deg"] >= w) & (c["crank_deg"] < w + width) for w in edges)]
-                  for c, dt in series])
-    return edges, E
+    E, P = (np.array([[f(c, dt, (c["crank_deg"] >= w) & (c["crank_deg"] < w + width)) for w in edges]
+                      for c, dt in series])
+            for f in (lambda c, dt, m: energy_loss(c["F_fc_N"][m], c["v_ms"][m], dt),
+                      lambda c, dt, m: float(c["p_c_patch_Pa"][m].max(initial=0.0))))
+    return edges, E, P
 
 
 def windows(out_dir, amplitude, law, grids, width=10.0):
-    """A markdown table of ``window_energies`` with the change between the two finest: where in
-    the cycle E_c moves with the grid, and whether a converged total is the sum of converged
-    parts or of changes that cancel. Windows under 0.1% of E_c on every grid are left out."""
+    """Markdown of ``window_energies``, E_c and the largest patch mean of P_c per window and
+    grid with the change between the two finest: where in the cycle each moves with the grid,
+    whether a converged total is the sum of converged parts or of changes that cancel, and
+    which peak the cycle's largest patch mean is on each grid. Windows under 0.1% of E_c on
+    every grid are left out."""
     got = window_energies(out_dir, amplitude, law, grids, width)
     if got is None:
         return "(windows: not every grid of the series has a converged run)"
-    edges, E = got
-    rows = ["| crank [deg] | " + " | ".join(f"E_c {a}x{b} [J]" for a, b in grids) + " | change, two finest |",
-            "|---" * (len(grids) + 2) + "|"]
+    edges, E, P = got
+    rows = ["| crank [deg] | " + " | ".join(f"E_c {a}x{b} [J]" for a, b in grids) + " | change, two finest | "
+            + " | ".join(f"P_c,patch {a}x{b} [MPa]" for a, b in grids) + " | change, two finest |",
+            "|---" * (2 * len(grids) + 3) + "|"]
+
+    def change(v):
+        return f"{100 * (v[-1] - v[-2]) / v[-1]:+.1f}%" if v[-1] else "-"
+
     for k, w in enumerate(edges):
-        v = E[:, k]
+        v, q = E[:, k], P[:, k]
         if v.max() < 1e-3 * E.sum(axis=1).max():
             continue
-        ch = f"{100 * (v[-1] - v[-2]) / v[-1]:+.1f}%" if v[-1] else "-"
-        rows.append(f"| {w:g}-{w + width:g} | " + " | ".join(f"{x:.4g}" for x in v) + f" | {ch} |")
+        rows.append(f"| {w:g}-{w + width:g} | " + " | ".join(f"{x:.4g}" for x in v) + f" | {change(v)} | "
+                    + " | ".join(f"{x / 1e6:.4g}" for x in q) + f" | {change(q)} |")
     d = E[-1] - E[-2]
     rows.append(f"| moved, two finest | gained {d[d > 0].sum():.4g} J, lost {abs(d[d < 0].sum()):.4g} J, "
-                f"net {d.sum():+.4g} J |" + " |" * len(grids))
+                f"net {d.sum():+.4g} J |" + " |" * (2 * len(grids) + 1))
     return "\n".join(rows)
 
 
@@ -214,7 +224,7 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a case override of every run (give each setting its own --out)")
     ap.add_argument("--windows", type=float, default=0.0,
-                    help="also E_c per crank window of this many degrees on each grid (0: not)")
+                    help="also E_c and P_c,patch per crank window of this many degrees on each grid (0: not)")
     ap.add_argument("--theta-grading", type=float, default=1.0,
                     help="numerics.theta_grading of every run (1: uniform; give each grading its own --out)")
     a = ap.parse_args(argv)
@@ -242,7 +252,7 @@ def main(argv=None):
     print(tables(a.out, amps, a.quick, grids, laws, not a.no_steps))
     for law in laws if a.windows > 0 else ():
         for om in amps:
-            print(f"\n{law} law, Omega = {om:g} um: E_c per {a.windows:g} deg of crank\n")
+            print(f"\n{law} law, Omega = {om:g} um: E_c and P_c,patch per {a.windows:g} deg of crank\n")
             print(windows(a.out, om, law, grids or SERIES, a.windows))
 
 

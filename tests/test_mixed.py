@@ -143,7 +143,8 @@ def test_grid_study_windows_split_each_runs_contact_energy_by_crank_angle(tmp_pa
     """E_c per crank window from a run's series: a constant 2 N contact friction at 3 m/s over
     crank 370-389 deg at 1000 rpm (dt = 1/6000 s) is 10 x 6 N m/s x dt = 0.01 J in each of
     370-380 and 380-390, and a run sliding twice as fast gives twice that: the windows sum to
-    each run's E_c and each is its closed form."""
+    each run's E_c and each is its closed form. The patch mean's window maximum is the
+    series' largest value in the window."""
     import json
 
     from examples import grid_study
@@ -153,14 +154,16 @@ def test_grid_study_windows_split_each_runs_contact_energy_by_crank_angle(tmp_pa
         folder = tmp_path / grid_study.run_name((a, b), 1.0, 12)
         folder.mkdir()
         F = np.where((crank >= 370) & (crank < 390), 2.0, 0.0)
-        np.savetxt(folder / "series.csv", np.column_stack([crank, F, np.full_like(crank, speed)]),
-                   delimiter=",", header="crank_deg,F_fc_N,v_m/s", comments="")
+        patch = 1e6 * np.sin(np.radians(crank))         # its largest in 360-370 is at 369 deg
+        np.savetxt(folder / "series.csv", np.column_stack([crank, F, np.full_like(crank, speed), patch]),
+                   delimiter=",", header="crank_deg,F_fc_N,v_m/s,p_c_patch_Pa", comments="")
         (folder / "summary.json").write_text(json.dumps(
             {"converged": True, "crank_step_deg": 1.0, "rpm": 1000.0, "contact_band_resolved_share": 0.0}))
-    edges, E = grid_study.window_energies(str(tmp_path), 12, "paper", ((37, 21), (73, 41)), width=10.0)
+    edges, E, P = grid_study.window_energies(str(tmp_path), 12, "paper", ((37, 21), (73, 41)), width=10.0)
     assert list(edges) == [360.0, 370.0, 380.0, 390.0]
     assert E[0] == pytest.approx([0.0, 0.01, 0.01, 0.0], abs=1e-15)
     assert E[1] == pytest.approx([0.0, 0.02, 0.02, 0.0], abs=1e-15)
+    assert P[0] == pytest.approx(1e6 * np.sin(np.radians([369.0, 379.0, 389.0, 399.0])), rel=1e-12)
     assert "gained 0.02 J, lost 0 J" in grid_study.windows(str(tmp_path), 12, "paper", ((37, 21), (73, 41)))
 
 
