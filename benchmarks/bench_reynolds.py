@@ -56,7 +56,6 @@ Two more families, each against the host (scipy) path in the same run:
                                         [--skip-journal] [--linear 32,64,128,256]
 """
 
-from __future__ import annotations
 
 import argparse
 import os
@@ -69,6 +68,8 @@ from taichi_lube import runtime, solve_reynolds
 from taichi_lube.film import multigrid
 from taichi_lube.demo import setup
 from taichi_lube.film.problem import parse_bc
+
+import taichi as ti  # noqa: E402  (after taichi_lube, which sets Taichi's environment)
 
 BYTES_PER_NODE_SWEEP = 8 * 8 + 4 + 2 * 8
 FLOPS_PER_NODE_UPDATE = 42
@@ -346,11 +347,34 @@ LISTED_BYTES_PER_NODE = 11 * 8 + 6 * 4 + 2 * 2 * 8 + 2 * 8
 indices once, p and g of every node read in each colour's pass, its own p and g written."""
 
 
+FLOOR_BYTES_PER_NODE = 5 * 8
+"""Traffic of the floor sweep (``floor_sweep``): five float64 arrays read, p written back."""
+
+
+_F64_2D = ti.types.ndarray(dtype=ti.f64, ndim=2)
+
+
+@ti.kernel
+def floor_sweep(p: _F64_2D, kx: _F64_2D, ky: _F64_2D, s: _F64_2D, aP: _F64_2D):
+    """The simplest sweep of the same shape, a reference for what Taichi's CPU code reaches on
+    this machine: red-black Gauss-Seidel of a five-point stencil with variable coefficients,
+    ``p = (kx_w p_w + kx_e p_e + ky_s p_s + ky_n p_n + s) / aP`` on the interior, each colour a
+    parallel loop, no cavitation, no Couette terms, no edge cases (9 flops a node against 42)."""
+    nx, ny = p.shape[0] - 1, p.shape[1] - 1
+    for colour in ti.static(range(2)):
+        for i, jj in ti.ndrange((1, nx - 1), (ny - 1) // 2):
+            j = 2 * jj + 1 - (i + colour) % 2
+            if 1 <= j < ny - 1:
+                p[i, j] = (kx[i, j] * p[i - 1, j] + kx[i + 1, j] * p[i + 1, j] + ky[i, j] * p[i, j - 1]
+                           + ky[i, j + 1] * p[i, j + 1] + s[i, j]) / aP[i, j]
+
+
 def smoother(grids, bw):
     """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
     per colour) against the streamed sweep in one block of rows and in one block per thread,
     and the sweep on the listed terms (what SOR above the serial range and multigrid's finest
-    level run) on every thread and on one (a restart of the runtime between)."""
+    level run) on every thread and on one (a restart of the runtime between), and the floor
+    sweep (``floor_sweep``) on every thread."""
     from taichi_lube.film import kernels
     from taichi_lube.film.balance import film_pack
     from taichi_lube.film.problem import FilmProblem
@@ -360,8 +384,9 @@ def smoother(grids, bw):
           f"listed at {LISTED_BYTES_PER_NODE})\n")
     print(f"| grid | two-pass [ms/sweep] | streamed, 1 block | streamed, {threads} blocks | "
           f"speed-up 1 -> {threads} blocks | listed, 1 thread | listed, {threads} threads | "
-          f"speed-up 1 -> {threads} threads | node updates/s, streamed / listed | bandwidth fraction, streamed / listed |")
-    print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
+          f"speed-up 1 -> {threads} threads | node updates/s, streamed / listed | bandwidth fraction, streamed / listed | "
+          f"floor sweep [ms] | its node updates/s | its bandwidth fraction |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     for n in grids:
         _, h, dx, dy, kw, _ = setup(n, n + 1)
         problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation=kw.get("cavitation", "jfo"))
@@ -386,10 +411,18 @@ def smoother(grids, bw):
             kernels.listed_smooth(f, d.mode, 1.0, S, nb, n_red, n_all, 2)
             listed.append(timed(lambda: kernels.listed_smooth(f, d.mode, 1.0, S, nb, n_red, n_all, 2), reps)[0] / 2)
         runtime.configure(cache_dir=cfg.cache_dir, threads=cfg.threads)
+        rng = np.random.default_rng(0)
+        fa = [ti.ndarray(ti.f64, (n + 1, n + 2)) for _ in range(5)]
+        for k, arr in enumerate(fa):
+            arr.from_numpy(rng.random((n + 1, n + 2)) + (4.0 if k == 4 else 0.5))   # aP dominant
+        floor_sweep(*fa)
+        t_floor = timed(lambda: (floor_sweep(*fa), ti.sync()), reps)[0]
         ups, upl = nodes / t[2], nodes / listed[0]
         print(f"| {n}x{n + 1} | {1e3 * t[0]:.3f} | {1e3 * t[1]:.3f} | {1e3 * t[2]:.3f} | {t[1] / t[2]:.2f} | "
               f"{1e3 * listed[1]:.3f} | {1e3 * listed[0]:.3f} | {listed[1] / listed[0]:.2f} | {ups:.3g} / {upl:.3g} | "
-              f"{ups * BYTES_PER_NODE_SWEEP / 1e9 / bw:.3f} / {upl * LISTED_BYTES_PER_NODE / 1e9 / bw:.3f} |", flush=True)
+              f"{ups * BYTES_PER_NODE_SWEEP / 1e9 / bw:.3f} / {upl * LISTED_BYTES_PER_NODE / 1e9 / bw:.3f} | "
+              f"{1e3 * t_floor:.3f} | {nodes / t_floor:.3g} | {nodes / t_floor * FLOOR_BYTES_PER_NODE / 1e9 / bw:.3f} |",
+              flush=True)
     print()
 
 
