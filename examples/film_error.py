@@ -1,4 +1,4 @@
-"""The rigid skirt film's own grid error at one piston position (issue 36).
+"""The rigid skirt film's own grid error at one piston position.
 
 At a small waviness amplitude the contact carries what the film leaves of the side force, under
 1% of it, so the contact's grid error is the film load's grid error magnified about a hundred
@@ -42,7 +42,7 @@ def film_loads_on(grid, e_top, e_bottom, speed, overrides=()):
 
 def table(grids, rows):
     """Markdown: each load per grid, its change from the grid before (% of the finest value)
-    and the observed order of the last three changes."""
+    and, with three grids or more, the observed order of each pair of changes."""
     names = ("F [N]", "M [N m]", "F_f [N]")
     out = ["| grid | h_min [um] | cavity | " + " | ".join(f"{n} | change" for n in names) + " |",
            "|---" * (3 + 2 * len(names)) + "|"]
@@ -53,21 +53,27 @@ def table(grids, rows):
             ch = "-" if k == 0 else f"{100 * (v - rows[k - 1][1 + q]) / rows[-1][1 + q]:+.3f}%"
             cells.append(f"{v:.6g} | {ch}")
         out.append(f"| {g[0]}x{g[1]} | {1e6 * r[0]:.3f} | {r[4]:.3f} | " + " | ".join(cells) + " |")
-    orders = []
-    for q in range(3):
-        d = [rows[k][1 + q] - rows[k - 1][1 + q] for k in range(1, len(rows))]
-        orders.append(", ".join(f"{math.log2(abs(a / b)):.2f}" if a * b > 0 else "-" for a, b in zip(d, d[1:])))
-    out.append("| observed order | | | " + " | ".join(f"{o} |" for o in orders) + "")
+    if len(rows) >= 3:
+        orders = []
+        for q in range(3):
+            d = [rows[k][1 + q] - rows[k - 1][1 + q] for k in range(1, len(rows))]
+            orders.append(", ".join(f"{math.log2(abs(a / b)):.2f}" if a * b > 0 else "-" for a, b in zip(d, d[1:])))
+        cells = ["observed order", "", ""] + [c for o in orders for c in (o, "")]
+        out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--e-top", default="-14um")
-    ap.add_argument("--e-bottom", default="-26um")
-    ap.add_argument("--speed", type=float, default=-8.0, help="piston speed [m/s], + up")
-    ap.add_argument("--grids", default="37x21,73x41,145x81,289x161")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a case override")
+    ap.add_argument("--e-top", default="-14um", help="eccentricity of the skirt's top, with its unit "
+                    "(+ toward the anti-thrust side; default %(default)s)")
+    ap.add_argument("--e-bottom", default="-26um", help="eccentricity of the skirt's bottom (default %(default)s)")
+    ap.add_argument("--speed", type=float, default=-8.0, help="piston speed [m/s], + up (default %(default)s)")
+    ap.add_argument("--grids", default="37x21,73x41,145x81,289x161",
+                    help="film grids, coarse to fine, each twice the cells of the last (default %(default)s; "
+                         "three or more give the observed order)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a case override, as taichi-lube run --set (repeatable)")
     a = ap.parse_args(argv)
     from taichi_lube.units import to_si
 
@@ -79,6 +85,8 @@ def main(argv=None):
     if any(len(g) != 2 for g in grids):
         ap.error(f"--grids={a.grids!r}: expected NTxNY sizes, e.g. 37x21,73x41")
     overrides = [s.split("=", 1) for s in a.set]
+    print(f"The default case's skirt, rigid, at e_top {a.e_top}, e_bottom {a.e_bottom}, sliding at {a.speed:g} m/s"
+          + "".join(f", {k}={v}" for k, v in overrides) + ": one steady film solve a grid\n")
     print(table(grids, [film_loads_on(g, e_top, e_bottom, a.speed, overrides) for g in grids]))
 
 

@@ -1,4 +1,4 @@
-"""Grid and time-step independence of the mixed elastic cycle (issues 15 and 36).
+"""Grid and time-step independence of the mixed elastic cycle.
 
 The default case (elastic, 1000 rpm) at the amplitudes given, on grids each with twice the
 cells of the last in both directions (37x21, 73x41, 145x81 by default; 19x11 too), each on its
@@ -213,12 +213,13 @@ def tables(out_dir, amplitudes=(12, 14, 16), quick=False, grids=None, laws=("pap
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="grid-study")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--amplitudes", default="12,14,16")
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--case", default=None)
-    ap.add_argument("--grids", default=None)
+    ap.add_argument("--out", default="grid-study", help="folder of the runs, one subfolder each; a run that "
+                    "has its summary there is not run again (default %(default)s)")
+    ap.add_argument("--jobs", type=int, default=2, help="runs at once (default %(default)s)")
+    ap.add_argument("--amplitudes", default="12,14,16", help="waviness amplitudes [um] (default %(default)s)")
+    ap.add_argument("--quick", action="store_true", help="the two coarse grids (19x11, 37x21), 2 and 1 deg steps")
+    ap.add_argument("--case", default=None, help="a case file (default: the built-in case)")
+    ap.add_argument("--grids", default=None, help="the grid series, coarse to fine (default 37x21,73x41,145x81)")
     ap.add_argument("--laws", default="paper", help="contact laws, comma-separated (surface.contact_law)")
     ap.add_argument("--no-steps", action="store_true", help="the grid series only")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

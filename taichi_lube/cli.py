@@ -13,7 +13,7 @@ import time
 def _grid(text: str):
     m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
     if not m or int(m.group(1)) < 3 or int(m.group(2)) < 3:
-        raise argparse.ArgumentTypeError(f"--grid {text!r}: expected NXxNY with both at least 3, e.g. 128x33")
+        raise argparse.ArgumentTypeError(f"--grid {text!r}: expected two node counts NxM, both at least 3, e.g. 37x21")
     return int(m.group(1)), int(m.group(2))
 
 

@@ -26,7 +26,7 @@ def test_run_prints_a_demo_whose_backends_agree():
 
 
 @pytest.mark.parametrize("args, message", [
-    (["demo", "--grid", "2x9"], "--grid '2x9': expected NXxNY"),
+    (["demo", "--grid", "2x9"], "--grid '2x9': expected two node counts NxM"),
     (["demo", "--arch", "tpu"], "arch='tpu': expected one of cpu, cuda, vulkan, metal, gpu"),
     (["demo", "--threads", "0"], "threads=0: expected a positive whole number"),
     (["fly"], "invalid choice: 'fly'"),
