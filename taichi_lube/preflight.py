@@ -2,7 +2,8 @@
 
 ``estimate(case)`` is a model fitted to this project's measurements (README, performance; 2
 cores): the stored fields of a cycle, the film solver's work arrays, the dense compliances and
-the coupling's factorisations, and the finite-element build of an uncached built-in compliance.
+the coupling's factorisations, and the finite-element build of a built-in compliance that is
+not in the cache yet.
 ``check(case)`` refuses a case whose estimate exceeds the memory this machine has free, with a
 message that gives the estimate. The numbers are estimates to the factor of two, meant to stop
 what cannot fit (a 10^6 x 10^3 grid), not to plan a cluster.
@@ -109,7 +110,7 @@ def estimate(case) -> Estimate:
         n_dense = n if "builtin" not in (co.skirt, co.liner) or any(
             s not in ("builtin", "rigid") for s in (co.skirt, co.liner)) else n_fe
         mem += DENSE_ELASTIC * 8.0 * n_dense * n_dense + 8.0 * n * n_fe      # and the spectrum on the film grid
-        if "builtin" in (co.skirt, co.liner):
+        if "builtin" in (co.skirt, co.liner) and _builds(case):
             fe = True
             peak, build, e_mem, e_time = FE_BUILD[fe_solver()]
             r = _fe_scale(case, nt_fe, ny_fe)
@@ -117,6 +118,20 @@ def estimate(case) -> Estimate:
             fe_seconds = build * r ** e_time
     per_step = STEP_SECONDS["elastic" if nu.elastic else "rigid"] * (n / 777.0) ** STEP_EXPONENT
     return Estimate(n, mem, per_step * steps * CYCLES + (fe_seconds if fe else 0.0), fe)
+
+
+def _builds(case) -> bool:
+    """Whether the run would build an FE compliance: none of the case's is in the cache (a
+    cached one is read in seconds). A case whose skirt grid cannot be laid out is left to the
+    run's own message, and counted as a build."""
+    from .film.skirt import SkirtGrid
+    from .geometry import GeometryError
+    from .solid.deformation import builds_compliance
+
+    try:
+        return builds_compliance(case, SkirtGrid.from_case(case))
+    except GeometryError:
+        return True
 
 
 def fe_solver() -> str:

@@ -199,3 +199,25 @@ def test_a_loaded_mask_is_served_from_the_all_nodes_matrix_as_its_own_build_woul
     assert cached and len(os.listdir(tmp_path)) == 1
     assert np.abs(C - own).max() <= 1e-12 * np.abs(own).max()
     assert np.all(C[:, ~loaded.ravel()] == 0.0) and np.abs(full[:, ~loaded.ravel()]).max() > 0.0
+
+
+def test_the_estimate_counts_the_fe_build_only_until_the_compliance_is_cached(tmp_path, monkeypatch):
+    """``taichi-lube check``'s estimate includes the FE build of a case whose compliances are not
+    in the cache, and leaves it out once ``Elasticity.from_case`` has built them there (and
+    ``cached_file`` names what the build wrote): the same case, a shorter estimate."""
+    from taichi_lube import load_config
+    from taichi_lube.film.skirt import SkirtGrid
+    from taichi_lube.preflight import estimate
+    from taichi_lube.solid.deformation import Elasticity, builds_compliance, fe_models
+
+    monkeypatch.setenv("TAICHI_LUBE_CACHE", str(tmp_path))
+    case = load_config(**{"numerics.grid_theta": 19, "numerics.grid_axial": 11})
+    grid = SkirtGrid.from_case(case)
+    before = estimate(case)
+    assert before.fe_build and builds_compliance(case, grid) and "FE compliance build" in before.describe()
+    el = Elasticity.from_case(case, grid, progress=False)
+    assert sorted(cp.cached_file(*m) for m in fe_models(case, grid)[0].values()) == sorted(
+        el.info[part]["cache"] for part in ("skirt", "liner"))
+    after = estimate(case)
+    assert not after.fe_build and not builds_compliance(case, grid)
+    assert after.seconds < before.seconds and "FE compliance build" not in after.describe()

@@ -280,6 +280,21 @@ def _key(shell, theta, y, loaded):
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=repr).encode()).hexdigest()[:24]
 
 
+def cached_file(shell: Shell, theta, y, loaded=None, folder=None):
+    """The cache file that serves ``cached_shell_compliance`` with these arguments without a
+    build: its own, or the same model's all-nodes matrix where ``loaded`` is given; None where
+    neither exists (the call would build)."""
+    folder = folder or cache_dir()
+    own = os.path.join(folder, f"{shell.surface}-{_key(shell, theta, y, loaded)}.npz")
+    if os.path.exists(own):
+        return own
+    if loaded is not None:
+        full = os.path.join(folder, f"{shell.surface}-{_key(shell, theta, y, None)}.npz")
+        if os.path.exists(full):
+            return full
+    return None
+
+
 def cached_shell_compliance(shell: Shell, theta, y, loaded=None, progress=None, folder=None):
     """``shell_compliance`` through an on-disk cache keyed by everything it depends on.
 
@@ -289,18 +304,15 @@ def cached_shell_compliance(shell: Shell, theta, y, loaded=None, progress=None, 
     """
     folder = folder or cache_dir()
     path = os.path.join(folder, f"{shell.surface}-{_key(shell, theta, y, loaded)}.npz")
-    if os.path.exists(path):
-        with np.load(path) as f:
-            return f["C"], path, True
-    if loaded is not None:
-        # the same FE model with every node loaded (built as the FE grid of a finer film grid)
-        # holds these columns too: the same back-substitutions, the other columns zeroed
-        full = os.path.join(folder, f"{shell.surface}-{_key(shell, theta, y, None)}.npz")
-        if os.path.exists(full):
-            with np.load(full) as f:
-                C = f["C"]
+    found = cached_file(shell, theta, y, loaded, folder)
+    if found is not None:
+        with np.load(found) as f:
+            C = f["C"]
+        if found != path:
+            # the same FE model with every node loaded (built as the FE grid of a finer film
+            # grid) holds these columns too: the same back-substitutions, the others zeroed
             C[:, ~np.asarray(loaded, bool).ravel()] = 0.0
-            return C, full, True
+        return C, found, True
     C = shell_compliance(shell, theta, y, loaded=loaded, progress=progress)
     os.makedirs(folder, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")

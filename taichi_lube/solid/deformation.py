@@ -311,17 +311,7 @@ class Elasticity:
         loaded = ~grid.relief
         info = {}
         mats = {}
-        L = grid.L
-        shells = case_shells(case, grid)
-        nt_fe, ny_fe = fe_grid(case)
-        theta_fe = graded_arc(nt_fe, case.numerics.theta_grading)
-        y_fe = graded_axis(L, ny_fe, case.numerics.axial_grading)
-        if grid.full:                       # the same nodes and their mirror images, periodic
-            theta_fe = np.arange(2 * (nt_fe - 1)) * (np.pi / (nt_fe - 1))
-        nt_fe = theta_fe.size
-        on_film = (nt_fe, ny_fe) == (grid.theta.size, grid.y.size)
-        P = None if on_film else tensor_interpolation(theta_fe, y_fe, grid.theta, grid.y,
-                                                      period=2.0 * np.pi if grid.full else None)
+        models, P = fe_models(case, grid)
         for part in ("skirt", "liner"):
             src = getattr(co, part)
             t0 = time.perf_counter()
@@ -330,23 +320,15 @@ class Elasticity:
                 info[part] = dict(source="rigid")
                 continue
             if src == "builtin":
-                bar = _progress_bar(f"compliance: {part} FE model {nt_fe}x{ny_fe}", progress)
-                if on_film:
-                    C, path, cached = cp.cached_shell_compliance(shells[part], grid.theta, grid.y, loaded=loaded,
-                                                                 progress=bar)
-                else:
-                    # an FE node carries the share P^T spreads to it of the loaded film nodes'
-                    # forces; those inside the pin-boss relief get none and need no column (a
-                    # third of the back-substitutions of the default skirt). On a subsampled FE
-                    # grid this is the FE grid's own film mask, so the same cache file serves
-                    # that grid as a film grid (the start's middle level)
-                    fe_loaded = (P.T @ loaded.ravel().astype(float) > 0.0).reshape(nt_fe, ny_fe)
-                    C, path, cached = cp.cached_shell_compliance(shells[part], theta_fe, y_fe, loaded=fe_loaded,
-                                                                 progress=bar)
+                shell, theta_fe, y_fe, fe_loaded = models[part]
+                spec = f"{theta_fe.size}x{y_fe.size}"
+                bar = _progress_bar(f"compliance: {part} FE model {spec}", progress)
+                C, path, cached = cp.cached_shell_compliance(shell, theta_fe, y_fe, loaded=fe_loaded, progress=bar)
+                if P is not None:
                     C = (P, C)
                 if hasattr(bar, "close"):
                     bar.close()
-                info[part] = dict(source="builtin", cache=path, cached=cached, fe_grid=f"{nt_fe}x{ny_fe}")
+                info[part] = dict(source="builtin", cache=path, cached=cached, fe_grid=spec)
             else:
                 C = imported(case, grid, part)
                 info[part] = dict(source=src)
@@ -367,6 +349,42 @@ class Elasticity:
             raise ValueError("compliance.skirt='rigid': an elastic case needs a skirt compliance; "
                              "set numerics.elastic = false for a rigid skirt")
         return cls(ops["skirt"], ops["liner"], grid.area.ravel().copy(), info)
+
+
+def fe_models(case, grid):
+    """``({part: (shell, theta, y, loaded)}, P)``: the arguments each built-in compliance of the
+    case is built or read from the cache with (``compliance.cached_shell_compliance``; parts
+    "skirt" and "liner" where ``compliance.<part>`` is "builtin"), and the interpolation ``P``
+    from the FE grid to the film grid (None where they are the same grid)."""
+    co = case.compliance
+    loaded = ~grid.relief
+    shells = case_shells(case, grid)
+    nt_fe, ny_fe = fe_grid(case)
+    theta_fe = graded_arc(nt_fe, case.numerics.theta_grading)
+    y_fe = graded_axis(grid.L, ny_fe, case.numerics.axial_grading)
+    if grid.full:                       # the same nodes and their mirror images, periodic
+        theta_fe = np.arange(2 * (nt_fe - 1)) * (np.pi / (nt_fe - 1))
+    nt_fe = theta_fe.size
+    P = None
+    if (nt_fe, ny_fe) == (grid.theta.size, grid.y.size):
+        theta_fe, y_fe, fe_loaded = grid.theta, grid.y, loaded
+    else:
+        P = tensor_interpolation(theta_fe, y_fe, grid.theta, grid.y, period=2.0 * np.pi if grid.full else None)
+        # an FE node carries the share P^T spreads to it of the loaded film nodes' forces; those
+        # inside the pin-boss relief get none and need no column (a third of the back-
+        # substitutions of the default skirt). On a subsampled FE grid this is the FE grid's own
+        # film mask, so the same cache file serves that grid as a film grid (the start's middle
+        # level)
+        fe_loaded = (P.T @ loaded.ravel().astype(float) > 0.0).reshape(nt_fe, ny_fe)
+    return ({part: (shells[part], theta_fe, y_fe, fe_loaded) for part in ("skirt", "liner")
+             if getattr(co, part) == "builtin"}, P)
+
+
+def builds_compliance(case, grid) -> bool:
+    """Whether ``Elasticity.from_case`` would build an FE compliance (one not in the cache)."""
+    from . import compliance as cp
+
+    return any(cp.cached_file(*m) is None for m in fe_models(case, grid)[0].values())
 
 
 def imported(case, grid, part):
