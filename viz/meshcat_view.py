@@ -246,7 +246,7 @@ def overlay(res, frames, exaggeration, fps=24):
     show(n);
     return true;
   }}
-  var m = /frame=(\d+)/.exec(location.hash);
+  var m = /frame=(\\d+)/.exec(location.hash);
   var fixed = m ? parseInt(m[1], 10) : null;
   slider.addEventListener("input", function () {{ fixed = parseInt(slider.value, 10); if (seek(fixed)) fixed = -1; }});
   function tick() {{
