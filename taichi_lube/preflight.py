@@ -110,7 +110,7 @@ def estimate(case) -> Estimate:
         n_dense = n if "builtin" not in (co.skirt, co.liner) or any(
             s not in ("builtin", "rigid") for s in (co.skirt, co.liner)) else n_fe
         mem += DENSE_ELASTIC * 8.0 * n_dense * n_dense + 8.0 * n * n_fe      # and the spectrum on the film grid
-        if "builtin" in (co.skirt, co.liner) and _builds(case):
+        if "builtin" in (co.skirt, co.liner) and (n > CACHE_CHECK_MAX_NODES or _builds(case)):
             fe = True
             peak, build, e_mem, e_time = FE_BUILD[fe_solver()]
             r = _fe_scale(case, nt_fe, ny_fe)
@@ -118,6 +118,12 @@ def estimate(case) -> Estimate:
             fe_seconds = build * r ** e_time
     per_step = STEP_SECONDS["elastic" if nu.elastic else "rigid"] * (n / 777.0) ** STEP_EXPONENT
     return Estimate(n, mem, per_step * steps * CYCLES + (fe_seconds if fe else 0.0), fe)
+
+
+CACHE_CHECK_MAX_NODES = 200_000
+"""Above this many film nodes the estimate counts the FE build without looking in the cache:
+finding the cache file lays out the skirt grid, which a check of a grid that cannot fit must
+not allocate (a 4097 x 4097 grid is 17 million nodes), and such a grid has no cached model."""
 
 
 def _builds(case) -> bool:
