@@ -320,7 +320,8 @@ def _check(args):
         for part in ("skirt", "liner"):
             imported(case, grid, part)
     print(f"{args.case or case.source}: ok ({case.operating.rpm:g} rpm, clearance {case.skirt.clearance * 1e6:g} um, "
-          f"{case.numerics.cavitation} cavitation, grid {case.numerics.grid_theta}x{case.numerics.grid_axial}; "
+          f"waviness {case.surface.waviness_amplitude * 1e6:g} um, {case.numerics.cavitation} cavitation, "
+          f"grid {case.numerics.grid_theta}x{case.numerics.grid_axial}; "
           f"needs {est.describe()})")
     import numpy as np
 

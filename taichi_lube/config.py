@@ -422,7 +422,8 @@ def _check_engine(out, raw):
         raise ConfigError(f"skirt.profile_center={sk['profile_center']:g}: expected a fraction of the skirt's length "
                           "in [0, 1]")
     if sk["clearance"] >= e["bore"] / 20:
-        raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m"
+        raise ConfigError(f"skirt.clearance={sk['clearance']:g} m: implausibly large against bore {e['bore']:g} m; "
+                          f"expected less than bore/20 = {e['bore'] * 50:g} mm"
                           + ("; a bare number is in metres: write the unit, e.g. \"30 um\""
                              if isinstance(_raw_value(raw, "skirt.clearance"), (int, float)) else ""))
     if sk["windows_asymmetric"] and out["numerics"]["domain"] != "full":

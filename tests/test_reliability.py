@@ -362,11 +362,18 @@ def test_sweep_workers_must_be_positive(capsys, tmp_path, n):
     ("operating.rpm=1e12", ["operating.rpm", "10 to 30000"]),
     ('surface.waviness_amplitude="1 m"', ["surface.waviness_amplitude", "slope"]),
     ("numerics.crank_step=1e-6", ["numerics.crank_step", "[0.01, 10]"]),
+    ('skirt.clearance="30 mm"', ["skirt.clearance=0.03 m", "less than bore/20 = 6 mm"]),
 ])
 def test_values_outside_the_model_are_refused(capsys, setting, words):
     rc, _, err = cli(capsys, "check", "--set", setting)
     assert rc == 2
     one_line_error(err, *words)
+
+
+def test_check_names_the_clearance_and_waviness_it_checked(capsys):
+    """A new user set --amplitude and could not see it in check's line: it names both."""
+    rc, out, _ = cli(capsys, "check", "--amplitude", "16um", "--set", 'skirt.clearance="30 um"')
+    assert rc == 0 and "clearance 30 um" in out and "waviness 16 um" in out
 
 
 def test_unusual_values_warn(capsys):
