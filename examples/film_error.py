@@ -25,18 +25,16 @@ def film_loads_on(grid, e_top, e_bottom, speed, overrides=()):
     the default case's rigid skirt film on ``grid`` (nt, ny) at the eccentricities [m], sliding
     at ``speed`` [m/s] (+ up), steady, to tol 1e-10."""
     from taichi_lube import load_config
+    from taichi_lube.engine.models import RigidSkirt
     from taichi_lube.engine.setup import RunSetup
     from taichi_lube.film import solve
-    from taichi_lube.film.skirt import film_loads
 
     case = load_config(None, **{"numerics.grid_theta": grid[0], "numerics.grid_axial": grid[1],
                                 "numerics.elastic": False, **dict(overrides)})
     setup = RunSetup.from_case(case, build_progress=False)
     h = setup.grid.thickness(setup.clearance, e_top, e_bottom)
     sol = solve(setup.problem, h, (0.0, speed), tol=1e-10)
-    shear = getattr(setup.problem.flow_factors, "shear", None)
-    loads = film_loads(setup.grid, sol.p, sol.g, h, setup.problem.viscosity(sol.p, sol.h, sol.U), speed,
-                       setup.piston.a, setup.piston.C_p, None if shear is None else shear(h))
+    loads = RigidSkirt(setup).film_loads(h, sol, speed)         # what the cycle takes of a film
     return float(h.min()), loads.F, loads.M, loads.F_f, float((sol.g < 1.0).mean())
 
 

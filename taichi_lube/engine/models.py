@@ -94,12 +94,15 @@ class RigidSkirt:
         return Evaluation(h, sol, P_c, np.zeros_like(h), 0), memory
 
     def loads(self, ev: Evaluation, crank: Crank) -> Loads:
+        return Loads(self.film_loads(ev.h, ev.sol, crank.v), self.contact_loads(ev.P_c, crank))
+
+    def film_loads(self, h, sol, v):
+        """The loads of a film solution ``sol`` at ``h`` [m], the piston sliding at ``v`` [m/s]
+        (+ up): its pressure and its shear, at the film's own viscosity and shear factors."""
         pis = self.setup.piston
         shear = getattr(self.problem.flow_factors, "shear", None)   # a user's model may have none: smooth
-        mu = self.problem.viscosity(ev.sol.p, ev.sol.h, ev.sol.U)
-        film = film_loads(self.grid, ev.sol.p, ev.sol.g, ev.h, mu, crank.v, pis.a, pis.C_p,
-                          None if shear is None else shear(ev.h))
-        return Loads(film, self.contact_loads(ev.P_c, crank))
+        mu = self.problem.viscosity(sol.p, sol.h, sol.U)
+        return film_loads(self.grid, sol.p, sol.g, h, mu, v, pis.a, pis.C_p, None if shear is None else shear(h))
 
     def contact_loads(self, P_c, crank: Crank):
         """The loads of a contact pressure field ``P_c`` [Pa] (linear in it)."""
