@@ -82,7 +82,12 @@ def main(argv=None):
         ap.error(f"{err} (--grids: e.g. 37x21,73x41)")
     if any(len(g) != 2 for g in grids):
         ap.error(f"--grids={a.grids!r}: expected NTxNY sizes, e.g. 37x21,73x41")
-    overrides = [s.split("=", 1) for s in a.set]
+    from taichi_lube.cli import _setting
+
+    try:
+        overrides = [_setting(s) for s in a.set]      # parsed as taichi-lube run --set parses them
+    except argparse.ArgumentTypeError as err:
+        ap.error(str(err))
     print(f"The default case's skirt, rigid, at e_top {a.e_top}, e_bottom {a.e_bottom}, sliding at {a.speed:g} m/s"
           + "".join(f", {k}={v}" for k, v in overrides) + ": one steady film solve a grid\n")
     print(table(grids, [film_loads_on(g, e_top, e_bottom, a.speed, overrides) for g in grids]))

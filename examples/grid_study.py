@@ -17,7 +17,8 @@ values give a clean order.
 are named by grid, step, amplitude and law only). ``--windows W``: E_c and the largest patch mean of P_c per W degrees of crank on each grid
 too (where in the cycle they move).
 ``--quick``: the two coarse grids (19x11, 37x21) and the 2 and 1 deg steps only. ``--grids``:
-the grid series to run and tabulate. A grid's first run builds its compliance matrices, then
+the grid series to run and tabulate, coarse to fine (any film grids: 73x41,73x81,73x161 refines
+the axis alone). A grid's first run builds its compliance matrices, then
 cached (docs/performance.md: 73x41 in about 1.5 minutes, 145x81 in about 20, with the ``fe``
 extra).
 """
@@ -232,10 +233,13 @@ def main(argv=None):
     amps = tuple(float(x) for x in a.amplitudes.split(","))
     grids = None
     if a.grids:
-        grids = tuple(tuple(int(n) for n in g.split("x")) for g in a.grids.split(","))
-        bad = [g for g in grids if g not in GRIDS]
-        if bad:
-            ap.error(f"--grids={a.grids!r}: expected some of {', '.join(f'{m}x{n}' for m, n in GRIDS)}")
+        try:
+            grids = tuple(tuple(int(n) for n in g.lower().split("x")) for g in a.grids.split(","))
+        except ValueError:
+            grids = ((),)
+        if any(len(g) != 2 or min(g) < 3 for g in grids):
+            ap.error(f"--grids={a.grids!r}: expected film grids NTxNY, coarse to fine (e.g. "
+                     f"{','.join(f'{m}x{n}' for m, n in SERIES)}; or one axis refined, 73x41,73x81,73x161)")
     bad = [kv for kv in a.set if "=" not in kv]
     if bad:
         ap.error(f"--set {bad[0]!r}: expected KEY=VALUE, e.g. numerics.face_thickness=interpolated")

@@ -221,3 +221,23 @@ def test_the_estimate_counts_the_fe_build_only_until_the_compliance_is_cached(tm
     after = estimate(case)
     assert not after.fe_build and not builds_compliance(case, grid)
     assert after.seconds < before.seconds and "FE compliance build" not in after.describe()
+
+
+@pytest.mark.slow
+def test_edge_opening_converges_at_second_order_under_a_band_load_and_first_under_one_row():
+    """The skirt and barrel's opening at the free lower edge, each grid on its own FE model, the
+    axis refined alone (37x11, 37x21, 37x41): under a pressure on a fixed band the changes fall
+    at second order; under a load on the edge row alone (the contact's at a small waviness
+    amplitude), whose width is the row's half cell, they fall at first order, and the opening
+    grows as the row narrows. The distinction is why the contact's energy at 12 um moves with
+    the axial spacing (docs/validation.md, "Contact that converges with the grid")."""
+    from examples.edge_compliance import edge_openings
+
+    rows = [edge_openings(g, np.radians(40.0), 7e-3) for g in ((37, 11), (37, 21), (37, 41))]
+    for load, lo, hi in (("band", 1.6, 2.4), ("line", 0.6, 1.2)):
+        v = [r[load, "sum"] for r in rows]
+        d1, d2 = v[1] - v[0], v[2] - v[1]
+        assert d1 > 0 and d2 > 0                      # softer as the grid is refined
+        assert lo < np.log2(d1 / d2) < hi, (load, v)
+    # the one-row load opens the edge more than the same force spread over the band
+    assert all(r["line", "sum"] > 1.1 * r["band", "sum"] for r in rows)
