@@ -26,6 +26,11 @@ from __future__ import annotations
 import argparse
 import math
 
+try:
+    from .arguments import case_overrides, grid_series
+except ImportError:                 # run as a script
+    from arguments import case_overrides, grid_series
+
 import numpy as np
 
 
@@ -101,21 +106,14 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from taichi_lube.units import to_si
 
+    grids = grid_series(ap, a.grids, "19x11,37x21")
     try:
-        grids = [tuple(int(n) for n in g.split("x")) for g in a.grids.split(",")]
         band = to_si("--band", a.band, "length")
     except ValueError as err:
-        ap.error(f"{err} (--grids: e.g. 19x11,37x21)")
-    if any(len(g) != 2 for g in grids):
-        ap.error(f"--grids={a.grids!r}: expected NTxNY sizes, e.g. 19x11,37x21")
+        ap.error(str(err))
     if not 0.0 < a.arc <= 180.0 or band <= 0.0:
         ap.error(f"--arc={a.arc!r}, --band={a.band!r}: expected an arc in (0, 180] deg and a band above 0")
-    from taichi_lube.cli import _setting
-
-    try:
-        overrides = [_setting(s) for s in a.set]      # parsed as taichi-lube run --set parses them
-    except argparse.ArgumentTypeError as err:
-        ap.error(str(err))
+    overrides = case_overrides(ap, a.set)
     print(f"Openings at the free lower edge, theta = 0, under 1 kN over theta 0 to {a.arc:g} deg "
           f"(line: on the edge row; band: the lowest {a.band})"
           + "".join(f", {k}={v}" for k, v in overrides) + "\n")

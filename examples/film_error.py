@@ -19,6 +19,11 @@ from __future__ import annotations
 import argparse
 import math
 
+try:
+    from .arguments import case_overrides, grid_series
+except ImportError:                 # run as a script
+    from arguments import case_overrides, grid_series
+
 
 def film_loads_on(grid, e_top, e_bottom, speed, overrides=()):
     """(least gap [m], lateral load F [N], moment M [N m], friction F_f [N], cavity share) of
@@ -75,19 +80,12 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from taichi_lube.units import to_si
 
+    grids = grid_series(ap, a.grids)
     try:
-        grids = [tuple(int(n) for n in g.split("x")) for g in a.grids.split(",")]
         e_top, e_bottom = to_si("--e-top", a.e_top, "length"), to_si("--e-bottom", a.e_bottom, "length")
     except ValueError as err:
-        ap.error(f"{err} (--grids: e.g. 37x21,73x41)")
-    if any(len(g) != 2 for g in grids):
-        ap.error(f"--grids={a.grids!r}: expected NTxNY sizes, e.g. 37x21,73x41")
-    from taichi_lube.cli import _setting
-
-    try:
-        overrides = [_setting(s) for s in a.set]      # parsed as taichi-lube run --set parses them
-    except argparse.ArgumentTypeError as err:
         ap.error(str(err))
+    overrides = case_overrides(ap, a.set)
     print(f"The default case's skirt, rigid, at e_top {a.e_top}, e_bottom {a.e_bottom}, sliding at {a.speed:g} m/s"
           + "".join(f", {k}={v}" for k, v in overrides) + ": one steady film solve a grid\n")
     print(table(grids, [film_loads_on(g, e_top, e_bottom, a.speed, overrides) for g in grids]))

@@ -1161,3 +1161,21 @@ def test_no_progress_bar_where_nobody_watches():
     assert _progress_bar("compliance", True) is None
     seen = []
     assert _progress_bar("compliance", lambda d, t: seen.append(d)) is not None       # a callback still is
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--set", "compliance.layers=x"], "compliance.layers='x': expected a whole number"),
+    (["--set", "numerics.grid_axial"], "expected dotted.key=value"),
+    (["--grids", "37x21,73"], "--grids='37x21,73': expected NTxNY"),
+])
+def test_the_grid_examples_refuse_a_bad_option_before_any_work(capsys, argv, words):
+    """``--set`` in the examples is parsed and checked as ``taichi-lube run --set`` is (a number
+    is a number: ``compliance.layers=2`` once reached the case as the string '2')."""
+    from examples import edge_compliance, film_error
+
+    for main in (edge_compliance.main, film_error.main):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert words in err, err
