@@ -369,6 +369,60 @@ def floor_sweep(p: _F64_2D, kx: _F64_2D, ky: _F64_2D, s: _F64_2D, aP: _F64_2D):
                            + ky[i, j + 1] * p[i, j + 1] + s[i, j]) / aP[i, j]
 
 
+SPLIT_BYTES_PER_NODE = 6 * 8 + 8 + 8
+"""Traffic of the floor sweep with the colours apart (``split_floor_sweep``): six float64
+terms of the node read, the other colour's row read once, its own value written."""
+
+
+@ti.func
+def _colour_pass(a: ti.template(), b: ti.template(), W: ti.template(), E: ti.template(), S: ti.template(),
+                 N: ti.template(), f: ti.template(), aP: ti.template(), colour: ti.i32, ny: ti.i32):
+    """One colour of ``split_floor_sweep``: rows in parallel, each row's nodes a contiguous
+    inner loop over the colour's own array (node (i, k) is column j = 2 k + off, off = (i + 1 +
+    colour) % 2 of the full grid); the other colour ``b`` holds the vertical neighbours at
+    (i -+ 1, k) and the row's at k - 1 + off and k + off."""
+    for i in range(1, a.shape[0] - 2):      # floor_sweep's rows
+        off = (i + 1 + colour) % 2
+        for k in range(1 - off, (ny - off + 1) // 2):
+            a[i, k] = (W[i, k] * b[i - 1, k] + E[i, k] * b[i + 1, k] + S[i, k] * b[i, k - 1 + off]
+                       + N[i, k] * b[i, k + off] + f[i, k]) / aP[i, k]
+
+
+@ti.kernel
+def split_floor_sweep(r: _F64_2D, b: _F64_2D, rW: _F64_2D, rE: _F64_2D, rS: _F64_2D, rN: _F64_2D, rs: _F64_2D,
+                      raP: _F64_2D, bW: _F64_2D, bE: _F64_2D, bS: _F64_2D, bN: _F64_2D, bs: _F64_2D, baP: _F64_2D,
+                      ny: ti.i32):
+    """``floor_sweep`` with the two colours in arrays of their own (its iterate to round-off,
+    checked where it is timed): each colour's inner loop is contiguous, where the one-array
+    sweep strides by two."""
+    _colour_pass(r, b, rW, rE, rS, rN, rs, raP, 0, ny)
+    _colour_pass(b, r, bW, bE, bS, bN, bs, baP, 1, ny)
+
+
+def split_arrays(p, kx, ky, s, aP):
+    """The arrays of ``split_floor_sweep`` from those of ``floor_sweep`` (numpy, shape (nx + 1,
+    ny + 1) with ny + 1 even): each colour's p, then its W, E, S, N, s, aP terms."""
+    nx1, m = p.shape
+    i = np.arange(nx1)[:, None]
+    out = []
+    for colour in (0, 1):
+        j = 2 * np.arange(m // 2)[None, :] + (i + 1 + colour) % 2
+        jn = np.minimum(j + 1, m - 1)
+        ip = np.minimum(i + 1, nx1 - 1)
+        out.append([p[i, j], kx[i, j], kx[ip, j], ky[i, j], ky[i, jn], s[i, j], aP[i, j]])
+    (r, *rt), (b, *bt) = out
+    return [r, b, *rt, *bt]
+
+
+def merge_colours(r, b):
+    """The full grid's p from ``split_floor_sweep``'s two colour arrays."""
+    p = np.empty((r.shape[0], 2 * r.shape[1]))
+    i = np.arange(r.shape[0])[:, None]
+    for colour, a in ((0, r), (1, b)):
+        p[i, 2 * np.arange(r.shape[1])[None, :] + (i + 1 + colour) % 2] = a
+    return p
+
+
 def smoother(grids, bw):
     """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
     per colour) against the streamed sweep in one block of rows and in one block per thread,
@@ -385,8 +439,9 @@ def smoother(grids, bw):
     print(f"| grid | two-pass [ms/sweep] | streamed, 1 block | streamed, {threads} blocks | "
           f"speed-up 1 -> {threads} blocks | listed, 1 thread | listed, {threads} threads | "
           f"speed-up 1 -> {threads} threads | node updates/s, streamed / listed | bandwidth fraction, streamed / listed | "
-          f"floor sweep [ms] | its node updates/s | its bandwidth fraction |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+          f"floor sweep [ms] | its node updates/s | its bandwidth fraction | "
+          f"colours apart [ms] | its node updates/s | its bandwidth fraction |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     for n in grids:
         _, h, dx, dy, kw, _ = setup(n, n + 1)
         problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation=kw.get("cavitation", "jfo"))
@@ -415,13 +470,24 @@ def smoother(grids, bw):
         fa = [ti.ndarray(ti.f64, (n + 1, n + 2)) for _ in range(5)]
         for k, arr in enumerate(fa):
             arr.from_numpy(rng.random((n + 1, n + 2)) + (4.0 if k == 4 else 0.5))   # aP dominant
+        host = [arr.to_numpy() for arr in fa]
+        sa = [ti.ndarray(ti.f64, a.shape) for a in split_arrays(*host)]
+        for arr, a in zip(sa, split_arrays(*host)):
+            arr.from_numpy(np.ascontiguousarray(a))
         floor_sweep(*fa)
+        split_floor_sweep(*sa, n)
+        # the same iterate: one sweep of each from the same state
+        gap = np.abs(merge_colours(sa[0].to_numpy(), sa[1].to_numpy())[1:n - 1, 1:n] - fa[0].to_numpy()[1:n - 1, 1:n]).max()
+        if gap > 1e-12 * np.abs(fa[0].to_numpy()).max():
+            raise SystemExit(f"bench_reynolds: the split floor sweep left the floor sweep's iterate by {gap:.3g}")
         t_floor = timed(lambda: (floor_sweep(*fa), ti.sync()), reps)[0]
+        t_split = timed(lambda: (split_floor_sweep(*sa, n), ti.sync()), reps)[0]
         ups, upl = nodes / t[2], nodes / listed[0]
         print(f"| {n}x{n + 1} | {1e3 * t[0]:.3f} | {1e3 * t[1]:.3f} | {1e3 * t[2]:.3f} | {t[1] / t[2]:.2f} | "
               f"{1e3 * listed[1]:.3f} | {1e3 * listed[0]:.3f} | {listed[1] / listed[0]:.2f} | {ups:.3g} / {upl:.3g} | "
               f"{ups * BYTES_PER_NODE_SWEEP / 1e9 / bw:.3f} / {upl * LISTED_BYTES_PER_NODE / 1e9 / bw:.3f} | "
-              f"{1e3 * t_floor:.3f} | {nodes / t_floor:.3g} | {nodes / t_floor * FLOOR_BYTES_PER_NODE / 1e9 / bw:.3f} |",
+              f"{1e3 * t_floor:.3f} | {nodes / t_floor:.3g} | {nodes / t_floor * FLOOR_BYTES_PER_NODE / 1e9 / bw:.3f} | "
+              f"{1e3 * t_split:.3f} | {nodes / t_split:.3g} | {nodes / t_split * SPLIT_BYTES_PER_NODE / 1e9 / bw:.3f} |",
               flush=True)
     print()
 
