@@ -7,13 +7,22 @@ import argparse
 
 
 def grid_series(ap: argparse.ArgumentParser, text: str, example: str = "37x21,73x41"):
-    """``"37x21,73x41"`` -> ``[(37, 21), (73, 41)]``; ``ap.error`` on anything else."""
+    """``"37x21,73x41"`` -> ``[(37, 21), (73, 41)]``; ``ap.error`` on anything else, or on a
+    grid the case loader refuses (too few or too many nodes)."""
+    from taichi_lube import load_config
+    from taichi_lube.config import ConfigError
+
     try:
         grids = [tuple(int(n) for n in g.lower().split("x")) for g in text.split(",")]
     except ValueError:
         grids = [()]
     if any(len(g) != 2 for g in grids):
         ap.error(f"--grids={text!r}: expected NTxNY sizes, e.g. {example}")
+    for g in grids:
+        try:
+            load_config(None, **{"numerics.grid_theta": g[0], "numerics.grid_axial": g[1]})
+        except ConfigError as err:
+            ap.error(f"--grids={text!r}: {err}")
     return grids
 
 

@@ -33,6 +33,11 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
+try:
+    from .arguments import case_overrides, grid_series
+except ImportError:                 # run as a script
+    from arguments import case_overrides, grid_series
+
 GRIDS = ((19, 11), (37, 21), (73, 41), (145, 81))
 SERIES = GRIDS[1:]              # the default series (--grids): 37x21, 73x41, 145x81
 STEPS = (2.0, 1.0, 0.5)
@@ -233,16 +238,9 @@ def main(argv=None):
     amps = tuple(float(x) for x in a.amplitudes.split(","))
     grids = None
     if a.grids:
-        try:
-            grids = tuple(tuple(int(n) for n in g.lower().split("x")) for g in a.grids.split(","))
-        except ValueError:
-            grids = ((),)
-        if any(len(g) != 2 or min(g) < 3 for g in grids):
-            ap.error(f"--grids={a.grids!r}: expected film grids NTxNY, coarse to fine (e.g. "
-                     f"{','.join(f'{m}x{n}' for m, n in SERIES)}; or one axis refined, 73x41,73x81,73x161)")
-    bad = [kv for kv in a.set if "=" not in kv]
-    if bad:
-        ap.error(f"--set {bad[0]!r}: expected KEY=VALUE, e.g. numerics.face_thickness=interpolated")
+        grids = tuple(grid_series(ap, a.grids, f"{','.join(f'{m}x{n}' for m, n in SERIES)}, coarse to fine, "
+                                  "or one axis refined, 73x41,73x81,73x161"))
+    case_overrides(ap, a.set)           # checked here: a bad one would fail every run into its log
     from taichi_lube.solid.contact import LAWS
 
     laws = tuple(a.laws.split(","))

@@ -1171,11 +1171,11 @@ def test_no_progress_bar_where_nobody_watches():
 def test_the_grid_examples_refuse_a_bad_option_before_any_work(capsys, argv, words):
     """``--set`` in the examples is parsed and checked as ``taichi-lube run --set`` is (a number
     is a number: ``compliance.layers=2`` once reached the case as the string '2')."""
-    from examples import edge_compliance, film_error
+    from examples import edge_compliance, film_error, grid_study
 
-    for main in (edge_compliance.main, film_error.main):
+    for script in (edge_compliance.main, film_error.main, grid_study.main):
         with pytest.raises(SystemExit) as stop:
-            main(argv)
+            script(argv)
         assert stop.value.code == 2
         err = capsys.readouterr().err
         assert words in err, err
