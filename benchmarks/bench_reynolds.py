@@ -470,15 +470,16 @@ def smoother(grids, bw):
         fa = [ti.ndarray(ti.f64, (n + 1, n + 2)) for _ in range(5)]
         for k, arr in enumerate(fa):
             arr.from_numpy(rng.random((n + 1, n + 2)) + (4.0 if k == 4 else 0.5))   # aP dominant
-        host = [arr.to_numpy() for arr in fa]
-        sa = [ti.ndarray(ti.f64, a.shape) for a in split_arrays(*host)]
-        for arr, a in zip(sa, split_arrays(*host)):
-            arr.from_numpy(np.ascontiguousarray(a))
+        sa = []
+        for a in split_arrays(*(arr.to_numpy() for arr in fa)):
+            sa.append(ti.ndarray(ti.f64, a.shape))
+            sa[-1].from_numpy(np.ascontiguousarray(a))
         floor_sweep(*fa)
         split_floor_sweep(*sa, n)
         # the same iterate: one sweep of each from the same state
-        gap = np.abs(merge_colours(sa[0].to_numpy(), sa[1].to_numpy())[1:n - 1, 1:n] - fa[0].to_numpy()[1:n - 1, 1:n]).max()
-        if gap > 1e-12 * np.abs(fa[0].to_numpy()).max():
+        p_floor = fa[0].to_numpy()
+        gap = np.abs(merge_colours(sa[0].to_numpy(), sa[1].to_numpy()) - p_floor)[1:n - 1, 1:n].max()
+        if gap > 1e-12 * np.abs(p_floor).max():
             raise SystemExit(f"bench_reynolds: the split floor sweep left the floor sweep's iterate by {gap:.3g}")
         t_floor = timed(lambda: (floor_sweep(*fa), ti.sync()), reps)[0]
         t_split = timed(lambda: (split_floor_sweep(*sa, n), ti.sync()), reps)[0]

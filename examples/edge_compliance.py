@@ -4,7 +4,8 @@ At a small waviness amplitude the contact sits on the free lower edge's node row
 there on every grid (docs/validation.md, "Contact that converges with the grid"). A line load on
 the surface of a 3-D elastic body opens it without bound under the load (a logarithm of the
 load's width), which would keep the contact's share moving with the grid. This script measures
-whether the built-in FE models do so: on each grid, with its own FE model (built or read from
+what the built-in FE models do (they converge: at first order under the edge row's load, at
+second under the band's, refining the axis alone; docs/validation.md): on each grid, with its own FE model (built or read from
 the cache), the opening at theta = 0 under
 
 - a line load: a force spread evenly along the edge row over theta 0 to ``--arc``;
@@ -65,7 +66,7 @@ def edge_openings(grid, arc, band, overrides=()):
         shell, th, y, loaded = models[part]
         C, _, _ = cp.cached_shell_compliance(shell, th, y, loaded=loaded, progress=None)
         for name, F in (("line", line), ("band", band_load)):
-            out[name, body] = float(C[0 * g.y.size + g.y.size - 1] @ F.ravel())   # node (0, ny - 1)
+            out[name, body] = float(C[g.y.size - 1] @ F.ravel())     # row of node (0, ny - 1)
         del C
     for name in ("line", "band"):
         out[name, "sum"] = out[name, "skirt"] + out[name, "barrel"]

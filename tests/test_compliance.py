@@ -229,8 +229,8 @@ def test_edge_opening_converges_at_second_order_under_a_band_load_and_first_unde
     axis refined alone (37x11, 37x21, 37x41): under a pressure on a fixed band the changes fall
     at second order; under a load on the edge row alone (the contact's at a small waviness
     amplitude), whose width is the row's half cell, they fall at first order, and the opening
-    grows as the row narrows. The distinction is why the contact's energy at 12 um moves with
-    the axial spacing (docs/validation.md, "Contact that converges with the grid")."""
+    grows as the row narrows (docs/validation.md, "The compliance under the edge row's load":
+    the contact's energy at 12 um does not follow this row's first order, the angles move it)."""
     from examples.edge_compliance import edge_openings
 
     rows = [edge_openings(g, np.radians(40.0), 7e-3) for g in ((37, 11), (37, 21), (37, 41))]
