@@ -425,8 +425,8 @@ def merge_colours(r, b):
 
 def smoother(grids, bw):
     """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
-    per colour) against the streamed sweep in one block of rows and in one block per thread,
-    and the sweep on the listed terms (what SOR above the serial range and multigrid's finest
+    per colour) against the streamed sweep in one block of rows and in the default's blocks
+    (``multigrid.stream_blocks``), and the sweep on the listed terms (what SOR above the serial range and multigrid's finest
     level run) on every thread and on one (a restart of the runtime between), and the floor
     sweep (``floor_sweep``) on every thread."""
     from taichi_lube.film import kernels
@@ -436,8 +436,8 @@ def smoother(grids, bw):
     threads = runtime.cpu_threads()
     print(f"**The smoother alone** (2 sweeps a launch; bandwidth fraction at {BYTES_PER_NODE_SWEEP} B/node, "
           f"listed at {LISTED_BYTES_PER_NODE})\n")
-    print(f"| grid | two-pass [ms/sweep] | streamed, 1 block | streamed, {threads} blocks | "
-          f"speed-up 1 -> {threads} blocks | listed, 1 thread | listed, {threads} threads | "
+    print(f"| grid | two-pass [ms/sweep] | streamed, 1 block | streamed, the default's blocks on {threads} threads | "
+          f"speed-up 1 block -> the default's | listed, 1 thread | listed, {threads} threads | "
           f"speed-up 1 -> {threads} threads | node updates/s, streamed / listed | bandwidth fraction, streamed / listed | "
           f"floor sweep [ms] | its node updates/s | its bandwidth fraction | "
           f"colours apart [ms] | its node updates/s | its bandwidth fraction |")
@@ -452,7 +452,7 @@ def smoother(grids, bw):
         reps = max(5, int(4e7 / nodes))
         a = (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0, r)
         t = []
-        for blocks, stream in ((1, False), (1, True), (threads, True)):
+        for blocks, stream in ((1, False), (1, True), (multigrid.stream_blocks(n), True)):
             sweeps = kernels.Sweeps(2, False, stream)
             kernels.reynolds_smooth(*a, sweeps, blocks)
             t.append(timed(lambda: kernels.reynolds_smooth(*a, sweeps, blocks), reps)[0] / 2)

@@ -8,12 +8,19 @@
    terms, the serial solve's iterates);
 2. the influence sum of a dense 2993-node compliance (OpenBLAS's threads; the cycle itself runs
    BLAS single-threaded, ``engine.tolerances.BLAS_THREADS``, its sums being small);
-3. a Dask sweep of four coarse elastic cases (19x11, 4 deg) on 1 and on 2 worker processes.
+3. a Dask sweep of four coarse elastic cases (19x11, 4 deg) on 1 and on 2 worker processes;
+4. (``--smoother 512``) what the second core gives the red-black smoother on an n x (n+1)
+   journal film and the multigrid on the n x n cosine JFO film, with two controls timed in
+   the same processes: arithmetic alone (a Taichi kernel that touches no memory), which shows
+   whether the run had both cores, and a Taichi copy of two 256 MB arrays, which shows what the
+   second core adds to memory-bound work. The machine is shared with other tenants, who take
+   the second core at times: each is timed many times and reported as the fastest time (what
+   the code does with both cores) and the median (what this run was given).
 
     python benchmarks/bench_threads.py [--grids 145x81,289x161]
+    python benchmarks/bench_threads.py --smoother 512,1024
 """
 
-from __future__ import annotations
 
 import os
 import subprocess
@@ -68,10 +75,138 @@ def blas_row():
     print(f"{best:.6f}", flush=True)
 
 
+def _min_median(fn, reps):
+    import taichi as ti
+
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        ti.sync()
+        times.append(time.perf_counter() - t0)
+    return min(times), float(np.median(times))
+
+
+def _controls():
+    """(arithmetic kernel [s], Taichi copy [GB/s]) each as (fastest, median)."""
+    import taichi as ti
+
+    from taichi_lube import runtime
+
+    runtime.ensure_init()
+    f64 = ti.types.ndarray(dtype=ti.f64, ndim=1)
+
+    @ti.kernel
+    def arithmetic(out: f64, n: ti.i32):
+        for q in range(64 * 512):          # 64 tasks of Taichi's 512 iterations
+            x = 1.0 + q * 1e-9
+            for _ in range(n):
+                x = x * 0.999999 + 1e-7 / x
+            out[q] = x
+
+    @ti.kernel
+    def copy(a: f64, b: f64):
+        for q in range(a.shape[0]):
+            b[q] = a[q]
+
+    out = ti.ndarray(ti.f64, 64 * 512)
+    arithmetic(out, 10)
+    t_ar = _min_median(lambda: arithmetic(out, 1000), 9)
+    a, b = ti.ndarray(ti.f64, 2 ** 25), ti.ndarray(ti.f64, 2 ** 25)
+    copy(a, b)
+    t_cp = _min_median(lambda: copy(a, b), 9)
+    gbs = tuple(2 * 8 * 2 ** 25 / t / 1e9 for t in t_cp)
+    return t_ar, (gbs[0], gbs[1])
+
+
+def smoother_row(n):
+    """One process's times (fastest, median) for ``--smoother``: the controls, the streamed
+    sweep in one block per thread and in the default's (``multigrid.stream_blocks``), the sweep
+    on the listed terms (2 sweeps a launch, per sweep), and a whole multigrid solve of the
+    cosine film to 1e-8."""
+    import bench_reynolds as B
+
+    from taichi_lube import runtime, solve_reynolds
+    from taichi_lube.demo import setup
+    from taichi_lube.film import kernels, multigrid, solve
+    from taichi_lube.film.balance import film_pack
+    from taichi_lube.film.problem import FilmProblem
+
+    threads = runtime.cpu_threads()
+    t_ar, gbs = _controls()
+    _, h, dx, dy, kw, _ = setup(n, n + 1)
+    d = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"],
+                          cavitation=kw.get("cavitation", "jfo")).discretise(h, kw["U"], None)
+    s = solve_reynolds(h, dx, dy, tol=1e-6, **kw)       # a realistic state: film and cavity
+    p, g = s.p.copy(), s.g.copy()
+    nodes = n * (n + 1)
+    reps = max(20, int(2e8 / nodes))
+    rows = []
+    for blocks in (threads, multigrid.stream_blocks(n)):
+        a = (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0, np.zeros_like(p))
+        sweeps = kernels.Sweeps(2, False, True)
+        kernels.reynolds_smooth(*a, sweeps, blocks)
+        rows.append(tuple(t / 2 for t in _min_median(lambda: kernels.reynolds_smooth(*a, sweeps, blocks), reps)))
+    S, nb = np.zeros((nodes, 11)), np.zeros((nodes, 6), np.int32)
+    f = film_pack(d, p, g)
+    n_red, n_all = kernels.list_terms(f, int(d.x.periodic), int(d.y.periodic), S, nb)
+    kernels.listed_smooth(f, d.mode, 1.0, S, nb, n_red, n_all, 2)
+    rows.append(tuple(t / 2 for t in _min_median(lambda: kernels.listed_smooth(f, d.mode, 1.0, S, nb, n_red,
+                                                                                n_all, 2), reps)))
+    pb, hc, U = B._cosine(n)
+    solve(pb, hc, U, tol=1e-8, solver="multigrid", max_iter=2, raise_on_failure=False)     # compiles
+    rows.append(_min_median(lambda: solve(pb, hc, U, tol=1e-8, solver="multigrid", max_iter=300), 5))
+    print(" ".join(f"{a:.6g} {b:.6g}" for a, b in (t_ar, gbs, *rows)), flush=True)
+
+
+SMOOTHER_ROWS = ("arithmetic alone (control) [ms]", "Taichi copy, 2 x 256 MB (control) [GB/s]",
+                 "streamed sweep, one block a thread [ms/sweep]", "streamed sweep, the default's blocks (eight a thread) [ms/sweep]",
+                 "sweep on the listed terms [ms/sweep]", "multigrid solve, cosine JFO film {n}x{n} [ms]")
+
+
+def smoother_table(sizes, rounds):
+    import bench_reynolds as B
+
+    print("| work | grid | 1 thread, fastest (median) | 2 threads, fastest (median) | speed-up, fastest | "
+          "speed-up, medians |\n|---|---|---|---|---|---|")
+    fractions = []
+    for n in sizes:
+        nodes = n * (n + 1)
+        got = {1: [], 2: []}
+        for _ in range(rounds):
+            for threads in (1, 2):
+                got[threads].append([float(v) for v in child("smoother", threads, str(n))])
+        best = {}
+        for k, name in enumerate(SMOOTHER_ROWS):
+            rate = k == 1                        # GB/s: larger is faster
+            fastest = max if rate else min
+            # over the rounds: the fastest of the fastest, the median of the medians
+            one, two = ((fastest(r[2 * k] for r in got[t]), float(np.median([r[2 * k + 1] for r in got[t]])))
+                        for t in (1, 2))
+            best[1, k], best[2, k] = one[0], two[0]
+            scale = 1.0 if rate else 1e3
+            up = [(b / a) if rate else (a / b) for a, b in zip(one, two)]
+            grid = "-" if k < 2 else f"{n}x{n}" if k == 5 else f"{n}x{n + 1}"
+            print(f"| {name.format(n=n)} | {grid} | {scale * one[0]:.3g} "
+                  f"({scale * one[1]:.3g}) | {scale * two[0]:.3g} ({scale * two[1]:.3g}) | {up[0]:.2f} | "
+                  f"{up[1]:.2f} |", flush=True)
+        parts = []
+        for k, name, per_node in ((3, "streamed", B.BYTES_PER_NODE_SWEEP), (4, "listed", B.LISTED_BYTES_PER_NODE)):
+            gbs = nodes * per_node / best[2, k] / 1e9
+            parts.append(f"{name} {gbs:.3g} GB/s ({gbs / best[2, 1]:.2f} of the 2-thread copy, "
+                         f"{gbs / best[1, 1]:.2f} of the 1-thread copy)")
+        fractions.append(f"{n}x{n + 1}: " + "; ".join(parts))
+    print(f"\nThe fastest 2-thread sweeps' memory traffic (bytes a node: streamed {B.BYTES_PER_NODE_SWEEP}, "
+          f"listed {B.LISTED_BYTES_PER_NODE}) against the fastest copies:")
+    for line in fractions:
+        print("- " + line)
+
+
 def child(what, threads, *args):
     env = dict(os.environ, TAICHI_LUBE_THREADS=str(threads), OPENBLAS_NUM_THREADS=str(threads),
                OMP_NUM_THREADS=str(threads), TI_SKIP_VERSION_CHECK="ON")
-    r = subprocess.run([sys.executable, os.path.abspath(__file__), f"--{what}", *args], env=env, check=True,
+    extra = ["--child"] if what == "smoother" else []
+    r = subprocess.run([sys.executable, os.path.abspath(__file__), f"--{what}", *args, *extra], env=env, check=True,
                        capture_output=True, text=True)
     return r.stdout.strip().splitlines()[-1].split()
 
@@ -94,6 +229,12 @@ def main(argv):
         return film_row(argv[argv.index("--film") + 1])
     if "--blas" in argv:
         return blas_row()
+    if "--smoother" in argv:
+        value = argv[argv.index("--smoother") + 1]
+        if "--child" in argv:
+            return smoother_row(int(value))
+        rounds = int(argv[argv.index("--rounds") + 1]) if "--rounds" in argv else 2
+        return smoother_table([int(v) for v in value.split(",")], rounds)
     grids = argv[argv.index("--grids") + 1].split(",") if "--grids" in argv else ["145x81", "289x161"]
     print("| work | 1 thread | 2 threads | speed-up |\n|---|---|---|---|")
     for spec in grids:

@@ -504,12 +504,19 @@ def _maps(L: Level):
     return pack
 
 
+def stream_blocks(rows: int) -> int:
+    """Row blocks of a streamed sweep over ``rows`` rows on the CPU's threads:
+    ``BLOCKS_PER_THREAD`` a thread, each of two rows or more (one block on one thread)."""
+    threads = runtime.cpu_threads()
+    return 1 if threads == 1 else max(1, min(T.BLOCKS_PER_THREAD * threads, rows // 2))
+
+
 def _blocks(nodes, rows):
-    """(row blocks, streamed?) of a red-black sweep: on the CPU one block per thread, or one
+    """(row blocks, streamed?) of a red-black sweep: on the CPU ``stream_blocks``, or one
     below ``PARALLEL_MIN_NODES`` (waking the threads costs more than such a sweep)."""
     if runtime.ensure_init().arch != "cpu":
         return 1, False
-    return (min(runtime.cpu_threads(), rows) if nodes >= T.PARALLEL_MIN_NODES else 1), True
+    return (stream_blocks(rows) if nodes >= T.PARALLEL_MIN_NODES else 1), True
 
 
 def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):

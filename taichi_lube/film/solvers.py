@@ -29,7 +29,7 @@ from . import kernels
 from . import tolerances as T
 from .balance import MODE_JFO, MODE_LINEAR
 from .discretisation import Discretisation, omega_auto, residual_field, sparse_operators
-from .multigrid import level_shapes, solve_multigrid
+from .multigrid import level_shapes, solve_multigrid, stream_blocks
 from .workspace import workspace_of
 from .newton import solve_newton
 from .inputs import as_float_array, film_thickness, positive_scalar
@@ -363,7 +363,7 @@ def _parallel(film, edges, d: Discretisation, tol, max_iter, omega, stall, lefto
     non-finite count). On the CPU, up to ``LISTED_MAX_NODES``, the sweeps run on the nodes'
     terms laid out once (``kernels.list_terms``, into ``listed``, the workspace's arrays): the
     serial solve's iterates, on every core."""
-    chunks = min(runtime.cpu_threads(), d.x.n)
+    chunks = stream_blocks(d.x.n)
     sweeps = kernels.Sweeps(T.CHECK_EVERY, False, cpu)
     listed_ok = cpu and not leftover and d.x.n * d.y.n <= T.LISTED_MAX_NODES
     terms = (*listed, *kernels.list_terms(film, *edges[:2], *listed)) if listed_ok else None
