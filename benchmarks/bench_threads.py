@@ -18,7 +18,7 @@
    the code does with both cores) and the median (what this run was given).
 
     python benchmarks/bench_threads.py [--grids 145x81,289x161]
-    python benchmarks/bench_threads.py --smoother 512,1024
+    python benchmarks/bench_threads.py --smoother 512,1024 [--rounds 3]
 """
 
 
@@ -160,7 +160,7 @@ def smoother_row(n):
 
 
 SMOOTHER_ROWS = ("arithmetic alone (control) [ms]", "Taichi copy, 2 x 256 MB (control) [GB/s]",
-                 "streamed sweep, one block a thread [ms/sweep]", "streamed sweep, the default's blocks (eight a thread) [ms/sweep]",
+                 "streamed sweep, one block a thread [ms/sweep]", "streamed sweep, the default's blocks (stream_blocks: eight a thread, one on one) [ms/sweep]",
                  "sweep on the listed terms [ms/sweep]", "multigrid solve, cosine JFO film {n}x{n} [ms]")
 
 
@@ -230,6 +230,8 @@ def main(argv):
     if "--blas" in argv:
         return blas_row()
     if "--smoother" in argv:
+        if argv.index("--smoother") + 1 >= len(argv):
+            raise SystemExit("bench_threads: --smoother needs the grid sizes, e.g. --smoother 512,1024")
         value = argv[argv.index("--smoother") + 1]
         if "--child" in argv:
             return smoother_row(int(value))

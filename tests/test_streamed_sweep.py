@@ -1,4 +1,4 @@
-"""The streamed red-black sweep (kernels._streamed: rows in blocks, one per thread, each block
+"""The streamed red-black sweep (kernels._streamed: rows in blocks run in parallel, each block
 marching red row i then black row i - 1) gives the iterates of the two-pass sweep (a parallel
 loop per colour) bit for bit, for any number of blocks: both orders update every red node from
 old black values and every black node from new red ones, with the same arithmetic."""

@@ -27,9 +27,9 @@ stencil's whole launch at 19x11)."""
 BLOCKS_PER_THREAD = 8
 """Row blocks a thread of a streamed sweep (``kernels._streamed``) on more than one thread.
 Taichi's CPU loop hands its tasks to whichever thread is free: with one block a thread, a
-worker that wakes late finds its block taken and the sweep runs on one core. At 512x513 one
-block a thread fell short of 1.3x from the second core at its fastest in two of four runs;
-eight a thread reached 1.7 to 2.0x in all four. The iterates do not depend on the blocks."""
+worker that wakes late can find its block taken and the sweep runs on one core: at 512x513
+one block a thread gained 1.15 to 2.02x from the second core over four runs, eight a thread
+1.76 to 2.00x (docs/tuning.md). The iterates do not depend on the blocks."""
 LISTED_MAX_NODES = 131072
 """Largest grid whose parallel sweeps (SOR above ``SERIAL_MAX_NODES``, multigrid's finest level)
 run on the nodes' listed terms (``kernels.listed_smooth``, 160 bytes a node): at 256x257 they
