@@ -426,9 +426,9 @@ def merge_colours(r, b):
 def smoother(grids, bw):
     """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
     per colour) against the streamed sweep in one block of rows and in the default's blocks
-    (``multigrid.stream_blocks``), and the sweep on the listed terms (what SOR above the serial range and multigrid's finest
-    level run) on every thread and on one (a restart of the runtime between), and the floor
-    sweep (``floor_sweep``) on every thread."""
+    (``multigrid.stream_blocks``), and the sweep on the listed terms (what SOR above the serial
+    range and multigrid's finest level run) on every thread and on one (a restart of the
+    runtime between), and the floor sweep (``floor_sweep``) on every thread."""
     from taichi_lube.film import kernels
     from taichi_lube.film.balance import film_pack
     from taichi_lube.film.problem import FilmProblem
@@ -436,8 +436,9 @@ def smoother(grids, bw):
     threads = runtime.cpu_threads()
     print(f"**The smoother alone** (2 sweeps a launch; bandwidth fraction at {BYTES_PER_NODE_SWEEP} B/node, "
           f"listed at {LISTED_BYTES_PER_NODE})\n")
-    print(f"| grid | two-pass [ms/sweep] | streamed, 1 block | streamed, the default's blocks on {threads} threads | "
-          f"speed-up 1 block -> the default's | listed, 1 thread | listed, {threads} threads | "
+    print(f"| grid | two-pass [ms/sweep] | streamed, 1 block | "
+          f"streamed, the default's blocks on {threads} threads | speed-up 1 block -> the default's | "
+          f"listed, 1 thread | listed, {threads} threads | "
           f"speed-up 1 -> {threads} threads | node updates/s, streamed / listed | bandwidth fraction, streamed / listed | "
           f"floor sweep [ms] | its node updates/s | its bandwidth fraction | "
           f"colours apart [ms] | its node updates/s | its bandwidth fraction |")

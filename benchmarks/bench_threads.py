@@ -160,7 +160,8 @@ def smoother_row(n):
 
 
 SMOOTHER_ROWS = ("arithmetic alone (control) [ms]", "Taichi copy, 2 x 256 MB (control) [GB/s]",
-                 "streamed sweep, one block a thread [ms/sweep]", "streamed sweep, the default's blocks (stream_blocks: eight a thread, one on one) [ms/sweep]",
+                 "streamed sweep, one block a thread [ms/sweep]",
+                 "streamed sweep, the default's blocks (stream_blocks: eight a thread, one on one) [ms/sweep]",
                  "sweep on the listed terms [ms/sweep]", "multigrid solve, cosine JFO film {n}x{n} [ms]")
 
 
