@@ -423,6 +423,17 @@ def merge_colours(r, b):
     return p
 
 
+def smoother_state(n):
+    """What the smoother tables sweep: the journal's n x (n+1) film discretised, with a realistic
+    state on it (film and cavity, solved to 1e-6): (discretisation, p, g)."""
+    from taichi_lube.film.problem import FilmProblem
+
+    _, h, dx, dy, kw, _ = setup(n, n + 1)
+    problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation=kw.get("cavitation", "jfo"))
+    s = solve_reynolds(h, dx, dy, tol=1e-6, **kw)
+    return problem.discretise(h, kw["U"], None), s.p.copy(), s.g.copy()
+
+
 def smoother(grids, bw):
     """The red-black sweep alone on the journal's grids: the two-pass sweep (a parallel loop
     per colour) against the streamed sweep in one block of rows and in the default's blocks
@@ -431,7 +442,6 @@ def smoother(grids, bw):
     runtime between), and the floor sweep (``floor_sweep``) on every thread."""
     from taichi_lube.film import kernels
     from taichi_lube.film.balance import film_pack
-    from taichi_lube.film.problem import FilmProblem
 
     threads = runtime.cpu_threads()
     print(f"**The smoother alone** (2 sweeps a launch; bandwidth fraction at {BYTES_PER_NODE_SWEEP} B/node, "
@@ -444,11 +454,8 @@ def smoother(grids, bw):
           f"colours apart [ms] | its node updates/s | its bandwidth fraction |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     for n in grids:
-        _, h, dx, dy, kw, _ = setup(n, n + 1)
-        problem = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"], cavitation=kw.get("cavitation", "jfo"))
-        d = problem.discretise(h, kw["U"], None)
-        s = solve_reynolds(h, dx, dy, tol=1e-6, **kw)       # a realistic state: film and cavity
-        p, g, r = s.p.copy(), s.g.copy(), np.zeros_like(s.p)
+        d, p, g = smoother_state(n)
+        r = np.zeros_like(p)
         nodes = n * (n + 1)
         reps = max(5, int(4e7 / nodes))
         a = (film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0, r)

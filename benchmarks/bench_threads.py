@@ -13,14 +13,13 @@
    journal film and the multigrid on the n x n cosine JFO film, with two controls timed in
    the same processes: arithmetic alone (a Taichi kernel that touches no memory), which shows
    whether the run had both cores, and a Taichi copy of two 256 MB arrays, which shows what the
-   second core adds to memory-bound work. The machine is shared with other tenants, who take
-   the second core at times: each is timed many times and reported as the fastest time (what
-   the code does with both cores) and the median (what this run was given).
+   second core adds to memory-bound work. A sweep's time scatters between launches here by up
+   to 1.6x even on one thread: each is timed many times and reported as the fastest time (what
+   the code does with both cores) and the median.
 
     python benchmarks/bench_threads.py [--grids 145x81,289x161]
     python benchmarks/bench_threads.py --smoother 512,1024 [--rounds 3]
 """
-
 
 import os
 import subprocess
@@ -126,19 +125,13 @@ def smoother_row(n):
     cosine film to 1e-8."""
     import bench_reynolds as B
 
-    from taichi_lube import runtime, solve_reynolds
-    from taichi_lube.demo import setup
+    from taichi_lube import runtime
     from taichi_lube.film import kernels, multigrid, solve
     from taichi_lube.film.balance import film_pack
-    from taichi_lube.film.problem import FilmProblem
 
     threads = runtime.cpu_threads()
     t_ar, gbs = _controls()
-    _, h, dx, dy, kw, _ = setup(n, n + 1)
-    d = FilmProblem.build(h.shape, dx, dy, mu=kw["mu"], bc=kw["bc"],
-                          cavitation=kw.get("cavitation", "jfo")).discretise(h, kw["U"], None)
-    s = solve_reynolds(h, dx, dy, tol=1e-6, **kw)       # a realistic state: film and cavity
-    p, g = s.p.copy(), s.g.copy()
+    d, p, g = B.smoother_state(n)
     nodes = n * (n + 1)
     reps = max(20, int(2e8 / nodes))
     rows = []
