@@ -30,6 +30,11 @@ Taichi's CPU loop hands its tasks to whichever thread is free: with one block a 
 worker that wakes late can find its block taken and the sweep runs on one core: at 512x513
 one block a thread gained 1.15 to 2.02x from the second core over four runs, eight a thread
 1.76 to 2.00x (docs/tuning.md). The iterates do not depend on the blocks."""
+DOWNSTREAM_LINES = 16
+"""Lines across the flow in a block of the multigrid's downstream sweep
+(``kernels.reynolds_sweep_downstream``): the even blocks run in parallel, then the odd ones, so
+no two threads touch neighbouring lines at once and the iterates are the same on any number of
+threads. A block has lines enough to share the cache lines it reads with its neighbours.""" 
 LISTED_MAX_NODES = 131072
 """Largest grid whose parallel sweeps (SOR above ``SERIAL_MAX_NODES``, multigrid's finest level)
 run on the nodes' listed terms (``kernels.listed_smooth``, 160 bytes a node): at 256x257 they
