@@ -184,7 +184,8 @@ def test_patir_cheng_factors_their_published_fits_are_consistent():
 ])
 def test_the_serial_solve_finds_the_residual_scale_of_the_host_stencil(bc, U, steps, cancel):
     """``kernels.reynolds_solve_serial`` finds the residual's scale from the node terms in its
-    launch (so the cycle's solves skip the host stencil); it must be the scale the host paths
+    launch (so the cycle's solves skip the host stencil), and ``kernels.residual_scale`` the
+    same in a parallel loop for the parallel iterations; it must be the scale the host paths
     take from the assembled stencil (``Discretisation.scale``), edges, fixed nodes, g_in, the
     squeeze's older states and the gross floor included."""
     from taichi_lube.film import kernels
@@ -210,6 +211,9 @@ def test_the_serial_solve_finds_the_residual_scale_of_the_host_stencil(bc, U, st
                                         np.zeros((nx * ny, 6), np.int32))
     assert out[0] == 0.0                            # no sweep: the scale of the start's problem
     assert abs(out[3] - d.scale) <= 1e-12 * d.scale
+    # the parallel iterations' scale (SOR above the serial range, multigrid), its own launch
+    par = kernels.residual_scale(film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), FT.GROSS_FLOOR)
+    assert par == out[3]
     st = d.stencil
     floor = FT.GROSS_FLOOR * float((np.abs(st.bP) + np.abs(st.rc))[d.fixed == 0].max())
     assert (d.scale == floor) == cancel             # the floor decides exactly where the source cancels

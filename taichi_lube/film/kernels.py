@@ -276,6 +276,14 @@ def _scale(F: ti.template(), px, py, gross_floor):
 
 
 @ti.kernel
+def residual_scale(F: Film, px: ti.template(), py: ti.template(), gross_floor: ti.f64) -> ti.f64:
+    """The residual's scale [m/s] (``_scale``) in a parallel loop: the parallel iterations'
+    stopping test, without the host stencil ``Discretisation.scale`` assembles (at 1024x1024
+    a tenth of a second on one thread)."""
+    return _scale(F, px, py, gross_floor)
+
+
+@ti.kernel
 def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
                           tol_abs: ti.f64, tol_rel: ti.f64, gross_floor: ti.f64, max_sweeps: ti.i32,
                           serial: ti.template(), S: F64_2D, nb: I32_2D) -> ti.types.vector(4, ti.f64):
@@ -841,3 +849,4 @@ def face_sensitivities(F: Film, px: ti.i32, py: ti.i32, dk: F64_3D, dh: F64_3D, 
         dh[i, j, 2] = inv_wy * _carried(F, kind, gg, F.g[i, js])
         kind, _f = couette_face_ti(F.hy[i, j + 1], True, py == 1 or j < ny - 1, inv_wy)
         dh[i, j, 3] = -inv_wy * _carried(F, kind, gg, F.g[i, jn])
+

@@ -751,6 +751,8 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
         r, nbad = kernels.reynolds_residual(_film(fine, d), *_edges(fine, d))
         return float(r), int(nbad)
 
+    scale = float(kernels.residual_scale(_film(fine, d), *_edges(fine, d)[:2], T.GROSS_FLOOR))
+
     flow = flow_direction(d)
     if fmg:
         _fmg(levels, d, omega, counts, flow)
@@ -760,7 +762,7 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
     blocked = _blocked_set(fine, d)
     # a warm start's free boundary is where the last solve left it: truncated from the first cycle
     moving, placed, kept_rate, truncate = fmg, False, 1.0, True
-    while r_abs > tol * d.scale and nbad == 0 and cycles < max_cycles:
+    while r_abs > tol * scale and nbad == 0 and cycles < max_cycles:
         keep = _keeps_model(d, moving or not truncate)
         if keep and placed:                     # back to the coarse problems' own boundaries
             _place_boundaries(levels, d, _fixed_of(fine))
@@ -784,7 +786,7 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
             break       # stagnating: the caller finishes by another method
     stats = MultigridStats(cycles, tuple(counts), shapes)
     p_out, g_out = (fine.p.to_numpy(), fine.g.to_numpy()) if device else (fine.p.copy(), fine.g.copy())
-    return p_out, g_out, cycles, r_abs / d.scale, nbad, stats
+    return p_out, g_out, cycles, r_abs / scale, nbad, stats
 
 
 def describe(ax, ay) -> str:

@@ -368,9 +368,11 @@ def _parallel(film, edges, d: Discretisation, tol, max_iter, omega, stall, lefto
     listed_ok = cpu and not leftover and d.x.n * d.y.n <= T.LISTED_MAX_NODES
     terms = (*listed, *kernels.list_terms(film, *edges[:2], *listed)) if listed_ok else None
 
+    scale = float(kernels.residual_scale(film, *edges[:2], T.GROSS_FLOOR))
+
     def residual():
         r, nbad = kernels.reynolds_residual(film, *edges)
-        return r / d.scale, int(nbad)
+        return r / scale, int(nbad)
 
     it = 0
     res, nbad = residual()
