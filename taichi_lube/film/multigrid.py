@@ -390,7 +390,17 @@ def _blocked_set(L: Level, d) -> np.ndarray:
     return fixed | (g < 1.0) | (p <= d.p_cav)
 
 
-def _place_boundaries(levels, d, blocked=None):
+@dataclass
+class Placement:
+    """The blocked set (finest level, bool) the coarse levels' Dirichlet boundaries are placed
+    for, within one solve: a V-cycle whose smoothing left the same set skips the placement
+    (at 1024x1024 about 60 ms a V-cycle, and once the free boundary settles most cycles leave
+    it so)."""
+
+    mask: np.ndarray
+
+
+def _place_boundaries(levels, d, placement: Placement, blocked=None):
     """The truncated coarse problems' Dirichlet boundaries placed where the finest level's
     blocked set ends (its fixed nodes and those not in full film, as ``kernels._blocked`` holds
     them, after the cycle's first smoothing): each coarse level's held nodes are that set
@@ -398,8 +408,12 @@ def _place_boundaries(levels, d, blocked=None):
     unplaced ones (``kx0``, ``ky0``) scaled by ``_placed``. A free boundary that does not fall
     on coarse nodes otherwise moves by up to half a coarse cell on each level, and the V-cycle
     count grows with the grid (5 V-cycles from 257x257 to 1025x1025 with this, 9 to 35
-    without, on a cosine film with 45% cavity)."""
+    without, on a cosine film with 45% cavity). Nothing is done where ``placement`` holds the
+    same set already; it is updated otherwise."""
     blocked = (_blocked_set(levels[0], d) if blocked is None else blocked) != 0
+    if np.array_equal(blocked, placement.mask):
+        return
+    placement.mask = blocked
     runs = _runs(blocked, d) if blocked.any() else None
     held = blocked
     for k in range(1, len(levels)):
@@ -610,7 +624,7 @@ def _listed(L: Level):
     return got
 
 
-def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow, keep=True):
+def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow, keep=True, placement=None):
     """One V(NU_PRE, NU_POST) cycle from level ``k``. Level ``top`` (the cycle's finest) is
     smoothed on its own problem, cavitation and all; the levels below it carry the coarse
     problems: the model kept (``keep``) or truncated, with the boundaries placed
@@ -623,7 +637,7 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow, keep=True):
         return
     _smooth(L, d, T.NU_PRE, omega, is_top, residual=True, keep=keep)
     if k == 0 and top == 0 and not keep and d.mode != MODE_LINEAR:
-        _place_boundaries(levels, d)            # the free boundary as this smoothing left it
+        _place_boundaries(levels, d, placement)     # the free boundary as this smoothing left it
     C = levels[k + 1]
     fm, mode = _held(L, d, is_top, keep)
     # the nodes the coarse problem holds: the fixed ones, and under a truncated coarse problem
@@ -636,7 +650,7 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow, keep=True):
     else:
         kernels.fas_restrict_mapped(_film(C, d, False, keep), _restriction(L, C, d, is_top, keep), _maps(L),
                                     block_mode, px, py)
-    _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts, flow, keep)
+    _vcycle(levels, k + 1, top, d, omega, coarse_tol, counts, flow, keep, placement)
     coarse_mode = _held(C, d, False, keep)[1]
     if L.maps is None:
         kernels.fas_correct(L.p, L.g, C.p, C.g, C.p0, C.g0, fm, int(L.x.periodic), int(L.y.periodic),
@@ -760,15 +774,16 @@ def solve_multigrid(d, p, g, tol, max_cycles, omega=1.0, device=False, fmg=True,
     cycles = 0
     history = [r_abs]
     blocked = _blocked_set(fine, d)
+    placement = Placement(_fixed_of(fine) != 0)     # as the hierarchy placed them
     # a warm start's free boundary is where the last solve left it: truncated from the first cycle
     moving, placed, kept_rate, truncate = fmg, False, 1.0, True
     while r_abs > tol * scale and nbad == 0 and cycles < max_cycles:
         keep = _keeps_model(d, moving or not truncate)
         if keep and placed:                     # back to the coarse problems' own boundaries
-            _place_boundaries(levels, d, _fixed_of(fine))
+            _place_boundaries(levels, d, placement, _fixed_of(fine))
         placed = not keep and d.mode != MODE_LINEAR
         r_before = r_abs
-        _vcycle(levels, 0, 0, d, omega, 0.01 * r_abs, counts, flow, keep)
+        _vcycle(levels, 0, 0, d, omega, 0.01 * r_abs, counts, flow, keep, placement)
         cycles += 1
         r_abs, nbad = residual()
         rate = r_abs / r_before if r_before > 0.0 else 0.0
