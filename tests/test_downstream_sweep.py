@@ -30,8 +30,8 @@ def _case(nx, ny, U, bc, seed=5):
     return d, p, g
 
 
-def _host_downstream(d, p, g, axis, forward):
-    """The documented order, one node at a time from the assembled stencil: blocks of ``B``
+def _host_downstream(d, p, g, axis, forward, lines):
+    """The documented order, one node at a time from the assembled stencil: blocks of ``lines``
     lines across the flow, even blocks then odd ones (on a periodic line axis with an odd
     number of blocks the last one after both, as it borders block 0), each block's lines in
     turn, each line marched downstream; the JFO local solution, omega = 1."""
@@ -39,11 +39,11 @@ def _host_downstream(d, p, g, axis, forward):
     p, g = p.copy(), g.copy()
     nx, ny = p.shape
     n_line, n_march = (ny, nx) if axis == 0 else (nx, ny)
-    starts = list(range(0, n_line, B))
+    starts = list(range(0, n_line, lines))
     periodic_lines = (d.y if axis == 0 else d.x).periodic
     lone = [starts.pop()] if periodic_lines and len(starts) % 2 == 1 and len(starts) > 1 else []
     for s0 in starts[0::2] + starts[1::2] + lone:
-        for line in range(s0, min(s0 + B, n_line)):
+        for line in range(s0, min(s0 + lines, n_line)):
             for s in range(n_march) if forward else range(n_march - 1, -1, -1):
                 i, j = (s, line) if axis == 0 else (line, s)
                 if d.fixed[i, j]:
@@ -73,8 +73,10 @@ CASES = {
 }
 
 
+@pytest.mark.parametrize("lines", [B, 1])
 @pytest.mark.parametrize("name", list(CASES))
-def test_downstream_sweep_follows_its_documented_order(name):
+def test_downstream_sweep_follows_its_documented_order(name, lines):
+    """Blocks of ``DOWNSTREAM_LINES`` (the CPU's) and of one line (a GPU's)."""
     nx, ny, U, bc = CASES[name]
     d, p0, g0 = _case(nx, ny, U, bc)
     from taichi_lube.film.multigrid import flow_direction
@@ -83,8 +85,8 @@ def test_downstream_sweep_follows_its_documented_order(name):
     assert (axis, forward) == ((0, int(U[0] > 0)) if abs(U[0]) > abs(U[1]) else (1, int(U[1] > 0)))
     p, g = p0.copy(), g0.copy()
     kernels.reynolds_sweep_downstream(film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0,
-                                      axis, forward)
-    ref_p, ref_g = _host_downstream(d, p0, g0, axis, forward)
+                                      axis, forward, lines)
+    ref_p, ref_g = _host_downstream(d, p0, g0, axis, forward, lines)
     assert not np.allclose(ref_p, p0) and not np.allclose(ref_g, g0)    # the sweep moved both
     scale = np.abs(ref_p).max()
     assert np.abs(p - ref_p).max() <= 1e-11 * scale and np.abs(g - ref_g).max() <= 1e-11
@@ -109,7 +111,7 @@ def test_the_sweep_and_a_jfo_multigrid_solve_give_the_same_bits_on_one_thread_an
             runtime.configure(cache_dir=cache, threads=t)
             problem = FilmProblem.build(**build)
             d, p, g = _case(n, n, (10.0, 0.0), build["bc"])
-            kernels.reynolds_sweep_downstream(film_pack(d, p, g), 0, 0, d.mode, 1.0, 0, 1)
+            kernels.reynolds_sweep_downstream(film_pack(d, p, g), 0, 0, d.mode, 1.0, 0, 1, B)
             sweeps.append((p, g))
             solves.append(solve(problem, h, (10.0, 0.0), tol=1e-8, solver="multigrid"))
     finally:

@@ -17,7 +17,6 @@ from .balance import (F64_1D, F64_2D, F64_3D, I32_1D, I32_2D, INFLOW, MODE_JFO, 
                              node_cell_ti)
 from .balance import local_solution_ti as _local_solution
 from .balance import node_terms_ti as _node_terms
-from .tolerances import DOWNSTREAM_LINES
 
 import taichi as ti  # noqa: E402
 
@@ -161,17 +160,18 @@ def reynolds_sweep_leftover(F: Film, px: ti.template(), py: ti.template(), mode:
 
 @ti.kernel
 def reynolds_sweep_downstream(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
-                              axis: ti.template(), forward: ti.i32):
+                              axis: ti.template(), forward: ti.i32, lines: ti.i32):
     """One Gauss-Seidel sweep in the order of the Couette flow, each line across the flow
     marched downstream along ``axis`` (0: x, 1: y; ``forward``: toward +). The fill fraction of
     a cavitated zone is carried by the flow alone, so one such sweep carries it the zone's
     whole length, where a red-black sweep moves it two nodes. The lines go in blocks of
-    ``DOWNSTREAM_LINES`` (``_downstream_block``): the even blocks in parallel, then the odd
-    ones, so no two threads touch neighbouring lines at once (lines run side by side read each
-    other mid-update, and the iterates changed with the thread count); on a periodic line axis
-    with an odd number of blocks the last one, which borders block 0, runs after both."""
+    ``lines`` (``_downstream_block``; ``DOWNSTREAM_LINES`` on the CPU): the even blocks in
+    parallel, then the odd ones, so no two threads touch neighbouring lines at once (lines run
+    side by side read each other mid-update, and the iterates changed with the thread count);
+    on a periodic line axis with an odd number of blocks the last one, which borders block 0,
+    runs after both."""
     n_line = F.p.shape[1] if ti.static(axis == 0) else F.p.shape[0]
-    blocks = (n_line + DOWNSTREAM_LINES - 1) // DOWNSTREAM_LINES
+    blocks = (n_line + lines - 1) // lines
     lone = 0
     if ti.static((py if axis == 0 else px) == 1):
         if blocks > 1 and blocks % 2 == 1:
@@ -180,17 +180,17 @@ def reynolds_sweep_downstream(F: Film, px: ti.template(), py: ti.template(), mod
     for colour in ti.static(range(2)):
         for q in range((blocks - lone - colour + 1) // 2 * _TASK):
             if q % _TASK == 0:
-                _downstream_block(F, px, py, mode, omega, axis, forward, 2 * (q // _TASK) + colour)
+                _downstream_block(F, px, py, mode, omega, axis, forward, lines, 2 * (q // _TASK) + colour)
     for _once in range(lone):
-        _downstream_block(F, px, py, mode, omega, axis, forward, blocks - 1)
+        _downstream_block(F, px, py, mode, omega, axis, forward, lines, blocks - 1)
 
 
 @ti.func
-def _downstream_block(F: ti.template(), px, py, mode, omega, axis: ti.template(), forward, b):
+def _downstream_block(F: ti.template(), px, py, mode, omega, axis: ti.template(), forward, lines, b):
     """Block ``b`` of ``reynolds_sweep_downstream``: its lines in turn, each marched downstream."""
     n_line = F.p.shape[1] if ti.static(axis == 0) else F.p.shape[0]
     n_march = F.p.shape[0] if ti.static(axis == 0) else F.p.shape[1]
-    for line in range(b * DOWNSTREAM_LINES, ti.min((b + 1) * DOWNSTREAM_LINES, n_line)):
+    for line in range(b * lines, ti.min((b + 1) * lines, n_line)):
         for s in range(n_march):
             k = s if forward == 1 else n_march - 1 - s
             i = k if ti.static(axis == 0) else line

@@ -266,9 +266,13 @@ def _plan(ax, ay, coarsest=T.COARSEST_NODES):
 
 def _across(a, axis, m: AxisMap):
     """Average ``a`` across ``axis`` onto the coarse nodes with the restriction's weights
-    (conductances side by side add: an arithmetic mean across, as the series mean along)."""
+    (conductances side by side add: an arithmetic mean across, as the series mean along). The
+    taps no coarse node uses are left out (x + 0 y is x): a nested halving uses three of the
+    four, an axis not coarsened one, and on the finest levels of a semi-coarsened film that is
+    half of the passes over its largest arrays."""
     a = np.moveaxis(a, axis, 0)
-    out = sum(m.r_w[:, b].reshape((-1,) + (1,) * (a.ndim - 1)) * a[m.r_idx[:, b]] for b in range(4))
+    taps = [b for b in range(4) if m.r_w[:, b].any()]
+    out = sum(m.r_w[:, b].reshape((-1,) + (1,) * (a.ndim - 1)) * a[m.r_idx[:, b]] for b in taps)
     return np.ascontiguousarray(np.moveaxis(out, 0, axis))
 
 
@@ -533,6 +537,12 @@ def _blocks(nodes, rows):
     return (stream_blocks(rows) if nodes >= T.PARALLEL_MIN_NODES else 1), True
 
 
+def _downstream_lines() -> int:
+    """Lines a block of the downstream sweep: ``DOWNSTREAM_LINES`` on the CPU; one on a GPU,
+    whose threads would otherwise idle (its lines all run side by side, a colour at a time)."""
+    return T.DOWNSTREAM_LINES if runtime.ensure_init().arch == "cpu" else 1
+
+
 def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):
     """n sweeps, then (``residual``) the signed residual into L.r: one launch where the
     periodic axes have even node counts. On a level with line scratch (``_line_smoothed``) the
@@ -660,7 +670,7 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow, keep=True, place
     _smooth(L, d, T.NU_POST, omega, is_top, keep=keep)
     counts[k] += T.NU_PRE + T.NU_POST
     if is_top and d.mode == 2:
-        kernels.reynolds_sweep_downstream(_film(L, d), *_edges(L, d), 1.0, *flow)
+        kernels.reynolds_sweep_downstream(_film(L, d), *_edges(L, d), 1.0, *flow, _downstream_lines())
         counts[k] += 1
 
 
