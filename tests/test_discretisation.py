@@ -219,6 +219,32 @@ def test_the_serial_solve_finds_the_residual_scale_of_the_host_stencil(bc, U, st
     assert (d.scale == floor) == cancel             # the floor decides exactly where the source cancels
 
 
+def test_the_kernels_residual_scale_takes_the_held_fill_of_the_fixed_nodes():
+    """With ``g_fixed`` (a starved inlet: the fixed nodes hold a fill other than g_in) the
+    Taichi paths' scale is the balance's source state as the solve holds it: p = 0 and g = 1 on
+    the free nodes, the fixed ones at their pressure and held fill, from the assembled stencil
+    (``discretisation.balance``); ``Discretisation.scale``, which knows no solve's g_fixed,
+    takes g_in there."""
+    from taichi_lube.film import kernels
+    from taichi_lube.film import tolerances as FT
+    from taichi_lube.film.balance import film_pack
+    from taichi_lube.film.discretisation import balance
+    from taichi_lube.film.solvers import _start
+
+    rng = np.random.default_rng(9)
+    nx, ny = 16, 11
+    problem = FilmProblem.build((nx, ny), 1e-3, 0.6e-3, mu=0.01, bc={"x-": 0.0, "x+": 0.0, "y-": 0.0, "y+": 0.0})
+    d = problem.discretise(1e-5 * (1 + 0.5 * rng.random((nx, ny))), (6.0, 0.0), None)
+    p, g = _start(d, (nx, ny), None, None, 0.2)
+    free = d.fixed == 0
+    st = d.stencil
+    net = np.abs(balance(st, np.where(free, 0.0, p), np.where(free, 1.0, g)))[free].max()
+    ref = max(net, FT.GROSS_FLOOR * float((np.abs(st.bP) + np.abs(st.rc))[free].max()))
+    par = kernels.residual_scale(film_pack(d, p, g), 0, 0, FT.GROSS_FLOOR)
+    assert abs(par - ref) <= 1e-12 * ref
+    assert abs(d.scale - ref) > 1e-3 * ref          # the inlet's held fill moves the source
+
+
 def _faces_of(h, a, x=None):
     from taichi_lube.film.discretisation import face_thickness
 

@@ -39,11 +39,9 @@ def _host_downstream(d, p, g, axis, forward, lines):
     p, g = p.copy(), g.copy()
     nx, ny = p.shape
     n_line, n_march = (ny, nx) if axis == 0 else (nx, ny)
-    starts = list(range(0, n_line, lines))
-    periodic_lines = (d.y if axis == 0 else d.x).periodic
-    lone = [starts.pop()] if periodic_lines and len(starts) % 2 == 1 and len(starts) > 1 else []
-    for s0 in starts[0::2] + starts[1::2] + lone:
-        for line in range(s0, min(s0 + lines, n_line)):
+    passes = _colours_apart(n_line, lines, (d.y if axis == 0 else d.x).periodic)
+    for b in [b for p in passes for b in p]:
+        for line in range(b * lines, min((b + 1) * lines, n_line)):
             for s in range(n_march) if forward else range(n_march - 1, -1, -1):
                 i, j = (s, line) if axis == 0 else (line, s)
                 if d.fixed[i, j]:
@@ -70,13 +68,32 @@ CASES = {
     "-y, periodic lines": (3 * B, 22, (0.5, -4.0), {"x-": "periodic", "x+": "periodic", "y-": 0.0, "y+": 0.0}),
     # four blocks round a periodic axis: the last borders block 0 in the other colour
     "x, periodic lines": (26, 4 * B, (-4.0, 0.3), {"x-": 0.0, "x+": 0.0, "y-": "periodic", "y+": "periodic"}),
+    # round a periodic axis, a last block of one line (in one-line blocks an odd count: lone)
+    "-y, periodic lines, short last block": (3 * B + 1, 20, (0.4, -4.0),
+                                             {"x-": "periodic", "x+": "periodic", "y-": 0.0, "y+": 0.0}),
 }
 
 
-@pytest.mark.parametrize("lines", [B, 1])
+def _colours_apart(n_line, lines, periodic):
+    """The blocks each pass of the sweep runs at once, from the kernel's rule; asserted here
+    apart from it: no two of a pass are neighbours, round the wrap included."""
+    blocks = -(-n_line // lines)
+    lone = periodic and blocks > 1 and blocks % 2 == 1
+    passes = [list(range(0, blocks - lone, 2)), list(range(1, blocks - lone, 2))] + ([[blocks - 1]] if lone else [])
+    assert sorted(b for p in passes for b in p) == list(range(blocks))
+    for p in passes:
+        for a in p:
+            for b in p:
+                near = abs(a - b) == 1 or (periodic and blocks > 2 and abs(a - b) == blocks - 1)
+                assert not near, (n_line, lines, periodic, a, b)
+    return passes
+
+
+@pytest.mark.parametrize("lines, task", [(B, kernels._TASK), (1, 1)])
 @pytest.mark.parametrize("name", list(CASES))
-def test_downstream_sweep_follows_its_documented_order(name, lines):
-    """Blocks of ``DOWNSTREAM_LINES`` (the CPU's) and of one line (a GPU's)."""
+def test_downstream_sweep_follows_its_documented_order(name, lines, task):
+    """Blocks of ``DOWNSTREAM_LINES`` spaced a thread's share of the loop apart (the CPU's) and
+    of one line each, side by side (a GPU's)."""
     nx, ny, U, bc = CASES[name]
     d, p0, g0 = _case(nx, ny, U, bc)
     from taichi_lube.film.multigrid import flow_direction
@@ -85,7 +102,7 @@ def test_downstream_sweep_follows_its_documented_order(name, lines):
     assert (axis, forward) == ((0, int(U[0] > 0)) if abs(U[0]) > abs(U[1]) else (1, int(U[1] > 0)))
     p, g = p0.copy(), g0.copy()
     kernels.reynolds_sweep_downstream(film_pack(d, p, g), int(d.x.periodic), int(d.y.periodic), d.mode, 1.0,
-                                      axis, forward, lines)
+                                      axis, forward, lines, task)
     ref_p, ref_g = _host_downstream(d, p0, g0, axis, forward, lines)
     assert not np.allclose(ref_p, p0) and not np.allclose(ref_g, g0)    # the sweep moved both
     scale = np.abs(ref_p).max()
@@ -96,7 +113,8 @@ def test_the_sweep_and_a_jfo_multigrid_solve_give_the_same_bits_on_one_thread_an
     """The cosine film with its 45% cavity at 640x640 (the size from which Taichi ran the lines
     of the sweep before the blocks on both threads, and its iterates changed with their count):
     one downstream sweep from a scattered state, and a whole multigrid solve, on one thread,
-    then two, bit for bit."""
+    then two, bit for bit; and a sweep across the flow round a periodic axis of 41 blocks (the
+    last one alone)."""
     if runtime.ensure_init().arch != "cpu":
         pytest.skip("thread counts are the CPU's")
     n = 640
@@ -111,8 +129,10 @@ def test_the_sweep_and_a_jfo_multigrid_solve_give_the_same_bits_on_one_thread_an
             runtime.configure(cache_dir=cache, threads=t)
             problem = FilmProblem.build(**build)
             d, p, g = _case(n, n, (10.0, 0.0), build["bc"])
-            kernels.reynolds_sweep_downstream(film_pack(d, p, g), 0, 0, d.mode, 1.0, 0, 1, B)
-            sweeps.append((p, g))
+            kernels.reynolds_sweep_downstream(film_pack(d, p, g), 0, 0, d.mode, 1.0, 0, 1, B, kernels._TASK)
+            e, q, f = _case(41 * B, 48, (0.4, -4.0), CASES["-y, periodic lines"][3])
+            kernels.reynolds_sweep_downstream(film_pack(e, q, f), 1, 0, e.mode, 1.0, 1, 0, B, kernels._TASK)
+            sweeps.append((p, g, q, f))
             solves.append(solve(problem, h, (10.0, 0.0), tol=1e-8, solver="multigrid"))
     finally:
         runtime.configure(cache_dir=cache, threads=threads)

@@ -169,7 +169,8 @@ SOURCE = 1
 ZERO = 2
 """The states ``node_terms_ti`` reads the neighbours in (compiled in): the current p, g; the
 residual scale's source state, p = 0 and g = 1 on the free nodes, the fixed ones as they are
-(the solvers' start holds them at their pressure and g_in, and no sweep moves them); and
+(the solvers' start holds them at their pressure and fill, ``g_fixed`` or g_in, and no sweep
+moves them); and
 p = g = 0, where R0 is the balance's constant part rc."""
 
 

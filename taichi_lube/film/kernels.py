@@ -160,12 +160,14 @@ def reynolds_sweep_leftover(F: Film, px: ti.template(), py: ti.template(), mode:
 
 @ti.kernel
 def reynolds_sweep_downstream(F: Film, px: ti.template(), py: ti.template(), mode: ti.template(), omega: ti.f64,
-                              axis: ti.template(), forward: ti.i32, lines: ti.i32):
+                              axis: ti.template(), forward: ti.i32, lines: ti.i32, task: ti.template()):
     """One Gauss-Seidel sweep in the order of the Couette flow, each line across the flow
     marched downstream along ``axis`` (0: x, 1: y; ``forward``: toward +). The fill fraction of
     a cavitated zone is carried by the flow alone, so one such sweep carries it the zone's
     whole length, where a red-black sweep moves it two nodes. The lines go in blocks of
-    ``lines`` (``_downstream_block``; ``DOWNSTREAM_LINES`` on the CPU): the even blocks in
+    ``lines`` (``_downstream_block``), one block each ``task`` iterations of the parallel loop
+    (``multigrid._downstream_lines``: on the CPU ``DOWNSTREAM_LINES`` and ``_TASK``, on a GPU one
+    and one): the even blocks in
     parallel, then the odd ones, so no two threads touch neighbouring lines at once (lines run
     side by side read each other mid-update, and the iterates changed with the thread count);
     on a periodic line axis with an odd number of blocks the last one, which borders block 0,
@@ -176,11 +178,11 @@ def reynolds_sweep_downstream(F: Film, px: ti.template(), py: ti.template(), mod
     if ti.static((py if axis == 0 else px) == 1):
         if blocks > 1 and blocks % 2 == 1:
             lone = 1
-    # one block per _TASK iterations: Taichi's CPU range-for gives a thread at least 512
+    # Taichi's CPU range-for gives a thread at least _TASK iterations: one block each _TASK
     for colour in ti.static(range(2)):
-        for q in range((blocks - lone - colour + 1) // 2 * _TASK):
-            if q % _TASK == 0:
-                _downstream_block(F, px, py, mode, omega, axis, forward, lines, 2 * (q // _TASK) + colour)
+        for q in range((blocks - lone - colour + 1) // 2 * task):
+            if q % task == 0:
+                _downstream_block(F, px, py, mode, omega, axis, forward, lines, 2 * (q // task) + colour)
     for _once in range(lone):
         _downstream_block(F, px, py, mode, omega, axis, forward, lines, blocks - 1)
 
@@ -849,4 +851,3 @@ def face_sensitivities(F: Film, px: ti.i32, py: ti.i32, dk: F64_3D, dh: F64_3D, 
         dh[i, j, 2] = inv_wy * _carried(F, kind, gg, F.g[i, js])
         kind, _f = couette_face_ti(F.hy[i, j + 1], True, py == 1 or j < ny - 1, inv_wy)
         dh[i, j, 3] = -inv_wy * _carried(F, kind, gg, F.g[i, jn])
-

@@ -404,7 +404,7 @@ class Placement:
     mask: np.ndarray
 
 
-def _place_boundaries(levels, d, placement: Placement, blocked=None):
+def _place_boundaries(levels, d, placement: Placement | None, blocked=None):
     """The truncated coarse problems' Dirichlet boundaries placed where the finest level's
     blocked set ends (its fixed nodes and those not in full film, as ``kernels._blocked`` holds
     them, after the cycle's first smoothing): each coarse level's held nodes are that set
@@ -413,11 +413,12 @@ def _place_boundaries(levels, d, placement: Placement, blocked=None):
     on coarse nodes otherwise moves by up to half a coarse cell on each level, and the V-cycle
     count grows with the grid (5 V-cycles from 257x257 to 1025x1025 with this, 9 to 35
     without, on a cosine film with 45% cavity). Nothing is done where ``placement`` holds the
-    same set already; it is updated otherwise."""
+    same set already; it is updated otherwise (None: placed regardless)."""
     blocked = (_blocked_set(levels[0], d) if blocked is None else blocked) != 0
-    if np.array_equal(blocked, placement.mask):
-        return
-    placement.mask = blocked
+    if placement is not None:
+        if np.array_equal(blocked, placement.mask):
+            return
+        placement.mask = blocked
     runs = _runs(blocked, d) if blocked.any() else None
     held = blocked
     for k in range(1, len(levels)):
@@ -537,10 +538,11 @@ def _blocks(nodes, rows):
     return (stream_blocks(rows) if nodes >= T.PARALLEL_MIN_NODES else 1), True
 
 
-def _downstream_lines() -> int:
-    """Lines a block of the downstream sweep: ``DOWNSTREAM_LINES`` on the CPU; one on a GPU,
-    whose threads would otherwise idle (its lines all run side by side, a colour at a time)."""
-    return T.DOWNSTREAM_LINES if runtime.ensure_init().arch == "cpu" else 1
+def _downstream_lines() -> tuple:
+    """(lines a block, loop iterations a block) of the downstream sweep: on the CPU
+    ``DOWNSTREAM_LINES`` and ``kernels._TASK`` (a thread's share of a parallel loop); on a GPU
+    one and one, so its lines all run side by side, a colour at a time, neighbours in one warp."""
+    return (T.DOWNSTREAM_LINES, kernels._TASK) if runtime.ensure_init().arch == "cpu" else (1, 1)
 
 
 def _smooth(L: Level, d, n, omega, top=True, residual=False, keep=True):
@@ -670,7 +672,7 @@ def _vcycle(levels, k, top, d, omega, coarse_tol, counts, flow, keep=True, place
     _smooth(L, d, T.NU_POST, omega, is_top, keep=keep)
     counts[k] += T.NU_PRE + T.NU_POST
     if is_top and d.mode == 2:
-        kernels.reynolds_sweep_downstream(_film(L, d), *_edges(L, d), 1.0, *flow, _downstream_lines())
+        kernels.reynolds_sweep_downstream(_film(L, d), *_edges(L, d), 1.0, *flow, *_downstream_lines())
         counts[k] += 1
 
 

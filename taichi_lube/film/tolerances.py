@@ -34,7 +34,7 @@ DOWNSTREAM_LINES = 16
 """Lines across the flow in a block of the multigrid's downstream sweep
 (``kernels.reynolds_sweep_downstream``): the even blocks run in parallel, then the odd ones, so
 no two threads touch neighbouring lines at once and the iterates are the same on any number of
-threads. A block has lines enough to share the cache lines it reads with its neighbours.""" 
+threads. A block has lines enough to share the cache lines it reads with its neighbours."""
 LISTED_MAX_NODES = 131072
 """Largest grid whose parallel sweeps (SOR above ``SERIAL_MAX_NODES``, multigrid's finest level)
 run on the nodes' listed terms (``kernels.listed_smooth``, 160 bytes a node): at 256x257 they
