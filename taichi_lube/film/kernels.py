@@ -167,11 +167,10 @@ def reynolds_sweep_downstream(F: Film, px: ti.template(), py: ti.template(), mod
     whole length, where a red-black sweep moves it two nodes. The lines go in blocks of
     ``lines`` (``_downstream_block``), one block each ``task`` iterations of the parallel loop
     (``multigrid._downstream_lines``: on the CPU ``DOWNSTREAM_LINES`` and ``_TASK``, on a GPU one
-    and one): the even blocks in
-    parallel, then the odd ones, so no two threads touch neighbouring lines at once (lines run
-    side by side read each other mid-update, and the iterates changed with the thread count);
-    on a periodic line axis with an odd number of blocks the last one, which borders block 0,
-    runs after both."""
+    and one): the even blocks in parallel, then the odd ones, so no two threads touch
+    neighbouring lines at once (lines run side by side read each other mid-update, and the
+    iterates changed with the thread count); on a periodic line axis with an odd number of
+    blocks the last one, which borders block 0, runs after both."""
     n_line = F.p.shape[1] if ti.static(axis == 0) else F.p.shape[0]
     blocks = (n_line + lines - 1) // lines
     lone = 0

@@ -397,9 +397,9 @@ def _blocked_set(L: Level, d) -> np.ndarray:
 @dataclass
 class Placement:
     """The blocked set (finest level, bool) the coarse levels' Dirichlet boundaries are placed
-    for, within one solve: a V-cycle whose smoothing left the same set skips the placement
-    (at 1024x1024 about 60 ms a V-cycle, and once the free boundary settles most cycles leave
-    it so)."""
+    for, within one solve: a V-cycle whose smoothing left the same set skips the placement,
+    which passes over the finest grid and every coarse level's faces on one thread; once the
+    free boundary settles, most cycles leave the set as it was."""
 
     mask: np.ndarray
 
