@@ -130,7 +130,10 @@ def _rerun_address(text):
 
 
 def _parser():
+    from . import __version__
+
     p = argparse.ArgumentParser(prog="taichi-lube", description=__doc__)
+    p.add_argument("--version", action="version", version=f"taichi-lube {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate the engine cycle until periodic and write the results")
     _case_args(run)
@@ -551,6 +554,12 @@ COMMANDS = {"run": _run, "check": _check, "tribometer": _tribometer, "record": _
 """Each subcommand's function of the parsed arguments, returning the exit status."""
 
 
+OPTIONAL_MODULES = {"dask": "dist", "distributed": "dist", "matplotlib": "viz", "rerun": "viz", "meshcat": "viz",
+                    "meshio": "viz", "sksparse": "fe"}
+"""The modules of the optional extras (pyproject.toml), by the extra that installs them: a
+command that needs one that is not installed says which extra to install."""
+
+
 def main(argv=None) -> int:
     import warnings
 
@@ -572,6 +581,11 @@ def main(argv=None) -> int:
               "output.fields = false", file=sys.stderr)
         return 2
     except Exception as exc:  # noqa: BLE001 - the command line prints one line, never a traceback
+        extra = OPTIONAL_MODULES.get((exc.name or "").split(".")[0]) if isinstance(exc, ModuleNotFoundError) else None
+        if extra is not None:
+            print(f"taichi-lube: error: '{args.command}' needs {exc.name}, from the '{extra}' extra: "
+                  f"pip install 'taichi-lube[{extra}]'", file=sys.stderr)
+            return 2
         print(f"taichi-lube: internal error: {type(exc).__name__}: {exc} (please report it)", file=sys.stderr)
         return 3
     finally:

@@ -45,6 +45,9 @@ def _warn(msg):
 RPM_RANGE = (10.0, 30000.0)
 """Engine speeds the model accepts [rpm]; outside USUAL_RPM it warns."""
 USUAL_RPM = (300.0, 10000.0)
+USUAL_VISCOSITY = (5e-4, 0.5)
+"""Dynamic viscosities [Pa s] of engine oils, from a thin oil running hot to a cool start;
+outside it warns (a bare number is in Pa s: "5" for 5 mPa s is a thousandfold slip)."""
 GAMMA_RANGE = (1.0, 5.0 / 3.0)
 """Ratio of specific heats: above 1 (a gas that heats when compressed), at most a monatomic gas's."""
 MIN_CRANK_STEP = 0.01
@@ -348,6 +351,12 @@ def _check_lubricant(out, raw):
     """The oil: its viscosity model (Vogel's keys and the temperatures it reads, Barus's
     coefficient) and its supply (a layer or a table, and where it feeds)."""
     lub, th = out["lubricant"], out["thermal"]
+    mu = lub["viscosity"]
+    if lub["viscosity_model"] == "constant" and mu is not None and not USUAL_VISCOSITY[0] <= mu <= USUAL_VISCOSITY[1]:
+        bare = isinstance(_raw_value(raw, "lubricant.viscosity"), (int, float))
+        _warn(f"lubricant.viscosity={mu:g} Pa s: outside {USUAL_VISCOSITY[0]:g} to {USUAL_VISCOSITY[1]:g} Pa s, "
+              "an engine oil's from running hot to a cool start"
+              + ("; a bare number is in Pa s: write the unit, e.g. \"5 mPa s\"" if bare else ""))
     if not 0.0 <= lub["pressure_viscosity"] <= MAX_PIEZOVISCOSITY:
         raise ConfigError(f"lubricant.pressure_viscosity={_shown(raw, 'lubricant.pressure_viscosity', lub['pressure_viscosity'])}: "
                           f"expected a Barus coefficient in [0, {MAX_PIEZOVISCOSITY * 1e9:g} 1/GPa] (oils: 5 to 40 1/GPa)")
@@ -467,7 +476,9 @@ def _check_operation(out, raw):
         raise ConfigError(f"surface.waviness_amplitude={_shown(raw, 'surface.waviness_amplitude', su['waviness_amplitude'])}: "
                           f"slope 2 pi Omega/lambda = {slope:.3g} against wavelength {su['waviness_wavelength'] * 1e6:g} um; "
                           f"the contact model needs at most {MAX_SLOPE:g} (Omega <= "
-                          f"{MAX_SLOPE * su['waviness_wavelength'] / (2 * np.pi) * 1e6:.3g} um)")
+                          f"{MAX_SLOPE * su['waviness_wavelength'] / (2 * np.pi) * 1e6:.3g} um)"
+                          + (f", and an amplitude below skirt.clearance={sk['clearance'] * 1e6:g} um"
+                             if sk["clearance"] < MAX_SLOPE * su["waviness_wavelength"] / (2 * np.pi) else ""))
     if su["waviness_amplitude"] >= sk["clearance"]:
         # the crests would then interfere with the bore all round with the piston centred: the
         # contact law is one of crests that touch, and its pressures there are not physical

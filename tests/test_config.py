@@ -148,3 +148,21 @@ def test_impossible_values_are_refused_by_check_as_by_run(setting, words):
         load_config(None, **dict([_setting(setting)]))
     assert key in str(e.value) and words in str(e.value), str(e.value)
     assert main(["check", "--set", setting]) == 2
+
+
+@pytest.mark.parametrize("value, bare", [(5, True), ("5 Pa s", False), ("0.1 mPa s", False)])
+def test_a_viscosity_outside_an_engine_oils_range_warns(value, bare):
+    """A viscosity no engine oil has warns, and where it was written as a bare number (Pa s)
+    the warning says to write the unit: "5" meant as 5 mPa s is a thousandfold slip."""
+    from taichi_lube.config import CaseWarning
+
+    with pytest.warns(CaseWarning, match="lubricant.viscosity") as got:
+        load_config(**{"lubricant.viscosity": value})
+    assert ("write the unit" in str(got[0].message)) == bare
+
+
+def test_a_usual_viscosity_does_not_warn(recwarn):
+    load_config(**{"lubricant.viscosity": "12 mPa s"})
+    from taichi_lube.config import CaseWarning
+
+    assert not [w for w in recwarn if issubclass(w.category, CaseWarning)]

@@ -346,6 +346,26 @@ def test_huge_sweeps_are_refused_at_once(capsys, tmp_path, body, words):
     assert not os.path.exists(tmp_path / "o")
 
 
+def test_the_cli_says_its_version_the_installed_one(capsys):
+    from importlib.metadata import version
+
+    rc, out, _ = cli(capsys, "--version")
+    assert rc == 0 and out.strip() == f"taichi-lube {version('taichi-lube')}"
+
+
+def test_a_sweep_without_the_dist_extra_says_which_extra_to_install(capsys, tmp_path, monkeypatch):
+    """Dask is the ``dist`` extra's: without it a sweep is refused in one line that names the
+    extra (not an internal error), before anything is written."""
+    for name in ("dask", "dask.distributed"):
+        monkeypatch.setitem(sys.modules, name, None)         # what an install without it sees
+    sw = tmp_path / "s.toml"
+    sw.write_text('[sweep]\n"operating.rpm" = [1000]\n')
+    rc, _, err = cli(capsys, "sweep", sw, "--out", tmp_path / "o", "--quiet")
+    assert rc == 2
+    one_line_error(err, "'sweep' needs dask", "pip install 'taichi-lube[dist]'")
+    assert not os.path.exists(tmp_path / "o")
+
+
 @pytest.mark.parametrize("n", ["-1", "0", "two"])
 def test_sweep_workers_must_be_positive(capsys, tmp_path, n):
     sw = tmp_path / "s.toml"
@@ -361,6 +381,8 @@ def test_sweep_workers_must_be_positive(capsys, tmp_path, n):
     ("combustion.gamma=0.5", ["combustion.gamma", "(1, 1.667]"]),
     ("operating.rpm=1e12", ["operating.rpm", "10 to 30000"]),
     ('surface.waviness_amplitude="1 m"', ["surface.waviness_amplitude", "slope"]),
+    # the slope's bound lies above the clearance: the message gives the clearance's too
+    ('surface.waviness_amplitude="40 um"', ["slope", "Omega <= 39.8 um", "below skirt.clearance=35 um"]),
     ("numerics.crank_step=1e-6", ["numerics.crank_step", "[0.01, 10]"]),
     ('skirt.clearance="30 mm"', ["skirt.clearance=0.03 m", "less than bore/20 = 6 mm"]),
 ])
