@@ -678,6 +678,21 @@ def test_run_rerun_without_a_display_says_what_to_do(tmp_path):
     assert not os.path.exists(tmp_path / "out" / "results.nc")
 
 
+@pytest.mark.skipif(bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")),
+                    reason="a display is there: the viewer would open")
+def test_record_spawn_without_a_display_keeps_the_recording_and_says_so(result_nc, tmp_path):
+    """`record --spawn` with no display: the viewer cannot start; the recording is written, the
+    command succeeds, and one line says why (Rerun's own reason, whole) and how to open it."""
+    _, nc = result_nc
+    rrd = tmp_path / "c.rrd"
+    p = subprocess.run([sys.executable, "-m", "taichi_lube.cli", "record", nc, str(rrd), "--spawn"],
+                       capture_output=True, text=True, env=ENV, timeout=120)
+    assert p.returncode == 0 and rrd.stat().st_size > 0
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "could not start" in lines[0] and f"rerun {rrd}" in lines[0], p.stderr
+    assert "DISPLAY is set" in lines[0] and ".rs:" not in lines[0], lines[0]
+
+
 def test_kill_9_of_record_serve_takes_rerun_s_server_with_it(result_nc, tmp_path):
     """Issue 41, item 9: the rerun web server (a native child in its own session) dies with the
     command that started it, even by kill -9."""

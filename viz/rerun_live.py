@@ -27,27 +27,20 @@ PC_SCALE = 10e6
 
 
 def spawn_viewer(wait=2.0):
-    """Start the native Rerun viewer (rerun-sdk's binary, its gRPC server on 127.0.0.1, a free
-    port) and return its address; a RuntimeError, one line, where it cannot start (no display)."""
+    """Start the native Rerun viewer (its gRPC server on 127.0.0.1, a free port) and return its
+    address; a RuntimeError, one line, where it cannot start (no display)."""
     import socket
-    import subprocess
-    import time
 
-    from .rerun_rec import rerun_executable
+    from .rerun_rec import start_viewer
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = subprocess.Popen([rerun_executable(), "--bind", "127.0.0.1", "--port", str(port)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < wait:
-        if proc.poll() is not None:
-            err = [ln for ln in proc.stderr.read().decode("utf-8", "replace").splitlines() if "ERROR" in ln or "rror" in ln]
-            raise RuntimeError("the Rerun viewer could not start" + (f" ({err[-1].strip()[:160]})" if err else "")
-                               + "; on a machine without a display give a viewer's address, --rerun "
-                               "rerun+http://HOST:9876/proxy, or record to a file with --rrd")
-        time.sleep(0.1)
+    try:
+        start_viewer(["--bind", "127.0.0.1", "--port", str(port)], wait)
+    except RuntimeError as exc:
+        raise RuntimeError(f"{exc}; on a machine without a display give a viewer's address, --rerun "
+                           "rerun+http://HOST:9876/proxy, or record to a file with --rrd") from None
     return f"rerun+http://127.0.0.1:{port}/proxy"
 
 

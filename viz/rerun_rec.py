@@ -331,13 +331,40 @@ def serve_web(path, host="127.0.0.1", web_port=None, grpc_port=None):
 EMPTY_MANIFEST = "data:application/json,[]"
 
 
-def spawn_viewer(path):
-    """Open ``path`` in the Rerun viewer (the ``rerun`` executable), if one is installed."""
-    import shutil
+def start_viewer(args, wait=2.0):
+    """Start the native Rerun viewer (``rerun_executable``) with ``args``, in a session of its
+    own so that it outlives the command; a RuntimeError with Rerun's own reason, one line,
+    where it exits within ``wait`` s (no display). Its stderr goes to a file, not a pipe that
+    a viewer left running would fill."""
+    import re
     import subprocess
+    import tempfile
+    import time
 
-    exe = shutil.which("rerun")
-    if exe is None:
-        print(f"taichi-lube: no Rerun viewer on PATH; open {path} with `rerun {path}`")
+    log = tempfile.TemporaryFile()
+    proc = subprocess.Popen([rerun_executable(), *args], stdout=subprocess.DEVNULL, stderr=log,
+                            start_new_session=True)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < wait:
+        if proc.poll() is not None:
+            log.seek(0)
+            err = [ln for ln in log.read().decode("utf-8", "replace").splitlines() if "rror" in ln]
+            # Rerun's line names the Rust source it failed in: the reason is what follows
+            why = re.sub(r" at \S+\.rs:\d+", "", err[-1].strip()) if err else ""
+            raise RuntimeError("the Rerun viewer could not start" + (f" ({why})" if why else ""))
+        time.sleep(0.1)
+    log.close()
+    return proc
+
+
+def spawn_viewer(path):
+    """Open ``path`` in the native Rerun viewer. Where it cannot start (no display) the
+    recording stays written and a one-line warning says how to open it elsewhere."""
+    import sys
+
+    try:
+        return start_viewer([str(path)])
+    except (RuntimeError, OSError) as exc:
+        print(f"taichi-lube: warning: {exc}; the recording is in {path}: open it with `rerun {path}` where "
+              "there is a display", file=sys.stderr)
         return None
-    return subprocess.Popen([exe, str(path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
