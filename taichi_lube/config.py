@@ -473,12 +473,12 @@ def _check_operation(out, raw):
     su = out["surface"]
     slope = 2.0 * np.pi * su["waviness_amplitude"] / su["waviness_wavelength"]
     if slope > MAX_SLOPE:
+        most = MAX_SLOPE * su["waviness_wavelength"] / (2 * np.pi)      # the amplitude that slope allows
         raise ConfigError(f"surface.waviness_amplitude={_shown(raw, 'surface.waviness_amplitude', su['waviness_amplitude'])}: "
                           f"slope 2 pi Omega/lambda = {slope:.3g} against wavelength {su['waviness_wavelength'] * 1e6:g} um; "
-                          f"the contact model needs at most {MAX_SLOPE:g} (Omega <= "
-                          f"{MAX_SLOPE * su['waviness_wavelength'] / (2 * np.pi) * 1e6:.3g} um)"
+                          f"the contact model needs at most {MAX_SLOPE:g} (Omega <= {most * 1e6:.3g} um)"
                           + (f", and an amplitude below skirt.clearance={sk['clearance'] * 1e6:g} um"
-                             if sk["clearance"] < MAX_SLOPE * su["waviness_wavelength"] / (2 * np.pi) else ""))
+                             if sk["clearance"] < most else ""))
     if su["waviness_amplitude"] >= sk["clearance"]:
         # the crests would then interfere with the bore all round with the piston centred: the
         # contact law is one of crests that touch, and its pressures there are not physical

@@ -295,7 +295,7 @@ def rerun_executable():
         pass
     exe = shutil.which("rerun")
     if exe is None:
-        raise RuntimeError("no `rerun` executable (it comes with rerun-sdk): cannot serve the web viewer")
+        raise RuntimeError("no `rerun` executable (it comes with rerun-sdk, the viz extra): no viewer can start")
     return exe
 
 
