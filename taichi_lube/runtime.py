@@ -193,6 +193,9 @@ def _start(cfg: RuntimeConfig) -> None:
         offline_cache_file_path=cfg.cache_dir,
         log_level=ti.WARN,
         enable_fallback=False,
+        # IEEE arithmetic, not fast math: a ti.func inlined in two loops must give the same bits
+        # in both, or a sweep's iterates would change with its blocks and so its threads
+        fast_math=False,
     )
     if cfg.arch == "cpu" and cfg.threads:
         kwargs["cpu_max_num_threads"] = cfg.threads

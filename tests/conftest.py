@@ -44,6 +44,26 @@ def johnson_approach(P, E, amplitude, wavelength):
         return np.where(u > 0, u * (-0.635 * np.log(u * wavelength / (4 * amplitude)) + 1.0556), 0.0)
 
 
+def host_jfo_update(d, st, p, g, i, j):
+    """Node (i, j) of the arrays p, g set in place to the local JFO solution of its balance
+    with its neighbours as they are (omega = 1), from the host stencil ``st`` of the
+    discretisation ``d``: R0 = sum aX p_X - sum cX g_X + rc; the full film p = (R0 - bP)/aP,
+    or, where that is below p_cav, p_cav with g = (R0 - aP p_cav)/bP clipped to [0, 1]. Written
+    here, to check the sweeps' orders against one node at a time."""
+    R0 = (st.aE[i, j] * p[st.ie[i], j] + st.aW[i, j] * p[st.iw[i], j]
+          + st.aN[i, j] * p[i, st.jn[j]] + st.aS[i, j] * p[i, st.js[j]]
+          - st.cE[i, j] * g[st.ie[i], j] - st.cW[i, j] * g[st.iw[i], j]
+          - st.cN[i, j] * g[i, st.jn[j]] - st.cS[i, j] * g[i, st.js[j]] + st.rc[i, j])
+    aP, bP = st.aP[i, j], st.bP[i, j]
+    p_ff = (R0 - bP) / aP
+    if p_ff < d.p_cav:
+        p[i, j] = d.p_cav
+        if bP > 0.0:
+            g[i, j] = min(max((R0 - aP * d.p_cav) / bP, 0.0), 1.0)
+    else:
+        p[i, j], g[i, j] = p_ff, 1.0
+
+
 def stroke(beta, r, l):
     """The piston's distance below TDC [m] at crank angle ``beta`` [rad], crank radius ``r`` and
     rod length ``l`` [m]: the crank slider's closed form, written here."""

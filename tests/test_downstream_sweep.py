@@ -8,6 +8,7 @@ other's nodes mid-update, and the result changed with the number of threads."""
 import numpy as np
 import pytest
 
+from conftest import host_jfo_update
 from taichi_lube import runtime
 from taichi_lube.film import FilmProblem, kernels, solve
 from taichi_lube.film import tolerances as T
@@ -44,20 +45,8 @@ def _host_downstream(d, p, g, axis, forward, lines):
         for line in range(b * lines, min((b + 1) * lines, n_line)):
             for s in range(n_march) if forward else range(n_march - 1, -1, -1):
                 i, j = (s, line) if axis == 0 else (line, s)
-                if d.fixed[i, j]:
-                    continue
-                R0 = (st.aE[i, j] * p[st.ie[i], j] + st.aW[i, j] * p[st.iw[i], j]
-                      + st.aN[i, j] * p[i, st.jn[j]] + st.aS[i, j] * p[i, st.js[j]]
-                      - st.cE[i, j] * g[st.ie[i], j] - st.cW[i, j] * g[st.iw[i], j]
-                      - st.cN[i, j] * g[i, st.jn[j]] - st.cS[i, j] * g[i, st.js[j]] + st.rc[i, j])
-                aP, bP = st.aP[i, j], st.bP[i, j]
-                p_ff = (R0 - bP) / aP
-                if p_ff < d.p_cav:
-                    p[i, j] = d.p_cav
-                    if bP > 0.0:
-                        g[i, j] = min(max((R0 - aP * d.p_cav) / bP, 0.0), 1.0)
-                else:
-                    p[i, j], g[i, j] = p_ff, 1.0
+                if not d.fixed[i, j]:
+                    host_jfo_update(d, st, p, g, i, j)
     return p, g
 
 

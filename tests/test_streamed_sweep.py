@@ -1,11 +1,13 @@
 """The streamed red-black sweep (kernels._streamed: rows in blocks run in parallel, each block
 marching red row i then black row i - 1) gives the iterates of the two-pass sweep (a parallel
 loop per colour) bit for bit, for any number of blocks: both orders update every red node from
-old black values and every black node from new red ones, with the same arithmetic."""
+old black values and every black node from new red ones, with the same arithmetic (the nodes
+off the edges in runs, ``kernels._interior_run``, in IEEE order: no fast math)."""
 
 import numpy as np
 import pytest
 
+from conftest import host_jfo_update
 from taichi_lube import runtime
 from taichi_lube.film import FilmProblem, kernels
 from taichi_lube.film.balance import film_pack
@@ -58,8 +60,9 @@ def _taichi():
 
 @pytest.mark.parametrize("cavitation", ["jfo", "reynolds"])
 @pytest.mark.parametrize("bc", list(BCS))
-@pytest.mark.parametrize("nx, ny", [(18, 12), (7, 9), (40, 5)])
+@pytest.mark.parametrize("nx, ny", [(18, 12), (7, 9), (40, 5), (9, 151)])
 def test_streamed_sweep_gives_the_two_pass_iterates(bc, cavitation, nx, ny):
+    """(9, 151): rows of more than two runs of ``kernels._RUN`` nodes a colour, the last one short."""
     d, p0, g0, ref_p, ref_g = _two_pass(bc, cavitation, nx, ny, 5)
     nx = d.fixed.shape[0]
     for chunks in sorted({1, 2, 3, nx // 2, nx}):
@@ -101,6 +104,29 @@ def test_serial_solve_on_its_listed_terms_gives_the_two_pass_iterates(bc, cavita
     r = kernels.reynolds_residual(*_args(d, ref_p, ref_g))
     assert abs(out[1] - r[0]) <= 1e-9 * r[0]
     assert (listed[1][:, 4] >= 0).sum() == (d.fixed == 0).sum()      # every free node listed, once
+
+
+@pytest.mark.parametrize("bc, nx, ny", [("periodic-x", 41, 12), ("bounded", 41, 12), ("periodic-both", 20, 13)])
+def test_serial_solve_relaxes_in_its_listed_order(bc, nx, ny):
+    """The serial solve relaxes the red nodes row by row, then the black ones, one at a time:
+    on a periodic axis of odd length nodes of one colour meet across the wrap, and the later
+    one reads the earlier one's new value. Against a host Gauss-Seidel in that order
+    (``conftest.host_jfo_update``), 3 sweeps, omega = 1."""
+    d, p0, g0 = _case(bc, "jfo", nx, ny)
+    free = d.fixed == 0
+    order = [(i, j) for colour in (0, 1) for i in range(nx) for j in range(ny) if (i + j) % 2 == colour and free[i, j]]
+    ref_p, ref_g = p0.copy(), g0.copy()
+    for _ in range(3):
+        for i, j in order:
+            host_jfo_update(d, d.stencil, ref_p, ref_g, i, j)
+    p, g = p0.copy(), g0.copy()
+    n = nx * ny
+    out = kernels.reynolds_solve_serial(*_args(d, p, g), 1.0, 0.0, 0.0, 0.0, 3, kernels.Serial(3),
+                                        np.zeros((n, 11)), np.zeros((n, 6), np.int32))
+    assert out[0] == 3.0
+    assert not np.allclose(ref_p, p0)
+    scale = np.abs(ref_p).max()
+    assert np.abs(p - ref_p).max() <= 1e-11 * scale and np.abs(g - ref_g).max() <= 1e-11
 
 
 @pytest.mark.parametrize("cavitation", ["jfo", "reynolds"])

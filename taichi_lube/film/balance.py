@@ -131,30 +131,39 @@ def couette_face_ti(h, hi_face: ti.template(), inner, inv_w):
 
 
 @ti.func
-def couette_axis_ti(F: ti.template(), i, j, axis: ti.template(), lo, hi, inv_w, periodic, at: ti.template()):
+def couette_axis_ti(F: ti.template(), i, j, axis: ti.template(), lo, hi, inv_w, periodic, at: ti.template(),
+                    interior: ti.template() = False):
     """Couette terms of one axis of node (i, j): (part of R0, part of bP), the faces' carriers
     by ``couette_face_ti``; ``lo``/``hi`` the neighbours along ``axis``. The neighbour's g is read
-    only where it carries the flux (the sweeps are load-bound)."""
+    only where it carries the flux, except off the edges (``interior``), where the loop is kept
+    free of loads behind branches (``kernels._interior_run``)."""
     k = i if ti.static(axis == 0) else j
     n = F.p.shape[axis]
     h_lo = F.hx[i, j] if ti.static(axis == 0) else F.hy[i, j]
     h_hi = F.hx[i + 1, j] if ti.static(axis == 0) else F.hy[i, j + 1]
-    kind, f = couette_face_ti(h_hi, True, periodic == 1 or k < n - 1, inv_w)
-    dR_hi, dB_hi = _face_terms_ti(F, kind, f, i, j, axis, hi, at)
-    kind, f = couette_face_ti(h_lo, False, periodic == 1 or k > 0, inv_w)
-    dR_lo, dB_lo = _face_terms_ti(F, kind, f, i, j, axis, lo, at)
+    kind, f = couette_face_ti(h_hi, True, ti.static(interior) or periodic == 1 or k < n - 1, inv_w)
+    dR_hi, dB_hi = _face_terms_ti(F, kind, f, i, j, axis, hi, at, interior)
+    kind, f = couette_face_ti(h_lo, False, ti.static(interior) or periodic == 1 or k > 0, inv_w)
+    dR_lo, dB_lo = _face_terms_ti(F, kind, f, i, j, axis, lo, at, interior)
     return dR_hi + dR_lo, dB_hi + dB_lo
 
 
 @ti.func
-def _face_terms_ti(F: ti.template(), kind, f, i, j, axis: ti.template(), nb, at: ti.template()):
+def _face_terms_ti(F: ti.template(), kind, f, i, j, axis: ti.template(), nb, at: ti.template(),
+                   interior: ti.template() = False):
     """One face's (part of R0, part of bP) from its ``kind`` and signed coefficient ``f``
     (``couette_face_ti``): the node's own g where the flow leaves (into bP), else the g it
     carries in, the neighbour ``nb``'s along ``axis`` (read only then; in the state ``at``,
     ``node_terms_ti``) or ``g_in``."""
     dR = 0.0
     dB = 0.0
-    if kind == OUTFLOW:
+    if ti.static(interior):
+        # every face has a neighbour: read its g either way and choose (no branch)
+        g_nb = _at(F.g, F.fixed, nb, j, at, 1.0) if ti.static(axis == 0) else _at(F.g, F.fixed, i, nb, at, 1.0)
+        out = kind == OUTFLOW
+        dB = ti.select(out, -f, 0.0)
+        dR = ti.select(out, 0.0, f * g_nb)
+    elif kind == OUTFLOW:
         dB = -f
     else:
         g_up = F.g_in
@@ -189,20 +198,26 @@ def _at(a: ti.template(), fixed: ti.template(), i, j, at: ti.template(), free: t
 
 
 @ti.func
-def node_cell_ti(F: ti.template(), i, j, px, py):
-    """(iw, ie, js, jn, inv_wx, inv_wy) of node (i, j): its neighbours and control-volume widths."""
-    iw, ie, inv_wx = axis_neighbours_ti(i, F.p.shape[0], px, F.inv_dx)
-    js, jn, inv_wy = axis_neighbours_ti(j, F.p.shape[1], py, F.inv_dy)
+def node_cell_ti(F: ti.template(), i, j, px, py, interior: ti.template() = False):
+    """(iw, ie, js, jn, inv_wx, inv_wy) of node (i, j): its neighbours and control-volume widths;
+    ``interior``: the node is known to be off every edge (its neighbours one step away)."""
+    iw, ie, js, jn, inv_wx, inv_wy = i - 1, i + 1, j - 1, j + 1, F.inv_dx, F.inv_dy
+    if ti.static(not interior):
+        iw, ie, inv_wx = axis_neighbours_ti(i, F.p.shape[0], px, F.inv_dx)
+        js, jn, inv_wy = axis_neighbours_ti(j, F.p.shape[1], py, F.inv_dy)
     return iw, ie, js, jn, inv_wx, inv_wy
 
 
 @ti.func
-def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template(), at: ti.template()):
+def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template(), at: ti.template(),
+                  interior: ti.template() = False):
     """(R0, aP, bP) of node (i, j) from the neighbour values of the state ``at`` (``STATE``: the
     current p, g; ``SOURCE``, ``ZERO``: see ``STATE``): the pressure conductances aX = k_face
     inv_w / d, aP their sum, the Couette terms (``couette_axis_ti``) and the squeeze (bP +=
-    c_now h, R0 += the older states' part; ``source`` False: without ``s0``)."""
-    iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py)
+    c_now h, R0 += the older states' part; ``source`` False: without ``s0``). ``interior`` (compiled
+    in): the node is off every edge, so its neighbours are one step away and every face has one
+    (the same terms, without the edge tests, the upwind g chosen rather than branched on)."""
+    iw, ie, js, jn, inv_wx, inv_wy = node_cell_ti(F, i, j, px, py, interior)
     kw = F.kx[i, j]
     ke = F.kx[i + 1, j]
     ks = F.ky[i, j]
@@ -216,10 +231,10 @@ def node_terms_ti(F: ti.template(), i, j, px, py, source: ti.template(), at: ti.
         R0 += F.s0[i, j]
     bP = F.sq[i, j]
     # Couette fluxes F = H * g_upwind through each face; R gets -(F_out - F_in).
-    dR, dB = couette_axis_ti(F, i, j, 0, iw, ie, inv_wx, px, at)
+    dR, dB = couette_axis_ti(F, i, j, 0, iw, ie, inv_wx, px, at, interior)
     R0 += dR
     bP += dB
-    dR, dB = couette_axis_ti(F, i, j, 1, js, jn, inv_wy, py, at)
+    dR, dB = couette_axis_ti(F, i, j, 1, js, jn, inv_wy, py, at, interior)
     R0 += dR
     bP += dB
     return R0, aP, bP

@@ -46,18 +46,29 @@ def _update(F: ti.template(), i, j, px, py, mode, omega):
 
 @ti.func
 def _relax(F: ti.template(), i, j, R0, aP, bP, mode, omega):
-    """Node (i, j) moved toward its local solution from its terms (R0, aP, bP): over-relaxed in
-    the full film, set where it cavitates or is held at p_cav."""
-    p_loc, g_loc = _local_solution(R0, aP, bP, F.p[i, j], F.g[i, j], mode, F.p_cav)
-    if mode == MODE_LINEAR:
-        F.p[i, j] = F.p[i, j] + omega * (p_loc - F.p[i, j])
-    elif g_loc < 1.0 or p_loc <= F.p_cav:
-        # cavitated (JFO) or held at p_cav (projection): no over-relaxation of the switch
-        F.p[i, j] = p_loc
-        F.g[i, j] = g_loc
-    else:
-        F.p[i, j] = ti.max(F.p[i, j] + omega * (p_loc - F.p[i, j]), F.p_cav)
-        F.g[i, j] = 1.0
+    """Node (i, j) moved toward its local solution from its terms (R0, aP, bP) (``_relaxed``)."""
+    p_new, g_new = _relaxed(R0, aP, bP, F.p[i, j], F.g[i, j], mode, omega, F.p_cav)
+    F.p[i, j] = p_new
+    if mode != MODE_LINEAR:
+        F.g[i, j] = g_new
+
+
+@ti.func
+def _relaxed(R0, aP, bP, p_old, g_old, mode, omega, p_cav):
+    """A node's (p, g) moved from (p_old, g_old) toward its local solution from its terms (R0,
+    aP, bP): over-relaxed in the full film, set where it cavitates or is held at p_cav."""
+    p_loc, g_loc = _local_solution(R0, aP, bP, p_old, g_old, mode, p_cav)
+    p_new = p_old + omega * (p_loc - p_old)
+    g_new = g_old
+    if mode != MODE_LINEAR:
+        if g_loc < 1.0 or p_loc <= p_cav:
+            # cavitated (JFO) or held at p_cav (projection): no over-relaxation of the switch
+            p_new = p_loc
+            g_new = g_loc
+        else:
+            p_new = ti.max(p_new, p_cav)
+            g_new = 1.0
+    return p_new, g_new
 
 
 @ti.func
@@ -71,15 +82,57 @@ def _red_black(F: ti.template(), mx, my, px, py, mode, omega):
                 _update(F, i, j, px, py, mode, omega)
 
 
+_RUN = 32
+"""Nodes of one colour the streamed sweep relaxes into local buffers before it stores them
+(``_interior_run``). Taichi does not tell LLVM that the arrays do not overlap the kernel's argument
+buffer, so after every store to p or g a loop reloads each array's address and stride from it;
+with the run's stores kept in the function's own memory until the run ends, they are loaded once
+a run. A colour's nodes do not read each other (red-black), so the iterates are the same."""
+
+
 @ti.func
 def _row(F: ti.template(), i, colour, px, py, mode, omega):
-    """The nodes of one colour ((i + j) % 2 == colour) of row i, in order along j (serial)."""
+    """The nodes of one colour ((i + j) % 2 == colour) of row i, in order along j (serial):
+    off the edges in runs (``_interior_run``), the edge nodes one at a time."""
+    nx = F.p.shape[0]
     ny = F.p.shape[1]
     j0 = (i + colour) % 2
-    for jj in range((ny - j0 + 1) // 2):
-        j = j0 + 2 * jj
-        if F.fixed[i, j] == 0:
-            _update(F, i, j, px, py, mode, omega)
+    if 0 < i < nx - 1 and ny > 2:
+        if j0 == 0 and F.fixed[i, 0] == 0:
+            _update(F, i, 0, px, py, mode, omega)
+        j1 = 2 if j0 == 0 else 1                # the colour's first node off the edge
+        n = (ny - j1) // 2                       # its nodes in 1 .. ny - 2
+        for c in range((n + _RUN - 1) // _RUN):
+            _interior_run(F, i, j1 + 2 * c * _RUN, ti.min(_RUN, n - c * _RUN), px, py, mode, omega)
+        if j1 + 2 * n == ny - 1 and F.fixed[i, ny - 1] == 0:
+            _update(F, i, ny - 1, px, py, mode, omega)
+    else:
+        for jj in range((ny - j0 + 1) // 2):
+            j = j0 + 2 * jj
+            if F.fixed[i, j] == 0:
+                _update(F, i, j, px, py, mode, omega)
+
+
+@ti.func
+def _interior_run(F: ti.template(), i, j_first, m, px, py, mode, omega):
+    """``m`` (at most ``_RUN``) nodes of one colour of row i off the edges, from j_first every
+    other node: their terms formed knowing every neighbour is one step away, and chosen rather
+    than branched on where the node is fixed, so the loop has no loads behind branches."""
+    bp = ti.Vector([0.0] * _RUN)
+    bg = ti.Vector([0.0] * _RUN)
+    for t in range(m):
+        j = j_first + 2 * t
+        p_old = F.p[i, j]
+        g_old = F.g[i, j]
+        R0, aP, bP = _node_terms(F, i, j, px, py, True, STATE, True)
+        p_new, g_new = _relaxed(R0, aP, bP, p_old, g_old, mode, omega, F.p_cav)
+        free = F.fixed[i, j] == 0
+        bp[t] = ti.select(free, p_new, p_old)
+        bg[t] = ti.select(free, g_new, g_old)
+    for t in range(m):
+        F.p[i, j_first + 2 * t] = bp[t]
+        if mode != MODE_LINEAR:
+            F.g[i, j_first + 2 * t] = bg[t]
 
 
 _TASK = 512
