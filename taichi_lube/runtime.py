@@ -194,7 +194,9 @@ def _start(cfg: RuntimeConfig) -> None:
         log_level=ti.WARN,
         enable_fallback=False,
         # IEEE arithmetic, not fast math: a ti.func inlined in two loops must give the same bits
-        # in both, or a sweep's iterates would change with its blocks and so its threads
+        # in both, or a sweep's iterates would change with its blocks and so its threads; and
+        # film.kernels._interior_run computes a fixed node's terms (aP may be 0) and discards them
+        # with a select, which fast math's no-inf/no-NaN assumptions would make undefined
         fast_math=False,
     )
     if cfg.arch == "cpu" and cfg.threads:

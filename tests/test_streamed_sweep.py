@@ -58,14 +58,16 @@ def _taichi():
         pytest.skip("the streamed sweep is the CPU smoother")
 
 
-@pytest.mark.parametrize("cavitation", ["jfo", "reynolds"])
+@pytest.mark.parametrize("cavitation", ["jfo", "reynolds", "none"])
 @pytest.mark.parametrize("bc", list(BCS))
-@pytest.mark.parametrize("nx, ny", [(18, 12), (7, 9), (40, 5), (9, 151)])
+@pytest.mark.parametrize("nx, ny", [(18, 12), (7, 9), (40, 5), (9, 151), (8, 3), (7, 4), (6, 3), (3, 40)])
 def test_streamed_sweep_gives_the_two_pass_iterates(bc, cavitation, nx, ny):
-    """(9, 151): rows of more than two runs of ``kernels._RUN`` nodes a colour, the last one short."""
+    """(9, 151): rows of more than two runs of ``kernels._RUN`` nodes a colour, the last one short;
+    (8, 3), (7, 4), (6, 3): a colour with one node or none off the edges in a row; (3, 40): one
+    row off the edges between two edge rows. Up to one block a row (the kernel's bound)."""
     d, p0, g0, ref_p, ref_g = _two_pass(bc, cavitation, nx, ny, 5)
     nx = d.fixed.shape[0]
-    for chunks in sorted({1, 2, 3, nx // 2, nx}):
+    for chunks in sorted({c for c in (1, 2, 3, nx // 2, nx) if 1 <= c <= nx}):
         p, g = p0.copy(), g0.copy()
         for _ in range(5):
             kernels.reynolds_smooth(*_args(d, p, g), 1.7, p, kernels.Sweeps(1, False, True), chunks)

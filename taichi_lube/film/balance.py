@@ -153,8 +153,8 @@ def _face_terms_ti(F: ti.template(), kind, f, i, j, axis: ti.template(), nb, at:
                    interior: ti.template() = False):
     """One face's (part of R0, part of bP) from its ``kind`` and signed coefficient ``f``
     (``couette_face_ti``): the node's own g where the flow leaves (into bP), else the g it
-    carries in, the neighbour ``nb``'s along ``axis`` (read only then; in the state ``at``,
-    ``node_terms_ti``) or ``g_in``."""
+    carries in, the neighbour ``nb``'s along ``axis`` (read only then, or always with
+    ``interior``; in the state ``at``, ``node_terms_ti``) or ``g_in``."""
     dR = 0.0
     dB = 0.0
     if ti.static(interior):

@@ -147,14 +147,15 @@ def _rows_of(c, n_chunk, nx):
 @ti.func
 def _streamed(F: ti.template(), n_chunk, px, py, mode, omega):
     """One red-black sweep streamed through memory once, the rows cut into ``n_chunk`` blocks
-    run in parallel (inlined at a kernel's top level).
+    (at most one a row) run in parallel (inlined at a kernel's top level).
 
     A block of rows [a, b) marches: red row i, then black row i - 1, while row i - 1's data is
     still in cache, so each array is read from memory once per sweep instead of once per
     colour. The black rows at a block's ends need the red rows of the blocks beside it, so
     they wait for a second pass. Every red node still sees only old black values and every
-    black node only new red ones: the iterates of the two-pass sweep, bit for bit. Needs a
-    consistent colouring (no periodic axis with an odd node count).
+    black node only new red ones: the iterates of the two-pass sweep, bit for bit (with the
+    runtime's IEEE arithmetic: under fast math each inlined copy may sum in its own order).
+    Needs a consistent colouring (no periodic axis with an odd node count).
     """
     nx = F.p.shape[0]
     # Taichi's CPU range-for hands each thread at least 512 iterations (block_dim is for
@@ -342,10 +343,12 @@ def reynolds_solve_serial(F: Film, px: ti.template(), py: ti.template(), mode: t
                           tol_abs: ti.f64, tol_rel: ti.f64, gross_floor: ti.f64, max_sweeps: ti.i32,
                           serial: ti.template(), S: F64_2D, nb: I32_2D) -> ti.types.vector(4, ti.f64):
     """A whole solve in one launch, single-threaded: for small grids, where launch costs
-    dominate. The same red-black order (and so the same iterates) as ``reynolds_sweep``, on the
-    node terms of the host stencil (``_stencil_terms``), laid out once per launch for the free
-    nodes alone, red then black, in ``S`` (nx ny, 11) with each node's neighbours (ie, iw, jn, js)
-    and itself (i, j) in ``nb`` (nx ny, 6): a sweep then reads each node's terms instead of
+    dominate. On axes of even length (or bounded), the same red-black order (and so the same
+    iterates) as ``reynolds_sweep``; on a periodic axis of odd length nodes of one colour meet
+    across the wrap and go in their listed order. It sweeps the node terms of the host
+    stencil (``_stencil_terms``), laid out once per launch for the free nodes alone, red then
+    black, in ``S`` (nx ny, 11) with each node's neighbours (ie, iw, jn, js) and itself (i, j) in
+    ``nb`` (nx ny, 6): a sweep then reads each node's terms instead of
     forming them from its faces (neighbours, Couette carriers, products) at every update, and
     skips the fixed nodes. The edges (``px``, ``py``) and the cavitation model (``mode``) are
     compiled in. It stops where max |residual| [m/s] <= ``tol_abs`` or, with ``tol_rel`` > 0,
